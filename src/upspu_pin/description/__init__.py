@@ -1,0 +1,1 @@
+"""Robot descriptions: design parameters, xacro generation, the variant registry and loading."""

@@ -1,0 +1,125 @@
+"""Reading the nUPS-passive convention from a URDF's XML.
+
+The convention (see ``models/urdf/upspu.urdf.xacro``):
+
+* each loop closure is a pair of frames ``closing_<name>_1`` (on the leg's
+  tip) and ``closing_<name>_2`` (on the platform), as onshape-to-robot names
+  them;
+* the actuated joints are the ones named in ``<transmission>`` elements, as
+  ROS marks them.
+
+The XML is parsed with :mod:`defusedxml`, which refuses entity declarations
+(so a "billion laughs" file cannot expand) and external entities.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from xml.etree.ElementTree import Element
+
+import defusedxml.ElementTree as SafeET
+from defusedxml import DefusedXmlException
+
+from upspu_pin.errors import ConventionError, ModelFileError
+
+_CLOSING = re.compile(r"^closing_(?P<name>.+)_(?P<side>[12])$")
+
+
+@dataclass(frozen=True)
+class UrdfConvention:
+    """What a URDF declares under the convention.
+
+    Attributes:
+        robot_name: The ``<robot name>``.
+        closures: Loop-closure names, each with frames ``closing_<name>_1`` and ``_2``.
+        actuated_joints: Joints named by transmissions, in file order.
+        joints: Every joint name in the file.
+        links: Every link name in the file.
+    """
+
+    robot_name: str
+    closures: tuple[str, ...]
+    actuated_joints: tuple[str, ...]
+    joints: tuple[str, ...]
+    links: tuple[str, ...]
+
+
+def parse_xml(text: str, *, source: str) -> Element:
+    """Parse XML safely, refusing entity declarations and external entities.
+
+    Raises:
+        ModelFileError: The XML is not well formed or declares entities.
+    """
+    try:
+        return SafeET.fromstring(text)  # type: ignore[no-any-return]
+    except DefusedXmlException as exc:
+        raise ModelFileError(source, f"refused unsafe XML ({type(exc).__name__}: {exc})") from exc
+    except SafeET.ParseError as exc:
+        raise ModelFileError(source, f"XML is not well formed: {exc}") from exc
+
+
+def read_convention(text: str, *, source: str) -> UrdfConvention:
+    """Read closures and transmissions from URDF text.
+
+    Args:
+        text: The URDF.
+        source: Where it came from, for error messages.
+
+    Raises:
+        ModelFileError: Bad XML, or not a ``<robot>``.
+        ConventionError: No closing frames, a frame without its partner, no
+            transmissions, or a transmission naming a joint that does not exist.
+    """
+    root = parse_xml(text, source=source)
+    if root.tag != "robot":
+        raise ModelFileError(source, f"root element is <{root.tag}>, expected <robot>")
+    links = tuple(e.get("name", "") for e in root.findall("link"))
+    joints = tuple(e.get("name", "") for e in root.findall("joint"))
+    frames = set(links) | set(joints)
+    sides: dict[str, set[str]] = {}
+    for frame in sorted(frames):
+        match = _CLOSING.match(frame)
+        if match:
+            sides.setdefault(match["name"], set()).add(match["side"])
+    if not sides:
+        raise ConventionError(
+            f"{source}: no loop-closure frames closing_<name>_1 / closing_<name>_2", links
+        )
+    for name, found in sorted(sides.items()):
+        if found != {"1", "2"}:
+            missing = f"closing_{name}_{'2' if '1' in found else '1'}"
+            raise ConventionError(
+                f"{source}: loop-closure frame closing_{name}_{min(found)} has no partner {missing}",
+                sorted(f for f in frames if f.startswith("closing_")),
+            )
+    actuated: list[str] = []
+    for transmission in root.findall("transmission"):
+        for joint in transmission.findall("joint"):
+            joint_name = joint.get("name", "")
+            if joint_name not in joints:
+                raise ConventionError(
+                    f"{source}: transmission {transmission.get('name', '?')!r} names joint "
+                    f"{joint_name!r}, which does not exist",
+                    joints,
+                )
+            if joint_name not in actuated:
+                actuated.append(joint_name)
+    if not actuated:
+        raise ConventionError(
+            f"{source}: no <transmission> marks an actuated joint", joints
+        )
+    return UrdfConvention(
+        robot_name=root.get("name", ""),
+        closures=tuple(_natural_sorted(sides)),
+        actuated_joints=tuple(actuated),
+        joints=joints,
+        links=links,
+    )
+
+
+def _natural_sorted(names: object) -> list[str]:
+    def key(s: str) -> list[object]:
+        return [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", s)]
+
+    return sorted(names, key=key)  # type: ignore[call-overload, no-any-return]

@@ -1,0 +1,190 @@
+"""The exceptions of upspu_pin.
+
+Every error the package raises on purpose derives from :class:`UpspuError`.
+Each subclass carries the data that shows what went wrong (the bad value, the
+valid choices, the smallest singular value, the residual), so that callers can
+act on it and the CLI can print one clear line.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+
+class UpspuError(Exception):
+    """Base class of every error raised by upspu_pin."""
+
+
+class ParameterError(UpspuError, ValueError):
+    """A generator parameter or an option has a bad value.
+
+    Attributes:
+        name: The parameter's name.
+        value: The value given.
+        expected: What a valid value looks like.
+    """
+
+    def __init__(self, name: str, value: object, expected: str) -> None:
+        self.name = name
+        self.value = value
+        self.expected = expected
+        super().__init__(f"parameter {name}={value!r} is invalid: expected {expected}")
+
+
+class UnknownNameError(UpspuError, KeyError):
+    """A name (variant, parameter, model, axis) is not one of the known ones.
+
+    Attributes:
+        kind: What kind of name it is, for example ``"variant"``.
+        name: The name given.
+        choices: The valid names.
+    """
+
+    def __init__(self, kind: str, name: str, choices: Sequence[str]) -> None:
+        self.kind = kind
+        self.name = name
+        self.choices = tuple(choices)
+        super().__init__(name)
+
+    def __str__(self) -> str:
+        return f"unknown {self.kind} {self.name!r}; possible values are: {', '.join(self.choices)}"
+
+
+class ModelFileError(UpspuError):
+    """A model file cannot be found, read or parsed.
+
+    Attributes:
+        path: The file.
+        reason: What is wrong with it.
+    """
+
+    def __init__(self, path: str, reason: str) -> None:
+        self.path = path
+        self.reason = reason
+        super().__init__(f"{path}: {reason}")
+
+
+class ConventionError(UpspuError):
+    """A URDF does not follow the nUPS-passive convention.
+
+    Attributes:
+        problem: What is missing or inconsistent.
+        found: What the file has instead (frame or joint names).
+    """
+
+    def __init__(self, problem: str, found: Sequence[str] = ()) -> None:
+        self.problem = problem
+        self.found = tuple(found)
+        listing = ", ".join(self.found) if self.found else "(none)"
+        super().__init__(f"{problem}; the file has: {listing}")
+
+
+class ConfigurationError(UpspuError, ValueError):
+    """Passive coordinates are malformed: wrong count, NaN or infinity.
+
+    Attributes:
+        q: The coordinates given.
+        expected: What was expected, for example ``"3 values (passive_pz, ...)"``.
+    """
+
+    def __init__(self, q: object, expected: str) -> None:
+        self.q = q
+        self.expected = expected
+        super().__init__(f"bad coordinates {q!r}: expected {expected}")
+
+
+class JointLimitError(ConfigurationError):
+    """A joint value lies outside the joint's limits.
+
+    Attributes:
+        joint: The joint's name.
+        value: Its value [m or rad].
+        lower: The lower limit [m or rad].
+        upper: The upper limit [m or rad].
+    """
+
+    def __init__(self, joint: str, value: float, lower: float, upper: float) -> None:
+        self.joint = joint
+        self.value = value
+        self.lower = lower
+        self.upper = upper
+        UpspuError.__init__(
+            self,
+            f"joint {joint} = {value:.6g} is outside its limits [{lower:.6g}, {upper:.6g}]",
+        )
+        self.q = value
+        self.expected = f"a value in [{lower:.6g}, {upper:.6g}]"
+
+
+class UnreachablePoseError(UpspuError):
+    """A pose cannot be reached: a leg would leave its stroke or its U limits.
+
+    Attributes:
+        leg: The leg's name.
+        quantity: What is out of range, for example ``"length"``.
+        value: Its value [m or rad].
+        lower: The lower bound [m or rad].
+        upper: The upper bound [m or rad].
+    """
+
+    def __init__(self, leg: str, quantity: str, value: float, lower: float, upper: float) -> None:
+        self.leg = leg
+        self.quantity = quantity
+        self.value = value
+        self.lower = lower
+        self.upper = upper
+        super().__init__(
+            f"pose unreachable: {leg} {quantity} {value:.6g} is outside [{lower:.6g}, {upper:.6g}]"
+        )
+
+
+class SingularConfigurationError(UpspuError):
+    """The pose is singular: the actuation Jacobian loses rank.
+
+    Attributes:
+        sigma_min: The smallest singular value of J_rigid [1 or m/rad].
+        sigma_max: The largest singular value of J_rigid.
+        threshold: The value below which ``sigma_min`` counts as singular.
+    """
+
+    def __init__(self, sigma_min: float, sigma_max: float, threshold: float) -> None:
+        self.sigma_min = sigma_min
+        self.sigma_max = sigma_max
+        self.threshold = threshold
+        super().__init__(
+            f"singular configuration: smallest singular value of J is {sigma_min:.3e} "
+            f"(largest {sigma_max:.3e}); needs to exceed {threshold:.3e}"
+        )
+
+
+class ConvergenceError(UpspuError):
+    """An iterative solver did not converge.
+
+    Attributes:
+        what: Which solver, for example ``"forward kinematics"``.
+        residual: The norm of the final residual [m].
+        iterations: How many iterations were run.
+    """
+
+    def __init__(self, what: str, residual: float, iterations: int, hint: str = "") -> None:
+        self.what = what
+        self.residual = residual
+        self.iterations = iterations
+        extra = f"; {hint}" if hint else ""
+        super().__init__(
+            f"{what} did not converge: residual {residual:.3e} after {iterations} iterations{extra}"
+        )
+
+
+class OutputError(UpspuError):
+    """A result cannot be written.
+
+    Attributes:
+        path: The destination.
+        reason: Why it failed.
+    """
+
+    def __init__(self, path: str, reason: str) -> None:
+        self.path = path
+        self.reason = reason
+        super().__init__(f"cannot write {path}: {reason}")

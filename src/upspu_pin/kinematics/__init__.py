@@ -1,0 +1,1 @@
+"""Closed-chain kinematics: inverse and forward position, and the Jacobians."""

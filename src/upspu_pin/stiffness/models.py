@@ -1,0 +1,103 @@
+r"""All three of the paper's models at one pose, from one Jacobian evaluation.
+
+This is the fast path. From :math:`J_{rigid} = U \Sigma V^T` (thin SVD):
+
+* TSM: :math:`K = J^T K_q J`, :math:`C = K^{-1}`
+  (:math:`= V \Sigma^{-2} V^T / k` for one k);
+* KCM: :math:`C_c = J_s (J^T C_q^{-1} J)^{-1} J_s^T`, equal to eq. 12 (see
+  :mod:`upspu_pin.stiffness.kcm`);
+* DSM: :math:`K' = K / \sum \sigma_i^2`, :math:`C' = C \sum \sigma_i^2`.
+
+The single-model functions (:func:`traditional_stiffness`,
+:func:`kinetostatic_compliance`, :func:`dexterous_stiffness`) implement each
+equation as the paper writes it; the tests check that both routes agree.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from upspu_pin.description.robot import Robot
+from upspu_pin.errors import UnreachablePoseError
+from upspu_pin.kinematics.coordinates import check_passive
+from upspu_pin.kinematics.jacobians import CARTESIAN_FRAME, TWIST_AXES
+from upspu_pin.kinematics.rigid import rigid_jacobian
+from upspu_pin.stiffness.actuators import DEFAULT_C, DEFAULT_K, per_leg
+from upspu_pin.stiffness.kcm import axis_permutation, reorder
+from upspu_pin.stiffness.results import CartesianCompliance, JointStiffness, StiffnessModels
+from upspu_pin.stiffness.singularity import check_regular
+
+
+def stiffness_models(
+    robot: Robot,
+    q: Sequence[float] | np.ndarray,
+    *,
+    k: float | Sequence[float] = DEFAULT_K,
+    c: float | Sequence[float] = DEFAULT_C,
+    order: str = "pinocchio",
+) -> StiffnessModels:
+    """TSM, KCM and DSM at passive coordinates ``q``.
+
+    Args:
+        robot: The robot.
+        q: Passive coordinates [m, rad], in ``robot.passive_joints`` order.
+        k: Actuator stiffness for TSM and DSM [N/m], one value or one per leg.
+        c: Actuator compliance for KCM [m/N], one value or one per leg.
+        order: Axis order of the KCM: ``"pinocchio"`` or ``"paper"``.
+
+    Raises:
+        ConfigurationError: Malformed coordinates.
+        JointLimitError: A coordinate is outside its joint limits.
+        UnreachablePoseError: A leg would leave its stroke.
+        SingularConfigurationError: J_rigid loses rank; carries sigma_min.
+    """
+    perm = axis_permutation(order)
+    qp = check_passive(robot, q)
+    kq = per_leg("k", k, robot.m)
+    cq = per_leg("c", c, robot.m)
+    J, Js, lengths = rigid_jacobian(robot, qp)
+    check_strokes(robot, lengths)
+    _, sigma, Vt = np.linalg.svd(J, full_matrices=False)
+    check_regular(sigma)
+    JtJ_inv = (Vt.T / (sigma * sigma)) @ Vt  # (J^T J)^-1 = V Sigma^-2 V^T
+    if _uniform(k):
+        K = (J.T @ J) * kq[0]
+        C = JtJ_inv / kq[0]
+    else:
+        K = J.T @ (kq[:, None] * J)
+        C = _sym(np.linalg.inv(K))
+    C_joint = JtJ_inv * cq[0] if _uniform(c) else _sym(np.linalg.inv(J.T @ (J / cq[:, None])))
+    Cc = Js @ C_joint @ Js.T
+    total = float(sigma @ sigma)
+    axes, units = robot.passive_joints, robot.passive.units
+    return StiffnessModels(
+        q=qp,
+        leg_lengths=lengths,
+        J=J,
+        sigma=sigma,
+        tsm=JointStiffness("TSM", K, C, axes, units, kq),
+        kcm=reorder(CartesianCompliance(Cc, TWIST_AXES, CARTESIAN_FRAME, "pinocchio", cq), order, perm),
+        dsm=JointStiffness("DSM", K / total, C * total, axes, units, kq, 1.0 / total),
+    )
+
+
+def _uniform(value: object) -> bool:
+    return isinstance(value, (int, float))
+
+
+def _sym(a: np.ndarray) -> np.ndarray:
+    return (a + a.T) / 2
+
+
+def check_strokes(robot: Robot, lengths: np.ndarray) -> None:
+    """Raise if a leg length leaves its stroke.
+
+    Raises:
+        UnreachablePoseError: A length is outside the leg's limits.
+    """
+    for leg, rho in zip(robot.legs, lengths.tolist()):
+        lo, hi = leg.length_limits
+        if not lo <= rho <= hi:
+            raise UnreachablePoseError(leg.name, "length [m]", rho, lo, hi)

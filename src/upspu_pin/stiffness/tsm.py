@@ -1,0 +1,44 @@
+r"""The traditional stiffness model (TSM), eqs. 8–9 of the paper.
+
+.. math:: K = J_{rigid}^T K_q J_{rigid}, \qquad K_q = \mathrm{diag}(k_i),
+
+in passive coordinates (n × n); :math:`C = K^{-1}`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from upspu_pin.description.robot import Robot
+from upspu_pin.kinematics.coordinates import check_passive
+from upspu_pin.kinematics.jacobians import parallel_jacobians
+from upspu_pin.stiffness.actuators import DEFAULT_K, per_leg
+from upspu_pin.stiffness.results import JointStiffness
+from upspu_pin.stiffness.singularity import check_regular
+
+
+def traditional_stiffness(
+    robot: Robot,
+    q: Sequence[float] | np.ndarray,
+    *,
+    k: float | Sequence[float] = DEFAULT_K,
+) -> JointStiffness:
+    """The TSM at passive coordinates ``q``.
+
+    Args:
+        robot: The robot.
+        q: Passive coordinates [m, rad].
+        k: Actuator stiffness [N/m], one value or one per leg.
+
+    Raises:
+        SingularConfigurationError: J_rigid loses rank; carries sigma_min.
+    """
+    qp = check_passive(robot, q)
+    kq = per_leg("k", k, robot.m)
+    J = parallel_jacobians(robot, qp).J_rigid
+    check_regular(np.linalg.svd(J, compute_uv=False))
+    K = J.T @ (kq[:, None] * J)
+    K = (K + K.T) / 2
+    return JointStiffness("TSM", K, np.linalg.inv(K), robot.passive_joints, robot.passive.units, kq)
