@@ -19,8 +19,7 @@
     convention.  A loader closes it with a 3-D point anchor constraint.
   Units: SI (m, rad, kg).  Angles given as arguments are in degrees.
 -->
-<robot xmlns:xacro="http://www.ros.org/wiki/xacro" name="$(arg name)">
-  <xacro:arg name="name" default="ups_pu"/>
+<robot xmlns:xacro="http://www.ros.org/wiki/xacro" name="ups_family">
   <xacro:arg name="m" default="3"/>
   <xacro:arg name="passive" default="PU"/>
   <xacro:arg name="rb" default="0.16"/>

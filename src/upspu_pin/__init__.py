@@ -82,6 +82,7 @@ __all__ = [
     "UnreachablePoseError",
     "UpspuError",
     "Variant",
+    "__version__",
     "closure_residual",
     "closure_residuals",
     "constraint_jacobian",
@@ -96,5 +97,4 @@ __all__ = [
     "platform_jacobian",
     "stiffness_models",
     "traditional_stiffness",
-    "__version__",
 ]

@@ -188,3 +188,95 @@ class OutputError(UpspuError):
         self.path = path
         self.reason = reason
         super().__init__(f"cannot write {path}: {reason}")
+
+
+class ViewerError(UpspuError):
+    """The meshcat viewer cannot start, reach or use its server.
+
+    Attributes:
+        url: The server's address (ZMQ or web URL), or ``""`` before it has one.
+        reason: What went wrong.
+    """
+
+    def __init__(self, url: str, reason: str) -> None:
+        self.url = url
+        self.reason = reason
+        where = f" at {url}" if url else ""
+        super().__init__(f"meshcat viewer{where}: {reason}")
+
+
+class PortInUseError(ViewerError):
+    """The web port asked for is already in use.
+
+    Attributes:
+        host: The address the server was to listen on.
+        port: The busy port.
+    """
+
+    def __init__(self, host: str, port: int) -> None:
+        self.host = host
+        self.port = port
+        ViewerError.__init__(
+            self,
+            f"http://{host}:{port}/",
+            f"port {port} is already in use on {host}; pick another with --port, "
+            "or leave the port out to take the first free one from 7000",
+        )
+
+
+class LoadCapacityError(UpspuError):
+    """The structure cannot carry a load: no stable equilibrium within its limits.
+
+    Attributes:
+        reason: ``"divergence"`` (Newton did not converge), ``"joint limit"``
+            (the equilibrium leaves a passive joint's limits), ``"stroke"`` (a
+            leg leaves its stroke) or ``"unstable"`` (the tangent stiffness is
+            not positive definite: buckling).
+        load_fraction: The fraction of the load that was carried [1].
+        residual: The norm of the final residual [N, N·m].
+        iterations: Newton iterations run.
+        joint: The joint or leg at fault, or ``""``.
+        value: Its value [m or rad], or the smallest tangent eigenvalue.
+    """
+
+    def __init__(
+        self,
+        reason: str,
+        *,
+        load_fraction: float,
+        residual: float,
+        iterations: int,
+        joint: str = "",
+        value: float = float("nan"),
+    ) -> None:
+        self.reason = reason
+        self.load_fraction = load_fraction
+        self.residual = residual
+        self.iterations = iterations
+        self.joint = joint
+        self.value = value
+        where = f" at {joint} = {value:.6g}" if joint else ""
+        super().__init__(
+            f"the load cannot be carried ({reason}{where}): equilibrium found up to "
+            f"{100 * load_fraction:.3g}% of the load, residual {residual:.3e} after "
+            f"{iterations} iterations"
+        )
+
+
+class MissingDependencyError(UpspuError, ImportError):
+    """An optional package that a feature needs is not installed.
+
+    Attributes:
+        package: The package that is missing, for example ``"numba"``.
+        extra: The upspu-pin extra that installs it, for example ``"fast"``.
+        feature: What needs it.
+    """
+
+    def __init__(self, package: str, extra: str, feature: str) -> None:
+        self.package = package
+        self.extra = extra
+        self.feature = feature
+        super().__init__(
+            f"{feature} needs {package}, which is not installed; "
+            f"install it with: pip install 'upspu-pin[{extra}]'"
+        )

@@ -4,6 +4,12 @@ Each subcommand is a module of this package with ``add_parser(subparsers)``,
 which registers its parser and sets ``func`` to a function ``run(args) -> int``.
 Modules are found by :func:`subcommand_modules`; a new subcommand needs no
 edit here.
+
+Errors: every error is reported as one line on standard error,
+``upspu-pin <command>: error: <message>``, with exit code 2 for usage errors
+(bad arguments, bad values, unknown names) and 1 for failures (singular pose,
+no convergence, unreadable or unsafe file, unwritable output). ``--debug``
+(before or after the subcommand) adds the traceback. See ``docs/errors.md``.
 """
 
 from __future__ import annotations
@@ -15,6 +21,7 @@ import sys
 import traceback
 from collections.abc import Sequence
 from types import ModuleType
+from typing import NoReturn
 
 from upspu_pin.errors import ConfigurationError, ParameterError, UnknownNameError, UpspuError
 
@@ -24,6 +31,22 @@ EXIT_USAGE = 2
 EXIT_FAILURE = 1
 
 _USAGE_ERRORS = (ParameterError, UnknownNameError, ConfigurationError)
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line on stderr (exit code 2).
+
+    Subparsers are made with the parent's class, so every subcommand's parser
+    is one of these too.
+    """
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {one_line(message)} (see {self.prog} --help)\n")
+
+
+def one_line(text: str) -> str:
+    """``text`` with its line breaks and runs of blanks collapsed to single spaces."""
+    return " ".join(text.split())
 
 
 def subcommand_modules() -> list[ModuleType]:
@@ -42,7 +65,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The top-level parser with every subcommand."""
     from upspu_pin import __version__
 
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="upspu-pin",
         description="Stiffness models (TSM, KCM, DSM) of the nUPS-PU family, with Pinocchio.",
     )
@@ -51,6 +74,11 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for module in subcommand_modules():
         module.add_parser(sub)
+    for subparser in sub.choices.values():
+        # SUPPRESS: the subparser sets args.debug only when --debug is given
+        # after the subcommand, so it never hides a --debug given before it.
+        subparser.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                               help="show tracebacks on errors")
     return parser
 
 
@@ -61,13 +89,28 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse: --help, --version, or a usage error
         return int(exc.code) if isinstance(exc.code, int) else EXIT_USAGE
+    prog = f"upspu-pin {args.command}"
     try:
         return int(args.func(args))
-    except UpspuError as exc:
-        if args.debug:
-            traceback.print_exc()
-        print(f"upspu-pin {args.command}: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE if isinstance(exc, _USAGE_ERRORS) else EXIT_FAILURE
     except KeyboardInterrupt:
-        print(f"upspu-pin {args.command}: interrupted", file=sys.stderr)
+        print(f"{prog}: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:
+        if args.debug:
+            traceback.print_exception(exc)
+        code, message = _report(exc)
+        print(f"{prog}: error: {one_line(message)}", file=sys.stderr)
+        return code
+
+
+def _report(exc: Exception) -> tuple[int, str]:
+    """The exit code and the message for an exception raised by a subcommand."""
+    if isinstance(exc, UpspuError):
+        return (EXIT_USAGE if isinstance(exc, _USAGE_ERRORS) else EXIT_FAILURE), str(exc)
+    if isinstance(exc, OSError):  # a file the subcommand opened itself
+        return EXIT_FAILURE, str(exc)
+    # A bug: say so in one line; --debug shows where.
+    return EXIT_FAILURE, (
+        f"internal error {type(exc).__name__}: {exc} "
+        "(please report it; --debug shows the traceback)"
+    )

@@ -11,7 +11,9 @@ from upspu_pin.errors import ParameterError
 
 def add_model(parser: argparse.ArgumentParser) -> None:
     """``MODEL`` and ``--param NAME=VALUE``."""
-    parser.add_argument("model", metavar="MODEL", help="a registered variant, or a URDF or xacro path")
+    parser.add_argument(
+        "model", metavar="MODEL", help="a registered variant, or a URDF or xacro path"
+    )
     parser.add_argument(
         "--param", action="append", default=[], metavar="NAME=VALUE",
         help="a generator parameter (m, passive, rb, rp, base_angle, platform_angle [deg], ...)",
@@ -20,7 +22,9 @@ def add_model(parser: argparse.ArgumentParser) -> None:
 
 def add_actuators(parser: argparse.ArgumentParser) -> None:
     """``--k`` and ``--c``."""
-    parser.add_argument("--k", type=float, default=1000.0, help="actuator stiffness [N/m] (TSM, DSM)")
+    parser.add_argument(
+        "--k", type=float, default=1000.0, help="actuator stiffness [N/m] (TSM, DSM)"
+    )
     parser.add_argument("--c", type=float, default=1e-3, help="actuator compliance [m/N] (KCM)")
 
 

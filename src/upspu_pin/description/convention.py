@@ -14,12 +14,13 @@ The XML is parsed with :mod:`defusedxml`, which refuses entity declarations
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 from xml.etree.ElementTree import Element
 
 import defusedxml.ElementTree as SafeET
-from defusedxml import DefusedXmlException
+from defusedxml import DefusedXmlException, EntitiesForbidden
 
 from upspu_pin.errors import ConventionError, ModelFileError
 
@@ -45,14 +46,26 @@ class UrdfConvention:
     links: tuple[str, ...]
 
 
-def parse_xml(text: str, *, source: str) -> Element:
+def parse_xml(text: str | bytes, *, source: str) -> Element:
     """Parse XML safely, refusing entity declarations and external entities.
+
+    A document type declaration without entities is allowed; an external DTD
+    it names is never fetched.
 
     Raises:
         ModelFileError: The XML is not well formed or declares entities.
     """
     try:
         return SafeET.fromstring(text)  # type: ignore[no-any-return]
+    except EntitiesForbidden as exc:
+        kind = f"the external entity {exc.name!r} ({exc.sysid})" if exc.sysid else (
+            f"the entity {exc.name!r}"
+        )
+        raise ModelFileError(
+            source,
+            f"refused unsafe XML: it declares {kind}; entity declarations are not allowed "
+            "(they can expand without bound or read other files)",
+        ) from exc
     except DefusedXmlException as exc:
         raise ModelFileError(source, f"refused unsafe XML ({type(exc).__name__}: {exc})") from exc
     except SafeET.ParseError as exc:
@@ -90,9 +103,11 @@ def read_convention(text: str, *, source: str) -> UrdfConvention:
         if found != {"1", "2"}:
             missing = f"closing_{name}_{'2' if '1' in found else '1'}"
             raise ConventionError(
-                f"{source}: loop-closure frame closing_{name}_{min(found)} has no partner {missing}",
+                f"{source}: loop-closure frame closing_{name}_{min(found)} "
+                f"has no partner {missing}",
                 sorted(f for f in frames if f.startswith("closing_")),
             )
+    _check_axes(root, source=source)
     actuated: list[str] = []
     for transmission in root.findall("transmission"):
         for joint in transmission.findall("joint"):
@@ -116,6 +131,23 @@ def read_convention(text: str, *, source: str) -> UrdfConvention:
         joints=joints,
         links=links,
     )
+
+
+def _check_axes(root: Element, *, source: str) -> None:
+    """A moving joint's ``<axis xyz>`` must not be zero (urdfdom accepts it)."""
+    for joint in root.findall("joint"):
+        axis = joint.find("axis")
+        if joint.get("type") not in ("revolute", "continuous", "prismatic") or axis is None:
+            continue
+        try:
+            xyz = [float(t) for t in axis.get("xyz", "1 0 0").split()]
+        except ValueError:
+            continue  # not numbers: urdfdom says so, with its own message
+        if len(xyz) == 3 and all(math.isfinite(v) for v in xyz) and not any(xyz):
+            raise ConventionError(
+                f"{source}: joint {joint.get('name', '?')!r} has the zero axis xyz=\"0 0 0\"",
+                [f"{joint.get('name', '?')} axis {axis.get('xyz')}"],
+            )
 
 
 def _natural_sorted(names: object) -> list[str]:

@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
+import math
 import os
+import sys
+import tempfile
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 from upspu_pin.description.convention import read_convention
@@ -11,7 +16,7 @@ from upspu_pin.description.parameters import DesignParameters, parse_parameters
 from upspu_pin.description.registry import VARIANTS, get_variant
 from upspu_pin.description.resources import read_text
 from upspu_pin.description.robot import Robot, build_robot
-from upspu_pin.errors import ModelFileError, ParameterError, UpspuError
+from upspu_pin.errors import ConventionError, ModelFileError, ParameterError, UpspuError
 
 
 def load(name_or_path: str | os.PathLike[str], **params: object) -> Robot:
@@ -71,15 +76,71 @@ def _as_arg(name: str, value: object) -> str:
 
 
 def _build(urdf: str, *, source: str, design: DesignParameters | None) -> Robot:
+    # The first parse of the text is defusedxml's, in read_convention; only
+    # then does Pinocchio (urdfdom, TinyXML2) see the same text.
     convention = read_convention(urdf, source=source)
-    try:
-        return build_robot(
-            urdf,
-            convention,
-            source=source,
-            params=design,
-        )
-    except ValueError as exc:  # Pinocchio's URDF parser raises ValueError
-        if isinstance(exc, UpspuError):
+    with _captured_stderr() as messages:
+        try:
+            robot = build_robot(urdf, convention, source=source, params=design)
+        except UpspuError:
             raise
-        raise ModelFileError(source, f"Pinocchio cannot build a model: {exc}") from exc
+        except (ValueError, RuntimeError) as exc:  # Pinocchio's URDF parser
+            why = _urdfdom_reason(messages())
+            raise ModelFileError(
+                source, f"Pinocchio cannot build a model: {why or exc}"
+            ) from exc
+        leftover = messages()
+    if leftover:  # urdfdom warned but built the model: let the user see it
+        sys.stderr.write(leftover)
+    _check_limits(robot, source=source)
+    return robot
+
+
+def _check_limits(robot: Robot, *, source: str) -> None:
+    """Every passive and leg joint needs finite limits with lower <= upper."""
+    model = robot.model
+    joints = list(robot.passive.joint_ids) + [j for leg in robot.legs for j in leg.joint_ids]
+    for jid in joints:
+        i = model.idx_qs[jid]
+        lower, upper = float(model.lowerPositionLimit[i]), float(model.upperPositionLimit[i])
+        if not (math.isfinite(lower) and math.isfinite(upper) and lower <= upper):
+            raise ConventionError(
+                f"{source}: joint {model.names[jid]} has limits [{lower:.6g}, {upper:.6g}]; "
+                "they must be finite with lower <= upper",
+                [model.names[j] for j in joints],
+            )
+
+
+@contextlib.contextmanager
+def _captured_stderr() -> Iterator[Callable[[], str]]:
+    """Capture what C++ code writes to file descriptor 2 (urdfdom's console).
+
+    Yields a function that returns the text captured so far. Python's own
+    ``sys.stderr`` is not touched.
+    """
+    try:
+        saved = os.dup(2)
+    except OSError:  # no file descriptor 2: nothing to capture
+        yield lambda: ""
+        return
+    with tempfile.TemporaryFile() as buffer:
+        with contextlib.suppress(ValueError, OSError):
+            sys.stderr.flush()
+        os.dup2(buffer.fileno(), 2)
+
+        def read() -> str:
+            buffer.seek(0)
+            return buffer.read().decode("utf-8", "replace")
+
+        try:
+            yield read
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+
+
+def _urdfdom_reason(text: str) -> str:
+    """The first error urdfdom printed, on one line, without its source location."""
+    lines = [line.strip() for line in text.splitlines()]
+    errors = [line[len("Error:"):].strip() for line in lines if line.startswith("Error:")]
+    return errors[0] if errors else " ".join(line for line in lines if line)[:300]

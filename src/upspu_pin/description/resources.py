@@ -29,7 +29,9 @@ def read_text(filename: str) -> str:
     try:
         return resources.files(URDF_PACKAGE).joinpath(filename).read_text(encoding="utf-8")
     except (OSError, ModuleNotFoundError) as exc:
-        raise ModelFileError(filename, f"not found in the installed package {URDF_PACKAGE}: {exc}") from exc
+        raise ModelFileError(
+            filename, f"not found in the installed package {URDF_PACKAGE}: {exc}"
+        ) from exc
 
 
 @contextlib.contextmanager

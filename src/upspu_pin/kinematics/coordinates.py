@@ -31,8 +31,7 @@ def check_passive(robot: Robot, q: Sequence[float] | np.ndarray, *, limits: bool
         raise ConfigurationError(q, _expected(robot))
     values = arr.tolist()
     if limits:
-        bounds = zip(values, robot.passive.lower.tolist(), robot.passive.upper.tolist())
-        for i, (value, lower, upper) in enumerate(bounds):
+        for i, (value, lower, upper) in enumerate(zip(values, *_bounds(robot))):
             if not lower <= value <= upper:  # False for NaN too
                 if not math.isfinite(value):
                     raise ConfigurationError(q, _expected(robot) + ", all finite")
@@ -40,6 +39,14 @@ def check_passive(robot: Robot, q: Sequence[float] | np.ndarray, *, limits: bool
     elif not all(math.isfinite(v) for v in values):
         raise ConfigurationError(q, _expected(robot) + ", all finite")
     return arr
+
+
+def _bounds(robot: Robot) -> tuple[list[float], list[float]]:
+    cached = robot._cache.get("passive_bounds")
+    if cached is None:
+        cached = (robot.passive.lower.tolist(), robot.passive.upper.tolist())
+        robot._cache["passive_bounds"] = cached
+    return cached  # type: ignore[return-value]
 
 
 def _expected(robot: Robot) -> str:

@@ -40,7 +40,7 @@ class ClosedChainPose:
 
 def passive_configuration(robot: Robot, q_passive: np.ndarray) -> np.ndarray:
     """A Pinocchio configuration with the passive joints set and the legs at zero."""
-    q = pin.neutral(robot.model)
+    q: np.ndarray = pin.neutral(robot.model)
     q[list(robot.passive.idx_q)] = q_passive
     return q
 
@@ -106,7 +106,9 @@ def leg_joint_values(leg: Leg, socket: np.ndarray) -> tuple[float, float, float]
         raise UnreachablePoseError(leg.name, "direction error (the U cannot point there)", 1.0, 0.0, 0.0)
     if not inside:
         # Report the candidate closest to its limits, and the angle that breaks them.
-        t1, t2 = min(candidates, key=lambda t: _excess(t[0], leg.u_limits[0]) + _excess(t[1], leg.u_limits[1]))
+        t1, t2 = min(
+            candidates, key=lambda t: _excess(t[0], leg.u_limits[0]) + _excess(t[1], leg.u_limits[1])
+        )
         k, angle = (0, t1) if not _within(t1, leg.u_limits[0]) else (1, t2)
         raise UnreachablePoseError(leg.name, f"{leg.joints[k]} angle [rad]", angle, *leg.u_limits[k])
     theta1, theta2 = min(inside, key=lambda t: abs(t[0]) + abs(t[1]))
@@ -131,8 +133,11 @@ def _rotate_onto(w: np.ndarray, p: np.ndarray, q: np.ndarray) -> float:
 def _subproblem2(
     w1: np.ndarray, w2: np.ndarray, p: np.ndarray, q: np.ndarray
 ) -> list[tuple[float, float]]:
-    r"""Paden–Kahan subproblem 2: all :math:`(\theta_1, \theta_2)` with
-    :math:`e^{\hat w_1 \theta_1} e^{\hat w_2 \theta_2} p = q` (unit axes through the origin)."""
+    r"""Paden–Kahan subproblem 2: every pair of angles that turns p onto q.
+
+    Solves :math:`e^{\hat w_1 \theta_1} e^{\hat w_2 \theta_2} p = q` for unit
+    axes through the origin and unit p, q.
+    """
     c = float(w1 @ w2)
     denom = c * c - 1.0
     alpha = (c * float(w2 @ p) - float(w1 @ q)) / denom

@@ -167,9 +167,11 @@ def constraint_jacobian(robot: Robot, q_passive: Sequence[float] | np.ndarray) -
     pose = inverse_kinematics(robot, q_passive)
     model, data = robot.model, robot.data
     pin.computeJointJacobians(model, data, pose.q)
-    G = np.vstack(
-        [cm.jacobian(model, data, cd) for cm, cd in zip(robot.constraint_models, robot.constraint_datas)]
-    )
+    blocks = []
+    for cm, cd in zip(robot.constraint_models, robot.constraint_datas):
+        cm.calc(model, data, cd)  # the constraint frames at this configuration
+        blocks.append(cm.jacobian(model, data, cd))
+    G = np.vstack(blocks)
     leg_v = [i for leg in robot.legs for i in leg.idx_v]
     dq_legs = -np.linalg.solve(G[:, leg_v], G[:, list(robot.passive.idx_v)])
     return dq_legs[2::3]

@@ -18,21 +18,19 @@ import pinocchio as pin
 from upspu_pin.description.robot import Robot
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-# Levi-Civita symbol as a (9, 3) matrix: (a x b) = vec(a b^T) @ _EPS.
-_EPS = np.zeros((9, 3))
-for _i, _j, _k, _s in ((0, 1, 2, 1), (1, 2, 0, 1), (2, 0, 1, 1), (0, 2, 1, -1), (2, 1, 0, -1), (1, 0, 2, -1)):
-    _EPS[3 * _j + _k, _i] = _s
-_ONES = np.ones(3)
 
 
 @dataclass(frozen=True)
 class _Layout:
-    """What the fast path reads from the model once per robot.
+    r"""What the fast path reads from the model once per robot.
 
-    ``points`` stacks, for the m legs, the homogeneous socket points
-    ``[r'_i; 0]`` (rotated only) and ``[r'_i; 1]`` (placed), so that one
-    product with the platform placement gives both ``Q r'_i`` and ``P_i``;
-    ``subtract`` removes the base points ``B_i`` from the second half.
+    With :math:`g = \mathrm{vec}(H)` the 16 entries of the platform's
+    homogeneous placement (rotation Q, centre P, and the constant row
+    [0 0 0 1]), every quantity the paper's A and B need is a quadratic form in
+    g: :math:`d_i = Q r'_i + P - B_i`, :math:`(Q r'_i) \times d_i` and
+    :math:`\rho_i^2 = d_i \cdot d_i`. ``forms`` stacks them, 7 rows per leg,
+    as a (7m, 256) matrix acting on :math:`\mathrm{vec}(g g^T)`, so a pose
+    costs one small product.
     """
 
     q: np.ndarray
@@ -40,8 +38,31 @@ class _Layout:
     idx_v: slice | np.ndarray
     frame: int
     m: int
-    points: np.ndarray
-    subtract: np.ndarray
+    forms: np.ndarray
+
+
+def _quadratic_forms(sockets: np.ndarray, bases: np.ndarray) -> np.ndarray:
+    """The (7m, 256) forms: rows d_i (3), (Q r'_i) x d_i (3), rho_i^2 (1) per leg."""
+    m = len(sockets)
+    one = np.zeros(16)
+    one[15] = 1.0  # g[15] = H[3, 3] = 1
+    forms = np.zeros((7 * m, 256))
+    for i in range(m):
+        rotated = np.zeros((3, 16))  # Q r'_i = rotated @ g
+        placed = np.zeros((3, 16))  # d_i = placed @ g
+        for a in range(3):
+            for k in range(3):
+                rotated[a, 4 * a + k] = sockets[i, k]
+            placed[a] = rotated[a]
+            placed[a, 4 * a + 3] = 1.0  # + P_a
+            placed[a, 15] = -bases[i, a]  # - B_ia
+        rows = [np.outer(placed[a], one) for a in range(3)]
+        for a in range(3):
+            b, c = (a + 1) % 3, (a + 2) % 3
+            rows.append(np.outer(rotated[b], placed[c]) - np.outer(rotated[c], placed[b]))
+        rows.append(placed.T @ placed)
+        forms[7 * i : 7 * i + 7] = np.array([f.ravel() for f in rows])
+    return forms
 
 
 def _index(indices: tuple[int, ...]) -> slice | np.ndarray:
@@ -56,23 +77,15 @@ def layout(robot: Robot) -> _Layout:
     cached = robot._cache.get("rigid_layout")
     if isinstance(cached, _Layout):
         return cached
-    m = robot.m
     sockets = np.array([leg.socket_point for leg in robot.legs])
     bases = np.array([leg.base_point for leg in robot.legs])
-    points = np.zeros((2 * m, 4))
-    points[:m, :3] = sockets
-    points[m:, :3] = sockets
-    points[m:, 3] = 1.0
-    subtract = np.zeros((2 * m, 4))
-    subtract[m:, :3] = bases
     lay = _Layout(
         q=pin.neutral(robot.model),
         idx_q=_index(robot.passive.idx_q),
         idx_v=_index(robot.passive.idx_v),
         frame=robot.passive.platform_frame,
-        m=m,
-        points=points,
-        subtract=subtract,
+        m=robot.m,
+        forms=_quadratic_forms(sockets, bases),
     )
     robot._cache["rigid_layout"] = lay
     return lay
@@ -95,12 +108,8 @@ def rigid_jacobian(robot: Robot, q_passive: np.ndarray) -> tuple[np.ndarray, np.
     q[lay.idx_q] = q_passive
     model, data = robot.model, robot.data
     Js = pin.computeFrameJacobian(model, data, q, lay.frame, _LWA)[:, lay.idx_v]
-    H = pin.updateFramePlacement(model, data, lay.frame).homogeneous
-    Z = lay.points @ H.T
-    Z -= lay.subtract
-    r, d = Z[: lay.m, :3], Z[lay.m :, :3]
-    lengths = np.sqrt((d * d) @ _ONES)
-    rd = (r[:, :, None] * d[:, None, :]).reshape(-1, 9) @ _EPS  # rows (Q r'_i) x d_i
-    A = np.concatenate((d, rd), axis=1)  # the paper's A, eq. 4
-    J = (A @ Js) / lengths[:, None]  # B^-1 A Js, eqs. 5 and 7
+    g = pin.updateFramePlacement(model, data, lay.frame).homogeneous.ravel()
+    values = (lay.forms @ np.multiply.outer(g, g).ravel()).reshape(lay.m, 7)
+    lengths = np.sqrt(values[:, 6])
+    J = (values[:, :6] @ Js) / lengths[:, None]  # B^-1 A Js, eqs. 5 and 7
     return J, Js, lengths

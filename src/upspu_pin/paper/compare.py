@@ -109,13 +109,18 @@ def reproduce_section4() -> list[Entry]:
                "DSM": (diag_dsm, diag_dsm)}
     for model, (diag, terms) in columns.items():
         printed = ref.TABLE2[model]
-        for row, value, p in zip(ref.TABLE2_ROWS[:3], diag, printed[:3]):
-            out.append(_entry("Table 2", f"{model}: {row}", p, d, value))
+        notes = ("", "", "") if model != "KCM" else (
+            "", "the paper's KCM theta_x is the world theta_y row",
+            "the paper's KCM theta_y is the world theta_x row")
+        for row, value, p, note in zip(ref.TABLE2_ROWS[:3], diag, printed[:3], notes):
+            out.append(_entry("Table 2", f"{model}: {row}", p, d, value, note))
         exact = float(sum(terms))
         out.append(_entry("Table 2", f"{model}: {ref.TABLE2_ROWS[3]}", printed[3], d,
                           _paper_sum(terms),
                           f"sum of the 4-decimal values, as the paper adds them; exact {exact:.6f}"))
-    r4 = lambda v: round(float(v), d)  # noqa: E731 - the paper's 4-decimal values
+    def r4(v: float) -> float:  # the paper's 4-decimal values
+        return round(float(v), d)
+
     diffs = [
         r4(diag_tsm[1]) - r4(diag_kcm[1]),
         r4(diag_tsm[2]) - r4(diag_kcm[2]),
@@ -124,7 +129,7 @@ def reproduce_section4() -> list[Entry]:
         r4(diag_dsm[2]) - r4(diag_tsm[2]),
         _paper_sum(diag_dsm) - _paper_sum(diag_tsm),
     ]
-    for (label, printed), value in zip(ref.DIFFERENCES, diffs):
-        out.append(_entry("4.4", label, printed, d, value,
+    for (label, shown), value in zip(ref.DIFFERENCES, diffs):
+        out.append(_entry("4.4", label, shown, d, value,
                           "difference of the 4-decimal values, as the paper takes it"))
     return out

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 
@@ -13,6 +14,13 @@ from upspu_pin.errors import ParameterError
 DEFAULT_K = 1000.0
 #: Default actuator compliance of the paper [m/N].
 DEFAULT_C = 1e-3
+
+
+@functools.lru_cache(maxsize=64)
+def _uniform(value: float, m: int) -> np.ndarray:
+    arr = np.full(m, value)
+    arr.flags.writeable = False  # shared between calls
+    return arr
 
 
 def per_leg(name: str, value: float | Sequence[float] | np.ndarray, m: int) -> np.ndarray:
@@ -28,7 +36,7 @@ def per_leg(name: str, value: float | Sequence[float] | np.ndarray, m: int) -> n
     """
     if isinstance(value, (int, float)) and not isinstance(value, bool):
         if math.isfinite(value) and value > 0:
-            return np.full(m, float(value))
+            return _uniform(float(value), m)
         raise ParameterError(name, value, f"a positive finite number or {m} of them (one per leg)")
     try:
         arr = np.asarray(value, dtype=float)

@@ -28,6 +28,7 @@ from upspu_pin.stiffness.actuators import DEFAULT_C, DEFAULT_K, per_leg
 from upspu_pin.stiffness.kcm import axis_permutation, reorder
 from upspu_pin.stiffness.results import CartesianCompliance, JointStiffness, StiffnessModels
 from upspu_pin.stiffness.singularity import check_regular
+from upspu_pin.stiffness.small_linalg import thin_svd
 
 
 def stiffness_models(
@@ -59,18 +60,22 @@ def stiffness_models(
     cq = per_leg("c", c, robot.m)
     J, Js, lengths = rigid_jacobian(robot, qp)
     check_strokes(robot, lengths)
-    _, sigma, Vt = np.linalg.svd(J, full_matrices=False)
+    _, sigma, Vt = thin_svd(J)
     check_regular(sigma)
     JtJ_inv = (Vt.T / (sigma * sigma)) @ Vt  # (J^T J)^-1 = V Sigma^-2 V^T
-    if _uniform(k):
-        K = (J.T @ J) * kq[0]
-        C = JtJ_inv / kq[0]
+    if isinstance(k, (int, float)):
+        K = (J.T @ J) * float(k)
+        C = JtJ_inv / float(k)
     else:
         K = J.T @ (kq[:, None] * J)
         C = _sym(np.linalg.inv(K))
-    C_joint = JtJ_inv * cq[0] if _uniform(c) else _sym(np.linalg.inv(J.T @ (J / cq[:, None])))
+    if isinstance(c, (int, float)):
+        C_joint = JtJ_inv * float(c)
+    else:
+        C_joint = _sym(np.linalg.inv(J.T @ (J / cq[:, None])))
     Cc = Js @ C_joint @ Js.T
     total = float(sigma @ sigma)
+    kcm = CartesianCompliance(Cc, TWIST_AXES, CARTESIAN_FRAME, "pinocchio", cq)
     axes, units = robot.passive_joints, robot.passive.units
     return StiffnessModels(
         q=qp,
@@ -78,17 +83,14 @@ def stiffness_models(
         J=J,
         sigma=sigma,
         tsm=JointStiffness("TSM", K, C, axes, units, kq),
-        kcm=reorder(CartesianCompliance(Cc, TWIST_AXES, CARTESIAN_FRAME, "pinocchio", cq), order, perm),
+        kcm=kcm if order == "pinocchio" else reorder(kcm, order, perm),
         dsm=JointStiffness("DSM", K / total, C * total, axes, units, kq, 1.0 / total),
     )
 
 
-def _uniform(value: object) -> bool:
-    return isinstance(value, (int, float))
-
-
 def _sym(a: np.ndarray) -> np.ndarray:
-    return (a + a.T) / 2
+    out: np.ndarray = (a + a.T) / 2
+    return out
 
 
 def check_strokes(robot: Robot, lengths: np.ndarray) -> None:
@@ -99,5 +101,5 @@ def check_strokes(robot: Robot, lengths: np.ndarray) -> None:
     """
     for leg, rho in zip(robot.legs, lengths.tolist()):
         lo, hi = leg.length_limits
-        if not lo <= rho <= hi:
+        if not lo <= rho <= hi:  # False for NaN too
             raise UnreachablePoseError(leg.name, "length [m]", rho, lo, hi)

@@ -1,0 +1,37 @@
+"""Shared fixtures: loaded variants, random poses near each variant's home."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import upspu_pin as up
+
+VARIANT_NAMES = tuple(up.VARIANTS)
+
+
+@pytest.fixture(scope="session")
+def robots() -> dict[str, up.Robot]:
+    """Every registered variant, loaded once."""
+    return {name: up.load(name) for name in VARIANT_NAMES}
+
+
+def random_poses(
+    robot: up.Robot, home: tuple[float, ...], rng: np.random.Generator, count: int
+) -> np.ndarray:
+    """Poses around ``home``: +-0.2 m in z, +-0.04 m laterally, +-15 deg in rotation."""
+    spread = np.array([
+        {"passive_pz": 0.2, "passive_px": 0.04, "passive_py": 0.04}.get(j, np.radians(15))
+        for j in robot.passive_joints
+    ])
+    return np.asarray(home) + rng.uniform(-1, 1, size=(count, robot.n)) * spread
+
+
+def random_geometry(rng: np.random.Generator) -> dict[str, float]:
+    """Generator parameters other than the paper's."""
+    return {
+        "rb": float(rng.uniform(0.12, 0.25)),
+        "rp": float(rng.uniform(0.05, 0.11)),
+        "base_angle": float(rng.uniform(0, 60)),
+        "platform_angle": float(rng.uniform(60, 120)),
+    }
