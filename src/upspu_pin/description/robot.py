@@ -203,7 +203,7 @@ def build_robot(
 
 
 def _joint_kind(model: pin.Model, jid: int) -> str:
-    short = model.joints[jid].shortname()
+    short = str(model.joints[jid].shortname())
     if model.nqs[jid] == 1 and model.nvs[jid] == 1:
         if short in _REVOLUTE:
             return "revolute"
@@ -215,8 +215,8 @@ def _joint_kind(model: pin.Model, jid: int) -> str:
 def _joint_axis(model: pin.Model, data: pin.Data, jid: int) -> np.ndarray:
     """The joint's axis in its own frame (data must hold a forward kinematics)."""
     s = np.asarray(data.joints[jid].S).reshape(6)
-    axis = s[3:] if _joint_kind(model, jid) == "revolute" else s[:3]
-    return axis / np.linalg.norm(axis)
+    axis: np.ndarray = s[3:] if _joint_kind(model, jid) == "revolute" else s[:3]
+    return axis / float(np.linalg.norm(axis))
 
 
 def _passive_chain(model: pin.Model, platform_joint: int, *, source: str) -> PassiveChain:
