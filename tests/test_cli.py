@@ -107,3 +107,12 @@ def test_urdf_command_writes_atomically(tmp_path: Path, capsys: pytest.CaptureFi
 def test_version(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["--version"]) == 0
     assert capsys.readouterr().out.startswith("upspu-pin ")
+
+
+def test_stiffness_json_adds_the_models_beyond_the_paper(capsys: pytest.CaptureFixture[str]) -> None:
+    out = _run_json(capsys, ["stiffness", "3ups_pu", "--q", "0.66", "0.174533", "0", "--models",
+                             "ksm,cct,vjm", "--force", "0", "0", "-50", "--json"])
+    for key in ("ksm", "cct", "vjm"):
+        assert key in out
+    assert np.shape(out["ksm"]["C"]) == (6, 6) and out["ksm"]["axes"][0] == "x"
+    assert np.linalg.matrix_rank(np.asarray(out["ksm"]["C"])) == 6

@@ -8,7 +8,13 @@ The public API:
 * :func:`platform_jacobian`, :func:`parallel_jacobians`, :func:`constraint_jacobian`;
 * the paper's models: :func:`traditional_stiffness` (TSM),
   :func:`kinetostatic_compliance` (KCM), :func:`dexterous_stiffness` (DSM), and
-  all three at once with :func:`stiffness_models`.
+  all three at once with :func:`stiffness_models`;
+* beyond the paper: :func:`kinetostatic_stiffness` (KSM, a compliant passive
+  leg), :func:`congruence_stiffness` (CCT, stiffness under load),
+  :func:`virtual_joint_stiffness` (VJM, link flexibility) and the nonlinear
+  statics :func:`loaded_equilibrium`;
+* the paper's figures and stiffness maps: :func:`write_paper_figures`,
+  :func:`stiffness_map` (matplotlib is imported only to draw).
 
 Units are SI. Cartesian 6-vectors are [linear; angular] (Pinocchio's order),
 expressed in ``LOCAL_WORLD_ALIGNED`` at the platform centre.
@@ -24,6 +30,7 @@ from upspu_pin.errors import (
     ConventionError,
     ConvergenceError,
     JointLimitError,
+    LoadCapacityError,
     ModelFileError,
     OutputError,
     ParameterError,
@@ -31,6 +38,19 @@ from upspu_pin.errors import (
     UnknownNameError,
     UnreachablePoseError,
     UpspuError,
+)
+from upspu_pin.figures import (
+    PAPER_FIGURES,
+    MapAxis,
+    PaperCurves,
+    StiffnessMap,
+    figure_curves,
+    paper_curves,
+    plot_paper_figure,
+    plot_stiffness_map,
+    save_stiffness_map,
+    stiffness_map,
+    write_paper_figures,
 )
 from upspu_pin.kinematics.closure import closure_residual, closure_residuals
 from upspu_pin.kinematics.forward import ForwardSolution, forward_kinematics
@@ -45,17 +65,22 @@ from upspu_pin.kinematics.jacobians import (
     parallel_jacobians,
     platform_jacobian,
 )
+from upspu_pin.statics import Equilibrium, PassiveLegStiffness, loaded_equilibrium
+from upspu_pin.stiffness.cct import congruence_stiffness
 from upspu_pin.stiffness.dsm import dexterous_stiffness
 from upspu_pin.stiffness.kcm import AXIS_ORDERS, kinetostatic_compliance
+from upspu_pin.stiffness.ksm import kinetostatic_stiffness, ksm_compliance
 from upspu_pin.stiffness.models import stiffness_models
 from upspu_pin.stiffness.results import CartesianCompliance, JointStiffness, StiffnessModels
 from upspu_pin.stiffness.tsm import traditional_stiffness
+from upspu_pin.stiffness.vjm import LinkStiffness, virtual_joint_stiffness
 
 __version__ = "0.1.0"
 
 __all__ = [
     "AXIS_ORDERS",
     "CARTESIAN_FRAME",
+    "PAPER_FIGURES",
     "PASSIVE_CODES",
     "TWIST_AXES",
     "VARIANTS",
@@ -65,18 +90,25 @@ __all__ = [
     "ConventionError",
     "ConvergenceError",
     "DesignParameters",
+    "Equilibrium",
     "ForwardSolution",
     "JointLimitError",
     "JointStiffness",
     "Leg",
+    "LinkStiffness",
+    "LoadCapacityError",
+    "MapAxis",
     "ModelFileError",
     "OutputError",
+    "PaperCurves",
     "ParallelJacobians",
     "ParameterError",
     "PassiveChain",
+    "PassiveLegStiffness",
     "PlatformJacobian",
     "Robot",
     "SingularConfigurationError",
+    "StiffnessMap",
     "StiffnessModels",
     "UnknownNameError",
     "UnreachablePoseError",
@@ -85,16 +117,28 @@ __all__ = [
     "__version__",
     "closure_residual",
     "closure_residuals",
+    "congruence_stiffness",
     "constraint_jacobian",
     "dexterous_stiffness",
     "direct_jacobian",
+    "figure_curves",
     "forward_kinematics",
     "generate_urdf",
     "inverse_kinematics",
     "kinetostatic_compliance",
+    "kinetostatic_stiffness",
+    "ksm_compliance",
     "load",
+    "loaded_equilibrium",
+    "paper_curves",
     "parallel_jacobians",
     "platform_jacobian",
+    "plot_paper_figure",
+    "plot_stiffness_map",
+    "save_stiffness_map",
+    "stiffness_map",
     "stiffness_models",
     "traditional_stiffness",
+    "virtual_joint_stiffness",
+    "write_paper_figures",
 ]

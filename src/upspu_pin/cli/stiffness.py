@@ -7,6 +7,7 @@ import json
 
 import numpy as np
 
+from upspu_pin.cli._extra_models import add_extra_model_options, extra_model_payload
 from upspu_pin.cli.options import add_actuators, add_model, load_model
 from upspu_pin.stiffness.models import stiffness_models
 
@@ -27,6 +28,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("--kcm-order", choices=("pinocchio", "paper"), default="pinocchio",
                    help="axis order of the KCM matrix")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_extra_model_options(p)
     p.set_defaults(func=run)
 
 
@@ -49,6 +51,7 @@ def run(args: argparse.Namespace) -> int:
         "dsm": {"K": models.dsm.K.tolist(), "C": models.dsm.C.tolist(),
                 "axes": list(models.dsm.axes), "k_prime": (models.dsm.scale * models.dsm.k).tolist()},
     }
+    payload |= extra_model_payload(robot, args.q, args)
     if args.json:
         print(json.dumps(payload))
         return 0

@@ -32,11 +32,12 @@ class Variant:
 
 _THETA = 0.17453292519943295  # 10 degrees, the paper's theta2 [rad]
 
-# Evenly spaced points make the PS and PPPS variants (near-)singular: their leg
-# lines are images of one line under rotations about z. Paired points, as on a
-# Gough-Stewart platform, keep J_rigid well conditioned (condition about 93 at
-# the home pose, against 8000 for 4ups_ps evenly spaced; 6ups_ppps evenly
-# spaced is singular everywhere).
+# Evenly spaced points make the PS, PPPU and PPPS variants (near-)singular:
+# their leg lines are images of one line under rotations about z. Paired
+# points, as on a Gough-Stewart platform, keep J_rigid well conditioned: the
+# condition number at the home pose is about 93 (4ups_ps), 59 (5ups_pppu) and
+# 94 (6ups_ppps), against 8000 and 1019 evenly spaced; 6ups_ppps evenly spaced
+# is singular at every pose.
 _PAIRED: dict[str, float] = {
     "base_angle": 30.0, "base_stagger": -40.0, "platform_angle": 0.0, "platform_stagger": 40.0,
 }
@@ -65,7 +66,7 @@ VARIANTS: dict[str, Variant] = {
         Variant(
             "5ups_pppu",
             "Five UPS legs on a PPPU passive leg: x, y, z and two rotations.",
-            DesignParameters(m=5, passive="PPPU"),
+            DesignParameters(m=5, passive="PPPU", **_PAIRED),
             (0.0, 0.0, 0.66, _THETA, 0.0),
         ),
         Variant(
