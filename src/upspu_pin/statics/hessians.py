@@ -1,0 +1,121 @@
+r"""Leg lengths of the closed chain, with their first and second derivatives.
+
+For chain coordinates ``x`` (see :mod:`upspu_pin.statics.chain`), with the
+socket points :math:`P_i(x)`, the base points :math:`B_i`,
+:math:`d_i = P_i - B_i`, :math:`\rho_i = \lVert d_i\rVert`,
+:math:`u_i = d_i/\rho_i` and the socket Jacobians
+:math:`J_{P_i} = \partial P_i / \partial x` (linear rows of Pinocchio's
+``LOCAL_WORLD_ALIGNED`` frame Jacobian):
+
+.. math::
+    \frac{\partial \rho_i}{\partial x} = u_i^T J_{P_i}, \qquad
+    \frac{\partial^2 \rho_i}{\partial x\,\partial x} =
+      \frac{1}{\rho_i} J_{P_i}^T (I - u_i u_i^T) J_{P_i}
+      + \sum_c u_{i,c}\, \frac{\partial^2 P_{i,c}}{\partial x\,\partial x},
+
+the last term from Pinocchio's kinematic Hessians
+(:func:`pinocchio.computeJointKinematicHessians`,
+:func:`pinocchio.getFrameKinematicHessian` in ``LOCAL_WORLD_ALIGNED``: the
+derivative of the frame Jacobian, whose linear block is the plain second
+derivative of the frame origin). The tests check every derivative against
+finite differences.
+
+Pinocchio 4.1's Python binding returns the (6, nv, nv) Eigen tensor as a
+C-ordered array over Eigen's column-major memory; :func:`kinematic_hessian`
+undoes that, so that ``T[c, a, b]`` = d J[c, a] / d q_b.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from upspu_pin.statics.chain import Chain
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+@dataclass(frozen=True)
+class ChainKinematics:
+    """Platform and leg kinematics at chain coordinates ``x``.
+
+    Attributes:
+        x: The chain coordinates [m, rad].
+        position: Platform centre P [m], world frame.
+        rotation: Platform rotation Q (3, 3), platform to world.
+        Js: (6, N) platform Jacobian, ``LOCAL_WORLD_ALIGNED`` at P, [linear; angular].
+        Js_dx: (6, N, N) its derivative: ``Js_dx[:, a, b]`` = d Js[:, a] / d x_b.
+        lengths: (m,) leg lengths rho_i [m].
+        J: (m, N) d rho / d x.
+        H: (m, N, N) second derivatives of rho_i.
+    """
+
+    x: np.ndarray
+    position: np.ndarray
+    rotation: np.ndarray
+    Js: np.ndarray
+    Js_dx: np.ndarray
+    lengths: np.ndarray
+    J: np.ndarray
+    H: np.ndarray
+
+
+def chain_kinematics(chain: Chain, x: np.ndarray, *, hessians: bool = True) -> ChainKinematics:
+    """Evaluate the chain at ``x``.
+
+    Args:
+        chain: The passive chain.
+        x: Chain coordinates [m, rad], ``chain.coordinates`` order.
+        hessians: Also compute the second derivatives (``Js_dx`` and ``H``;
+            zeros otherwise).
+    """
+    model, data = chain.model, chain.data
+    x = np.asarray(x, dtype=float)
+    N = chain.size
+    pin.computeJointJacobians(model, data, x)
+    pin.updateFramePlacements(model, data)
+    if hessians:
+        pin.computeJointKinematicHessians(model, data, x)
+    pf = chain.platform_frame
+    Js = pin.getFrameJacobian(model, data, pf, _LWA)
+    Js_dx = kinematic_hessian(model, data, pf) if hessians else np.zeros((6, N, N))
+    m = len(chain.socket_frames)
+    lengths = np.empty(m)
+    J = np.empty((m, N))
+    H = np.zeros((m, N, N))
+    for i, fid in enumerate(chain.socket_frames):
+        d = data.oMf[fid].translation - chain.base_points[i]
+        rho = float(np.linalg.norm(d))
+        u = d / rho
+        Jp = pin.getFrameJacobian(model, data, fid, _LWA)[:3]
+        lengths[i] = rho
+        J[i] = u @ Jp
+        if hessians:
+            Hp = kinematic_hessian(model, data, fid)[:3]
+            transverse = Jp - np.outer(u, J[i])
+            H[i] = (transverse.T @ transverse) / rho + np.tensordot(u, Hp, axes=1)
+    return ChainKinematics(
+        x=x.copy(),
+        position=data.oMf[pf].translation.copy(),
+        rotation=data.oMf[pf].rotation.copy(),
+        Js=Js.copy(),
+        Js_dx=Js_dx,
+        lengths=lengths,
+        J=J,
+        H=H,
+    )
+
+
+def kinematic_hessian(model: pin.Model, data: pin.Data, frame: int) -> np.ndarray:
+    """The frame's kinematic Hessian, ``LOCAL_WORLD_ALIGNED``, as ``T[c, a, b] = dJ[c, a]/dq_b``.
+
+    Needs :func:`pinocchio.computeJointKinematicHessians` and the frame
+    placements at the current configuration.
+
+    Returns:
+        (6, nv, nv) [linear; angular] rows of the frame Jacobian, differentiated.
+    """
+    raw = np.asarray(pin.getFrameKinematicHessian(model, data, frame, _LWA))
+    return raw.ravel(order="C").reshape(raw.shape, order="F")

@@ -1,0 +1,90 @@
+"""VJM: rigid links give TSM and KCM; straight legs are two-force members; steel numbers."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+import upspu_pin as up
+from conftest import VARIANT_NAMES, random_geometry, random_poses
+from upspu_pin.statics import PassiveLegStiffness
+from upspu_pin.stiffness.ksm import kinetostatic_stiffness
+from upspu_pin.stiffness.vjm import LinkStiffness, beam_compliance, virtual_joint_stiffness
+
+
+def _robot_and_pose(name: str, seed: int) -> tuple[up.Robot, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    robot = up.load(name, **random_geometry(rng))
+    for q in random_poses(robot, up.VARIANTS[name].home, rng, 20):
+        try:
+            if up.stiffness_models(robot, q).condition < 1e3:
+                return robot, q
+        except up.UpspuError:
+            continue
+    raise AssertionError("no regular pose found")
+
+
+@pytest.mark.parametrize("name", VARIANT_NAMES)
+def test_rigid_links_give_tsm_kcm_and_ksm(name: str) -> None:
+    robot, q = _robot_and_pose(name, 30)
+    tsm = up.traditional_stiffness(robot, q, k=1000.0)
+    kcm = up.kinetostatic_compliance(robot, q, c=1e-3).C
+    for links in (None, LinkStiffness(E=math.inf)):
+        vjm = virtual_joint_stiffness(robot, q, k=1000.0, links=links)
+        np.testing.assert_allclose(vjm.K, tsm.K, rtol=1e-12, atol=1e-12 * np.abs(tsm.K).max())
+        np.testing.assert_allclose(vjm.C_cartesian, kcm, atol=1e-10 * np.abs(kcm).max())
+    ksm = kinetostatic_stiffness(robot, q)
+    with_leg = virtual_joint_stiffness(robot, q, passive=PassiveLegStiffness())
+    np.testing.assert_allclose(with_leg.C_cartesian, ksm.C, atol=1e-10 * np.abs(ksm.C).max())
+
+
+def test_flexible_links_converge_to_tsm_as_one_over_E() -> None:
+    robot, q = _robot_and_pose("4ups_pu", 31)
+    tsm = up.traditional_stiffness(robot, q).K
+    errors = [float(np.abs(virtual_joint_stiffness(robot, q, links=LinkStiffness(E=E)).K - tsm).max())
+              for E in (1e11, 1e12, 1e13)]
+    for coarse, fine in itertools.pairwise(errors):
+        assert fine == pytest.approx(coarse / 10, rel=1e-3)
+
+
+@pytest.mark.parametrize("name", VARIANT_NAMES)
+def test_straight_legs_are_two_force_members(name: str) -> None:
+    robot, q = _robot_and_pose(name, 32)
+    links = LinkStiffness(E=70e9, diameter=0.02)
+    vjm = virtual_joint_stiffness(robot, q, k=1000.0, links=links)
+    p = robot.params
+    assert p is not None
+    area = math.pi * 0.02**2 / 4
+    k_eff = 1 / (1 / 1000.0 + (p.housing_length + p.rod_length) / (70e9 * area))
+    jac = up.parallel_jacobians(robot, q)
+    u = jac.A[:, :3] / jac.B[:, None]
+    for K_S, ui in zip(vjm.leg_stiffness, u):
+        np.testing.assert_allclose(K_S, k_eff * np.outer(ui, ui), atol=1e-9 * k_eff)
+    np.testing.assert_allclose(vjm.effective_k, k_eff, rtol=1e-12)
+
+
+def test_steel_legs_of_the_papers_size() -> None:
+    robot = up.load("3ups_pu")
+    q = up.VARIANTS["3ups_pu"].home
+    steel = virtual_joint_stiffness(robot, q, links=LinkStiffness())  # E 210 GPa, d 32 mm
+    tsm = up.traditional_stiffness(robot, q)
+    added = np.diag(steel.C) / np.diag(tsm.C) - 1
+    expected = 1000.0 * 0.84 / (210e9 * math.pi * 0.032**2 / 4)
+    np.testing.assert_allclose(added, expected, rtol=1e-6)
+    assert 4e-6 < expected < 6e-6
+
+
+def test_beam_compliance_is_symmetric_positive_definite() -> None:
+    C = beam_compliance(0.4, E=210e9, G=80e9, diameter=0.03)
+    np.testing.assert_allclose(C, C.T)
+    assert np.linalg.eigvalsh(C)[0] > 0
+
+
+def test_bad_link_parameters_raise() -> None:
+    with pytest.raises(up.ParameterError):
+        LinkStiffness(E=-1.0)
+    with pytest.raises(up.ParameterError):
+        LinkStiffness(diameter=0.0)
