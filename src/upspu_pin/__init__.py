@@ -13,6 +13,7 @@ The public API:
   leg), :func:`congruence_stiffness` (CCT, stiffness under load),
   :func:`virtual_joint_stiffness` (VJM, link flexibility) and the nonlinear
   statics :func:`loaded_equilibrium`;
+* :class:`Viewer`, a meshcat viewer of the pose and the compliance ellipsoids;
 * the paper's figures and stiffness maps: :func:`write_paper_figures`,
   :func:`stiffness_map` (matplotlib is imported only to draw).
 
@@ -34,10 +35,12 @@ from upspu_pin.errors import (
     ModelFileError,
     OutputError,
     ParameterError,
+    PortInUseError,
     SingularConfigurationError,
     UnknownNameError,
     UnreachablePoseError,
     UpspuError,
+    ViewerError,
 )
 from upspu_pin.figures import (
     PAPER_FIGURES,
@@ -74,6 +77,7 @@ from upspu_pin.stiffness.models import stiffness_models
 from upspu_pin.stiffness.results import CartesianCompliance, JointStiffness, StiffnessModels
 from upspu_pin.stiffness.tsm import traditional_stiffness
 from upspu_pin.stiffness.vjm import LinkStiffness, virtual_joint_stiffness
+from upspu_pin.viewer.viewer import Viewer
 
 __version__ = "0.1.0"
 
@@ -106,6 +110,7 @@ __all__ = [
     "PassiveChain",
     "PassiveLegStiffness",
     "PlatformJacobian",
+    "PortInUseError",
     "Robot",
     "SingularConfigurationError",
     "StiffnessMap",
@@ -114,6 +119,8 @@ __all__ = [
     "UnreachablePoseError",
     "UpspuError",
     "Variant",
+    "Viewer",
+    "ViewerError",
     "__version__",
     "closure_residual",
     "closure_residuals",

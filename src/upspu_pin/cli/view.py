@@ -1,0 +1,134 @@
+"""``upspu-pin view``: the closed chain and its compliance ellipsoids in a meshcat viewer.
+
+Without ``--html`` it prints the viewer's URL and serves until Ctrl-C (or
+SIGTERM), then stops the server. With ``--html FILE`` it writes a
+self-contained page (animation included) and exits.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import time
+import warnings
+from types import FrameType
+from typing import TYPE_CHECKING
+
+from upspu_pin.cli.options import add_actuators, add_model, load_model
+from upspu_pin.description.registry import VARIANTS
+from upspu_pin.description.robot import Robot
+from upspu_pin.errors import ConfigurationError, ParameterError
+from upspu_pin.kinematics.inverse import inverse_kinematics
+from upspu_pin.viewer.ellipsoids import MODELS
+from upspu_pin.viewer.server import DEFAULT_HOST, NonLocalHostWarning
+from upspu_pin.viewer.sweep import parse_sweep, parse_value
+
+if TYPE_CHECKING:
+    from upspu_pin.viewer.viewer import Viewer
+
+
+def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Register the subcommand."""
+    p = sub.add_parser(
+        "view",
+        help="show a pose and its compliance ellipsoids in a meshcat viewer",
+        description="Draw the closed chain at passive coordinates --q (m, rad; angles also "
+        "as 10deg) with the compliance ellipsoids of the chosen models, optionally animate a "
+        "sweep, then serve on http://127.0.0.1 until Ctrl-C, or write a self-contained HTML file.",
+    )
+    add_model(p)
+    p.add_argument("--q", nargs="+", metavar="Q",
+                   help="passive coordinates in the model's joint order (default: the variant's home pose)")
+    p.add_argument("--ellipsoid", action="append", choices=(*MODELS, "all"), default=[],
+                   help="draw this model's ellipsoids (repeatable; all = tsm, kcm, dsm)")
+    p.add_argument("--scale", metavar="S[,S_ROT]",
+                   help="metres per unit of compliance: one value, or translational [N] and "
+                   "rotational [N·m/rad]; default: the largest semi-axis of each kind is 0.3 m")
+    p.add_argument("--sweep", metavar="AXIS=START:STOP:N",
+                   help="animate one passive coordinate, e.g. z=0.2:1.2:51 or rx=-10deg:10deg:21 "
+                   "(AXIS: passive_pz, pz, z, passive_rx, rx, theta_x, ...)")
+    p.add_argument("--fps", type=float, default=30.0, help="animation frames per second")
+    add_actuators(p)
+    p.add_argument("--html", metavar="FILE", help="write a self-contained HTML file and exit")
+    p.add_argument("--host", default=DEFAULT_HOST,
+                   help="web server address (default 127.0.0.1; another address warns)")
+    p.add_argument("--port", type=int,
+                   help="web port (default: first free from 7000; a busy one is an error)")
+    p.add_argument("--open", action="store_true", help="open the viewer in a web browser")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Draw, then serve or export."""
+    robot = load_model(args)
+    q = _pose(robot, args.q)
+    models = MODELS if "all" in args.ellipsoid else tuple(dict.fromkeys(args.ellipsoid))
+    scale = _scale(args.scale)
+    path = parse_sweep(robot, args.sweep).path(q) if args.sweep else None
+    for pose in [q] if path is None else path:  # refuse bad poses before starting a server
+        inverse_kinematics(robot, pose)
+    from upspu_pin.viewer.viewer import Viewer
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", NonLocalHostWarning)
+        viewer = Viewer(robot, host=args.host, port=args.port, k=args.k, c=args.c,
+                        open_browser=args.open and not args.html)
+    for w in caught:
+        if issubclass(w.category, NonLocalHostWarning):
+            print(f"upspu-pin view: warning: {w.message}", file=sys.stderr)
+    with viewer:
+        if path is not None:
+            viewer.animate(path, models=models, scale=scale, fps=args.fps)
+        elif models:
+            viewer.show_ellipsoids(q, models, scale=scale)
+        else:
+            viewer.display(q)
+        if args.html:
+            written = viewer.static_html(args.html)
+            print(f"wrote {written}")
+            return 0
+        print(viewer.legend)
+        _serve(viewer)
+    print("viewer stopped", file=sys.stderr)
+    return 0
+
+
+def _serve(viewer: Viewer) -> None:
+    """Print the URL, then sleep until Ctrl-C or SIGTERM, or until the server dies."""
+    def stop(signum: int, frame: FrameType | None) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, stop)
+    server = viewer.server
+    try:
+        print(f"serving the viewer at {viewer.url} (Ctrl-C to stop)", flush=True)
+        while server is None or server.running:
+            time.sleep(0.2)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _pose(robot: Robot, values: list[str] | None) -> list[float]:
+    if values is None:
+        variant = VARIANTS.get(robot.name)
+        if variant is None:
+            raise ConfigurationError(None, f"--q with {robot.n} values ({', '.join(robot.passive_joints)})")
+        return list(variant.home)
+    if len(values) != robot.n:
+        raise ConfigurationError(values, f"{robot.n} values ({', '.join(robot.passive_joints)})")
+    return [parse_value(v, u) for v, u in zip(values, robot.passive.units)]
+
+
+def _scale(text: str | None) -> float | tuple[float, float] | None:
+    if text is None:
+        return None
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) not in (1, 2):
+        raise ParameterError("scale", text, "S or S_TRANSLATIONAL,S_ROTATIONAL, positive numbers")
+    return values[0] if len(values) == 1 else (values[0], values[1])

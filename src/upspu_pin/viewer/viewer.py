@@ -1,0 +1,501 @@
+"""The :class:`Viewer`: the closed chain and its compliance ellipsoids in meshcat.
+
+Meshcat tree (each node can be toggled in the viewer's controls):
+``robot/...`` (see :mod:`upspu_pin.viewer.scene`) and
+``ellipsoids/<model>/{translational, rotational}`` (see
+:mod:`upspu_pin.viewer.ellipsoids` for the definition drawn).
+
+Every drawing method computes everything first (inverse kinematics, stiffness)
+and sends to meshcat only when that succeeded: a pose that cannot be reached
+is refused with the core's error and the viewer keeps its last good pose.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+import warnings
+import webbrowser
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+import numpy as np
+
+from upspu_pin.description.robot import Robot
+from upspu_pin.errors import ConfigurationError, ViewerError
+from upspu_pin.io.atomic import atomic_write_text
+from upspu_pin.kinematics.inverse import ClosedChainPose, inverse_kinematics
+from upspu_pin.stiffness.actuators import DEFAULT_C, DEFAULT_K
+from upspu_pin.viewer.ellipsoids import (
+    COLORS,
+    MIN_RADIUS,
+    ComplianceEllipsoid,
+    Scale,
+    cartesian_compliances,
+    check_models,
+    ellipsoids_from_compliances,
+    resolve_scale,
+)
+from upspu_pin.viewer.legend import legend_html, legend_lines
+from upspu_pin.viewer.scene import RobotShapes, camera_view, local_transform, meshcat_object
+from upspu_pin.viewer.server import DEFAULT_HOST, TIMEOUT, MeshcatServer
+
+#: Opacity of the two kinds of ellipsoid.
+OPACITY: dict[str, float] = {"translational": 1.0, "rotational": 0.55}
+
+
+class Viewer:
+    """A meshcat viewer of one robot: its pose, compliance ellipsoids and animated paths.
+
+    Example:
+        >>> viewer = up.Viewer(up.load("3ups_pu"))          # doctest: +SKIP
+        >>> viewer.show_ellipsoids((0.66, 0.174533, 0.0))   # doctest: +SKIP
+        >>> print(viewer.url)                               # doctest: +SKIP
+
+    Attributes:
+        robot: The robot.
+        server: The server process this viewer started, or None when attached.
+        pose: The last pose drawn, or None.
+        ellipsoids: The ellipsoids drawn, or ``()``.
+        k: Actuator stiffness for TSM and DSM [N/m].
+        c: Actuator compliance for KCM [m/N].
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        *,
+        host: str = DEFAULT_HOST,
+        port: int | None = None,
+        zmq_url: str | None = None,
+        k: float | Sequence[float] = DEFAULT_K,
+        c: float | Sequence[float] = DEFAULT_C,
+        open_browser: bool = False,
+        timeout: float = TIMEOUT,
+    ) -> None:
+        """Start a meshcat server (or attach to one) and draw nothing yet.
+
+        Args:
+            robot: The robot.
+            host: Address of the web server (127.0.0.1; another warns).
+            port: Web port; None takes the first free one from 7000, a busy
+                one raises :class:`~upspu_pin.errors.PortInUseError`.
+            zmq_url: Attach to the running server with this ZMQ address
+                instead of starting one (``host`` and ``port`` are then unused).
+            k: Actuator stiffness for TSM and DSM [N/m].
+            c: Actuator compliance for KCM [m/N].
+            open_browser: Open the viewer's page in a web browser.
+            timeout: Seconds to wait for the server.
+
+        Raises:
+            PortInUseError: ``port`` is busy.
+            ViewerError: The server cannot be started or reached.
+        """
+        self.robot = robot
+        self.k, self.c = k, c
+        self.shapes = RobotShapes(robot)
+        self.server = None if zmq_url is not None else MeshcatServer(host=host, port=port, timeout=timeout)
+        try:
+            self._vis = _connect(zmq_url or self.server.zmq_url, timeout)  # type: ignore[union-attr]
+        except BaseException:
+            if self.server is not None:
+                self.server.close()
+            raise
+        self.pose: ClosedChainPose | None = None
+        self.ellipsoids: tuple[ComplianceEllipsoid, ...] = ()
+        self._models: tuple[str, ...] = ()
+        self._scales: dict[str, float] | None = None
+        self._drawn: set[str] = set()
+        self._framed = False
+        self._animated = False
+        self._frames, self._fps = 0, 30.0
+        if open_browser:
+            webbrowser.open(self.url, new=2)
+
+    # ------------------------------------------------------------------ state
+    @property
+    def url(self) -> str:
+        """The page to open in a browser."""
+        return str(self._vis.url())
+
+    @property
+    def zmq_url(self) -> str:
+        """The server's ZMQ address (for ``Viewer(robot, zmq_url=...)``)."""
+        return str(self._vis.window.zmq_url)
+
+    @property
+    def legend(self) -> str:
+        """What is drawn, as text (colours, scales, degenerate axes)."""
+        return "\n".join(self._legend_lines())
+
+    def close(self) -> None:
+        """Disconnect, and stop the server if this viewer started it (idempotent)."""
+        socket = getattr(getattr(self._vis, "window", None), "zmq_socket", None)
+        if socket is not None and not socket.closed:
+            socket.close(linger=0)
+        if self.server is not None:
+            self.server.close()
+
+    def __enter__(self) -> Viewer:
+        return self
+
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        return f"Viewer({self.robot.name!r}, url={self.url!r})"
+
+    # ------------------------------------------------------------------ drawing
+    def display(self, q: Sequence[float] | np.ndarray) -> ClosedChainPose:
+        """Draw the closed chain at passive coordinates ``q``.
+
+        The full configuration comes from :func:`upspu_pin.inverse_kinematics`:
+        base, passive leg, platform and both parts of every UPS leg. Shown
+        ellipsoids move along, with the same models and scales.
+
+        Args:
+            q: Passive coordinates [m, rad], in ``robot.passive_joints`` order.
+
+        Returns:
+            The pose drawn.
+
+        Raises:
+            ConfigurationError, JointLimitError, UnreachablePoseError,
+            SingularConfigurationError: The pose is refused; nothing changes.
+        """
+        pose = inverse_kinematics(self.robot, q)
+        ellipsoids: tuple[ComplianceEllipsoid, ...] = ()
+        if self._models:
+            ellipsoids = self._ellipsoids_at(pose, self._models, self._scales)
+        with self._talking():
+            self._stop_animation()
+            self._draw_pose(pose)
+            if self._models:
+                self._draw_ellipsoids(ellipsoids)
+        return pose
+
+    def show_ellipsoids(
+        self,
+        q: Sequence[float] | np.ndarray,
+        models: Sequence[str] = ("kcm", "dsm"),
+        *,
+        scale: Scale = None,
+    ) -> tuple[ComplianceEllipsoid, ...]:
+        """Draw the pose ``q`` and the compliance ellipsoids of ``models`` at its platform centre.
+
+        Each model has its colour (``ellipsoids.COLORS``) and its meshcat paths
+        ``ellipsoids/<model>/translational`` (opaque) and ``.../rotational``
+        (translucent). Semi-axes: ``max(scale * eigenvalue, min_radius)``
+        along the eigenvectors of the block (see :mod:`upspu_pin.viewer.ellipsoids`).
+
+        Args:
+            q: Passive coordinates [m, rad].
+            models: Any of ``"tsm"``, ``"kcm"``, ``"dsm"``; empty hides them.
+            scale: One scale for both kinds, a pair (translational [N],
+                rotational [N·m/rad]), or None: the largest semi-axis of each
+                kind over ``models`` is drawn ``AUTO_SIZE`` (0.3 m) long.
+
+        Returns:
+            The ellipsoids drawn (translational then rotational, per model).
+
+        Raises:
+            UnknownNameError: A model name is unknown.
+            ConfigurationError, JointLimitError, UnreachablePoseError,
+            SingularConfigurationError: The pose is refused; nothing changes.
+        """
+        names = check_models(models)
+        pose = inverse_kinematics(self.robot, q)
+        ellipsoids = self._ellipsoids_at(pose, names, None, scale=scale) if names else ()
+        with self._talking():
+            self._stop_animation()
+            self._draw_pose(pose)
+            self._models = names
+            self._scales = _scales_of(ellipsoids)
+            self._draw_ellipsoids(ellipsoids)
+        return ellipsoids
+
+    def hide_ellipsoids(self) -> None:
+        """Remove every ellipsoid."""
+        with self._talking():
+            self._models, self._scales = (), None
+            self._draw_ellipsoids(())
+
+    def animate(
+        self,
+        q_path: Sequence[Sequence[float]] | np.ndarray,
+        *,
+        models: Sequence[str] | None = None,
+        scale: Scale = None,
+        fps: float = 30.0,
+        play: bool = True,
+        repetitions: int = 1,
+    ) -> tuple[ClosedChainPose, ...]:
+        """Play a path of poses as a meshcat animation, pose and ellipsoids together.
+
+        Frame ``i`` is ``q_path[i]``, at ``fps`` frames per second. The scene
+        outside the animation shows the first pose. With ``scale=None`` the
+        scales are chosen over the whole path (the largest semi-axis over
+        all frames is ``AUTO_SIZE``), so that sizes compare between frames.
+
+        Args:
+            q_path: (N, n) passive coordinates [m, rad], N >= 1.
+            models: Ellipsoid models; None keeps those shown now.
+            scale: As for :meth:`show_ellipsoids`.
+            fps: Frames per second [1/s].
+            play: Start playing at once.
+            repetitions: How many times to play.
+
+        Returns:
+            The poses, one per frame.
+
+        Raises:
+            ConfigurationError: ``q_path`` is not (N, n).
+            JointLimitError, UnreachablePoseError, SingularConfigurationError:
+                A frame is refused (the error notes which); nothing changes.
+        """
+        path = np.asarray(q_path, dtype=float)
+        if path.ndim != 2 or path.shape[0] < 1 or path.shape[1] != self.robot.n:
+            raise ConfigurationError(q_path, f"an (N, {self.robot.n}) array of passive coordinates")
+        names = self._models if models is None else check_models(models)
+        poses, compliances = [], []
+        for i, q in enumerate(path):
+            with _frame_note(i, q):
+                poses.append(inverse_kinematics(self.robot, q))
+                if names:
+                    compliances.append(cartesian_compliances(self.robot, q, models=names, k=self.k, c=self.c))
+        scales = resolve_scale(scale, [C for frame in compliances for C in frame.values()])
+        frames: list[tuple[ComplianceEllipsoid, ...]] = []
+        for pose, comp in zip(poses, compliances):
+            previous = {(e.model, e.kind): e for e in frames[-1]} if frames else None
+            frames.append(ellipsoids_from_compliances(comp, _center(pose, self), scales, previous=previous))
+        from meshcat.animation import Animation
+
+        animation = Animation(default_framerate=fps)
+        for i, pose in enumerate(poses):
+            with animation.at_frame(self._vis, i) as frame:
+                for shape, M in zip(self.shapes.shapes, self.shapes.placements(pose)):
+                    _animate_node(frame["robot"][shape.path], M)
+                for e in frames[i] if frames else ():
+                    _animate_node(frame["ellipsoids"][e.model][e.kind], e.transform())
+        with self._talking():
+            self._stop_animation()
+            self._draw_pose(poses[0])
+            self._models, self._scales = names, (scales if names else None)
+            self._draw_ellipsoids(frames[0] if frames else ())
+            self._vis.set_animation(animation, play=play, repetitions=repetitions)
+            self._animated = True
+            self._frames, self._fps = len(poses), float(fps)
+        return tuple(poses)
+
+    # ------------------------------------------------------------------ export
+    def static_html(self, path: str | os.PathLike[str], *, legend: bool = True) -> Path:
+        """Write a self-contained HTML file of the scene, animation included.
+
+        The file embeds meshcat's JavaScript and every drawing command; it
+        needs no server and no network. With ``legend`` a box at the bottom
+        left says what is drawn.
+
+        Returns:
+            The path written.
+
+        Raises:
+            OutputError: The file cannot be written.
+        """
+        text = self.html(legend=legend)
+        atomic_write_text(path, text)
+        return Path(path)
+
+    def html(self, *, legend: bool = True) -> str:
+        """The self-contained HTML page of the scene (see :meth:`static_html`)."""
+        with self._talking():
+            text = str(self._vis.static_html())
+        if legend:
+            box = legend_html(self._legend_lines(), self.ellipsoids)
+            head, sep, tail = text.rpartition("</body>")
+            text = head + box + sep + tail if sep else text + box
+        return text
+
+    def jupyter_cell(self, height: int = 400) -> Any:
+        """The live viewer for a notebook cell (an iframe on :attr:`url`), with the legend."""
+        from IPython.display import HTML
+
+        return HTML(  # type: ignore[no-untyped-call]
+            f'<div style="height:{int(height)}px;width:100%;resize:both;overflow:hidden">'
+            f'<iframe src="{self.url}" style="width:100%;height:100%;border:none"></iframe></div>'
+            + self._legend_block()
+        )
+
+    def render_static(self, height: int = 400) -> Any:
+        """A snapshot of the scene for a notebook cell, that needs no server (an iframe srcdoc)."""
+        from IPython.display import HTML
+
+        doc = self.html(legend=False).replace("&", "&amp;").replace('"', "&quot;")
+        return HTML(  # type: ignore[no-untyped-call]
+            f'<div style="height:{int(height)}px;width:100%;resize:both;overflow:hidden">'
+            f'<iframe srcdoc="{doc}" style="width:100%;height:100%;border:none"></iframe></div>'
+            + self._legend_block()
+        )
+
+    def _repr_html_(self) -> str:
+        return str(self.jupyter_cell().data)
+
+    # ------------------------------------------------------------------ internals
+    def _legend_lines(self) -> list[str]:
+        return legend_lines(self.robot.name, self.pose, self.ellipsoids, self.robot.passive.units,
+                            frames=self._frames, fps=self._fps)
+
+    def _legend_block(self) -> str:
+        import html
+
+        return "<pre style='white-space:pre-wrap;font-size:11px'>" + html.escape(self.legend) + "</pre>"
+
+    @contextlib.contextmanager
+    def _talking(self) -> Iterator[None]:
+        import zmq
+
+        try:
+            yield
+        except zmq.error.ZMQError as exc:
+            raise ViewerError(self.zmq_url, f"the server does not answer ({exc})") from exc
+
+    def _ellipsoids_at(
+        self, pose: ClosedChainPose, names: tuple[str, ...], scales: dict[str, float] | None,
+        *, scale: Scale = None,
+    ) -> tuple[ComplianceEllipsoid, ...]:
+        compliances = cartesian_compliances(self.robot, pose.q_passive, models=names, k=self.k, c=self.c)
+        if scales is None:
+            scales = resolve_scale(scale, list(compliances.values()))
+        return ellipsoids_from_compliances(compliances, _center(pose, self), scales, min_radius=MIN_RADIUS)
+
+    def _draw_pose(self, pose: ClosedChainPose) -> None:
+        vis = self._vis
+        for shape, M in zip(self.shapes.shapes, self.shapes.placements(pose)):
+            node = vis["robot"][shape.path]
+            if shape.path not in self._drawn:
+                geometry, material = meshcat_object(shape)
+                node["shape"].set_object(geometry, material)
+                node["shape"].set_transform(local_transform(shape))
+                self._drawn.add(shape.path)
+            node.set_transform(M)
+        if not self._framed:
+            self._frame_view(pose)
+        self.pose = pose
+
+    def _draw_ellipsoids(self, ellipsoids: tuple[ComplianceEllipsoid, ...]) -> None:
+        import meshcat.geometry as g
+
+        keep = {f"{e.model}/{e.kind}" for e in ellipsoids}
+        for name in sorted(p for p in self._drawn if p.startswith("ellipsoids/")):
+            if name.removeprefix("ellipsoids/") not in keep:
+                self._vis[name].delete()
+                self._drawn.discard(name)
+        for e in ellipsoids:
+            name = f"ellipsoids/{e.model}/{e.kind}"
+            node = self._vis[name]
+            if name not in self._drawn:
+                opacity = OPACITY[e.kind]
+                material = g.MeshLambertMaterial(
+                    color=COLORS[e.model], opacity=opacity, transparent=opacity < 1
+                )
+                node["shape"].set_object(g.Sphere(1.0), material)
+                self._drawn.add(name)
+            node.set_transform(e.transform())
+        if not ellipsoids:
+            self._vis["ellipsoids"].delete()
+        self.ellipsoids = ellipsoids
+
+    def _frame_view(self, pose: ClosedChainPose) -> None:
+        """Aim the camera, light background, no grid (it would cut the robot at mid-height).
+
+        Meshcat 0.3.2's camera always looks at the origin, so the scene is shifted instead.
+        """
+        vis = self._vis
+        view = camera_view(self.robot, _center(pose, self))
+        shift = np.eye(4)
+        shift[:3, 3] = -view.target
+        vis.set_transform(shift)
+        vis["/Grid"].set_property("visible", False)
+        vis["/Axes"].set_property("visible", False)
+        vis["/Cameras/default"].set_transform(np.eye(4))
+        camera = vis["/Cameras/default/rotated/<object>"]
+        x, y, z = (float(v) for v in view.position - view.target)
+        camera.set_property("position", [x, z, -y])  # the camera's parent frame is y-up
+        camera.set_property("fov", view.fov)
+        vis["/Background"].set_property("top_color", [1.0, 1.0, 1.0])
+        vis["/Background"].set_property("bottom_color", [0.88, 0.9, 0.93])
+        self._framed = True
+
+    def _stop_animation(self) -> None:
+        if self._animated:
+            from meshcat.animation import Animation
+
+            self._vis.set_animation(Animation(), play=False)
+            self._animated = False
+            self._frames = 0
+
+
+def _center(pose: ClosedChainPose, viewer: Viewer) -> np.ndarray:
+    """The platform centre P at ``pose`` [m] (world)."""
+    from upspu_pin.kinematics.inverse import socket_points
+
+    P, _, _ = socket_points(viewer.robot, pose.q_passive)
+    return P
+
+
+def _scales_of(ellipsoids: tuple[ComplianceEllipsoid, ...]) -> dict[str, float] | None:
+    if not ellipsoids:
+        return None
+    return {e.kind: e.scale for e in ellipsoids}
+
+
+def _animate_node(frame: Any, M: np.ndarray) -> None:
+    """Position, quaternion and scale tracks for a placement T·R·diag(s)."""
+    scale = np.linalg.norm(M[:3, :3], axis=0)
+    rigid = M.copy()
+    rigid[:3, :3] = M[:3, :3] / scale
+    frame.set_transform(rigid)
+    frame.set_property("scale", "vector3", [float(s) for s in scale])
+
+
+@contextlib.contextmanager
+def _frame_note(i: int, q: np.ndarray) -> Iterator[None]:
+    try:
+        yield
+    except Exception as exc:
+        if hasattr(exc, "add_note"):
+            exc.add_note(f"(frame {i} of the path, q = {q.tolist()})")
+        raise
+
+
+def _connect(zmq_url: str, timeout: float) -> Any:
+    """A meshcat Visualizer on ``zmq_url``, with send/receive timeouts (imports meshcat)."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)  # meshcat's zmq.eventloop import
+            import meshcat.visualizer
+        import zmq
+    except ImportError as exc:  # pragma: no cover - meshcat is a dependency
+        raise ViewerError(zmq_url, "meshcat is not installed: pip install 'meshcat>=0.3.2'") from exc
+    probe: Any = zmq.Context.instance().socket(zmq.REQ)
+    probe.setsockopt(zmq.LINGER, 0)
+    probe.setsockopt(zmq.RCVTIMEO, int(timeout * 1000))
+    try:
+        probe.connect(zmq_url)
+        probe.send(b"url")
+        probe.recv()
+    except zmq.error.ZMQError as exc:
+        raise ViewerError(zmq_url, f"no meshcat server answers ({exc})") from exc
+    finally:
+        probe.close(linger=0)
+    with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints the URL on connection
+        vis = meshcat.visualizer.Visualizer(zmq_url=zmq_url)
+    socket = vis.window.zmq_socket
+    socket.setsockopt(zmq.LINGER, 0)
+    socket.setsockopt(zmq.RCVTIMEO, int(timeout * 1000))
+    socket.setsockopt(zmq.SNDTIMEO, int(timeout * 1000))
+    return vis

@@ -1,0 +1,94 @@
+"""``upspu-pin view``: HTML export, errors, serving until Ctrl-C, busy ports."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import urllib.request
+from pathlib import Path
+
+import pytest
+
+from upspu_pin.cli import main
+
+PAPER = ["--q", "0.66", "0.174533", "0"]
+
+
+def test_html_export(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "out.html"
+    assert main(["view", "3ups_pu", *PAPER, "--ellipsoid", "all", "--html", str(out)]) == 0
+    text = out.read_text()
+    assert text.lstrip().startswith("<!DOCTYPE html>") and "MeshCat.Viewer" in text
+    assert "DSM (#2ca02c)" in text and "passive_pz = 0.66 m" in text
+    assert "wrote" in capsys.readouterr().out
+
+
+def test_sweep_export_with_degrees(tmp_path: Path) -> None:
+    out = tmp_path / "sweep.html"
+    args = ["view", "3ups_pu", "--q", "0.66", "10deg", "0", "--ellipsoid", "kcm",
+            "--sweep", "theta_y=-10deg:10deg:5", "--scale", "300,0.5", "--html", str(out)]
+    assert main(args) == 0
+    assert "5 frames" in out.read_text()
+
+
+@pytest.mark.parametrize(("args", "code", "message"), [
+    (["--sweep", "theta2=0:1:3"], 2, "unknown passive coordinate 'theta2'"),
+    (["--sweep", "z=0.2:1.2"], 2, "AXIS=START:STOP:N"),
+    (["--sweep", "z=0.05:1.2:5"], 2, "passive_pz = 0.05 is outside"),
+    (["--q", "0.66", "10m", "0"], 2, "a value in rad"),
+    (["--q", "0.66", "0"], 2, "3 values"),
+    (["--q", "1.5", "1.0", "1.0"], 1, "pose unreachable"),
+    (["--scale", "a,b"], 2, "scale"),
+])
+def test_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str], args: list[str], code: int,
+                message: str) -> None:
+    out = tmp_path / "x.html"
+    assert main(["view", "3ups_pu", *args, "--html", str(out)]) == code
+    assert message in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_non_local_host_warns(monkeypatch: pytest.MonkeyPatch, tmp_path: Path,
+                              capsys: pytest.CaptureFixture[str]) -> None:
+    # Pretend 127.0.0.1 is not loopback, so that no test listens on a public address.
+    monkeypatch.setattr("upspu_pin.viewer.server.is_loopback", lambda host: False)
+    assert main(["view", "3ups_pu", "--html", str(tmp_path / "x.html")]) == 0
+    assert "warning: the meshcat viewer listens on 127.0.0.1" in capsys.readouterr().err
+
+
+def test_busy_port(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        assert main(["view", "3ups_pu", "--port", str(port), "--html", str(tmp_path / "x.html")]) == 1
+    assert f"port {port} is already in use" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_serves_until_interrupted(sig: signal.Signals) -> None:
+    proc = subprocess.Popen([sys.executable, "-m", "upspu_pin", "view", "3ups_pu", "--ellipsoid", "kcm"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        url = ""
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            if line.startswith("serving the viewer at "):
+                url = line.split()[4]
+                break
+        assert url.startswith("http://127.0.0.1:"), url
+        with urllib.request.urlopen(url, timeout=5) as response:
+            assert response.status == 200 and b"meshcat" in response.read().lower()
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=15)
+        assert proc.returncode == 0, err
+        assert "viewer stopped" in err
+        with pytest.raises(OSError):
+            urllib.request.urlopen(url, timeout=2)
+    finally:
+        if proc.poll() is None:
+            os.kill(proc.pid, signal.SIGKILL)
+            proc.wait()

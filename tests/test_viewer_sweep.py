@@ -1,0 +1,65 @@
+"""The sweep grammar AXIS=START:STOP:N and values with units."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import upspu_pin as up
+from upspu_pin.viewer.sweep import parse_sweep, parse_value, resolve_axis
+
+
+@pytest.mark.parametrize(("name", "joint"), [
+    ("passive_pz", "passive_pz"), ("pz", "passive_pz"), ("z", "passive_pz"), ("Z", "passive_pz"),
+    ("rx", "passive_rx"), ("theta_x", "passive_rx"), ("thetay", "passive_ry"), ("passive_RY", "passive_ry"),
+])
+def test_axis_names(robots: dict[str, up.Robot], name: str, joint: str) -> None:
+    robot = robots["3ups_pu"]
+    assert robot.passive_joints[resolve_axis(robot, name)] == joint
+
+
+@pytest.mark.parametrize("name", ["x", "theta_z", "theta2", "passive", ""])
+def test_unknown_axes_list_the_choices(robots: dict[str, up.Robot], name: str) -> None:
+    with pytest.raises(up.UnknownNameError) as info:
+        resolve_axis(robots["3ups_pu"], name)
+    assert "passive_pz" in info.value.choices and "z" in info.value.choices
+
+
+@pytest.mark.parametrize("name", tuple(up.VARIANTS))
+def test_every_short_name_is_unambiguous(robots: dict[str, up.Robot], name: str) -> None:
+    robot = robots[name]
+    for i, joint in enumerate(robot.passive_joints):
+        assert resolve_axis(robot, joint.removeprefix("passive_")) == i
+
+
+def test_values_and_units() -> None:
+    assert parse_value("0.25", "m") == 0.25
+    assert parse_value("0.25m", "m") == 0.25
+    assert parse_value("10deg", "rad") == pytest.approx(math.radians(10))
+    assert parse_value("-5 deg", "rad") == pytest.approx(math.radians(-5))
+    assert parse_value("1e-1", "rad") == pytest.approx(0.1)
+    for text, unit in [("10deg", "m"), ("abc", "m"), ("1m", "rad"), ("", "m")]:
+        with pytest.raises(up.ParameterError):
+            parse_value(text, unit)
+
+
+def test_parse_sweep_and_path(robots: dict[str, up.Robot]) -> None:
+    robot = robots["3ups_pu"]
+    sweep = parse_sweep(robot, "z=0.2:1.2:51")
+    assert sweep.joint == "passive_pz" and sweep.unit == "m"
+    np.testing.assert_allclose(sweep.values, np.linspace(0.2, 1.2, 51))
+    base = (0.66, 0.1, -0.05)
+    path = sweep.path(base)
+    assert path.shape == (51, 3)
+    np.testing.assert_allclose(path[:, 0], sweep.values)
+    np.testing.assert_allclose(path[:, 1:], np.tile(base[1:], (51, 1)))
+    rot = parse_sweep(robot, "theta_x=-10deg:10deg:3")
+    np.testing.assert_allclose(rot.values, np.radians([-10, 0, 10]))
+
+
+@pytest.mark.parametrize("spec", ["z", "z=0.2:1.2", "z=0.2:1.2:1", "z=0.2:1.2:x", "=0:1:3", "z=a:1:3"])
+def test_bad_sweeps(robots: dict[str, up.Robot], spec: str) -> None:
+    with pytest.raises(up.ParameterError):
+        parse_sweep(robots["3ups_pu"], spec)
