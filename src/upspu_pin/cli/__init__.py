@@ -17,11 +17,12 @@ from __future__ import annotations
 import argparse
 import importlib
 import pkgutil
+import re
 import sys
 import traceback
 from collections.abc import Sequence
 from types import ModuleType
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from upspu_pin.errors import ConfigurationError, ParameterError, UnknownNameError, UpspuError
 
@@ -31,14 +32,21 @@ EXIT_USAGE = 2
 EXIT_FAILURE = 1
 
 _USAGE_ERRORS = (ParameterError, UnknownNameError, ConfigurationError)
+_NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$|^-(inf|infinity|nan)$", re.I)
 
 
 class _Parser(argparse.ArgumentParser):
     """An argument parser whose usage errors are one line on stderr (exit code 2).
 
     Subparsers are made with the parent's class, so every subcommand's parser
-    is one of these too.
+    is one of these too. Negative numbers in scientific notation (``-1e-3``)
+    and ``-inf`` are values, not options (argparse before 3.13 takes
+    ``--force 0 0 -1e3`` for an unknown option ``-1e3``).
     """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = _NEGATIVE_NUMBER
 
     def error(self, message: str) -> NoReturn:
         self.exit(EXIT_USAGE, f"{self.prog}: error: {one_line(message)} (see {self.prog} --help)\n")

@@ -49,7 +49,7 @@ def load(name_or_path: str | os.PathLike[str], **params: object) -> Robot:
             urdf = generate_urdf(design, name=variant.name)
             return _build(urdf, source=f"{text} with {params}", design=design)
         return _build(read_text(variant.urdf_filename), source=text, design=variant.params)
-    looks_like_path = path.suffix in (".urdf", ".xacro", ".xml") or os.sep in text
+    looks_like_path = path.suffix in (".urdf", ".xacro", ".xml") or os.sep in text or path.is_file()
     if not looks_like_path:
         get_variant(text)  # raises UnknownNameError listing the variants
     if not path.is_file():

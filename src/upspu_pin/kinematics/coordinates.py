@@ -8,7 +8,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from upspu_pin.description.robot import Robot
-from upspu_pin.errors import ConfigurationError, JointLimitError
+from upspu_pin.errors import ConfigurationError, JointLimitError, UnreachablePoseError
 
 
 def check_passive(robot: Robot, q: Sequence[float] | np.ndarray, *, limits: bool = True) -> np.ndarray:
@@ -52,3 +52,19 @@ def _bounds(robot: Robot) -> tuple[list[float], list[float]]:
 def _expected(robot: Robot) -> str:
     names = ", ".join(f"{j} [{u}]" for j, u in zip(robot.passive.joints, robot.passive.units))
     return f"{robot.n} values ({names})"
+
+
+def check_leg_lengths(robot: Robot, lengths: np.ndarray) -> None:
+    """Raise if a leg length leaves its actuator's stroke.
+
+    Args:
+        robot: The robot.
+        lengths: Leg lengths [m], in leg order.
+
+    Raises:
+        UnreachablePoseError: A length is outside the leg's limits (or NaN).
+    """
+    for leg, rho in zip(robot.legs, lengths.tolist()):
+        lo, hi = leg.length_limits
+        if not lo <= rho <= hi:  # False for NaN too
+            raise UnreachablePoseError(leg.name, "length [m]", rho, lo, hi)

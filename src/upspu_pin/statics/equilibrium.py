@@ -34,14 +34,13 @@ import pinocchio as pin
 
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import LoadCapacityError, ParameterError, UnreachablePoseError
-from upspu_pin.kinematics.coordinates import check_passive
+from upspu_pin.kinematics.coordinates import check_leg_lengths, check_passive
 from upspu_pin.kinematics.inverse import leg_joint_values
 from upspu_pin.kinematics.jacobians import CARTESIAN_FRAME, TWIST_AXES
 from upspu_pin.statics.chain import PassiveLegStiffness, passive_chain
 from upspu_pin.statics.energy import ElasticSystem, actuator_forces, residual, tangent
 from upspu_pin.statics.hessians import ChainKinematics, chain_kinematics
 from upspu_pin.stiffness.actuators import DEFAULT_K, per_leg
-from upspu_pin.stiffness.models import check_strokes
 from upspu_pin.stiffness.singularity import check_regular
 
 _STEP_ITERATIONS = 40
@@ -171,7 +170,7 @@ def elastic_system(
     chain = passive_chain(robot, compliant=passive is not None)
     x0 = chain.coordinates_from(qp)
     kin = chain_kinematics(chain, x0, hessians=False)
-    check_strokes(robot, kin.lengths)
+    check_leg_lengths(robot, kin.lengths)
     return ElasticSystem(chain, x0, kin.lengths, per_leg("k", k, robot.m),
                          chain.spring_stiffness(passive), wrench)
 

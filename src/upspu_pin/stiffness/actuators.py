@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import functools
-import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -23,8 +22,15 @@ def _uniform(value: float, m: int) -> np.ndarray:
     return arr
 
 
+#: Actuator stiffness [N/m] and compliance [m/N] must lie in this range. Far
+#: wider than any machine, it keeps every product of the models (k sigma^2,
+#: 1/(k sigma^2) with sigma_min > 1e-6 sigma_max) far from floating-point
+#: overflow, so that no model returns inf.
+ACTUATOR_RANGE = (1e-100, 1e100)
+
+
 def per_leg(name: str, value: float | Sequence[float] | np.ndarray, m: int) -> np.ndarray:
-    """Return ``value`` as one positive finite number per leg.
+    """Return ``value`` as one number per leg, each in :data:`ACTUATOR_RANGE`.
 
     Args:
         name: The option's name, for the error (``"k"`` or ``"c"``).
@@ -32,18 +38,20 @@ def per_leg(name: str, value: float | Sequence[float] | np.ndarray, m: int) -> n
         m: The number of legs.
 
     Raises:
-        ParameterError: Not a positive finite scalar or m such values.
+        ParameterError: Not a number in the range, or not m of them.
     """
+    lo, hi = ACTUATOR_RANGE
+    expected = f"a number in [{lo:g}, {hi:g}], or {m} of them (one per leg)"
     if isinstance(value, (int, float)) and not isinstance(value, bool):
-        if math.isfinite(value) and value > 0:
+        if lo <= value <= hi:  # False for NaN
             return _uniform(float(value), m)
-        raise ParameterError(name, value, f"a positive finite number or {m} of them (one per leg)")
+        raise ParameterError(name, value, expected)
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        raise ParameterError(name, value, f"a positive number or {m} positive numbers") from None
+        raise ParameterError(name, value, expected) from None
     if arr.ndim == 0:
         arr = np.full(m, float(arr))
-    if arr.shape != (m,) or not np.isfinite(arr).all() or (arr <= 0).any():
-        raise ParameterError(name, value, f"a positive finite number or {m} of them (one per leg)")
+    if arr.shape != (m,) or not ((arr >= lo) & (arr <= hi)).all():
+        raise ParameterError(name, value, expected)
     return arr

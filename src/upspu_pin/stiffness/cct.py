@@ -36,12 +36,11 @@ import numpy as np
 
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ParameterError
-from upspu_pin.kinematics.coordinates import check_passive
+from upspu_pin.kinematics.coordinates import check_leg_lengths, check_passive
 from upspu_pin.statics.chain import passive_chain
 from upspu_pin.statics.equilibrium import vector3
 from upspu_pin.statics.hessians import chain_kinematics
 from upspu_pin.stiffness.actuators import DEFAULT_K, per_leg
-from upspu_pin.stiffness.models import check_strokes
 from upspu_pin.stiffness.singularity import check_regular
 
 
@@ -116,7 +115,7 @@ def congruence_stiffness(
     kq = per_leg("k", k, robot.m)
     wrench = np.concatenate([vector3("force", force), vector3("moment", moment)])
     kin = chain_kinematics(passive_chain(robot), qp)
-    check_strokes(robot, kin.lengths)
+    check_leg_lengths(robot, kin.lengths)
     check_regular(np.linalg.svd(kin.J, compute_uv=False))
     K_el = kin.J.T @ (kq[:, None] * kin.J)
     generalised = kin.Js.T @ wrench

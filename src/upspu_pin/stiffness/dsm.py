@@ -16,11 +16,12 @@ from collections.abc import Sequence
 import numpy as np
 
 from upspu_pin.description.robot import Robot
-from upspu_pin.kinematics.coordinates import check_passive
+from upspu_pin.kinematics.coordinates import check_leg_lengths, check_passive
 from upspu_pin.kinematics.jacobians import parallel_jacobians
 from upspu_pin.stiffness.actuators import DEFAULT_K, per_leg
 from upspu_pin.stiffness.results import JointStiffness
 from upspu_pin.stiffness.singularity import check_regular
+from upspu_pin.stiffness.small_linalg import spd_inverse_from_factor
 
 
 def dexterous_stiffness(
@@ -41,12 +42,13 @@ def dexterous_stiffness(
     """
     qp = check_passive(robot, q)
     kq = per_leg("k", k, robot.m)
-    J = parallel_jacobians(robot, qp).J_rigid
+    jac = parallel_jacobians(robot, qp)
+    check_leg_lengths(robot, jac.B)
+    J = jac.J_rigid
     sigma = np.linalg.svd(J, compute_uv=False)
     check_regular(sigma)
     scale = 1.0 / float(sigma @ sigma)
     K = scale * (J.T @ (kq[:, None] * J))
     K = (K + K.T) / 2
-    return JointStiffness(
-        "DSM", K, np.linalg.inv(K), robot.passive_joints, robot.passive.units, kq, scale
-    )
+    C = spd_inverse_from_factor(np.sqrt(kq * scale)[:, None] * J)  # = K'^-1
+    return JointStiffness("DSM", K, C, robot.passive_joints, robot.passive.units, kq, scale)

@@ -31,7 +31,7 @@ import numpy as np
 
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import UnknownNameError
-from upspu_pin.kinematics.coordinates import check_passive
+from upspu_pin.kinematics.coordinates import check_leg_lengths, check_passive
 from upspu_pin.kinematics.jacobians import CARTESIAN_FRAME, TWIST_AXES, parallel_jacobians
 from upspu_pin.stiffness.actuators import DEFAULT_C, per_leg
 from upspu_pin.stiffness.results import CartesianCompliance
@@ -67,6 +67,7 @@ def kinetostatic_compliance(
     qp = check_passive(robot, q)
     cq = per_leg("c", c, robot.m)
     jac = parallel_jacobians(robot, qp)
+    check_leg_lengths(robot, jac.B)
     check_regular(np.linalg.svd(jac.J_rigid, compute_uv=False))
     AJs = jac.A @ jac.Js
     BCBt = np.diag(jac.B * cq * jac.B)

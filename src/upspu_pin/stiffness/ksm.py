@@ -32,12 +32,11 @@ import numpy as np
 
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import SingularConfigurationError
-from upspu_pin.kinematics.coordinates import check_passive
+from upspu_pin.kinematics.coordinates import check_leg_lengths, check_passive
 from upspu_pin.kinematics.jacobians import CARTESIAN_FRAME, TWIST_AXES, parallel_jacobians
 from upspu_pin.statics.chain import PassiveLegStiffness, passive_chain
 from upspu_pin.statics.hessians import chain_kinematics
 from upspu_pin.stiffness.actuators import DEFAULT_K, per_leg
-from upspu_pin.stiffness.models import check_strokes
 
 #: The default passive-leg stiffness (1e6 N/m lateral, 1e4 N·m/rad torsion).
 DEFAULT_PASSIVE = PassiveLegStiffness()
@@ -103,7 +102,7 @@ def kinetostatic_stiffness(
     qp = check_passive(robot, q)
     kq = per_leg("k", k, robot.m)
     jac = parallel_jacobians(robot, qp)
-    check_strokes(robot, jac.B)
+    check_leg_lengths(robot, jac.B)
     chain = passive_chain(robot, compliant=True)
     kin = chain_kinematics(chain, chain.coordinates_from(qp), hessians=False)
     Jx_inv = np.linalg.inv(kin.Js)

@@ -20,15 +20,14 @@ from collections.abc import Sequence
 import numpy as np
 
 from upspu_pin.description.robot import Robot
-from upspu_pin.errors import UnreachablePoseError
-from upspu_pin.kinematics.coordinates import check_passive
+from upspu_pin.kinematics.coordinates import check_leg_lengths, check_passive
 from upspu_pin.kinematics.jacobians import CARTESIAN_FRAME, TWIST_AXES
 from upspu_pin.kinematics.rigid import rigid_jacobian
 from upspu_pin.stiffness.actuators import DEFAULT_C, DEFAULT_K, per_leg
 from upspu_pin.stiffness.kcm import axis_permutation, reorder
 from upspu_pin.stiffness.results import CartesianCompliance, JointStiffness, StiffnessModels
 from upspu_pin.stiffness.singularity import check_regular
-from upspu_pin.stiffness.small_linalg import thin_svd
+from upspu_pin.stiffness.small_linalg import spd_inverse_from_factor, thin_svd
 
 
 def stiffness_models(
@@ -59,7 +58,7 @@ def stiffness_models(
     kq = per_leg("k", k, robot.m)
     cq = per_leg("c", c, robot.m)
     J, Js, lengths = rigid_jacobian(robot, qp)
-    check_strokes(robot, lengths)
+    check_leg_lengths(robot, lengths)
     _, sigma, Vt = thin_svd(J)
     check_regular(sigma)
     JtJ_inv = (Vt.T / (sigma * sigma)) @ Vt  # (J^T J)^-1 = V Sigma^-2 V^T
@@ -68,11 +67,11 @@ def stiffness_models(
         C = JtJ_inv / float(k)
     else:
         K = J.T @ (kq[:, None] * J)
-        C = _sym(np.linalg.inv(K))
+        C = spd_inverse_from_factor(np.sqrt(kq)[:, None] * J)
     if isinstance(c, (int, float)):
         C_joint = JtJ_inv * float(c)
     else:
-        C_joint = _sym(np.linalg.inv(J.T @ (J / cq[:, None])))
+        C_joint = spd_inverse_from_factor(J / np.sqrt(cq)[:, None])
     Cc = Js @ C_joint @ Js.T
     total = float(sigma @ sigma)
     kcm = CartesianCompliance(Cc, TWIST_AXES, CARTESIAN_FRAME, "pinocchio", cq)
@@ -86,20 +85,3 @@ def stiffness_models(
         kcm=kcm if order == "pinocchio" else reorder(kcm, order, perm),
         dsm=JointStiffness("DSM", K / total, C * total, axes, units, kq, 1.0 / total),
     )
-
-
-def _sym(a: np.ndarray) -> np.ndarray:
-    out: np.ndarray = (a + a.T) / 2
-    return out
-
-
-def check_strokes(robot: Robot, lengths: np.ndarray) -> None:
-    """Raise if a leg length leaves its stroke.
-
-    Raises:
-        UnreachablePoseError: A length is outside the leg's limits.
-    """
-    for leg, rho in zip(robot.legs, lengths.tolist()):
-        lo, hi = leg.length_limits
-        if not lo <= rho <= hi:  # False for NaN too
-            raise UnreachablePoseError(leg.name, "length [m]", rho, lo, hi)

@@ -7,7 +7,12 @@ import numpy as np
 from upspu_pin.errors import SingularConfigurationError
 
 #: A pose is singular when sigma_min <= SINGULAR_RTOL * sigma_max.
-SINGULAR_RTOL = 1e-9
+#:
+#: K = J^T Kq J has condition number cond(J)^2, so the identity C K = I holds
+#: only to about cond(J)^2 * 1e-16. With cond(J) < 1e6 every compliance the
+#: package returns is accurate to better than 1e-9 relative and C K = I to
+#: about 1e-4; beyond that a pose is reported as singular.
+SINGULAR_RTOL = 1e-6
 
 
 def check_regular(sigma: np.ndarray) -> None:

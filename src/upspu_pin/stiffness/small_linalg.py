@@ -44,3 +44,13 @@ def _choose() -> SvdFunction:
 
 #: ``thin_svd(a) -> (U, sigma, Vt)`` for a real 2-D float64 array, sigma descending.
 thin_svd: SvdFunction = _choose()
+
+
+def spd_inverse_from_factor(W: np.ndarray) -> np.ndarray:
+    r""":math:`(W^T W)^{-1}` from the SVD of W, accurate to about cond(W) * 1e-16.
+
+    Forming :math:`W^T W` and inverting it would square the condition number.
+    """
+    _, s, vt = thin_svd(W)
+    out: np.ndarray = (vt.T / (s * s)) @ vt
+    return out
