@@ -114,7 +114,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 def _report(exc: Exception) -> tuple[int, str]:
     """The exit code and the message for an exception raised by a subcommand."""
     if isinstance(exc, UpspuError):
-        return (EXIT_USAGE if isinstance(exc, _USAGE_ERRORS) else EXIT_FAILURE), str(exc)
+        notes = "; ".join(getattr(exc, "__notes__", ()))  # context such as a sweep frame
+        message = f"{exc} ({notes})" if notes else str(exc)
+        return (EXIT_USAGE if isinstance(exc, _USAGE_ERRORS) else EXIT_FAILURE), message
     if isinstance(exc, OSError):  # a file the subcommand opened itself
         return EXIT_FAILURE, str(exc)
     # A bug: say so in one line; --debug shows where.

@@ -65,6 +65,8 @@ def run(args: argparse.Namespace) -> int:
     q = _pose(robot, args.q)
     models = MODELS if "all" in args.ellipsoid else tuple(dict.fromkeys(args.ellipsoid))
     scale = _scale(args.scale)
+    if args.port is not None and not 1 <= args.port <= 65535:
+        raise ParameterError("port", args.port, "a TCP port number in 1..65535")
     path = parse_sweep(robot, args.sweep).path(q) if args.sweep else None
     for pose in [q] if path is None else path:  # refuse bad poses before starting a server
         inverse_kinematics(robot, pose)
@@ -129,6 +131,6 @@ def _scale(text: str | None) -> float | tuple[float, float] | None:
         values = [float(v) for v in text.split(",")]
     except ValueError:
         values = []
-    if len(values) not in (1, 2):
-        raise ParameterError("scale", text, "S or S_TRANSLATIONAL,S_ROTATIONAL, positive numbers")
+    if len(values) not in (1, 2) or not all(0 < v < float("inf") for v in values):
+        raise ParameterError("scale", text, "S or S_TRANSLATIONAL,S_ROTATIONAL, positive finite numbers")
     return values[0] if len(values) == 1 else (values[0], values[1])

@@ -253,6 +253,10 @@ def evaluate_poses(robot: Robot, q: np.ndarray, *, k: float, c: float) -> dict[s
     return out
 
 
+#: Samples per map axis at most (a 2000 x 2000 map is 4e6 poses, about a second of sweep).
+MAX_SAMPLES_PER_AXIS = 2000
+
+
 def _axis(robot: Robot, spec: AxisSpec | MapAxis, which: str) -> MapAxis:
     if isinstance(spec, MapAxis):
         joint, values = resolve_joint(robot, spec.joint), np.asarray(spec.values, dtype=float)
@@ -260,10 +264,10 @@ def _axis(robot: Robot, spec: AxisSpec | MapAxis, which: str) -> MapAxis:
         if len(spec) != 4:
             raise ParameterError(which, spec, "(joint, lower, upper, samples)")
         name, lo, hi, count = spec
-        if int(count) < 2:
-            raise ParameterError(which, spec, "at least 2 samples")
+        if not 2 <= int(count) <= MAX_SAMPLES_PER_AXIS:
+            raise ParameterError(which, spec, f"between 2 and {MAX_SAMPLES_PER_AXIS} samples")
         joint, values = resolve_joint(robot, name), np.linspace(float(lo), float(hi), int(count))
-    if values.ndim != 1 or values.size < 2 or not np.all(np.diff(values) > 0):
+    if values.ndim != 1 or not 2 <= values.size <= MAX_SAMPLES_PER_AXIS or not np.all(np.diff(values) > 0):
         raise ParameterError(which, spec, "at least 2 increasing, finite values")
     if not np.all(np.isfinite(values)):
         raise ParameterError(which, spec, "finite values")
