@@ -16,10 +16,10 @@ import numpy as np
 import pytest
 
 import upspu_pin as up
-from upspu_pin.stiffness.singularity import SINGULAR_RTOL
 from upspu_pin.cli import main
 from upspu_pin.errors import LoadCapacityError
 from upspu_pin.statics import loaded_equilibrium
+from upspu_pin.stiffness.singularity import SINGULAR_RTOL
 
 HOME = [0.66, math.radians(10), 0.0]
 #: 3ups_pu: within the passive limits, but leg 3 would be 0.149 m, short of its 0.15 m stroke.

@@ -13,6 +13,9 @@ The public API:
   leg), :func:`congruence_stiffness` (CCT, stiffness under load),
   :func:`virtual_joint_stiffness` (VJM, link flexibility) and the nonlinear
   statics :func:`loaded_equilibrium`;
+* :func:`sweep` evaluates the models over millions of poses (numba kernel
+  with the ``fast`` extra, numpy otherwise), :func:`design_sweep` over a grid
+  of designs, in-process or on a Dask cluster (``dask`` extra);
 * :class:`Viewer`, a meshcat viewer of the pose and the compliance ellipsoids;
 * the paper's figures and stiffness maps: :func:`write_paper_figures`,
   :func:`stiffness_map` (matplotlib is imported only to draw).
@@ -21,6 +24,7 @@ Units are SI. Cartesian 6-vectors are [linear; angular] (Pinocchio's order),
 expressed in ``LOCAL_WORLD_ALIGNED`` at the platform centre.
 """
 
+from upspu_pin.batch import DesignSweepResult, SweepResult, design_sweep, sweep
 from upspu_pin.description.generate import generate_urdf
 from upspu_pin.description.load import load
 from upspu_pin.description.parameters import PASSIVE_CODES, DesignParameters
@@ -32,6 +36,7 @@ from upspu_pin.errors import (
     ConvergenceError,
     JointLimitError,
     LoadCapacityError,
+    MissingDependencyError,
     ModelFileError,
     OutputError,
     ParameterError,
@@ -94,6 +99,7 @@ __all__ = [
     "ConventionError",
     "ConvergenceError",
     "DesignParameters",
+    "DesignSweepResult",
     "Equilibrium",
     "ForwardSolution",
     "JointLimitError",
@@ -102,6 +108,7 @@ __all__ = [
     "LinkStiffness",
     "LoadCapacityError",
     "MapAxis",
+    "MissingDependencyError",
     "ModelFileError",
     "OutputError",
     "PaperCurves",
@@ -115,6 +122,7 @@ __all__ = [
     "SingularConfigurationError",
     "StiffnessMap",
     "StiffnessModels",
+    "SweepResult",
     "UnknownNameError",
     "UnreachablePoseError",
     "UpspuError",
@@ -126,6 +134,7 @@ __all__ = [
     "closure_residuals",
     "congruence_stiffness",
     "constraint_jacobian",
+    "design_sweep",
     "dexterous_stiffness",
     "direct_jacobian",
     "figure_curves",
@@ -145,6 +154,7 @@ __all__ = [
     "save_stiffness_map",
     "stiffness_map",
     "stiffness_models",
+    "sweep",
     "traditional_stiffness",
     "virtual_joint_stiffness",
     "write_paper_figures",

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import argparse
 
+from upspu_pin.batch.grid import parse_values
 from upspu_pin.cli.options import add_actuators, add_model, load_model, parse_params
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ParameterError
 from upspu_pin.figures.maps import MapAxis, resolve_joint, stiffness_map
-from upspu_pin.sweep.grid import parse_values
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:

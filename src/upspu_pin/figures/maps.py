@@ -21,7 +21,7 @@ its stroke or U limits) or ``singular`` (:math:`\sigma_{min} \le 10^{-9}
 \sigma_{max}`). Their values are NaN, and the flags say why; singular poses
 still carry their ``sigma_min`` and ``condition``.
 
-The grid is evaluated with the batch API :func:`upspu_pin.sweep.sweep`
+The grid is evaluated with the batch API :func:`upspu_pin.batch.sweep`
 (:func:`evaluate_poses` is the per-pose equivalent). Arrays are indexed
 ``[iy, ix]``: rows follow the y axis, columns the x axis (matplotlib's image
 convention).
@@ -34,6 +34,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from upspu_pin.batch import sweep
+from upspu_pin.batch.grid import axis_aliases
 from upspu_pin.description.registry import VARIANTS
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import (
@@ -45,8 +47,6 @@ from upspu_pin.errors import (
 )
 from upspu_pin.kinematics.jacobians import TWIST_AXES
 from upspu_pin.stiffness.models import stiffness_models
-from upspu_pin.sweep import sweep
-from upspu_pin.sweep.grid import axis_aliases
 
 #: The quantities a map can hold; ``<joint>`` and ``<axis>`` are filled in.
 MAP_QUANTITIES = (
@@ -133,7 +133,7 @@ class StiffnessMap:
 def resolve_joint(robot: Robot, name: str) -> str:
     """The passive joint that ``name`` (a joint name or an alias) means.
 
-    The aliases are those of pose grids (:func:`upspu_pin.sweep.grid.axis_aliases`):
+    The aliases are those of pose grids (:func:`upspu_pin.batch.grid.axis_aliases`):
     ``x``, ``y``, ``z`` for the prismatic joints, ``px`` ... ``rz`` for the
     joint codes, and the paper's ``theta2``, ``theta3`` for ``passive_rx``,
     ``passive_ry``.
@@ -214,7 +214,7 @@ def stiffness_map(
 def evaluate_poses(robot: Robot, q: np.ndarray, *, k: float, c: float) -> dict[str, np.ndarray]:
     """The three models at each row of ``q`` (N, n), as arrays; bad poses flagged.
 
-    The keys are those of ``upspu_pin.sweep.sweep(...).as_arrays()``:
+    The keys are those of ``upspu_pin.batch.sweep(...).as_arrays()``:
     ``tsm_C_diag`` (N, n), ``dsm_C_diag`` (N, n), ``kcm_C_diag`` (N, 6) in
     ``TWIST_AXES`` order, ``tsm_C_trace``, ``kcm_C_trace``, ``dsm_C_trace``,
     ``sigma_min``, ``condition`` (N,), and the masks ``valid``, ``singular``,

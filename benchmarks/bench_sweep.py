@@ -1,0 +1,109 @@
+"""Poses per second of the batch sweep, per variant and kernel, against the per-pose route.
+
+Run: ``python benchmarks/bench_sweep.py [--poses 1000000] [--numpy-poses 200000]``.
+
+Everything runs on one core: the process pins itself to one CPU, and numba
+runs without ``parallel=True``. The first-call (compile) time of the numba
+kernel is measured in a fresh process with an empty numba cache; the
+cached-load time in a second fresh process that reuses that cache.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+for _var in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+import upspu_pin as up  # noqa: E402
+from upspu_pin.batch import sweep  # noqa: E402
+from upspu_pin.batch.kernels import numba_available  # noqa: E402
+
+_FIRST_CALL = (
+    "import time, numpy as np; t = time.perf_counter(); "
+    "import upspu_pin as up; from upspu_pin.batch import sweep; "
+    "r = up.load('3ups_pu'); t1 = time.perf_counter(); "
+    "sweep(r, np.array([up.VARIANTS['3ups_pu'].home]), kernel='numba'); "
+    "print(time.perf_counter() - t1)"
+)
+
+
+def random_poses(robot: up.Robot, home: tuple[float, ...], count: int, seed: int) -> np.ndarray:
+    """Uniform poses around home: +-0.2 m in z, +-0.04 m laterally, +-15 deg in rotation."""
+    spread = np.array([
+        {"passive_pz": 0.2, "passive_px": 0.04, "passive_py": 0.04}.get(j, np.radians(15))
+        for j in robot.passive_joints
+    ])
+    rng = np.random.default_rng(seed)
+    return np.asarray(home) + rng.uniform(-1, 1, size=(count, robot.n)) * spread
+
+
+def best_rate(robot: up.Robot, q: np.ndarray, kernel: str, repeats: int) -> float:
+    """Best poses per second over ``repeats`` sweeps."""
+    best = float("inf")
+    for _ in range(repeats):
+        start = time.perf_counter()
+        sweep(robot, q, kernel=kernel)
+        best = min(best, time.perf_counter() - start)
+    return len(q) / best
+
+
+def per_pose_rate(robot: up.Robot, q: np.ndarray) -> float:
+    """Poses per second of ``up.stiffness_models`` in a Python loop."""
+    start = time.perf_counter()
+    for qi in q:
+        up.stiffness_models(robot, qi)
+    return len(q) / (time.perf_counter() - start)
+
+
+def compile_times() -> tuple[float, float]:
+    """(first call with an empty cache, first call with the cache filled) [s], fresh processes."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        run = [sys.executable, "-c", _FIRST_CALL]
+        cold = float(subprocess.run(run, env=env, capture_output=True, text=True, check=True).stdout)
+        warm = float(subprocess.run(run, env=env, capture_output=True, text=True, check=True).stdout)
+    return cold, warm
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--poses", type=int, default=1_000_000, help="poses per sweep (numba)")
+    parser.add_argument("--numpy-poses", type=int, default=200_000, help="poses per numpy sweep")
+    parser.add_argument("--per-pose", type=int, default=3000, help="poses for the per-pose loop")
+    parser.add_argument("--repeats", type=int, default=3)
+    args = parser.parse_args()
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+    kernels = ["numba", "numpy"] if numba_available() else ["numpy"]
+    print(f"one core; poses: {args.poses} (numba), {args.numpy_poses} (numpy), "
+          f"{args.per_pose} (per-pose loop); best of {args.repeats}")
+    if "numba" in kernels:
+        cold, warm = compile_times()
+        print(f"numba first call: {cold:.2f} s compiling (empty cache), {warm:.2f} s from cache")
+    print(f"{'variant':<11} {'n':>2} {'m':>2} " + " ".join(f"{k + ' poses/s':>17}" for k in kernels)
+          + f" {'per-pose/s':>11} " + " ".join(f"{'x ' + k:>9}" for k in kernels))
+    for name, variant in up.VARIANTS.items():
+        robot = up.load(name)
+        rates = {}
+        for kernel in kernels:
+            count = args.poses if kernel == "numba" else args.numpy_poses
+            q = random_poses(robot, variant.home, count, seed=1)
+            sweep(robot, q[:10], kernel=kernel)  # warm up
+            rates[kernel] = best_rate(robot, q, kernel, args.repeats)
+        single = per_pose_rate(robot, random_poses(robot, variant.home, args.per_pose, seed=2))
+        print(f"{name:<11} {robot.n:>2} {robot.m:>2} "
+              + " ".join(f"{rates[k]:>17,.0f}" for k in kernels)
+              + f" {single:>11,.0f} " + " ".join(f"{rates[k] / single:>9.0f}" for k in kernels))
+
+
+if __name__ == "__main__":
+    main()

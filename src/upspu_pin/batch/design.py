@@ -1,0 +1,305 @@
+r"""Design sweeps: many generator parameter sets, each over a pose grid, reduced to a few figures.
+
+Each design is loaded with :func:`upspu_pin.load` (``variant`` with the
+design's parameters, generated from the family xacro), swept over its pose
+grid with :func:`upspu_pin.batch.sweep`, and reduced to a
+:class:`DesignSummary`: worst-case and mean compliance traces and diagonals,
+the smallest :math:`\sigma_{min}` and the largest condition number over the
+workspace.
+
+**Pose grid per design.** The number and names of the passive axes depend on
+the passive code (PU: z, rx, ry; PS adds rz; PPPU: x, y, z, rx, ry; ...).
+``q_grid`` maps axis names (or aliases: ``x``, ``z``, ``theta2``...; see
+:mod:`upspu_pin.batch.grid`) to values. For each design, the axes it has take
+their values from ``q_grid``; the axes ``q_grid`` leaves out stay at the
+home pose of the registered variant with the design's passive code (every
+registered home has x = y = 0, z = 0.66 m, rx = 10°, ry = rz = 0). Axes in
+``q_grid`` that a design lacks are ignored for it (an axis that no design
+has is an error).
+
+**Workspace.** Poses inside the joint limits and leg strokes. The
+compliance figures are over the valid poses (also not singular);
+``sigma_min_min`` and ``condition_max`` are over the whole workspace, so
+that a design with a singularity inside its workspace shows
+``sigma_min_min`` near 0.
+
+**Where it runs.** In-process by default. With ``client=`` a Dask
+``distributed.Client``, the designs are sent in chunks of ``chunk_designs``
+to the cluster's workers (each worker needs upspu_pin installed); a design's
+figures are computed by the same function on the same data either way, so
+the results are identical.
+"""
+
+# The array names (tsm_C_diag, kcm_C, ...) are the public keys of the sweep results.
+# ruff: noqa: N815
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from upspu_pin.batch.grid import axis_aliases, pose_grid
+from upspu_pin.batch.poses import sweep
+from upspu_pin.description.load import load
+from upspu_pin.description.parameters import DesignParameters, parse_parameters
+from upspu_pin.description.registry import VARIANTS, get_variant
+from upspu_pin.errors import MissingDependencyError, ParameterError, UnknownNameError
+from upspu_pin.kinematics.jacobians import TWIST_AXES
+from upspu_pin.stiffness.actuators import DEFAULT_C, DEFAULT_K
+
+#: The scalar figures of a :class:`DesignSummary`, in :meth:`DesignSweepResult.as_arrays`.
+SUMMARY_KEYS = (
+    "n_poses",
+    "n_workspace",
+    "n_valid",
+    "tsm_C_trace_max",
+    "tsm_C_trace_mean",
+    "kcm_C_trace_max",
+    "kcm_C_trace_mean",
+    "dsm_C_trace_max",
+    "dsm_C_trace_mean",
+    "sigma_min_min",
+    "condition_max",
+)
+
+ParamsGrid = Mapping[str, Sequence[object]] | Sequence[Mapping[str, object]]
+QGrid = Mapping[str, float | Sequence[float] | np.ndarray | str]
+
+
+@dataclass(frozen=True)
+class DesignSummary:
+    """One design's figures over its pose grid.
+
+    Figures over no pose (``n_valid`` or ``n_workspace`` 0) are NaN.
+
+    Attributes:
+        params: The parameters given for this design (name to value).
+        design: The full generator parameters.
+        n_poses: Poses in the design's grid.
+        n_workspace: Poses inside the joint limits and leg strokes.
+        n_valid: Workspace poses that are not singular.
+        tsm_C_trace_max: Largest trace of the TSM compliance over the valid poses.
+        tsm_C_trace_mean: Its mean.
+        kcm_C_trace_max: Largest trace of the KCM compliance.
+        kcm_C_trace_mean: Its mean.
+        dsm_C_trace_max: Largest trace of the DSM compliance.
+        dsm_C_trace_mean: Its mean.
+        kcm_C_diag_max: (6,) largest KCM compliance per axis (x, y, z,
+            theta_x, theta_y, theta_z) [m/N, rad/(N·m)].
+        kcm_C_diag_mean: (6,) its mean.
+        sigma_min_min: Smallest sigma_min of J_rigid over the workspace.
+        condition_max: Largest condition number over the workspace.
+    """
+
+    params: dict[str, object]
+    design: DesignParameters
+    n_poses: int
+    n_workspace: int
+    n_valid: int
+    tsm_C_trace_max: float
+    tsm_C_trace_mean: float
+    kcm_C_trace_max: float
+    kcm_C_trace_mean: float
+    dsm_C_trace_max: float
+    dsm_C_trace_mean: float
+    kcm_C_diag_max: np.ndarray
+    kcm_C_diag_mean: np.ndarray
+    sigma_min_min: float
+    condition_max: float
+
+
+@dataclass(frozen=True)
+class DesignSweepResult:
+    """The summaries of every design, in the order of the parameter grid.
+
+    Attributes:
+        variant: The variant the designs start from.
+        designs: One summary per design.
+        kcm_axes: Labels of ``kcm_C_diag_max`` and ``kcm_C_diag_mean``.
+        k: Actuator stiffness [N/m].
+        c: Actuator compliance [m/N].
+    """
+
+    variant: str
+    designs: tuple[DesignSummary, ...]
+    kcm_axes: tuple[str, ...]
+    k: float
+    c: float
+
+    def __len__(self) -> int:
+        return len(self.designs)
+
+    def as_arrays(self) -> dict[str, np.ndarray]:
+        """One array per figure over the designs (and one per given parameter)."""
+        out: dict[str, np.ndarray] = {}
+        names = dict.fromkeys(name for d in self.designs for name in d.params)
+        for name in names:
+            out[name] = np.array([d.params.get(name) for d in self.designs])
+        for key in SUMMARY_KEYS:
+            out[key] = np.array([getattr(d, key) for d in self.designs])
+        out["kcm_C_diag_max"] = np.array([d.kcm_C_diag_max for d in self.designs])
+        out["kcm_C_diag_mean"] = np.array([d.kcm_C_diag_mean for d in self.designs])
+        return out
+
+
+def design_sweep(
+    params_grid: ParamsGrid,
+    q_grid: QGrid,
+    *,
+    variant: str = "3ups_pu",
+    k: float = DEFAULT_K,
+    c: float = DEFAULT_C,
+    kernel: str = "auto",
+    client: Any = None,
+    chunk_designs: int = 4,
+) -> DesignSweepResult:
+    """Evaluate every design of ``params_grid`` over its pose grid and summarize it.
+
+    Args:
+        params_grid: Either a mapping of generator parameter names to lists of
+            values (their Cartesian product is the set of designs, the last
+            name varying fastest), or a sequence of mappings, one per design.
+            Names are those of :class:`upspu_pin.DesignParameters` (rb, rp,
+            base_angle [deg], m, passive, ...).
+        q_grid: Axis name or alias to values [m, rad] or a grid string such
+            as ``"0.3:1.0:15"`` or ``"0:20:5deg"``; see the module doc for
+            axes that a design lacks or that are left out.
+        variant: The registered variant whose parameters the designs override.
+        k: Actuator stiffness [N/m].
+        c: Actuator compliance [m/N].
+        kernel: The batch kernel, as for :func:`upspu_pin.batch.sweep`.
+        client: A ``dask.distributed.Client`` to run on, or None (in-process).
+        chunk_designs: Designs per task.
+
+    Returns:
+        One summary per design, in grid order.
+
+    Raises:
+        UnknownNameError: Unknown variant, parameter or axis.
+        ParameterError: Bad parameter values, or an empty grid.
+        MissingDependencyError: ``client`` given without dask.distributed installed.
+    """
+    base = get_variant(variant)
+    designs = _designs(params_grid)
+    _check_axes(designs, q_grid, base.params)
+    if isinstance(chunk_designs, bool) or not isinstance(chunk_designs, int) or chunk_designs < 1:
+        raise ParameterError("chunk_designs", chunk_designs, "a whole number >= 1")
+    chunks = [designs[i : i + chunk_designs] for i in range(0, len(designs), chunk_designs)]
+    options: dict[str, Any] = {"variant": variant, "q_grid": dict(q_grid), "k": k, "c": c, "kernel": kernel}
+    if client is None:
+        parts = [evaluate_designs(chunk, **options) for chunk in chunks]
+    else:
+        try:
+            import distributed  # noqa: F401
+        except ImportError as exc:
+            raise MissingDependencyError("distributed", "dask", "design_sweep(client=...)") from exc
+        futures = client.map(evaluate_designs, chunks, pure=False, **options)
+        parts = client.gather(futures)
+    summaries = tuple(s for part in parts for s in part)
+    return DesignSweepResult(variant, summaries, TWIST_AXES, float(k), float(c))
+
+
+def evaluate_designs(
+    designs: Sequence[dict[str, object]],
+    *,
+    variant: str,
+    q_grid: QGrid,
+    k: float,
+    c: float,
+    kernel: str,
+) -> list[DesignSummary]:
+    """Load, sweep and summarize a chunk of designs (the unit of work of a task)."""
+    return [_summarize(params, variant=variant, q_grid=q_grid, k=k, c=c, kernel=kernel)
+            for params in designs]
+
+
+def _summarize(
+    params: dict[str, object], *, variant: str, q_grid: QGrid, k: float, c: float, kernel: str
+) -> DesignSummary:
+    robot = load(variant, **params)
+    design = robot.params if robot.params is not None else get_variant(variant).params
+    aliases = axis_aliases(robot)
+    axes = {name: values for name, values in q_grid.items() if name in aliases}
+    grid = pose_grid(robot, axes, defaults=_home(robot.passive.joints, design.passive))
+    result = sweep(robot, grid.q, k=k, c=c, kernel=kernel)
+    valid = result.valid
+    workspace = ~(result.outside_joint_limits | result.outside_strokes)
+
+    def over(values: np.ndarray, mask: np.ndarray, reduce: str) -> Any:
+        if not mask.any():
+            return np.full(values.shape[1:], np.nan) if values.ndim > 1 else math.nan
+        picked = values[mask]
+        out = getattr(np, reduce)(picked, axis=0)
+        return out if values.ndim > 1 else float(out)
+
+    return DesignSummary(
+        params=dict(params),
+        design=design,
+        n_poses=len(result),
+        n_workspace=int(workspace.sum()),
+        n_valid=int(valid.sum()),
+        tsm_C_trace_max=over(result.tsm_C_trace, valid, "max"),
+        tsm_C_trace_mean=over(result.tsm_C_trace, valid, "mean"),
+        kcm_C_trace_max=over(result.kcm_C_trace, valid, "max"),
+        kcm_C_trace_mean=over(result.kcm_C_trace, valid, "mean"),
+        dsm_C_trace_max=over(result.dsm_C_trace, valid, "max"),
+        dsm_C_trace_mean=over(result.dsm_C_trace, valid, "mean"),
+        kcm_C_diag_max=over(result.kcm_C_diag, valid, "max"),
+        kcm_C_diag_mean=over(result.kcm_C_diag, valid, "mean"),
+        sigma_min_min=over(result.sigma_min, workspace, "min"),
+        condition_max=over(result.condition, workspace, "max"),
+    )
+
+
+def _designs(params_grid: ParamsGrid) -> list[dict[str, object]]:
+    if isinstance(params_grid, Mapping):
+        names = list(params_grid)
+        lists = []
+        for name in names:
+            values = params_grid[name]
+            if isinstance(values, (str, bytes)) or not isinstance(values, Sequence | np.ndarray):
+                values = [values]
+            lists.append(list(values))
+        designs = [dict(zip(names, combo)) for combo in itertools.product(*lists)]
+    else:
+        designs = [dict(d) for d in params_grid]
+    if not designs:
+        raise ParameterError("params_grid", params_grid, "at least one design")
+    return designs
+
+
+def _check_axes(designs: list[dict[str, object]], q_grid: QGrid, base: DesignParameters) -> None:
+    """Raise for an axis that no design of the grid has (checked before any work)."""
+    from upspu_pin.description.parameters import PASSIVE_CODES
+
+    codes = set()
+    for params in designs:
+        codes.add(parse_parameters(params, base=base).passive)
+    known: set[str] = set()
+    for code in codes:
+        for joint_code in PASSIVE_CODES[code]:
+            known.update(_aliases_of(joint_code))
+    for name in q_grid:
+        if name not in known:
+            raise UnknownNameError("grid axis", name, sorted(known))
+
+
+def _aliases_of(code: str) -> set[str]:
+    names = {code, f"passive_{code}"}
+    if code[0] == "p":
+        names.add(code[1])
+    names |= {"rx": {"theta2"}, "ry": {"theta3"}}.get(code, set())
+    return names
+
+
+def _home(joints: tuple[str, ...], passive: str) -> dict[str, float]:
+    """The home values by joint name, from a registered variant with this passive code."""
+    for v in VARIANTS.values():
+        if v.params.passive == passive and len(v.home) == len(joints):
+            return dict(zip(joints, v.home))
+    return {}

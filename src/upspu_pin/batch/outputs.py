@@ -1,0 +1,90 @@
+"""The output buffers that a batch kernel fills, one chunk of poses at a time."""
+
+# The array names (tsm_C_diag, kcm_C, ...) are the public keys of the sweep results.
+# ruff: noqa: N815
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Outputs:
+    """Arrays that a kernel writes, first axis the pose.
+
+    A kernel writes every pose's values as computed, with no masking: the
+    caller decides afterwards which poses are singular or out of limits.
+
+    Attributes:
+        leg_lengths: (N, m) [m].
+        tsm_C_diag: (N, n) diag of the TSM compliance.
+        kcm_C_diag: (N, 6) diag of the KCM compliance, [linear; angular].
+        dsm_C_diag: (N, n) diag of the DSM compliance.
+        tsm_C_trace: (N,).
+        kcm_C_trace: (N,).
+        dsm_C_trace: (N,).
+        sigma_min: (N,) smallest singular value of J_rigid.
+        sigma_max: (N,) largest singular value of J_rigid.
+        outside_joint_limits: (N,) bool, a passive coordinate outside its limits.
+        outside_strokes: (N,) bool, a leg length outside its stroke.
+        tsm_K: (N, n, n), or (0, n, n) when full matrices are not wanted.
+        tsm_C: (N, n, n) or (0, n, n).
+        kcm_C: (N, 6, 6) or (0, 6, 6).
+        dsm_K: (N, n, n) or (0, n, n).
+        dsm_C: (N, n, n) or (0, n, n).
+    """
+
+    leg_lengths: np.ndarray
+    tsm_C_diag: np.ndarray
+    kcm_C_diag: np.ndarray
+    dsm_C_diag: np.ndarray
+    tsm_C_trace: np.ndarray
+    kcm_C_trace: np.ndarray
+    dsm_C_trace: np.ndarray
+    sigma_min: np.ndarray
+    sigma_max: np.ndarray
+    outside_joint_limits: np.ndarray
+    outside_strokes: np.ndarray
+    tsm_K: np.ndarray
+    tsm_C: np.ndarray
+    kcm_C: np.ndarray
+    dsm_K: np.ndarray
+    dsm_C: np.ndarray
+
+    @property
+    def full(self) -> bool:
+        """Whether the full matrices are wanted (allocated)."""
+        return bool(self.tsm_K.shape[0] > 0)
+
+    @classmethod
+    def allocate(cls, count: int, n: int, m: int, *, full: bool) -> Outputs:
+        """Empty buffers for ``count`` poses."""
+        nf = count if full else 0
+        return cls(
+            leg_lengths=np.empty((count, m)),
+            tsm_C_diag=np.empty((count, n)),
+            kcm_C_diag=np.empty((count, 6)),
+            dsm_C_diag=np.empty((count, n)),
+            tsm_C_trace=np.empty(count),
+            kcm_C_trace=np.empty(count),
+            dsm_C_trace=np.empty(count),
+            sigma_min=np.empty(count),
+            sigma_max=np.empty(count),
+            outside_joint_limits=np.empty(count, dtype=bool),
+            outside_strokes=np.empty(count, dtype=bool),
+            tsm_K=np.empty((nf, n, n)),
+            tsm_C=np.empty((nf, n, n)),
+            kcm_C=np.empty((nf, 6, 6)),
+            dsm_K=np.empty((nf, n, n)),
+            dsm_C=np.empty((nf, n, n)),
+        )
+
+    def rows(self, start: int, stop: int) -> Outputs:
+        """Views of the poses ``start:stop`` (the full matrices only when allocated)."""
+        values = {}
+        for f in fields(self):
+            array = getattr(self, f.name)
+            values[f.name] = array[start:stop] if array.shape[0] else array
+        return Outputs(**values)

@@ -1,0 +1,170 @@
+r"""The batch API: TSM, KCM and DSM figures at many poses at once.
+
+:func:`sweep` computes, at N poses, what :func:`upspu_pin.stiffness_models`
+computes at one: leg lengths, the diagonals and traces of the three
+compliances, :math:`\sigma_{min}` and the condition number of
+:math:`J_{rigid}`, optionally the full matrices. The geometry comes from the
+loaded Pinocchio model (:mod:`upspu_pin.batch.geometry`), the poses are
+processed in chunks so that working memory stays bounded whatever N is, and
+a bad pose is flagged in a mask instead of stopping the sweep.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from upspu_pin.batch.geometry import chain_geometry
+from upspu_pin.batch.kernels import select_kernel
+from upspu_pin.batch.outputs import Outputs
+from upspu_pin.batch.result import FULL_KEYS, SweepResult
+from upspu_pin.description.robot import Robot
+from upspu_pin.errors import ConfigurationError, ParameterError
+from upspu_pin.kinematics.jacobians import CARTESIAN_FRAME, TWIST_AXES
+from upspu_pin.stiffness.actuators import DEFAULT_C, DEFAULT_K, per_leg
+from upspu_pin.stiffness.singularity import SINGULAR_RTOL
+
+#: Poses per chunk of the numpy kernel: its temporaries take about 20 kB a
+#: pose at n = m = 6 with full matrices, so a chunk stays under 200 MB.
+NUMPY_CHUNK = 8192
+#: Poses per chunk of the numba kernel (it has no per-pose temporaries; the
+#: chunk only sets how often progress is reported).
+NUMBA_CHUNK = 1 << 16
+
+Progress = Callable[[int, int], None]
+
+
+def sweep(
+    robot: Robot,
+    q: Sequence[Sequence[float]] | np.ndarray,
+    *,
+    k: float | Sequence[float] = DEFAULT_K,
+    c: float | Sequence[float] = DEFAULT_C,
+    full: bool = False,
+    kernel: str = "auto",
+    limits: bool = True,
+    chunk_size: int | None = None,
+    progress: Progress | None = None,
+) -> SweepResult:
+    r"""TSM, KCM and DSM figures at N poses.
+
+    At every valid pose the values equal those of
+    :func:`upspu_pin.stiffness_models` (to about 1e-12 relative to each
+    matrix's largest entry). The KCM is expressed in ``LOCAL_WORLD_ALIGNED``
+    at the platform centre, axes (x, y, z, theta_x, theta_y, theta_z).
+
+    Bad poses do not stop the sweep; they are flagged, and their model values
+    (``tsm_*``, ``kcm_*``, ``dsm_*``, full matrices) are NaN:
+
+    * ``singular``: :math:`\sigma_{min} \le 10^{-9} \sigma_{max}` (the rule
+      of :func:`upspu_pin.stiffness.singularity.check_regular`);
+    * ``outside_joint_limits``: a passive coordinate outside its limits;
+    * ``outside_strokes``: a leg length outside its stroke.
+
+    ``valid`` is the complement of their union (with ``limits=False`` the
+    limits are reported but do not mask). U-joint angle limits are not
+    checked, as in :func:`upspu_pin.stiffness_models`.
+
+    Args:
+        robot: The robot.
+        q: (N, n) passive coordinates [m, rad], columns ``robot.passive_joints``.
+        k: Actuator stiffness for TSM and DSM [N/m], one value or one per leg.
+        c: Actuator compliance for KCM [m/N], one value or one per leg.
+        full: Also return the full matrices tsm_K, tsm_C, dsm_K, dsm_C
+            (N, n, n) and kcm_C (N, 6, 6).
+        kernel: ``"auto"`` (numba when installed, else numpy), ``"numba"``
+            or ``"numpy"``. Both give the same values to rounding.
+        limits: Mask poses outside the joint limits or leg strokes (True,
+            like the per-pose route, which refuses them) or compute them too.
+        chunk_size: Poses per chunk (default: by kernel).
+        progress: Called as ``progress(done, total)`` after each chunk.
+
+    Returns:
+        The arrays, masks, axis labels and units.
+
+    Raises:
+        ConfigurationError: ``q`` is not an (N, n) array of finite numbers.
+        ParameterError: Bad ``k``, ``c`` or ``chunk_size``.
+        UnknownNameError: Unknown kernel.
+        MissingDependencyError: ``kernel="numba"`` without numba installed.
+        ConventionError: The passive joints are not one serial chain.
+    """
+    qa = check_poses(robot, q)
+    kq = np.array(per_leg("k", k, robot.m), dtype=float)
+    cq = np.array(per_leg("c", c, robot.m), dtype=float)
+    name, evaluate = select_kernel(kernel)
+    step = chunk_size if chunk_size is not None else (
+        NUMBA_CHUNK if name == "numba" else NUMPY_CHUNK
+    )
+    if isinstance(step, bool) or not isinstance(step, int) or step < 1:
+        raise ParameterError("chunk_size", chunk_size, "a whole number >= 1")
+    geom = chain_geometry(robot)
+    count = qa.shape[0]
+    out = Outputs.allocate(count, robot.n, robot.m, full=full)
+    for start in range(0, count, step):
+        stop = min(count, start + step)
+        evaluate(geom, qa[start:stop], kq, cq, out.rows(start, stop))
+        if progress is not None:
+            progress(stop, count)
+
+    lengths = out.leg_lengths
+    outside_q = out.outside_joint_limits
+    outside_l = out.outside_strokes
+    singular = ~(out.sigma_min > SINGULAR_RTOL * out.sigma_max)
+    with np.errstate(divide="ignore"):
+        condition = out.sigma_max / out.sigma_min
+    invalid = singular | (outside_q | outside_l) if limits else singular
+    arrays = [out.tsm_C_diag, out.kcm_C_diag, out.dsm_C_diag,
+              out.tsm_C_trace, out.kcm_C_trace, out.dsm_C_trace]
+    if full:
+        arrays += [getattr(out, key) for key in FULL_KEYS]
+    if invalid.any():
+        for array in arrays:
+            array[invalid] = np.nan
+    return SweepResult(
+        q=qa,
+        leg_lengths=lengths,
+        tsm_C_diag=out.tsm_C_diag,
+        kcm_C_diag=out.kcm_C_diag,
+        dsm_C_diag=out.dsm_C_diag,
+        tsm_C_trace=out.tsm_C_trace,
+        kcm_C_trace=out.kcm_C_trace,
+        dsm_C_trace=out.dsm_C_trace,
+        sigma_min=out.sigma_min,
+        condition=condition,
+        singular=singular,
+        outside_joint_limits=outside_q,
+        outside_strokes=outside_l,
+        passive_joints=robot.passive_joints,
+        units=robot.passive.units,
+        kcm_axes=TWIST_AXES,
+        frame=CARTESIAN_FRAME,
+        k=kq,
+        c=cq,
+        limits=limits,
+        kernel=name,
+        full={key: getattr(out, key) for key in FULL_KEYS} if full else None,
+    )
+
+
+def check_poses(robot: Robot, q: Sequence[Sequence[float]] | np.ndarray) -> np.ndarray:
+    """``q`` as a new C-contiguous (N, n) float array, checked.
+
+    Raises:
+        ConfigurationError: Not (N, n) numbers, or one is NaN or infinite
+            (the error shows the first bad row).
+    """
+    names = ", ".join(f"{j} [{u}]" for j, u in zip(robot.passive.joints, robot.passive.units))
+    expected = f"an (N, {robot.n}) array, columns {names}"
+    try:
+        qa = np.array(q, dtype=float, order="C")
+    except (TypeError, ValueError):
+        raise ConfigurationError(q, expected) from None
+    if qa.ndim != 2 or qa.shape[1] != robot.n:
+        raise ConfigurationError(f"array of shape {qa.shape}", expected)
+    if not np.isfinite(qa).all():
+        row = int(np.argmin(np.isfinite(qa).all(axis=1)))
+        raise ConfigurationError(qa[row].tolist(), f"finite values (pose {row}); {expected}")
+    return qa
+

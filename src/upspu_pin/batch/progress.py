@@ -1,0 +1,54 @@
+"""A tiny progress bar on standard error, for long sweeps (no dependency)."""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import TextIO
+
+
+class ProgressBar:
+    """Call as ``bar(done, total)``; draws ``label [#####.....] 52% 1.2e6 poses/s`` on one line.
+
+    It draws at most every ``interval`` seconds, and only when ``stream``
+    is a terminal unless ``force`` is True. :meth:`close` ends the line.
+    """
+
+    def __init__(
+        self,
+        label: str,
+        *,
+        stream: TextIO | None = None,
+        interval: float = 0.2,
+        force: bool = False,
+        width: int = 30,
+    ) -> None:
+        self.label = label
+        self.stream = stream if stream is not None else sys.stderr
+        self.interval = interval
+        self.enabled = force or self.stream.isatty()
+        self.width = width
+        self._start = time.perf_counter()
+        self._last = -float("inf")
+        self._drawn = False
+
+    def __call__(self, done: int, total: int) -> None:
+        """Report that ``done`` of ``total`` items are finished."""
+        now = time.perf_counter()
+        if not self.enabled or (now - self._last < self.interval and done < total):
+            return
+        self._last = now
+        fraction = done / total if total else 1.0
+        filled = round(self.width * fraction)
+        rate = done / max(now - self._start, 1e-9)
+        bar = "#" * filled + "." * (self.width - filled)
+        self.stream.write(f"\r{self.label} [{bar}] {100 * fraction:3.0f}% {rate:.3g}/s")
+        self.stream.flush()
+        self._drawn = True
+
+    def close(self) -> None:
+        """End the bar's line, if one was drawn."""
+        if self._drawn:
+            self.stream.write("\n")
+            self.stream.flush()
+            self._drawn = False

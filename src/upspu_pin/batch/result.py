@@ -1,0 +1,118 @@
+"""The result of a batch sweep: arrays over poses, with the masks that explain every NaN."""
+
+# The array names (tsm_C_diag, kcm_C, ...) are the public keys of the sweep results.
+# ruff: noqa: N815
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Keys of :meth:`SweepResult.as_arrays` always present, in this order.
+ARRAY_KEYS = (
+    "q",
+    "leg_lengths",
+    "tsm_C_diag",
+    "kcm_C_diag",
+    "dsm_C_diag",
+    "tsm_C_trace",
+    "kcm_C_trace",
+    "dsm_C_trace",
+    "sigma_min",
+    "condition",
+)
+#: Boolean masks, also in :meth:`SweepResult.as_arrays`.
+MASK_KEYS = ("valid", "singular", "outside_joint_limits", "outside_strokes")
+#: Full matrices, in :meth:`SweepResult.as_arrays` when the sweep ran with ``full=True``.
+FULL_KEYS = ("tsm_K", "tsm_C", "kcm_C", "dsm_K", "dsm_C")
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    r"""TSM, KCM and DSM figures at N poses.
+
+    Model values (``tsm_*``, ``kcm_*``, ``dsm_*`` and the full matrices) are
+    NaN exactly where ``valid`` is False; ``singular``,
+    ``outside_joint_limits`` and ``outside_strokes`` say why. ``q``,
+    ``leg_lengths``, ``sigma_min`` and ``condition`` are computed at every
+    pose (``condition`` is ``inf`` where ``sigma_min`` is exactly 0, a
+    singular pose).
+
+    Attributes:
+        q: (N, n) passive coordinates [m, rad], columns ``passive_joints``.
+        leg_lengths: (N, m) leg lengths [m], in leg order.
+        tsm_C_diag: (N, n) diag of the TSM compliance C = (J^T K_q J)^-1,
+            columns ``passive_joints`` [m/N or rad/(N·m)].
+        kcm_C_diag: (N, 6) diag of the KCM compliance, columns ``kcm_axes``
+            (x, y, z, theta_x, theta_y, theta_z), ``LOCAL_WORLD_ALIGNED`` at the
+            platform centre [m/N, rad/(N·m)].
+        dsm_C_diag: (N, n) diag of the DSM compliance C' = C sum(sigma_i^2).
+        tsm_C_trace: (N,) trace of the TSM compliance.
+        kcm_C_trace: (N,) trace of the KCM compliance.
+        dsm_C_trace: (N,) trace of the DSM compliance.
+        sigma_min: (N,) smallest singular value of J_rigid [1 or m/rad].
+        condition: (N,) sigma_max / sigma_min of J_rigid.
+        singular: (N,) bool, sigma_min <= 1e-6 sigma_max (SINGULAR_RTOL) (as
+            :func:`upspu_pin.stiffness.singularity.check_regular`).
+        outside_joint_limits: (N,) bool, a passive coordinate outside its limits.
+        outside_strokes: (N,) bool, a leg length outside its stroke.
+        passive_joints: Names of the passive coordinates.
+        units: Their units, ``"m"`` or ``"rad"``.
+        kcm_axes: Column labels of ``kcm_C_diag`` (Pinocchio's [linear; angular]).
+        frame: The frame of the KCM (``"LOCAL_WORLD_ALIGNED"``).
+        k: (m,) actuator stiffness used [N/m].
+        c: (m,) actuator compliance used [m/N].
+        limits: Whether poses outside the limits were masked (NaN).
+        kernel: The kernel that computed it, ``"numba"`` or ``"numpy"``.
+        full: The full matrices (``tsm_K``, ``tsm_C`` (N, n, n), ``kcm_C``
+            (N, 6, 6), ``dsm_K``, ``dsm_C``), or None when not asked for.
+    """
+
+    q: np.ndarray
+    leg_lengths: np.ndarray
+    tsm_C_diag: np.ndarray
+    kcm_C_diag: np.ndarray
+    dsm_C_diag: np.ndarray
+    tsm_C_trace: np.ndarray
+    kcm_C_trace: np.ndarray
+    dsm_C_trace: np.ndarray
+    sigma_min: np.ndarray
+    condition: np.ndarray
+    singular: np.ndarray
+    outside_joint_limits: np.ndarray
+    outside_strokes: np.ndarray
+    passive_joints: tuple[str, ...]
+    units: tuple[str, ...]
+    kcm_axes: tuple[str, ...]
+    frame: str
+    k: np.ndarray
+    c: np.ndarray
+    limits: bool
+    kernel: str
+    full: dict[str, np.ndarray] | None = None
+
+    def __len__(self) -> int:
+        return int(self.q.shape[0])
+
+    @property
+    def valid(self) -> np.ndarray:
+        """(N,) bool: the poses whose model values are finite and meaningful.
+
+        Not singular and, when the sweep checked limits, inside the joint
+        limits and leg strokes.
+        """
+        bad = self.singular.copy()
+        if self.limits:
+            bad |= self.outside_joint_limits | self.outside_strokes
+        return ~bad
+
+    def as_arrays(self) -> dict[str, np.ndarray]:
+        """The arrays by name: :data:`ARRAY_KEYS`, :data:`MASK_KEYS`, then :data:`FULL_KEYS` if any."""
+        out = {key: getattr(self, key) for key in ARRAY_KEYS}
+        out["valid"] = self.valid
+        for key in MASK_KEYS[1:]:
+            out[key] = getattr(self, key)
+        if self.full is not None:
+            out.update(self.full)
+        return out

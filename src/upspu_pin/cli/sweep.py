@@ -1,0 +1,67 @@
+"""``upspu-pin sweep``: TSM, KCM and DSM figures over a pose grid, to CSV or NPZ."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from upspu_pin.batch.export import write_csv, write_npz
+from upspu_pin.batch.grid import parse_grid
+from upspu_pin.batch.kernels import KERNELS
+from upspu_pin.batch.poses import sweep
+from upspu_pin.batch.progress import ProgressBar
+from upspu_pin.cli.options import add_actuators, add_model, load_model
+from upspu_pin.errors import ParameterError
+
+#: Sweeps with at least this many poses show a progress bar (on a terminal).
+PROGRESS_MIN_POSES = 200_000
+
+
+def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Register the subcommand."""
+    p = sub.add_parser(
+        "sweep",
+        help="the stiffness models over a grid of poses, to CSV or NPZ",
+        description="Evaluate TSM, KCM and DSM diagonals and traces, sigma_min and the "
+        "condition number of J_rigid over a Cartesian grid of passive coordinates. "
+        "Grid axes are the passive joints (passive_pz, passive_rx, ...) or their aliases "
+        "x, y, z, rx, ry, rz and, for the paper's PU leg, theta2 (rx) and theta3 (ry). "
+        "Each axis is START:STOP:COUNT or one value, in m or rad, or in degrees with "
+        "'deg' (for example theta2=0:30:7deg). Poses that are singular or out of limits "
+        "are kept, with NaN values and the masks valid, singular, outside_joint_limits "
+        "and outside_strokes.",
+    )
+    add_model(p)
+    p.add_argument("--grid", nargs="+", required=True, metavar="AXIS=VALUES",
+                   help="one item per passive axis, for example z=0.2:1.2:101 theta2=10deg theta3=0")
+    add_actuators(p)
+    p.add_argument("--out", required=True, metavar="FILE",
+                   help="output file, .csv (header with units) or .npz")
+    p.add_argument("--full", action="store_true",
+                   help="also write the full matrices tsm_K, tsm_C, kcm_C, dsm_K, dsm_C")
+    p.add_argument("--kernel", choices=KERNELS, default="auto",
+                   help="batch kernel (auto: numba when installed)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Sweep and write the file."""
+    out = str(args.out)
+    if not out.endswith((".csv", ".npz")):
+        raise ParameterError("--out", out, "a file name ending in .csv or .npz")
+    robot = load_model(args)
+    grid = parse_grid(robot, args.grid)
+    bar = ProgressBar(f"sweep {robot.name}")
+    show = not args.no_progress and grid.size >= PROGRESS_MIN_POSES
+    try:
+        result = sweep(robot, grid.q, k=args.k, c=args.c, full=args.full, kernel=args.kernel,
+                       progress=bar if show else None)
+    finally:
+        bar.close()
+    (write_csv if out.endswith(".csv") else write_npz)(result, out)
+    valid = int(result.valid.sum())
+    print(f"{out}: {len(result)} poses ({valid} valid, {int(result.singular.sum())} singular, "
+          f"{int((result.outside_joint_limits | result.outside_strokes).sum())} out of limits), "
+          f"kernel {result.kernel}", file=sys.stderr)
+    return 0

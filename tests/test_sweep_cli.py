@@ -1,0 +1,127 @@
+"""``upspu-pin sweep`` and the pose-grid syntax."""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import upspu_pin as up
+from upspu_pin.batch import sweep
+from upspu_pin.batch.grid import parse_grid, parse_values
+from upspu_pin.cli import main
+
+
+def test_grid_parses_ranges_single_values_and_degrees() -> None:
+    robot = up.load("3ups_pu")
+    grid = parse_grid(robot, ["z=0.2:1.2:101", "theta2=10deg", "theta3=-5:5:3deg"])
+    assert grid.axes == ("passive_pz", "passive_rx", "passive_ry")
+    assert grid.shape == (101, 1, 3) and grid.size == 303
+    np.testing.assert_allclose(grid.values[0], np.linspace(0.2, 1.2, 101))
+    assert grid.values[1][0] == pytest.approx(math.radians(10))
+    np.testing.assert_allclose(grid.values[2], np.radians([-5, 0, 5]))
+    q = grid.q
+    assert q.shape == (303, 3)
+    np.testing.assert_allclose(q[:3, 2], np.radians([-5, 0, 5]))  # last axis fastest
+    same = parse_grid(robot, ["passive_pz=0.2:1.2:101", "rx=0.17453292519943295",
+                              "ry=-5deg:5deg:3"])
+    np.testing.assert_allclose(same.q, q)
+
+
+def test_grid_errors_name_the_valid_axes() -> None:
+    robot = up.load("3ups_pu")
+    with pytest.raises(up.UnknownNameError) as info:
+        parse_grid(robot, ["z=0.5", "theta2=0", "yaw=0"])
+    assert {"passive_pz", "z", "theta2", "theta3"} <= set(info.value.choices)
+    with pytest.raises(up.ParameterError, match="missing: passive_ry"):
+        parse_grid(robot, ["z=0.5", "theta2=0"])
+    with pytest.raises(up.ParameterError, match="twice"):
+        parse_grid(robot, ["z=0.5", "passive_pz=0.6", "theta2=0", "theta3=0"])
+    for bad in ("0.2:1.2", "a:b:3", "0:1:0", "0:1:2.5", ""):
+        with pytest.raises(up.ParameterError):
+            parse_values(bad, axis="z", unit="m")
+    with pytest.raises(up.ParameterError, match="prismatic"):
+        parse_values("3deg", axis="z", unit="m")
+
+
+def test_cli_writes_a_csv_with_units_equal_to_the_api(tmp_path: Path) -> None:
+    out = tmp_path / "sweep.csv"
+    code = main(["sweep", "3ups_pu", "--grid", "z=0.4:1.0:7", "theta2=10deg", "theta3=0",
+                 "--k", "2000", "--c", "5e-4", "--out", str(out)])
+    assert code == 0
+    with out.open() as handle:
+        rows = list(csv.reader(handle))
+    header, body = rows[0], np.array(rows[1:], dtype=float)
+    assert all(" [" in name and name.endswith("]") for name in header)
+    assert "passive_pz [m]" in header and "kcm_C_diag_theta_y [rad/(N*m)]" in header
+    assert "tsm_C_diag_passive_pz [m/N]" in header and "valid [1]" in header
+    assert body.shape == (7, len(header))
+    robot = up.load("3ups_pu")
+    q = np.column_stack([np.linspace(0.4, 1.0, 7), np.full(7, math.radians(10)), np.zeros(7)])
+    result = sweep(robot, q, k=2000.0, c=5e-4)
+    col = {name.split(" [")[0]: body[:, i] for i, name in enumerate(header)}
+    np.testing.assert_array_equal(col["kcm_C_trace"], result.kcm_C_trace)
+    np.testing.assert_array_equal(col["tsm_C_diag_passive_rx"], result.tsm_C_diag[:, 1])
+    np.testing.assert_array_equal(col["condition"], result.condition)
+    assert [p.name for p in tmp_path.iterdir()] == ["sweep.csv"]  # no temporary left
+
+
+def test_cli_npz_with_full_matrices_and_masks(tmp_path: Path) -> None:
+    out = tmp_path / "sweep.npz"
+    code = main(["sweep", "4ups_ps", "--grid", "z=0.3:1.6:5", "rx=0", "ry=0:20:3deg", "rz=0",
+                 "--full", "--kernel", "numpy", "--out", str(out)])
+    assert code == 0
+    data = np.load(out)
+    assert data["q"].shape == (15, 4) and data["kcm_C"].shape == (15, 6, 6)
+    assert list(data["passive_joints"]) == list(up.load("4ups_ps").passive_joints)
+    assert data["outside_joint_limits"].any()  # z = 1.6 is above the limit
+    assert np.isnan(data["tsm_C_trace"][~data["valid"]]).all()
+    assert np.isfinite(data["tsm_C_trace"][data["valid"]]).all()
+
+
+def test_cli_errors_are_one_line_with_usage_code(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code = main(["sweep", "3ups_pu", "--grid", "z=0.5", "theta9=0", "--out",
+                 str(tmp_path / "a.csv")])
+    assert code == 2
+    err = capsys.readouterr().err.strip()
+    assert "theta9" in err and "theta2" in err and "passive_pz" in err and "\n" not in err
+    code = main(["sweep", "3ups_pu", "--grid", "z=0.5", "--out", str(tmp_path / "a.csv")])
+    assert code == 2
+    assert "missing" in capsys.readouterr().err
+    code = main(["sweep", "3ups_pu", "--grid", "z=0.5", "theta2=0", "theta3=0", "--out",
+                 str(tmp_path / "a.txt")])
+    assert code == 2
+    assert not list(tmp_path.iterdir())
+
+
+def test_progress_bar_draws_on_a_stream() -> None:
+    import io
+
+    from upspu_pin.batch.progress import ProgressBar
+
+    stream = io.StringIO()
+    bar = ProgressBar("sweep", stream=stream, force=True, interval=0.0, width=10)
+    bar(5, 10)
+    bar(10, 10)
+    bar.close()
+    text = stream.getvalue()
+    assert "[#####.....]  50%" in text and "[##########] 100%" in text and text.endswith("\n")
+    quiet = io.StringIO()
+    ProgressBar("sweep", stream=quiet)(1, 2)  # not a terminal: nothing drawn
+    assert quiet.getvalue() == ""
+
+
+def test_cli_param_changes_the_design(tmp_path: Path) -> None:
+    grid = ["--grid", "z=0.66", "theta2=10deg", "theta3=0", "--kernel", "numpy"]
+    assert main(["sweep", "3ups_pu", *grid, "--out", str(tmp_path / "a.npz")]) == 0
+    assert main(["sweep", "3ups_pu", *grid, "--param", "rp=0.1",
+                 "--out", str(tmp_path / "b.npz")]) == 0
+    a, b = np.load(tmp_path / "a.npz"), np.load(tmp_path / "b.npz")
+    assert not np.allclose(a["tsm_C_trace"], b["tsm_C_trace"])
+    expected = sweep(up.load("3ups_pu", rp=0.1), b["q"]).tsm_C_trace
+    np.testing.assert_allclose(b["tsm_C_trace"], expected, rtol=1e-12)
