@@ -35,3 +35,22 @@ def random_geometry(rng: np.random.Generator) -> dict[str, float]:
         "base_angle": float(rng.uniform(0, 60)),
         "platform_angle": float(rng.uniform(60, 120)),
     }
+
+
+def regular_pose(
+    name: str, seed: int, *, max_condition: float = 1e3, params: dict[str, float] | None = None
+) -> tuple[up.Robot, np.ndarray]:
+    """Variant ``name`` with random geometry (updated by ``params``) and a pose near home.
+
+    The pose is the first of 20 :func:`random_poses` whose stiffness models
+    exist and whose condition number is below ``max_condition``.
+    """
+    rng = np.random.default_rng(seed)
+    robot = up.load(name, **(random_geometry(rng) | (params or {})))
+    for q in random_poses(robot, up.VARIANTS[name].home, rng, 20):
+        try:
+            if up.stiffness_models(robot, q).condition < max_condition:
+                return robot, q
+        except up.UpspuError:
+            continue
+    raise AssertionError("no regular pose found")

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 import upspu_pin as up
+from hostile_inputs import BILLION_LAUGHS, CODE, external_entity
 from upspu_pin.cli import main
 from upspu_pin.errors import LoadCapacityError
 from upspu_pin.statics import loaded_equilibrium
@@ -24,7 +25,6 @@ from upspu_pin.stiffness.singularity import SINGULAR_RTOL
 HOME = [0.66, math.radians(10), 0.0]
 #: 3ups_pu: within the passive limits, but leg 3 would be 0.149 m, short of its 0.15 m stroke.
 OUT_OF_STROKE = [0.125, 0.0, 1.0]
-CODE = "__import__('os').system('touch {}')"
 
 
 @dataclass(frozen=True)
@@ -50,29 +50,6 @@ def _write(folder: Path, name: str, text: str) -> Path:
     path = folder / name
     path.write_text(text, encoding="utf-8")  # test fixture, not package output
     return path
-
-
-BILLION_LAUGHS = """<?xml version="1.0"?>
-<!DOCTYPE robot [
- <!ENTITY a "aaaaaaaaaa">
- <!ENTITY b "&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;">
- <!ENTITY c "&b;&b;&b;&b;&b;&b;&b;&b;&b;&b;">
- <!ENTITY d "&c;&c;&c;&c;&c;&c;&c;&c;&c;&c;">
- <!ENTITY e "&d;&d;&d;&d;&d;&d;&d;&d;&d;&d;">
- <!ENTITY f "&e;&e;&e;&e;&e;&e;&e;&e;&e;&e;">
- <!ENTITY g "&f;&f;&f;&f;&f;&f;&f;&f;&f;&f;">
- <!ENTITY h "&g;&g;&g;&g;&g;&g;&g;&g;&g;&g;">
- <!ENTITY i "&h;&h;&h;&h;&h;&h;&h;&h;&h;&h;">
-]>
-<robot name="lol"><link name="&i;"/></robot>
-"""
-
-
-def external_entity(target: Path) -> str:
-    return f"""<?xml version="1.0"?>
-<!DOCTYPE robot [ <!ENTITY secret SYSTEM "file://{target}"> ]>
-<robot name="xxe"><link name="&secret;"/></robot>
-"""
 
 
 @pytest.fixture(scope="module")

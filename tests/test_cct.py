@@ -6,23 +6,11 @@ import numpy as np
 import pytest
 
 import upspu_pin as up
-from conftest import VARIANT_NAMES, random_geometry, random_poses
+from conftest import VARIANT_NAMES, regular_pose
 from upspu_pin.statics import loaded_equilibrium
 from upspu_pin.statics.energy import potential_energy
 from upspu_pin.statics.equilibrium import elastic_system
 from upspu_pin.stiffness.cct import congruence_stiffness
-
-
-def _robot_and_pose(name: str, seed: int) -> tuple[up.Robot, np.ndarray]:
-    rng = np.random.default_rng(seed)
-    robot = up.load(name, **random_geometry(rng))
-    for q in random_poses(robot, up.VARIANTS[name].home, rng, 20):
-        try:
-            if up.stiffness_models(robot, q).condition < 1e3:
-                return robot, q
-        except up.UpspuError:
-            continue
-    raise AssertionError("no regular pose found")
 
 
 def _energy_hessian(system: object, x: np.ndarray, h: float = 1e-4) -> np.ndarray:
@@ -39,7 +27,7 @@ def _energy_hessian(system: object, x: np.ndarray, h: float = 1e-4) -> np.ndarra
 
 @pytest.mark.parametrize("name", VARIANT_NAMES)
 def test_cct_at_zero_load_is_tsm(name: str) -> None:
-    robot, q = _robot_and_pose(name, 20)
+    robot, q = regular_pose(name, 20)
     cct = congruence_stiffness(robot, q)
     tsm = up.traditional_stiffness(robot, q)
     np.testing.assert_allclose(cct.K, tsm.K, rtol=1e-12, atol=1e-12 * np.abs(tsm.K).max())
@@ -48,7 +36,7 @@ def test_cct_at_zero_load_is_tsm(name: str) -> None:
 
 @pytest.mark.parametrize("name", VARIANT_NAMES)
 def test_cct_is_the_energy_hessian_at_the_loaded_equilibrium(name: str) -> None:
-    robot, q = _robot_and_pose(name, 21)
+    robot, q = regular_pose(name, 21)
     C = up.kinetostatic_compliance(robot, q).C
     force = np.array([0.4, -0.3, -1.0])
     force *= 0.02 / float(np.abs(C[:, :3] @ force).max())  # deflection about 2 cm or 0.02 rad

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import upspu_pin as up
-from conftest import VARIANT_NAMES, random_geometry, random_poses
+from conftest import VARIANT_NAMES, regular_pose
 from upspu_pin.statics import PassiveLegStiffness, loaded_equilibrium
 from upspu_pin.stiffness.ksm import kinetostatic_stiffness, ksm_compliance
 
@@ -20,18 +20,8 @@ _PAIRED = {"base_stagger": -40.0, "platform_stagger": 40.0}
 
 
 def _robot_and_pose(name: str, seed: int, *, paired: bool = False) -> tuple[up.Robot, np.ndarray]:
-    rng = np.random.default_rng(seed)
-    params = random_geometry(rng)
-    if paired and up.VARIANTS[name].params.m >= 5:
-        params |= _PAIRED
-    robot = up.load(name, **params)
-    for q in random_poses(robot, up.VARIANTS[name].home, rng, 20):
-        try:
-            if up.stiffness_models(robot, q).condition < 1e3:
-                return robot, q
-        except up.UpspuError:
-            continue
-    raise AssertionError("no regular pose found")
+    pair = paired and up.VARIANTS[name].params.m >= 5
+    return regular_pose(name, seed, params=_PAIRED if pair else None)
 
 
 @pytest.mark.parametrize("name", VARIANT_NAMES)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import upspu_pin as up
-from conftest import VARIANT_NAMES, random_geometry, random_poses
+from conftest import VARIANT_NAMES, regular_pose
 from upspu_pin.cli import main
 from upspu_pin.errors import LoadCapacityError
 from upspu_pin.statics import PassiveLegStiffness, loaded_equilibrium, passive_chain
@@ -19,22 +19,10 @@ from upspu_pin.statics.hessians import chain_kinematics
 HOME_3 = up.VARIANTS["3ups_pu"].home
 
 
-def _robot_and_pose(name: str, seed: int) -> tuple[up.Robot, np.ndarray]:
-    rng = np.random.default_rng(seed)
-    robot = up.load(name, **random_geometry(rng))
-    for q in random_poses(robot, up.VARIANTS[name].home, rng, 20):
-        try:
-            if up.stiffness_models(robot, q).condition < 1e4:
-                return robot, q
-        except up.UpspuError:
-            continue
-    raise AssertionError("no regular pose found")
-
-
 @pytest.mark.parametrize("compliant", [False, True])
 @pytest.mark.parametrize("name", VARIANT_NAMES)
 def test_kinematic_hessians_match_finite_differences(name: str, compliant: bool) -> None:
-    robot, q = _robot_and_pose(name, 1)
+    robot, q = regular_pose(name, 1, max_condition=1e4)
     chain = passive_chain(robot, compliant=compliant)
     rng = np.random.default_rng(2)
     x = chain.coordinates_from(q, 0.01 * rng.standard_normal(len(chain.virtual)))
@@ -100,7 +88,7 @@ def test_a_moment_gives_a_nonsymmetric_tangent() -> None:
 
 @pytest.mark.parametrize("name", VARIANT_NAMES)
 def test_equilibrium_balances_the_load(name: str) -> None:
-    robot, q = _robot_and_pose(name, 4)
+    robot, q = regular_pose(name, 4, max_condition=1e4)
     C = up.kinetostatic_compliance(robot, q).C
     force = np.array([0.3, -0.2, -1.0])
     force *= 0.01 / max(float(np.abs(C[:, :3] @ force).max()), 1e-12)  # about 1 cm or 0.01 rad

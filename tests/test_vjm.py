@@ -9,27 +9,15 @@ import numpy as np
 import pytest
 
 import upspu_pin as up
-from conftest import VARIANT_NAMES, random_geometry, random_poses
+from conftest import VARIANT_NAMES, regular_pose
 from upspu_pin.statics import PassiveLegStiffness
 from upspu_pin.stiffness.ksm import kinetostatic_stiffness
 from upspu_pin.stiffness.vjm import LinkStiffness, beam_compliance, virtual_joint_stiffness
 
 
-def _robot_and_pose(name: str, seed: int) -> tuple[up.Robot, np.ndarray]:
-    rng = np.random.default_rng(seed)
-    robot = up.load(name, **random_geometry(rng))
-    for q in random_poses(robot, up.VARIANTS[name].home, rng, 20):
-        try:
-            if up.stiffness_models(robot, q).condition < 1e3:
-                return robot, q
-        except up.UpspuError:
-            continue
-    raise AssertionError("no regular pose found")
-
-
 @pytest.mark.parametrize("name", VARIANT_NAMES)
 def test_rigid_links_give_tsm_kcm_and_ksm(name: str) -> None:
-    robot, q = _robot_and_pose(name, 30)
+    robot, q = regular_pose(name, 30)
     tsm = up.traditional_stiffness(robot, q, k=1000.0)
     kcm = up.kinetostatic_compliance(robot, q, c=1e-3).C
     for links in (None, LinkStiffness(E=math.inf)):
@@ -42,7 +30,7 @@ def test_rigid_links_give_tsm_kcm_and_ksm(name: str) -> None:
 
 
 def test_flexible_links_converge_to_tsm_as_one_over_E() -> None:
-    robot, q = _robot_and_pose("4ups_pu", 31)
+    robot, q = regular_pose("4ups_pu", 31)
     tsm = up.traditional_stiffness(robot, q).K
     errors = [float(np.abs(virtual_joint_stiffness(robot, q, links=LinkStiffness(E=E)).K - tsm).max())
               for E in (1e11, 1e12, 1e13)]
@@ -52,7 +40,7 @@ def test_flexible_links_converge_to_tsm_as_one_over_E() -> None:
 
 @pytest.mark.parametrize("name", VARIANT_NAMES)
 def test_straight_legs_are_two_force_members(name: str) -> None:
-    robot, q = _robot_and_pose(name, 32)
+    robot, q = regular_pose(name, 32)
     links = LinkStiffness(E=70e9, diameter=0.02)
     vjm = virtual_joint_stiffness(robot, q, k=1000.0, links=links)
     p = robot.params

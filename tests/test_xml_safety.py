@@ -17,38 +17,17 @@ import pytest
 import upspu_pin as up
 import upspu_pin.description.convention as convention
 import upspu_pin.description.generate as generate
+from hostile_inputs import BILLION_LAUGHS, CODE, XACRO_NS, external_entity
 from upspu_pin.cli import main
-
-LAUGHS = """<?xml version="1.0"?>
-<!DOCTYPE robot [
- <!ENTITY a "aaaaaaaaaa">
- <!ENTITY b "&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;">
- <!ENTITY c "&b;&b;&b;&b;&b;&b;&b;&b;&b;&b;">
- <!ENTITY d "&c;&c;&c;&c;&c;&c;&c;&c;&c;&c;">
- <!ENTITY e "&d;&d;&d;&d;&d;&d;&d;&d;&d;&d;">
- <!ENTITY f "&e;&e;&e;&e;&e;&e;&e;&e;&e;&e;">
- <!ENTITY g "&f;&f;&f;&f;&f;&f;&f;&f;&f;&f;">
- <!ENTITY h "&g;&g;&g;&g;&g;&g;&g;&g;&g;&g;">
- <!ENTITY i "&h;&h;&h;&h;&h;&h;&h;&h;&h;&h;">
-]>
-<robot name="lol" xmlns:xacro="http://www.ros.org/wiki/xacro"><link name="&i;"/></robot>
-"""
-XACRO_NS = 'xmlns:xacro="http://www.ros.org/wiki/xacro"'
-CODE = "__import__('os').system('touch {}')"
-
-
-def external(secret: Path) -> str:
-    return (f'<?xml version="1.0"?>\n<!DOCTYPE robot [ <!ENTITY s SYSTEM "file://{secret}"> ]>\n'
-            f'<robot name="xxe" {XACRO_NS}><link name="a"/>&s;</robot>\n')
 
 
 @pytest.fixture()
 def folder(tmp_path: Path) -> Path:
     (tmp_path / "secret.txt").write_text("TOP-SECRET")
-    (tmp_path / "laughs.urdf").write_text(LAUGHS)
-    (tmp_path / "laughs.xacro").write_text(LAUGHS)
-    (tmp_path / "external.urdf").write_text(external(tmp_path / "secret.txt"))
-    (tmp_path / "external.xacro").write_text(external(tmp_path / "secret.txt"))
+    (tmp_path / "laughs.urdf").write_text(BILLION_LAUGHS)
+    (tmp_path / "laughs.xacro").write_text(BILLION_LAUGHS)
+    (tmp_path / "external.urdf").write_text(external_entity(tmp_path / "secret.txt"))
+    (tmp_path / "external.xacro").write_text(external_entity(tmp_path / "secret.txt"))
     (tmp_path / "includes_external.xacro").write_text(
         f'<?xml version="1.0"?>\n<robot name="inc" {XACRO_NS}>'
         '<xacro:include filename="external.xacro"/></robot>\n')

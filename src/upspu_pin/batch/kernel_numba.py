@@ -396,14 +396,7 @@ def _kernel(  # type: ignore[no-untyped-def]
             _joint_outputs(V, wt, J, k, total, start, width, full,
                            tsm_diag, dsm_diag, tsm_tr, dsm_tr, tsm_K, tsm_C, dsm_K, dsm_C, acc, gamma)
         else:
-            for i in range(m):
-                for jj in range(n):
-                    for lane in range(L):
-                        A[i, jj, lane] = J[i, jj, lane] * sqk[i]
-            _jacobi(A, Vw, norms, sw, gamma, cs, sn)
-            for a in range(n):
-                for lane in range(L):
-                    wt[a, lane] = 1.0 / (sw[a, lane] * sw[a, lane])
+            _scaled_svd_weights(J, sqk, A, Vw, norms, sw, gamma, cs, sn, wt)
             _joint_outputs(Vw, wt, J, k, total, start, width, full,
                            tsm_diag, dsm_diag, tsm_tr, dsm_tr, tsm_K, tsm_C, dsm_K, dsm_C, acc, gamma)
         # KCM: Js (J^T C_q^-1 J)^-1 Js^T = M diag(wc) M^T with M = Js V.
@@ -413,15 +406,28 @@ def _kernel(  # type: ignore[no-untyped-def]
                     wc[a, lane] = c[0] / (sigma[a, lane] * sigma[a, lane])
             _cartesian_outputs(V, wc, Js, M, start, width, full, kcm_diag, kcm_tr, kcm_C, acc, gamma)
         else:
-            for i in range(m):
-                for jj in range(n):
-                    for lane in range(L):
-                        A[i, jj, lane] = J[i, jj, lane] * isc[i]
-            _jacobi(A, Vw, norms, sw, gamma, cs, sn)
-            for a in range(n):
-                for lane in range(L):
-                    wc[a, lane] = 1.0 / (sw[a, lane] * sw[a, lane])
+            _scaled_svd_weights(J, isc, A, Vw, norms, sw, gamma, cs, sn, wc)
             _cartesian_outputs(Vw, wc, Js, M, start, width, full, kcm_diag, kcm_tr, kcm_C, acc, gamma)
+
+
+@numba.njit(cache=True, error_model="numpy", nogil=True, fastmath={"contract"})  # type: ignore[misc]
+def _scaled_svd_weights(  # type: ignore[no-untyped-def]
+    J, scale, A, V, norms, sigma, gamma, cs, sn, w
+):
+    """SVD of diag(scale) J (A, V, sigma as in :func:`_jacobi`) and w = 1/sigma^2, per lane.
+
+    With scale = sqrt(k) this gives (J^T K_q J)^-1 = V diag(w) V^T; with
+    scale = 1/sqrt(c), (J^T C_q^-1 J)^-1.
+    """
+    m, n, L = J.shape
+    for i in range(m):
+        for jj in range(n):
+            for lane in range(L):
+                A[i, jj, lane] = J[i, jj, lane] * scale[i]
+    _jacobi(A, V, norms, sigma, gamma, cs, sn)
+    for a in range(n):
+        for lane in range(L):
+            w[a, lane] = 1.0 / (sigma[a, lane] * sigma[a, lane])
 
 
 @numba.njit(cache=True, error_model="numpy", nogil=True, fastmath={"contract"})  # type: ignore[misc]

@@ -166,7 +166,7 @@ def elastic_system(
         ParameterError: ``force`` or ``moment`` is not 3 finite numbers.
     """
     qp = check_passive(robot, q)
-    wrench = np.concatenate([vector3("force", force), vector3("moment", moment)])
+    wrench = applied_wrench(force, moment)
     chain = passive_chain(robot, compliant=passive is not None)
     x0 = chain.coordinates_from(qp)
     kin = chain_kinematics(chain, x0, hessians=False)
@@ -382,3 +382,14 @@ def vector3(name: str, value: Sequence[float] | np.ndarray) -> np.ndarray:
     if arr.shape != (3,) or not np.isfinite(arr).all():
         raise ParameterError(name, value, "3 finite numbers (world x, y, z)")
     return arr
+
+
+def applied_wrench(
+    force: Sequence[float] | np.ndarray, moment: Sequence[float] | np.ndarray
+) -> np.ndarray:
+    """The wrench [F; M] [N, N·m], world axes, from a force and a moment.
+
+    Raises:
+        ParameterError: ``force`` or ``moment`` is not 3 finite numbers.
+    """
+    return np.concatenate([vector3("force", force), vector3("moment", moment)])

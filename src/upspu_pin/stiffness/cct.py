@@ -38,7 +38,7 @@ from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ParameterError
 from upspu_pin.kinematics.coordinates import check_leg_lengths, check_passive
 from upspu_pin.statics.chain import passive_chain
-from upspu_pin.statics.equilibrium import vector3
+from upspu_pin.statics.equilibrium import applied_wrench
 from upspu_pin.statics.hessians import chain_kinematics
 from upspu_pin.stiffness.actuators import DEFAULT_K, per_leg
 from upspu_pin.stiffness.singularity import check_regular
@@ -113,7 +113,7 @@ def congruence_stiffness(
     """
     qp = check_passive(robot, q)
     kq = per_leg("k", k, robot.m)
-    wrench = np.concatenate([vector3("force", force), vector3("moment", moment)])
+    wrench = applied_wrench(force, moment)
     kin = chain_kinematics(passive_chain(robot), qp)
     check_leg_lengths(robot, kin.lengths)
     check_regular(np.linalg.svd(kin.J, compute_uv=False))
