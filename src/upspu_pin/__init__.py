@@ -74,6 +74,7 @@ from upspu_pin.kinematics.jacobians import (
     platform_jacobian,
 )
 from upspu_pin.statics import Equilibrium, PassiveLegStiffness, loaded_equilibrium
+from upspu_pin.statics.curve import DeflectionCurve, deflection_curve, plot_deflection_curve
 from upspu_pin.stiffness.cct import congruence_stiffness
 from upspu_pin.stiffness.dsm import dexterous_stiffness
 from upspu_pin.stiffness.kcm import AXIS_ORDERS, kinetostatic_compliance
@@ -98,6 +99,7 @@ __all__ = [
     "ConfigurationError",
     "ConventionError",
     "ConvergenceError",
+    "DeflectionCurve",
     "DesignParameters",
     "DesignSweepResult",
     "Equilibrium",
@@ -134,6 +136,7 @@ __all__ = [
     "closure_residuals",
     "congruence_stiffness",
     "constraint_jacobian",
+    "deflection_curve",
     "design_sweep",
     "dexterous_stiffness",
     "direct_jacobian",
@@ -149,6 +152,7 @@ __all__ = [
     "paper_curves",
     "parallel_jacobians",
     "platform_jacobian",
+    "plot_deflection_curve",
     "plot_paper_figure",
     "plot_stiffness_map",
     "save_stiffness_map",
