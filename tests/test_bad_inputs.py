@@ -305,29 +305,42 @@ def test_single_models_refuse_a_pose_out_of_stroke(name: str) -> None:
         SINGLE_MODELS[name](OUT_OF_STROKE)
 
 
-@pytest.mark.parametrize("k", [1e308, 1e-320])
-def test_extreme_actuator_stiffness_never_gives_inf_silently(k: float) -> None:
-    """K = k J^T J overflows for k = 1e308, and C = (J^T J)^-1 / k for k = 1e-320."""
-    try:
-        with np.errstate(all="ignore"):
-            models = up.stiffness_models(robot("3ups_pu"), HOME, k=k, c=min(1.0 / k, 1e300))
-    except (up.ParameterError, up.SingularConfigurationError) as exc:
-        assert str(exc)
-        return
+@pytest.mark.parametrize("k", [1e308, 1e-320, [1e100, 1e-100, 1.0], [1e4, 1.0, 1.0]])
+def test_actuator_values_that_could_overflow_are_refused(k: object) -> None:
+    """Outside ACTUATOR_RANGE, or per-leg values more than MAX_SPREAD apart."""
+    with pytest.raises(up.ParameterError) as info:
+        up.stiffness_models(robot("3ups_pu"), HOME, k=k)  # type: ignore[arg-type]
+    assert info.value.name == "k"
+
+
+@pytest.mark.parametrize("k", [1e100, 1e-100, [1e3, 1.0, 2.0], [1e-100, 1e-98, 1e-99]])
+def test_extreme_actuator_values_in_range_give_finite_accurate_results(k: object) -> None:
+    models = up.stiffness_models(robot("3ups_pu"), HOME, k=k, c=1e-100)  # type: ignore[arg-type]
     for matrix in (models.tsm.K, models.tsm.C, models.kcm.C, models.dsm.K, models.dsm.C):
         assert np.isfinite(matrix).all()
+    assert np.abs(models.tsm.C @ models.tsm.K - np.eye(3)).max() <= 1e-9
+    single = up.traditional_stiffness(robot("3ups_pu"), HOME, k=k)  # type: ignore[arg-type]
+    assert np.abs(single.C - models.tsm.C).max() <= 1e-12 * np.abs(single.C).max()
 
 
-def test_a_pose_called_regular_gives_an_accurate_compliance() -> None:
+def test_a_pose_beyond_the_singular_threshold_is_refused() -> None:
     """5 legs on PPPU, evenly spaced: singular at theta = 0; at theta = 1e-5 rad cond(J) = 2.8e7.
 
-    With a threshold of 1e-9 the pose passed the singularity check although
-    C K = I held only to cond(J)^2 * eps (3e-3); with 1e-6 it is singular.
+    With a threshold of 1e-9 this pose passed although C K = I held only to
+    cond(J)^2 * eps (3e-3); with 1e-6 it is singular.
     """
     five = up.load("3ups_pu", m=5, passive="PPPU")
-    try:
-        models = up.stiffness_models(five, [0.0, 0.0, 1.0, 0.0, 1e-5], k=1.0)
-    except up.SingularConfigurationError:
-        return
-    tsm = models.tsm
-    assert np.abs(tsm.C @ tsm.K - np.eye(5)).max() <= 1e-6
+    with pytest.raises(up.SingularConfigurationError) as info:
+        up.stiffness_models(five, [0.0, 0.0, 1.0, 0.0, 1e-5], k=1.0)
+    assert info.value.sigma_min <= SINGULAR_RTOL * info.value.sigma_max
+
+
+def test_a_pose_just_inside_the_threshold_is_accurate() -> None:
+    """The same robot at theta = 3e-3 rad: cond(J) = 9.4e4, just regular."""
+    five = up.load("3ups_pu", m=5, passive="PPPU")
+    q = [0.0, 0.0, 1.0, 0.0, 3e-3]
+    models = up.stiffness_models(five, q, k=1.0)
+    assert 1e4 < models.condition < 1 / SINGULAR_RTOL
+    assert np.abs(models.tsm.C @ models.tsm.K - np.eye(5)).max() <= 1e-6
+    single = up.traditional_stiffness(five, q, k=1.0)
+    assert np.abs(single.C - models.tsm.C).max() <= 1e-10 * np.abs(single.C).max()

@@ -61,3 +61,10 @@ def test_cct_with_a_moment_plus_its_load_term_is_the_tangent() -> None:
                                actuator_forces=eq.actuator_forces)
     np.testing.assert_allclose(cct.K + cct.K_load, eq.K_tangent, atol=1e-10)
     assert np.abs(cct.K_load).max() > 1e-3
+
+
+def test_a_buckling_load_is_refused_not_returned_as_an_indefinite_stiffness() -> None:
+    robot = up.load("3ups_pu")
+    with pytest.raises(up.LoadCapacityError) as info:
+        up.congruence_stiffness(robot, up.VARIANTS["3ups_pu"].home, force=[0.0, 0.0, -1e5])
+    assert info.value.reason == "unstable" and info.value.value < 0

@@ -100,3 +100,10 @@ def test_extra_model_payload_for_the_stiffness_cli() -> None:
     bad = parser.parse_args(["--models", "ksm,fem"])
     with pytest.raises(up.UnknownNameError):
         extra_model_payload(robot, up.VARIANTS["4ups_pu"].home, bad)
+
+
+def test_ksm_with_stiffnesses_too_far_apart_for_double_precision() -> None:
+    robot = up.load("3ups_pu")
+    with pytest.raises(up.ParameterError) as info:
+        up.kinetostatic_stiffness(robot, up.VARIANTS["3ups_pu"].home, k=1e100)
+    assert info.value.name == "k"

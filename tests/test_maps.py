@@ -137,9 +137,7 @@ def test_singular_poses_are_flagged_with_their_sigma_min() -> None:
 
 
 def test_evaluate_poses_matches_the_batch_sweep(robot: up.Robot) -> None:
-    sweep_module = pytest.importorskip("upspu_pin.batch")
-    if not hasattr(sweep_module, "sweep"):
-        pytest.skip("upspu_pin.batch.sweep is not there yet")
+    from upspu_pin import batch as sweep_module
     rng = np.random.default_rng(11)
     q = np.column_stack([rng.uniform(0.2, 1.2, 40), rng.uniform(-1.2, 1.2, 40),
                          rng.uniform(-0.5, 0.5, 40)])

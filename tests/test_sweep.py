@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import tracemalloc
 
 import numpy as np
@@ -16,9 +17,11 @@ from upspu_pin.batch.kernel_numpy import platform_kinematics
 from upspu_pin.batch.kernels import numba_available
 from upspu_pin.batch.result import ARRAY_KEYS, FULL_KEYS, MASK_KEYS
 
+# CI installs the test extras, numba included: there a missing numba is a failure, not a skip.
+_NO_NUMBA = not numba_available() and not os.environ.get("CI")
 KERNELS = [
     "numpy",
-    pytest.param("numba", marks=pytest.mark.skipif(not numba_available(), reason="no numba")),
+    pytest.param("numba", marks=pytest.mark.skipif(_NO_NUMBA, reason="no numba")),
 ]
 RTOL = 1e-10
 
@@ -171,7 +174,7 @@ def test_singular_poses_are_flagged_not_raised(kernel: str) -> None:
 
 
 def test_kernels_agree_on_many_poses(robots: dict[str, up.Robot]) -> None:
-    if not numba_available():
+    if _NO_NUMBA:
         pytest.skip("no numba")
     for name in VARIANT_NAMES:
         robot = robots[name]

@@ -156,3 +156,9 @@ def test_refused_poses_raise_core_errors(robots: dict[str, up.Robot]) -> None:
         el.compliance_ellipsoids(robot, (2.0, 0.0, 0.0))
     with pytest.raises(up.ConfigurationError):
         el.compliance_ellipsoids(robot, (0.66, 0.0))
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), -1.0])
+def test_min_radius_must_be_a_finite_radius(bad: float, robots: dict[str, up.Robot]) -> None:
+    with pytest.raises(up.ParameterError):
+        el.compliance_ellipsoids(robots["3ups_pu"], up.VARIANTS["3ups_pu"].home, min_radius=bad)

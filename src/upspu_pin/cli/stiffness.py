@@ -16,7 +16,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     """Register the subcommand."""
     p = sub.add_parser(
         "stiffness",
-        help="TSM, KCM and DSM at one pose",
+        help="TSM, KCM and DSM at one pose (and KSM, CCT, VJM with --models)",
         description="Compute the paper's three stiffness models at passive coordinates q "
         "(SI units: m, rad). KCM axes are [linear; angular] in LOCAL_WORLD_ALIGNED at the "
         "platform centre unless --kcm-order paper.",
@@ -55,7 +55,8 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(payload))
         return 0
-    print(f"model {robot.name}: q = " + ", ".join(
+    design = f" with {' '.join(args.param)}" if args.param else ""
+    print(f"model {robot.name}{design}: q = " + ", ".join(
         f"{j} = {v:.6g} {u}" for j, v, u in zip(robot.passive_joints, models.q, robot.passive.units)))
     print("leg lengths [m]: " + " ".join(f"{v:.6f}" for v in models.leg_lengths))
     _table("TSM stiffness K", models.tsm.K, models.tsm.axes)

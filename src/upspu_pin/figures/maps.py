@@ -266,6 +266,8 @@ def _axis(robot: Robot, spec: AxisSpec | MapAxis, which: str) -> MapAxis:
         name, lo, hi, count = spec
         if not 2 <= int(count) <= MAX_SAMPLES_PER_AXIS:
             raise ParameterError(which, spec, f"between 2 and {MAX_SAMPLES_PER_AXIS} samples")
+        if not (np.isfinite(float(lo)) and np.isfinite(float(hi))):
+            raise ParameterError(which, spec, "finite bounds")
         joint, values = resolve_joint(robot, name), np.linspace(float(lo), float(hi), int(count))
     if values.ndim != 1 or not 2 <= values.size <= MAX_SAMPLES_PER_AXIS or not np.all(np.diff(values) > 0):
         raise ParameterError(which, spec, "at least 2 increasing, finite values")

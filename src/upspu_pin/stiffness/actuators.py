@@ -28,6 +28,12 @@ def _uniform(value: float, m: int) -> np.ndarray:
 #: overflow, so that no model returns inf.
 ACTUATOR_RANGE = (1e-100, 1e100)
 
+#: One value per leg may differ from the others by at most this factor. The
+#: models invert J^T Kq J; a wider spread would make its condition number, not
+#: the geometry's, decide the accuracy (and could overflow), while the
+#: singularity test looks at J alone.
+MAX_SPREAD = 1e3
+
 
 def per_leg(name: str, value: float | Sequence[float] | np.ndarray, m: int) -> np.ndarray:
     """Return ``value`` as one number per leg, each in :data:`ACTUATOR_RANGE`.
@@ -54,4 +60,8 @@ def per_leg(name: str, value: float | Sequence[float] | np.ndarray, m: int) -> n
         arr = np.full(m, float(arr))
     if arr.shape != (m,) or not ((arr >= lo) & (arr <= hi)).all():
         raise ParameterError(name, value, expected)
+    if arr.max() > MAX_SPREAD * arr.min():
+        raise ParameterError(
+            name, value, f"values per leg within a factor {MAX_SPREAD:g} of each other"
+        )
     return arr

@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from upspu_pin.description.robot import Robot
-from upspu_pin.errors import ParameterError
+from upspu_pin.errors import LoadCapacityError, ParameterError
 from upspu_pin.kinematics.coordinates import check_leg_lengths, check_passive
 from upspu_pin.statics.chain import passive_chain
 from upspu_pin.statics.equilibrium import applied_wrench
@@ -110,6 +110,8 @@ def congruence_stiffness(
     Raises:
         SingularConfigurationError: J loses rank; carries sigma_min.
         ParameterError: ``actuator_forces`` has the wrong size.
+        LoadCapacityError: K_CCT is not positive definite under this load
+            (``reason="unstable"``; ``value`` is its smallest eigenvalue).
     """
     qp = check_passive(robot, q)
     kq = per_leg("k", k, robot.m)
@@ -128,6 +130,12 @@ def congruence_stiffness(
     K_g = np.tensordot(tau, kin.H, axes=1)
     K_load = -np.tensordot(wrench, kin.Js_dx, axes=1)
     K = _sym(K_el + K_g)
+    eig = np.linalg.eigvalsh(K)
+    if not eig[0] > 1e-12 * abs(eig[-1]):  # negative or zero: the load buckles the structure
+        raise LoadCapacityError(
+            "unstable", load_fraction=float("nan"), residual=float("nan"), iterations=0,
+            joint="smallest eigenvalue of K_CCT", value=float(eig[0]),
+        )
     C = _sym(np.linalg.inv(K))
     return CongruenceStiffness(
         K=K, C=C, K_elastic=_sym(K_el), K_g=_sym(K_g), K_load=K_load,

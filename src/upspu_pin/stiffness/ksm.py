@@ -31,12 +31,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from upspu_pin.description.robot import Robot
-from upspu_pin.errors import SingularConfigurationError
+from upspu_pin.errors import ParameterError
 from upspu_pin.kinematics.coordinates import check_leg_lengths, check_passive
 from upspu_pin.kinematics.jacobians import CARTESIAN_FRAME, TWIST_AXES, parallel_jacobians
 from upspu_pin.statics.chain import PassiveLegStiffness, passive_chain
 from upspu_pin.statics.hessians import chain_kinematics
 from upspu_pin.stiffness.actuators import DEFAULT_K, per_leg
+from upspu_pin.stiffness.singularity import check_regular
 
 #: The default passive-leg stiffness (1e6 N/m lateral, 1e4 N·m/rad torsion).
 DEFAULT_PASSIVE = PassiveLegStiffness()
@@ -96,13 +97,15 @@ def kinetostatic_stiffness(
     Raises:
         JointLimitError: ``q`` is outside the passive joint limits.
         UnreachablePoseError: A leg is outside its stroke.
-        SingularConfigurationError: K is not positive definite (its smallest
-            eigenvalue is carried as ``sigma_min``).
+        SingularConfigurationError: J_rigid loses rank; carries sigma_min.
+        ParameterError: The actuator and passive-leg stiffnesses are too far
+            apart for K to be resolved in double precision.
     """
     qp = check_passive(robot, q)
     kq = per_leg("k", k, robot.m)
     jac = parallel_jacobians(robot, qp)
     check_leg_lengths(robot, jac.B)
+    check_regular(np.linalg.svd(jac.J_rigid, compute_uv=False))
     chain = passive_chain(robot, compliant=True)
     kin = chain_kinematics(chain, chain.coordinates_from(qp), hessians=False)
     Jx_inv = np.linalg.inv(kin.Js)
@@ -111,7 +114,13 @@ def kinetostatic_stiffness(
     K = _sym(K_act + K_pas)
     eig = np.linalg.eigvalsh(K)
     if not eig[0] > 1e-12 * eig[-1]:
-        raise SingularConfigurationError(float(eig[0]), float(eig[-1]), 1e-12 * float(eig[-1]))
+        # K_act + K_pas is positive definite in exact arithmetic once J is
+        # regular; numerically it fails only when the two scales differ by
+        # more than double precision resolves.
+        raise ParameterError(
+            "k", k, f"actuator and passive-leg stiffnesses within about 1e12 of each other "
+            f"(the 6 x 6 KSM stiffness has eigenvalues from {eig[0]:.3e} to {eig[-1]:.3e})",
+        )
     return KinetostaticStiffness(
         K=K, C=_sym(np.linalg.inv(K)), K_actuators=_sym(K_act), K_passive=_sym(K_pas),
         axes=TWIST_AXES, frame=CARTESIAN_FRAME, k=kq, passive=passive,

@@ -223,6 +223,8 @@ def ellipsoid_from_block(
     Raises:
         ParameterError: ``block`` is not a finite symmetric 3 × 3 matrix.
     """
+    if not (0 <= min_radius < float("inf")):  # False for NaN
+        raise ParameterError("min_radius", min_radius, "a finite radius >= 0 [m]")
     C = np.asarray(block, dtype=float)
     finite = C.shape == (3, 3) and bool(np.all(np.isfinite(C)))
     if not finite or not np.allclose(C, C.T, atol=1e-12 + 1e-9 * float(np.abs(C).max())):
