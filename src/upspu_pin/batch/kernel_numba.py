@@ -29,8 +29,9 @@ from upspu_pin.batch.geometry import REVOLUTE, ChainGeometry
 from upspu_pin.batch.kernel_numpy import JACOBI_MAX_SWEEPS, JACOBI_TOL
 from upspu_pin.batch.outputs import Outputs
 
-#: Poses per block (lanes of the vectorized loops).
-LANES = 64
+#: Poses per block (lanes of the vectorized loops). Each lane loop has a fixed cost (set-up,
+#: runtime alias checks); 128 amortises it better than 64 and the scratch still fits in L2.
+LANES = 128
 _TOL2 = JACOBI_TOL * JACOBI_TOL
 
 
@@ -106,12 +107,14 @@ def _sincos(x, sines, cosines):  # type: ignore[no-untyped-def]
         w = 1.0 - hz
         r = z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6)))))
         co = w + (((1.0 - w) - hz) + r)
-        quadrant = int(kf) & 3
-        sin_v = s if quadrant == 0 else co if quadrant == 1 else -s if quadrant == 2 else -co
-        cos_v = co if quadrant == 0 else -s if quadrant == 1 else -co if quadrant == 2 else s
-        sines[lane] = sin_v
-        cosines[lane] = cos_v
-        large += 1 if not abs(v) < _REDUCTION_LIMIT else 0
+        # The quadrant kf mod 4 as a float, and selects instead of an integer switch (vectorizes).
+        quadrant = kf - 4.0 * math.floor(0.25 * kf)
+        odd = quadrant == 1.0 or quadrant == 3.0
+        sin_v = co if odd else s
+        cos_v = s if odd else co
+        sines[lane] = -sin_v if quadrant >= 2.0 else sin_v
+        cosines[lane] = -cos_v if quadrant == 1.0 or quadrant == 2.0 else cos_v
+        large += 0 if abs(v) < _REDUCTION_LIMIT else 1
     if large:
         for lane in range(x.shape[0]):
             if not abs(x[lane]) < _REDUCTION_LIMIT:
@@ -255,20 +258,19 @@ def _kernel(  # type: ignore[no-untyped-def]
                     t0, t1, t2 = translations[jj, 0], translations[jj, 1], translations[jj, 2]
                     for lane in range(L):
                         p[i, lane] += R[i, 0, lane] * t0 + R[i, 1, lane] * t1 + R[i, 2, lane] * t2
-            for i in range(3):
-                for j in range(3):
-                    if turned[jj]:
+            # R <- R rotations[jj] into the scratch Rn, then swap the two: no copies.
+            if turned[jj]:
+                for i in range(3):
+                    for j in range(3):
                         b0, b1, b2 = rotations[jj, 0, j], rotations[jj, 1, j], rotations[jj, 2, j]
                         for lane in range(L):
                             Rn[i, j, lane] = (R[i, 0, lane] * b0 + R[i, 1, lane] * b1
                                               + R[i, 2, lane] * b2)
-                    else:
-                        for lane in range(L):
-                            Rn[i, j, lane] = R[i, j, lane]
+                R, Rn = Rn, R
             ax, ay, az = axes[jj, 0], axes[jj, 1], axes[jj, 2]
             for i in range(3):
                 for lane in range(L):
-                    waxes[jj, i, lane] = Rn[i, 0, lane] * ax + Rn[i, 1, lane] * ay + Rn[i, 2, lane] * az
+                    waxes[jj, i, lane] = R[i, 0, lane] * ax + R[i, 1, lane] * ay + R[i, 2, lane] * az
                     origins[jj, i, lane] = p[i, lane]
             if kinds[jj] == REVOLUTE:
                 _sincos(th[jj], sines, cosines)
@@ -288,14 +290,12 @@ def _kernel(  # type: ignore[no-untyped-def]
                 for i in range(3):
                     for j in range(3):
                         for lane in range(L):
-                            R[i, j, lane] = (Rn[i, 0, lane] * Rot[0, j, lane]
-                                             + Rn[i, 1, lane] * Rot[1, j, lane]
-                                             + Rn[i, 2, lane] * Rot[2, j, lane])
+                            Rn[i, j, lane] = (R[i, 0, lane] * Rot[0, j, lane]
+                                              + R[i, 1, lane] * Rot[1, j, lane]
+                                              + R[i, 2, lane] * Rot[2, j, lane])
+                R, Rn = Rn, R
             else:
                 for i in range(3):
-                    for j in range(3):
-                        for lane in range(L):
-                            R[i, j, lane] = Rn[i, j, lane]
                     for lane in range(L):
                         p[i, lane] += waxes[jj, i, lane] * th[jj, lane]
         for i in range(3):
