@@ -17,6 +17,7 @@ Geometries are drawn from a grid (rb, rp in steps of 0.01 m, angles in steps of
 
 from __future__ import annotations
 
+import collections
 import functools
 import math
 import os
@@ -41,6 +42,11 @@ PROFILE = settings(
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
     print_blob=True,
 )
+
+#: Outcomes per property in this run: (test name, "valid" | "error") -> count.
+#: ``test_every_property_saw_valid_examples`` (last in the file) checks that no
+#: property passed only because every example raised a documented error.
+OUTCOMES: collections.Counter[tuple[str, str]] = collections.Counter()
 
 #: What a pose may raise instead of returning (docs/errors.md).
 POSE_ERRORS = (
@@ -174,7 +180,9 @@ def test_stiffness_models_are_finite_and_consistent(
         models = up.stiffness_models(robot, q, k=k, c=c)
     except POSE_ERRORS as exc:
         _check_error(exc)
+        OUTCOMES["stiffness_models", "error"] += 1
         return
+    OUTCOMES["stiffness_models", "valid"] += 1
     tsm, kcm, dsm = models.tsm, models.kcm, models.dsm
     _finite(models.J, models.sigma, models.leg_lengths, tsm.K, tsm.C, kcm.C, dsm.K, dsm.C)
     assert models.sigma_min > 0 and math.isfinite(models.condition)
@@ -214,7 +222,9 @@ def test_single_models_agree_with_the_fast_path(data: st.DataObject, robot: up.R
         # functions must not return a number where it raises.
         assert all(not isinstance(v, (up.JointStiffness, up.CartesianCompliance))
                    for v in outcomes.values()), outcomes
+        OUTCOMES["single_models", "error"] += 1
         return
+    OUTCOMES["single_models", "valid"] += 1
     tsm, kcm, dsm = outcomes["tsm"], outcomes["kcm"], outcomes["dsm"]
     assert isinstance(tsm, up.JointStiffness) and isinstance(dsm, up.JointStiffness)
     assert isinstance(kcm, up.CartesianCompliance)
@@ -234,7 +244,9 @@ def test_inverse_kinematics_closes_every_loop(data: st.DataObject, robot: up.Rob
         pose = up.inverse_kinematics(robot, q)
     except POSE_ERRORS as exc:
         _check_error(exc)
+        OUTCOMES["inverse_kinematics", "error"] += 1
         return
+    OUTCOMES["inverse_kinematics", "valid"] += 1
     _finite(pose.q, pose.leg_lengths)
     assert np.array_equal(pose.q_passive, q)
     assert up.closure_residual(robot, pose.q) <= 1e-9
@@ -251,7 +263,9 @@ def test_forward_kinematics_round_trip(data: st.DataObject, robot: up.Robot, see
         sigma = np.linalg.svd(up.parallel_jacobians(robot, q).J_rigid, compute_uv=False)
     except POSE_ERRORS as exc:
         _check_error(exc)
+        OUTCOMES["forward_kinematics", "error"] += 1
         return
+    OUTCOMES["forward_kinematics", "valid"] += 1
     assume(sigma[-1] > 1e-6 * sigma[0])  # a regular pose: the solution is locally unique
     guess = q + np.random.default_rng(seed).uniform(-1e-3, 1e-3, robot.n)
     try:
@@ -304,3 +318,13 @@ def test_non_finite_coordinates_are_refused_everywhere(robot: up.Robot, index: i
 
 def _within(robot: up.Robot, q: np.ndarray) -> bool:
     return bool(((robot.passive.lower <= q) & (q <= robot.passive.upper)).all())
+
+
+def test_every_property_saw_valid_examples() -> None:
+    """Each property above that ran drew at least one pose that returned results."""
+    ran = {name for name, _ in OUTCOMES}
+    if not ran:
+        pytest.skip("no property test ran in this session (deselected)")
+    for name in sorted(ran):
+        assert OUTCOMES[name, "valid"] > 0, (name, dict(OUTCOMES))
+
