@@ -42,6 +42,7 @@ from upspu_pin.statics.equilibrium import applied_wrench
 from upspu_pin.statics.hessians import chain_kinematics
 from upspu_pin.stiffness.actuators import DEFAULT_K, per_leg
 from upspu_pin.stiffness.singularity import check_regular
+from upspu_pin.stiffness.small_linalg import symmetrize
 
 
 @dataclass(frozen=True)
@@ -129,21 +130,16 @@ def congruence_stiffness(
             raise ParameterError("actuator_forces", actuator_forces, f"{robot.m} finite forces [N]")
     K_g = np.tensordot(tau, kin.H, axes=1)
     K_load = -np.tensordot(wrench, kin.Js_dx, axes=1)
-    K = _sym(K_el + K_g)
+    K = symmetrize(K_el + K_g)
     eig = np.linalg.eigvalsh(K)
     if not eig[0] > 1e-12 * abs(eig[-1]):  # negative or zero: the load buckles the structure
         raise LoadCapacityError(
             "unstable", load_fraction=float("nan"), residual=float("nan"), iterations=0,
             joint="smallest eigenvalue of K_CCT", value=float(eig[0]),
         )
-    C = _sym(np.linalg.inv(K))
+    C = symmetrize(np.linalg.inv(K))
     return CongruenceStiffness(
-        K=K, C=C, K_elastic=_sym(K_el), K_g=_sym(K_g), K_load=K_load,
-        C_cartesian=_sym(kin.Js @ C @ kin.Js.T), actuator_forces=tau, wrench=wrench,
+        K=K, C=C, K_elastic=symmetrize(K_el), K_g=symmetrize(K_g), K_load=K_load,
+        C_cartesian=symmetrize(kin.Js @ C @ kin.Js.T), actuator_forces=tau, wrench=wrench,
         axes=robot.passive_joints, units=robot.passive.units, k=kq,
     )
-
-
-def _sym(a: np.ndarray) -> np.ndarray:
-    out: np.ndarray = (a + a.T) / 2
-    return out

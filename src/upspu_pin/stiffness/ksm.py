@@ -38,6 +38,7 @@ from upspu_pin.statics.chain import PassiveLegStiffness, passive_chain
 from upspu_pin.statics.hessians import chain_kinematics
 from upspu_pin.stiffness.actuators import DEFAULT_K, per_leg
 from upspu_pin.stiffness.singularity import check_regular
+from upspu_pin.stiffness.small_linalg import symmetrize
 
 #: The default passive-leg stiffness (1e6 N/m lateral, 1e4 N·m/rad torsion).
 DEFAULT_PASSIVE = PassiveLegStiffness()
@@ -111,7 +112,7 @@ def kinetostatic_stiffness(
     Jx_inv = np.linalg.inv(kin.Js)
     K_act = jac.J_parallel.T @ (kq[:, None] * jac.J_parallel)
     K_pas = Jx_inv.T @ (chain.spring_stiffness(passive)[:, None] * Jx_inv)
-    K = _sym(K_act + K_pas)
+    K = symmetrize(K_act + K_pas)
     eig = np.linalg.eigvalsh(K)
     if not eig[0] > 1e-12 * eig[-1]:
         # K_act + K_pas is positive definite in exact arithmetic once J is
@@ -122,7 +123,7 @@ def kinetostatic_stiffness(
             f"(the 6 x 6 KSM stiffness has eigenvalues from {eig[0]:.3e} to {eig[-1]:.3e})",
         )
     return KinetostaticStiffness(
-        K=K, C=_sym(np.linalg.inv(K)), K_actuators=_sym(K_act), K_passive=_sym(K_pas),
+        K=K, C=symmetrize(np.linalg.inv(K)), K_actuators=symmetrize(K_act), K_passive=symmetrize(K_pas),
         axes=TWIST_AXES, frame=CARTESIAN_FRAME, k=kq, passive=passive,
         virtual_coordinates=tuple(chain.coordinates[i] for i in chain.virtual.tolist()),
     )
@@ -143,8 +144,3 @@ def ksm_compliance(
     """
     C: np.ndarray = kinetostatic_stiffness(robot, q, k=k, passive=passive).C
     return C
-
-
-def _sym(a: np.ndarray) -> np.ndarray:
-    out: np.ndarray = (a + a.T) / 2
-    return out

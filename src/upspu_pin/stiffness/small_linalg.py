@@ -54,3 +54,9 @@ def spd_inverse_from_factor(W: np.ndarray) -> np.ndarray:
     _, s, vt = thin_svd(W)
     out: np.ndarray = (vt.T / (s * s)) @ vt
     return out
+
+
+def symmetrize(a: np.ndarray) -> np.ndarray:
+    """The symmetric part (a + a^T) / 2, which removes rounding asymmetry."""
+    out: np.ndarray = (a + a.T) / 2
+    return out

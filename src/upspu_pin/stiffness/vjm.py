@@ -60,6 +60,7 @@ from upspu_pin.statics.chain import PassiveLegStiffness
 from upspu_pin.stiffness.actuators import DEFAULT_K, per_leg
 from upspu_pin.stiffness.ksm import kinetostatic_stiffness
 from upspu_pin.stiffness.singularity import check_regular
+from upspu_pin.stiffness.small_linalg import symmetrize
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -197,14 +198,14 @@ def virtual_joint_stiffness(
     u = (jac.A[:, :3] / jac.B[:, None])
     effective = np.einsum("ij,ijk,ik->i", u, K_legs, u)
     Js = jac.Js
-    K = _sym(Js.T @ K_arms @ Js)
-    C = _sym(np.linalg.inv(K))
+    K = symmetrize(Js.T @ K_arms @ Js)
+    C = symmetrize(np.linalg.inv(K))
     if passive is None:
-        C_cart, K_cart = _sym(Js @ C @ Js.T), None
+        C_cart, K_cart = symmetrize(Js @ C @ Js.T), None
     else:
         ksm = kinetostatic_stiffness(robot, pose.q_passive, k=kq.tolist(), passive=passive)
-        K_cart = _sym(K_arms + ksm.K_passive)
-        C_cart = _sym(np.linalg.inv(K_cart))
+        K_cart = symmetrize(K_arms + ksm.K_passive)
+        C_cart = symmetrize(np.linalg.inv(K_cart))
     return VirtualJointStiffness(
         K=K, C=C, C_cartesian=C_cart, K_cartesian=K_cart, leg_stiffness=K_legs,
         effective_k=effective, axes=robot.passive_joints, cartesian_axes=TWIST_AXES,
@@ -258,7 +259,7 @@ def _leg_point_stiffness(
     J_psi = np.hstack([J_leg[:, :2], np.vstack([np.zeros((3, 3)), np.eye(3)])])
     bordered = np.block([[C_theta, J_psi], [J_psi.T, np.zeros((5, 5))]])
     K6 = np.linalg.inv(bordered)[:6, :6]
-    return _sym(K6[:3, :3])
+    return symmetrize(K6[:3, :3])
 
 
 def _beam_axes(u: np.ndarray) -> np.ndarray:
@@ -267,8 +268,3 @@ def _beam_axes(u: np.ndarray) -> np.ndarray:
     n1 = np.cross(helper, u)
     n1 /= np.linalg.norm(n1)
     return np.column_stack([u, n1, np.cross(u, n1)])
-
-
-def _sym(a: np.ndarray) -> np.ndarray:
-    out: np.ndarray = (a + a.T) / 2
-    return out

@@ -35,6 +35,7 @@ from upspu_pin.kinematics.inverse import socket_points
 from upspu_pin.kinematics.jacobians import CARTESIAN_FRAME, platform_jacobian
 from upspu_pin.stiffness.actuators import DEFAULT_C, DEFAULT_K
 from upspu_pin.stiffness.models import stiffness_models
+from upspu_pin.stiffness.small_linalg import symmetrize
 
 #: The models that have a Cartesian compliance to draw.
 MODELS: tuple[str, ...] = ("tsm", "kcm", "dsm")
@@ -184,7 +185,7 @@ def resolve_scale(
         out = {}
         for kind, rows in KINDS.items():
             largest = max(
-                (float(np.linalg.eigvalsh(_sym(C[rows, rows]))[-1]) for C in compliances),
+                (float(np.linalg.eigvalsh(symmetrize(C[rows, rows]))[-1]) for C in compliances),
                 default=0.0,
             )
             out[kind] = size / largest if largest > 0 else 1.0
@@ -229,7 +230,7 @@ def ellipsoid_from_block(
     finite = C.shape == (3, 3) and bool(np.all(np.isfinite(C)))
     if not finite or not np.allclose(C, C.T, atol=1e-12 + 1e-9 * float(np.abs(C).max())):
         raise ParameterError("block", C.tolist(), "a finite symmetric 3 x 3 compliance")
-    lam, vec = np.linalg.eigh(_sym(C))
+    lam, vec = np.linalg.eigh(symmetrize(C))
     lam, vec = lam[::-1], vec[:, ::-1]  # largest first
     lam = np.clip(lam, 0.0, None)  # rounding makes zero eigenvalues slightly negative
     if previous is not None:
@@ -302,7 +303,3 @@ def compliance_ellipsoids(
     center, _, _ = socket_points(robot, np.asarray(q, dtype=float))
     scales = resolve_scale(scale, list(compliances.values()))
     return ellipsoids_from_compliances(compliances, center, scales, min_radius=min_radius)
-
-
-def _sym(a: np.ndarray) -> np.ndarray:
-    return np.asarray((a + a.T) / 2)
