@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+from collections.abc import Callable
 
 import numpy as np
 import pinocchio as pin
@@ -20,30 +21,43 @@ import pinocchio as pin
 import upspu_pin as up
 
 
-def plain_loop(robot: up.Robot, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The straightforward route: Pinocchio frame Jacobians, then np.linalg per pose."""
-    model, data = robot.model, robot.data
-    qf = pin.neutral(model)
-    qf[list(robot.passive.idx_q)] = q
-    pin.computeJointJacobians(model, data, qf)
-    pin.updateFramePlacements(model, data)
-    LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-    Js = pin.getFrameJacobian(model, data, robot.passive.platform_frame, LWA)[:, list(robot.passive.idx_v)]
-    P = data.oMf[robot.passive.platform_frame].translation
-    rows = []
-    for leg in robot.legs:
-        Pi = data.oMf[leg.socket_frame].translation
-        d = Pi - leg.base_point
-        rows.append(np.concatenate([d, np.cross(Pi - P, d)]) / np.linalg.norm(d))
-    J = np.array(rows) @ Js
-    K = 1000.0 * J.T @ J
-    C = np.linalg.inv(K)
-    Ckcm = Js @ np.linalg.solve(J.T @ J / 1e-3, Js.T)
-    s = np.linalg.svd(J, compute_uv=False)
-    return C, Ckcm, K / (s @ s)
+class PlainLoop:
+    """The straightforward route: Pinocchio frame Jacobians, then np.linalg per pose.
+
+    It keeps its own copy of the robot's Pinocchio model and a data for it
+    (``robot.model`` is a copy, and a robot lends no data to its callers).
+    """
+
+    def __init__(self, robot: up.Robot) -> None:
+        self.model = robot.model
+        self.data = self.model.createData()
+
+    def __call__(self, robot: up.Robot, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        model, data = self.model, self.data
+        qf = pin.neutral(model)
+        qf[list(robot.passive.idx_q)] = q
+        pin.computeJointJacobians(model, data, qf)
+        pin.updateFramePlacements(model, data)
+        LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        Js = pin.getFrameJacobian(model, data, robot.passive.platform_frame, LWA)
+        Js = Js[:, list(robot.passive.idx_v)]
+        P = data.oMf[robot.passive.platform_frame].translation
+        rows = []
+        for leg in robot.legs:
+            Pi = data.oMf[leg.socket_frame].translation
+            d = Pi - leg.base_point
+            rows.append(np.concatenate([d, np.cross(Pi - P, d)]) / np.linalg.norm(d))
+        J = np.array(rows) @ Js
+        K = 1000.0 * J.T @ J
+        C = np.linalg.inv(K)
+        Ckcm = Js @ np.linalg.solve(J.T @ J / 1e-3, Js.T)
+        s = np.linalg.svd(J, compute_uv=False)
+        return C, Ckcm, K / (s @ s)
 
 
-def median_us(fn, robot: up.Robot, poses: np.ndarray, repeat: int = 5) -> float:
+def median_us(
+    fn: Callable[[up.Robot, np.ndarray], object], robot: up.Robot, poses: np.ndarray, repeat: int = 5
+) -> float:
     times = []
     for _ in range(repeat):
         for q in poses:
@@ -67,7 +81,7 @@ def main() -> None:
         poses = np.asarray(variant.home) + rng.uniform(-1, 1, (args.poses, robot.n)) * spread
         up.stiffness_models(robot, poses[0])  # warm up
         fast = median_us(up.stiffness_models, robot, poses)
-        plain = median_us(plain_loop, robot, poses)
+        plain = median_us(PlainLoop(robot), robot, poses)
         print(f"{name:<12} {robot.n:>2} {robot.m:>2} {fast:>22.1f} {plain:>16.1f}")
 
 

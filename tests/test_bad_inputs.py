@@ -19,8 +19,8 @@ import upspu_pin as up
 from hostile_inputs import BILLION_LAUGHS, CODE, external_entity
 from upspu_pin.cli import main
 from upspu_pin.errors import LoadCapacityError
+from upspu_pin.kinematics.validity import SINGULAR_RTOL
 from upspu_pin.statics import loaded_equilibrium
-from upspu_pin.stiffness.singularity import SINGULAR_RTOL
 
 HOME = [0.66, math.radians(10), 0.0]
 #: 3ups_pu: within the passive limits, but leg 3 would be 0.149 m, short of its 0.15 m stroke.

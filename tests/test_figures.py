@@ -188,3 +188,63 @@ def test_plot_uses_the_papers_labels(curves: dict) -> None:
         assert "Difference" in [t.get_text() for t in fig.axes[0].texts]
     finally:
         plt.close(fig)
+
+
+def _contour_levels_drawn(fig: object) -> list[float]:
+    """Condition numbers of the contour lines drawn with at least one segment."""
+    from matplotlib.contour import ContourSet
+
+    out = []
+    for cs in (c for c in fig.axes[0].collections if isinstance(c, ContourSet)):  # type: ignore[attr-defined]
+        if cs.filled:
+            continue
+        for level, path in zip(cs.levels, cs.get_paths()):
+            if len(path.vertices):
+                out.append(float(10 ** level))
+    return out
+
+
+def test_readme_map_draws_contours_inside_its_condition_range(robot: up.Robot) -> None:
+    """The README's map (condition number 20-32, below the default levels 100 and 1000) draws
+    contours at levels inside its range, and its title says why."""
+    from upspu_pin.figures.map_plot import contour_levels, plot_stiffness_map
+
+    m = up.stiffness_map(robot, x=("passive_rx", -np.radians(30), np.radians(30), 41),
+                         y=("passive_ry", -np.radians(30), np.radians(30), 41),
+                         fixed={"passive_pz": 0.66}, quantity="sigma_min")
+    cond = m.condition[np.isfinite(m.condition)]
+    lo, hi = float(cond.min()), float(cond.max())
+    assert lo > 15 and hi < 40 and hi < 100  # the README's range: no default level inside
+    fig = plot_stiffness_map(m)
+    try:
+        drawn = _contour_levels_drawn(fig)
+        assert len(drawn) >= 2 and all(lo < v < hi for v in drawn), (drawn, lo, hi)
+        title = fig.axes[0].get_title()
+        assert "no κ = 100, 1000 here" in title and f"{lo:.3g}" in title
+    finally:
+        pyplot().close(fig)
+    # Requested levels inside the range are drawn as asked, with no note.
+    assert contour_levels(m.condition, [25.0, 1000.0]) == ([25.0], "")
+    assert contour_levels(m.condition, []) == ([], "")
+    flat = np.full((3, 3), 7.0)
+    assert contour_levels(flat, [100.0])[0] == [] and "constant" in contour_levels(flat, [100.0])[1]
+
+
+def test_cli_map_example_draws_contours(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """``upspu-pin map`` as in the README (fewer samples): the figure it saves has contours."""
+    figures: list[object] = []
+    import upspu_pin.figures.map_plot as map_plot
+
+    plot = map_plot.plot_stiffness_map
+
+    def keep(*args: object, **kwargs: object) -> object:
+        fig = plot(*args, **kwargs)  # type: ignore[arg-type]
+        figures.append(fig)
+        return fig
+
+    monkeypatch.setattr(map_plot, "plot_stiffness_map", keep)
+    out = tmp_path / "map.png"
+    assert main(["map", "3ups_pu", "--x", "passive_rx=-30deg:30deg:31", "--y", "passive_ry=-30deg:30deg:31",
+                 "--fixed", "passive_pz=0.66", "--quantity", "sigma_min", "--out", str(out)]) == 0
+    assert out.read_bytes()[:8] == PNG
+    assert len(_contour_levels_drawn(figures[0])) >= 2

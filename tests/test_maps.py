@@ -1,6 +1,5 @@
 from __future__ import annotations
 
-import dataclasses
 import math
 from pathlib import Path
 
@@ -89,17 +88,25 @@ def test_bad_axes(robot: up.Robot, kwargs: dict) -> None:
 
 
 @pytest.mark.parametrize("quantity", ["sigma", "kcm_C_diag", "kcm_C_diag:theta2",
-                                      "tsm_C_diag:theta_x", "sigma_min:z"])
+                                      "tsm_C_diag:theta_q", "sigma_min:z"])
 def test_bad_quantity(robot: up.Robot, quantity: str) -> None:
     with pytest.raises(up.UnknownNameError):
         stiffness_map(robot, x=("z", 0.4, 0.9, 3), y=("theta2", 0.0, 0.1, 3), quantity=quantity)
 
 
-def test_missing_fixed_value_on_an_unregistered_robot(robot: up.Robot) -> None:
-    custom = dataclasses.replace(robot, name="my_robot")  # not a variant: no home pose
-    with pytest.raises(up.ParameterError, match="passive_ry"):
-        stiffness_map(custom, x=("z", 0.4, 0.9, 3), y=("theta2", 0.0, 0.1, 3))
-    m = stiffness_map(custom, x=("z", 0.4, 0.9, 3), y=("theta2", 0.0, 0.1, 3), fixed={"ry": 0.1})
+def test_missing_fixed_value_on_an_unregistered_robot(tmp_path: Path) -> None:
+    # Passive joints named unlike any variant's: no home pose to fill unset axes from.
+    text = (Path(__file__).resolve().parents[1] / "models" / "urdf" / "3ups_pu.urdf").read_text()
+    for old, new in (("passive_pz", "lift"), ("passive_rx", "tilt_a"), ("passive_ry", "tilt_b")):
+        text = text.replace(f'"{old}"', f'"{new}"')
+    text = text.replace('<robot name="3ups_pu"', '<robot name="renamed"')
+    path = tmp_path / "renamed.urdf"
+    path.write_text(text)
+    custom = up.load(str(path))
+    assert custom.passive_joints == ("lift", "tilt_a", "tilt_b")
+    with pytest.raises(up.ParameterError, match="tilt_b"):
+        stiffness_map(custom, x=("lift", 0.4, 0.9, 3), y=("tilt_a", 0.0, 0.1, 3))
+    m = stiffness_map(custom, x=("lift", 0.4, 0.9, 3), y=("tilt_a", 0.0, 0.1, 3), fixed={"tilt_b": 0.1})
     assert m.regular.all()
 
 
@@ -153,14 +160,16 @@ def test_evaluate_poses_matches_the_batch_sweep(robot: up.Robot) -> None:
 
 
 def test_parse_axis_and_fixed(robot: up.Robot) -> None:
-    axis = parse_axis(robot, "theta2=-30deg:30deg:121", option="--x")
-    assert axis.joint == "passive_rx" and axis.unit == "rad" and axis.values.size == 121
-    assert axis.values[0] == pytest.approx(-math.pi / 6) and axis.values[-1] == pytest.approx(math.pi / 6)
-    z = parse_axis(robot, "z=0.2:1.2:11", option="--y")
-    np.testing.assert_allclose(z.values, np.linspace(0.2, 1.2, 11))
+    joint, lo, hi, count = parse_axis(robot, "theta2=-30deg:30deg:121", option="--x")
+    assert joint == "passive_rx" and count == 121
+    assert lo == pytest.approx(-math.pi / 6) and hi == pytest.approx(math.pi / 6)
+    assert parse_axis(robot, "z=0.2:1.2:11", option="--y") == ("passive_pz", 0.2, 1.2, 11)
+    bounds = parse_axis(robot, "rx=-30:30:5deg", option="--y")[1:3]
+    assert bounds == pytest.approx((-math.pi / 6, math.pi / 6))
     assert parse_fixed(robot, ["z=0.66", "theta3=5deg"]) == pytest.approx(
         {"passive_pz": 0.66, "passive_ry": math.radians(5)})
-    for bad in ("theta2", "theta2=1:2", "=1:2:3", "z=a:2:3", "z=1:2:x", "z=1:2:1", "z=1deg:2deg:3"):
+    for bad in ("theta2", "theta2=1:2", "=1:2:3", "z=a:2:3", "z=1:2:x", "z=1:2:1", "z=1deg:2deg:3",
+                "theta2=0:0:5", "theta2=1:0:5", "theta2=0deg:30:7", "z=0:1:2001", "theta2=0.1"):
         with pytest.raises(up.ParameterError):
             parse_axis(robot, bad, option="--x")
     with pytest.raises(up.UnknownNameError):
@@ -204,3 +213,49 @@ def test_cli_map(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main([*argv[:-2], "--quantity", "kcm_C_diag:theta_q", "--out", str(out)]) == 2
     assert main([*argv[:3], "theta9=0:1:3", *argv[4:]]) == 2
     assert main([*argv[:-1], str(tmp_path / "missing" / "m.png")]) == 1
+
+
+
+@pytest.mark.parametrize(("change", "words"), [
+    ({"--x": "theta2=0:0:5"}, "LO < HI"),
+    ({"--x": "theta2=0:1:2001"}, "at most 2000 samples"),
+    ({"--x": "theta2=0:1:99999999999999999999999"}, "at most 2000 samples"),
+    ({"--x": "theta2=0deg:30:7"}, "unit"),
+    ({"--y": "rx=-1:1:3"}, "other than"),
+    ({"--levels": "nan,inf,-1"}, "levels"), ({"--levels": "100,inf"}, "levels"),
+    ({"--levels": "-1"}, ">= 1"), ({"--levels": "1_00"}, "levels"),
+    ({"--out": "m.pdf"}, ".png"), ({"--out": "m"}, ".png"),
+    ({"--fixed": ["z=0.6", "passive_pz=0.7"]}, "twice"),
+    ({"--fixed": ["theta2=0"]}, "not a map axis"),
+])
+def test_cli_map_refuses_with_one_clean_line(change: dict, words: str, tmp_path: Path,
+                                             capsys: pytest.CaptureFixture[str]) -> None:
+    argv = {"--x": "theta2=-20deg:20deg:5", "--y": "theta3=-20:20:5deg", "--out": str(tmp_path / "m.png")}
+    argv |= {k: (str(tmp_path / v) if k == "--out" else v)
+             for k, v in change.items() if not isinstance(v, list)}
+    flat = ["map", "3ups_pu"] + [t for k, v in argv.items() for t in (k, v)]
+    for value in change.get("--fixed", []):
+        flat += ["--fixed", value]
+    assert main(flat) == 2
+    captured = capsys.readouterr()
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("upspu-pin map: error: "), captured.err
+    assert words in lines[0] and "MapAxis" not in lines[0] and "array(" not in lines[0]
+    assert not list(tmp_path.iterdir())
+
+
+def test_cli_map_fills_the_other_axes_from_home(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                                monkeypatch: pytest.MonkeyPatch) -> None:
+    seen: dict = {}
+    import upspu_pin.cli.map as command
+
+    def fake(robot: up.Robot, **kwargs: object) -> None:
+        seen.update(kwargs)
+        raise up.ConfigurationError(None, "stop here")
+
+    monkeypatch.setattr(command, "stiffness_map", fake)
+    argv = ["map", "3ups_pu", "--param", "m=4", "--x", "theta2=-20deg:20deg:5", "--y",
+            "theta3=-20:20:5deg", "--out", str(tmp_path / "m.png")]
+    assert main(argv) == 2
+    assert seen["fixed"] == {"passive_pz": 0.66}
+    assert seen["x"] == ("passive_rx", pytest.approx(-math.radians(20)), pytest.approx(math.radians(20)), 5)

@@ -1,32 +1,194 @@
-"""Section 4 of the paper, reproduced to the printed digits."""
+"""Section 4 of the paper, reproduced to the printed digits, signs included.
+
+The sign rule: a printed entry whose sign is opposite to the package's value
+must be listed in ``reference.OPPOSITE_SIGN``; every other sign must match.
+The tests below plant sign errors (the whole angular part of A, and each entry
+in turn) and check that the comparison refuses them.
+"""
 
 from __future__ import annotations
 
+import dataclasses
+import math
+
+import numpy as np
 import pytest
 
 from upspu_pin.paper import reference as ref
-from upspu_pin.paper.compare import _status, reproduce_section4
+from upspu_pin.paper.compare import (
+    Entry,
+    Section4Values,
+    _status,
+    compare_section4,
+    compute_section4,
+    reproduce_section4,
+)
+
+#: The KCM's printed row order in our world-aligned axis names, as indices
+#: into (x, y, z, theta_x, theta_y, theta_z).
+PAPER_ROWS = ("theta_y", "theta_x", "theta_z", "x", "y", "z")
+_WORLD = ("x", "y", "z", "theta_x", "theta_y", "theta_z")
+
+
+def _rx(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def _ry(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def paper_models(*, flip_angular_A: bool = False) -> Section4Values:
+    """Section 4 from the paper's equations, from scratch (no Pinocchio, no package code).
+
+    The geometry is the documented fit (README): base points at 30, 150, 270
+    deg on Rb = 0.16 m, platform points at 90, 210, 330 deg on Rp = 0.07 m,
+    Q = Rx(theta2) Ry(theta3). ``flip_angular_A`` plants the bug of issue 9:
+    the angular part of A, ``(Q r_i) x d_i``, with the wrong sign.
+    """
+    z, t2, t3 = 0.66, math.radians(10.0), 0.0
+    k, c = 1000.0, 0.001
+    angles_b = np.radians([30.0, 150.0, 270.0])
+    angles_p = np.radians([90.0, 210.0, 330.0])
+    b = 0.16 * np.column_stack([np.cos(angles_b), np.sin(angles_b), np.zeros(3)])
+    r = 0.07 * np.column_stack([np.cos(angles_p), np.sin(angles_p), np.zeros(3)])
+    Qr = r @ (_rx(t2) @ _ry(t3)).T
+    d = np.array([0.0, 0.0, z]) + Qr - b
+    rho = np.linalg.norm(d, axis=1)
+    A = np.hstack([d, (-1.0 if flip_angular_A else 1.0) * np.cross(Qr, d)])
+    Js = np.zeros((6, 3))
+    Js[2, 0] = 1.0
+    Js[3:, 1] = (1.0, 0.0, 0.0)
+    Js[3:, 2] = _rx(t2) @ (0.0, 1.0, 0.0)
+    J = (A / rho[:, None]) @ Js
+    K = k * J.T @ J
+    C = np.linalg.inv(K)
+    Cc = Js @ np.linalg.inv(J.T @ J / c) @ Js.T
+    perm = [_WORLD.index(a) for a in PAPER_ROWS]
+    s2 = float(np.sum(np.linalg.svd(J, compute_uv=False) ** 2))
+    return Section4Values(K, C, Cc[np.ix_(perm, perm)], PAPER_ROWS, K / s2, C * s2)
+
+
+def _failures(entries: list[Entry]) -> list[str]:
+    return [f"{e.section} {e.label}" for e in entries if not e.ok]
 
 
 def test_every_printed_number_is_reproduced() -> None:
     entries = reproduce_section4()
     assert len(entries) == 90
-    assert [e for e in entries if not e.ok] == []
+    assert _failures(entries) == []
+    assert sum(e.status == "sign" for e in entries) == len(ref.OPPOSITE_SIGN) == 18
 
 
-def test_only_off_diagonal_entries_lost_their_sign() -> None:
-    """The minus signs the paper lost are all off-diagonal; no diagonal entry is a 'sign'."""
-    for e in reproduce_section4():
-        if e.status == "sign":
-            row, col = e.label[e.label.index("[") + 1 : -1].split(", ")
-            assert row != col
+def test_the_independent_equations_give_the_packages_values() -> None:
+    """The from-scratch equations used below agree with the package (so a planted bug is the only change)."""
+    mine, package = paper_models(), compute_section4()
+    assert package.kcm_axes == PAPER_ROWS
+    for field in ("tsm_K", "tsm_C", "kcm_C", "dsm_K", "dsm_C"):
+        a, b = getattr(mine, field), getattr(package, field)
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-10 * np.abs(b).max(), err_msg=field)
+    assert _failures(compare_section4(mine)) == []
 
 
-def test_status_rounds_to_the_printed_digits() -> None:
+def test_a_flipped_angular_part_of_A_is_caught() -> None:
+    """Issue 9's planted bug: -(Q r_i) x d_i. Only signs change, so a sign-blind check passes it."""
+    entries = compare_section4(paper_models(flip_angular_A=True))
+    bad = _failures(entries)
+    assert "4.1 TSM K[z, theta2]" in bad and "4.3 DSM K'[z, theta2]" in bad
+    # the planted bug changes no magnitude: every failure is a sign
+    for e in entries:
+        if not e.ok:
+            assert round(abs(e.computed), e.decimals) == pytest.approx(abs(e.printed), abs=1e-12)
+
+
+def _entry_names() -> list[tuple[str, str]]:
+    return [(e.section, e.label) for e in reproduce_section4()
+            if e.section in ("4.1 TSM", "4.2 KCM", "4.3 DSM")]
+
+
+_MATRICES = {("4.1 TSM", "K"): "tsm_K", ("4.1 TSM", "C"): "tsm_C", ("4.2 KCM", "C"): "kcm_C",
+             ("4.3 DSM", "K'"): "dsm_K", ("4.3 DSM", "C'"): "dsm_C"}
+
+
+def _negate(values: Section4Values, section: str, label: str) -> Section4Values:
+    """``values`` with one matrix entry (and its transpose) negated."""
+    name, inner = label[: label.index("[")], label[label.index("[") + 1 : -1]
+    row, col = inner.split(", ")
+    field = _MATRICES[section, name]
+    axes = values.kcm_axes if field == "kcm_C" else ("z", "theta2", "theta3")
+    M = getattr(values, field).copy()
+    i, j = axes.index(row), axes.index(col)
+    M[i, j] = -M[i, j]
+    if i != j:
+        M[j, i] = -M[j, i]
+    return dataclasses.replace(values, **{field: M})
+
+
+@pytest.mark.parametrize(("section", "label"), _entry_names())
+def test_a_sign_error_on_any_entry_is_caught(section: str, label: str) -> None:
+    """Negate one computed entry (and its mirror): the check fails there, unless the paper prints 0."""
+    entry = next(e for e in reproduce_section4() if (e.section, e.label) == (section, label))
+    entries = compare_section4(_negate(compute_section4(), section, label))
+    flagged = {f"{e.section} {e.label}" for e in entries if not e.ok}
+    if round(entry.printed / 10.0**-entry.decimals) == 0:
+        assert flagged == set()  # a printed 0 has no sign to check
+    else:
+        assert f"{section} {label}" in flagged
+
+
+def test_every_listed_entry_really_has_the_opposite_sign_in_print() -> None:
+    """Checked without ``_status``: printed non-zero, same digits, opposite sign.
+
+    So the list cannot grow silently.
+    """
+    entries = {(e.section, e.label): e for e in reproduce_section4()}
+    assert set(entries) >= ref.OPPOSITE_SIGN
+    for key in sorted(ref.OPPOSITE_SIGN):
+        e = entries[key]
+        assert e.printed != 0, key
+        assert math.copysign(1.0, e.printed) == -math.copysign(1.0, e.computed), key
+        assert round(abs(e.computed), e.decimals) == pytest.approx(abs(e.printed), abs=1e-12), key
+    # every off-diagonal pair is listed both ways, and no diagonal entry is
+    for section, label in ref.OPPOSITE_SIGN:
+        name, inner = label[: label.index("[")], label[label.index("[") + 1 : -1]
+        row, col = inner.split(", ")
+        assert row != col
+        assert (section, f"{name}[{col}, {row}]") in ref.OPPOSITE_SIGN
+
+
+def test_reversing_theta3_reproduces_tsm_and_dsm_sign_for_sign() -> None:
+    """The TSM and DSM entries of the list are exactly the theta3 couplings.
+
+    The paper's theta3 turns the other way.
+    """
+    values = compute_section4()
+    S = np.diag([1.0, 1.0, -1.0])
+    printed = {"tsm_K": (ref.TSM_K, ref.TSM_K_DECIMALS), "tsm_C": (ref.TSM_C, ref.DECIMALS),
+               "dsm_K": (ref.DSM_K, ref.DECIMALS), "dsm_C": (ref.DSM_C, ref.DECIMALS)}
+    for field, (table, decimals) in printed.items():
+        reversed_theta3 = S @ getattr(values, field) @ S
+        np.testing.assert_array_equal(np.round(reversed_theta3, decimals) + 0.0,
+                                      np.array(table) + 0.0, err_msg=field)
+    axes = ("z", "theta2", "theta3")
+    expected = {(section, f"{name}[{a}, {b}]")
+                for (section, name) in _MATRICES if section != "4.2 KCM"
+                for a in axes for b in axes if a != b and "theta3" in (a, b)}
+    listed = {key for key in ref.OPPOSITE_SIGN if key[0] != "4.2 KCM"}
+    assert listed == expected
+    assert {key for key in ref.OPPOSITE_SIGN if key[0] == "4.2 KCM"} == {
+        ("4.2 KCM", "C[theta_y, z]"), ("4.2 KCM", "C[z, theta_y]")}
+
+
+def test_status_rounds_to_the_printed_digits_and_checks_the_sign() -> None:
     assert _status(0.1461, 0.14613, 4) == "match"
-    assert _status(0.0002, -0.000192, 4) == "sign"
     assert _status(0.1461, 0.14625, 4) == "DIFFERS"
+    assert _status(0.0002, -0.000192, 4) == "DIFFERS"  # not listed: the sign must match
+    assert _status(0.0002, -0.000192, 4, opposite=True) == "sign"
+    assert _status(0.0002, 0.000192, 4, opposite=True) == "DIFFERS"  # listed, but the sign agrees
     assert _status(0.0, -0.00003, 4) == "match"
+    assert _status(0.0, -0.00003, 4, opposite=True) == "DIFFERS"
 
 
 @pytest.mark.parametrize("model", list(ref.TABLE2))

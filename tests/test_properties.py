@@ -18,6 +18,7 @@ Geometries are drawn from a grid (rb, rp in steps of 0.01 m, angles in steps of
 from __future__ import annotations
 
 import collections
+import contextlib
 import functools
 import math
 import os
@@ -90,6 +91,8 @@ def robot_for(geometry: tuple[tuple[str, object], ...]) -> up.Robot:
 
 
 _SPREAD = {"passive_pz": 0.25, "passive_px": 0.06, "passive_py": 0.06}
+#: Half-widths [m, rad] of the poses near the middle of the limits (the default FK guess).
+_NEAR_MIDDLE = {"passive_pz": 0.15, "passive_px": 0.03, "passive_py": 0.03}
 
 
 @st.composite
@@ -284,18 +287,41 @@ def test_forward_kinematics_round_trip(data: st.DataObject, robot: up.Robot, see
 @PROFILE
 @given(data=st.data(), robot=robots)
 def test_forward_kinematics_never_returns_a_silent_failure(data: st.DataObject, robot: up.Robot) -> None:
-    """Any leg lengths (inside and outside the strokes), from the default guess."""
-    lengths = np.array([
-        data.draw(st.floats(leg.length_limits[0] - 0.05, leg.length_limits[1] + 0.05))
-        for leg in robot.legs
-    ])
+    """Any leg lengths (inside and outside the strokes), from the default guess.
+
+    Half the examples take the lengths of a pose near the default guess (the
+    middle of the passive limits), so that converged solutions are checked
+    too, not only the errors. With m = n they are moved by up to 1 mm per leg
+    (with m > n moved lengths are, rightly, no pose at all).
+    """
+    lengths = None
+    if data.draw(st.booleans(), label="lengths of a pose"):
+        middle = (robot.passive.lower + robot.passive.upper) / 2
+        spread = np.array([_NEAR_MIDDLE.get(j, math.radians(10)) for j in robot.passive_joints])
+        q = middle + spread * np.array([data.draw(st.floats(-1.0, 1.0), label=j)
+                                        for j in robot.passive_joints])
+        with contextlib.suppress(*POSE_ERRORS):
+            lengths = up.inverse_kinematics(robot, q).leg_lengths
+            if robot.m == robot.n:
+                lengths = lengths + np.array([
+                    data.draw(st.floats(-1e-3, 1e-3), label="length change") for _ in robot.legs])
+    if lengths is None:
+        lengths = np.array([
+            data.draw(st.floats(leg.length_limits[0] - 0.05, leg.length_limits[1] + 0.05))
+            for leg in robot.legs
+        ])
     try:
         solution = up.forward_kinematics(robot, lengths, max_iterations=30)
     except (up.UnreachablePoseError, up.ConvergenceError, up.ConfigurationError) as exc:
         _check_error(exc)
+        OUTCOMES["forward_kinematics_never_silent", "error"] += 1
         return
+    OUTCOMES["forward_kinematics_never_silent", "valid"] += 1
     _finite(solution.q, solution.residual)
     assert solution.residual <= 1e-12
+    # a converged solution reproduces the lengths it was given
+    rebuilt = up.parallel_jacobians(robot, solution.q).B
+    assert np.abs(rebuilt - lengths).max() <= 1e-9
 
 
 @PROFILE
@@ -320,11 +346,22 @@ def _within(robot: up.Robot, q: np.ndarray) -> bool:
     return bool(((robot.passive.lower <= q) & (q <= robot.passive.upper)).all())
 
 
+#: Properties whose point is the error path too: they must also see documented errors.
+BOTH_OUTCOMES = ("forward_kinematics_never_silent",)
+
+
 def test_every_property_saw_valid_examples() -> None:
-    """Each property above that ran drew at least one pose that returned results."""
+    """Each property above that ran drew at least one pose that returned results.
+
+    The properties of :data:`BOTH_OUTCOMES` must also have seen at least one
+    documented error: a run that only ever converged (or only ever raised)
+    proves half of what they claim.
+    """
     ran = {name for name, _ in OUTCOMES}
     if not ran:
         pytest.skip("no property test ran in this session (deselected)")
     for name in sorted(ran):
         assert OUTCOMES[name, "valid"] > 0, (name, dict(OUTCOMES))
+        if name in BOTH_OUTCOMES:
+            assert OUTCOMES[name, "error"] > 0, (name, dict(OUTCOMES))
 

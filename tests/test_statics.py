@@ -11,10 +11,10 @@ import upspu_pin as up
 from conftest import VARIANT_NAMES, regular_pose
 from upspu_pin.cli import main
 from upspu_pin.errors import LoadCapacityError
-from upspu_pin.statics import PassiveLegStiffness, loaded_equilibrium, passive_chain
+from upspu_pin.mechanics.chain_kinematics import chain_kinematics
+from upspu_pin.statics import PassiveLegStiffness, loaded_equilibrium
 from upspu_pin.statics.energy import potential_energy, residual, tangent
 from upspu_pin.statics.equilibrium import elastic_system
-from upspu_pin.statics.hessians import chain_kinematics
 
 HOME_3 = up.VARIANTS["3ups_pu"].home
 
@@ -23,7 +23,7 @@ HOME_3 = up.VARIANTS["3ups_pu"].home
 @pytest.mark.parametrize("name", VARIANT_NAMES)
 def test_kinematic_hessians_match_finite_differences(name: str, compliant: bool) -> None:
     robot, q = regular_pose(name, 1, max_condition=1e4)
-    chain = passive_chain(robot, compliant=compliant)
+    chain = robot.chain(compliant=compliant)
     rng = np.random.default_rng(2)
     x = chain.coordinates_from(q, 0.01 * rng.standard_normal(len(chain.virtual)))
     kin = chain_kinematics(chain, x)
@@ -42,7 +42,7 @@ def test_kinematic_hessians_match_finite_differences(name: str, compliant: bool)
 def test_rigid_chain_matches_the_closed_chain_jacobian(robots: dict[str, up.Robot]) -> None:
     for name, robot in robots.items():
         q = np.asarray(up.VARIANTS[name].home)
-        kin = chain_kinematics(passive_chain(robot), q, hessians=False)
+        kin = chain_kinematics(robot.chain(), q, hessians=False)
         jac = up.parallel_jacobians(robot, q)
         np.testing.assert_allclose(kin.J, jac.J_rigid, atol=1e-14)
         np.testing.assert_allclose(kin.lengths, jac.B, atol=1e-14)
@@ -138,10 +138,51 @@ def test_cli_statics_json(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["statics", "3ups_pu", "--q", *map(str, HOME_3), "--force", "0", "0", "-5000"]) == 1
 
 
+_CLI_CASES = {
+    "rigid": ([], {}),
+    "moment and k": (["--moment", "0.2", "-0.1", "0.05", "--k", "2500"],
+                     {"moment": [0.2, -0.1, 0.05], "k": 2500.0}),
+    "compliant": (["--compliant-passive"], {"passive": PassiveLegStiffness()}),
+    "passive stiffness": (["--passive-stiffness", "lateral=2e5", "torsion=3e3"],
+                          {"passive": PassiveLegStiffness(lateral=2e5, torsion=3e3)}),
+}
+
+
+@pytest.mark.parametrize("case", list(_CLI_CASES))
+def test_cli_statics_json_is_loaded_equilibrium(case: str, capsys: pytest.CaptureFixture[str]) -> None:
+    """Every number of ``statics --json`` equals ``loaded_equilibrium`` called directly, bit for bit."""
+    options, kwargs = _CLI_CASES[case]
+    q = (0.62, 0.12, -0.05)
+    force = [3.0, -2.0, -40.0]
+    argv = ["statics", "4ups_pu", "--q", *map(repr, q), "--force", *map(repr, force), *options, "--json"]
+    assert main(argv) == 0
+    out = json.loads(capsys.readouterr().out)
+    robot = up.load("4ups_pu")
+    eq = loaded_equilibrium(robot, q, force=force, **kwargs)  # type: ignore[arg-type]
+    assert out["model"] == "4ups_pu" and out["passive_joints"] == list(robot.passive_joints)
+    pairs = {"q": eq.q, "q_loaded": eq.q_loaded, "deflection": eq.deflection,
+             "actuator_forces": eq.actuator_forces, "leg_lengths": eq.leg_lengths,
+             "rest_lengths": eq.rest_lengths, "tangent_K": eq.K_tangent,
+             "tangent_C_cartesian": eq.C_tangent_cartesian, "wrench": eq.wrench, "k": eq.k,
+             "passive_forces": eq.passive_forces}
+    for key, value in pairs.items():
+        np.testing.assert_array_equal(np.asarray(out[key], dtype=float), value, err_msg=key)
+    assert out["residual"] == eq.residual and out["iterations"] == eq.iterations
+    np.testing.assert_array_equal(out["wrench"], [*force, *kwargs.get("moment", [0.0] * 3)])
+    np.testing.assert_array_equal(out["k"], [kwargs.get("k", 1000.0)] * robot.m)
+    passive = kwargs.get("passive")
+    if passive is None:
+        assert out["passive_stiffness"] is None and len(out["tangent_K"]) == robot.n
+    else:
+        assert (out["passive_stiffness"]["lateral"], out["passive_stiffness"]["torsion"]) == (
+            passive.lateral, passive.torsion)
+        assert len(out["tangent_K"]) == 6
+
+
 def test_deflection_curve_shows_where_linear_models_stop(tmp_path: object) -> None:
     from pathlib import Path
 
-    from upspu_pin.statics.curve import deflection_curve, plot_deflection_curve
+    from upspu_pin.figures.deflection import deflection_curve, plot_deflection_curve
 
     robot = up.load("3ups_pu")
     curve = deflection_curve(robot, HOME_3, direction=[0, 0, 0, 1, 0, 0],

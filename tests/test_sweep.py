@@ -1,9 +1,17 @@
-"""The batch sweep against the per-pose route, for every variant and both kernels."""
+"""The batch sweep and its kernels: against the definitions, against the per-pose route, per leg.
+
+References are computed here from Pinocchio (``up.parallel_jacobians``, the
+definition of J_rigid, or Pinocchio's own frame Jacobians and placements)
+and from the per-pose route (``up.stiffness_models``), never from the
+kernels' packed geometry.
+"""
 
 from __future__ import annotations
 
 import os
 import tracemalloc
+from collections import Counter
+from types import ModuleType
 
 import numpy as np
 import pinocchio as pin
@@ -12,10 +20,10 @@ import pytest
 import upspu_pin as up
 from conftest import VARIANT_NAMES, random_geometry, random_poses
 from upspu_pin.batch import sweep
-from upspu_pin.batch.geometry import chain_geometry
-from upspu_pin.batch.kernel_numpy import platform_kinematics
+from upspu_pin.batch.geometry import kernel_geometry
 from upspu_pin.batch.kernels import numba_available
 from upspu_pin.batch.result import ARRAY_KEYS, FULL_KEYS, MASK_KEYS
+from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K
 
 # CI installs the test extras, numba included: there a missing numba is a failure, not a skip.
 _NO_NUMBA = not numba_available() and not os.environ.get("CI")
@@ -24,14 +32,61 @@ KERNELS = [
     pytest.param("numba", marks=pytest.mark.skipif(_NO_NUMBA, reason="no numba")),
 ]
 RTOL = 1e-10
+_MASKS = ("outside_joint_limits", "outside_strokes", "outside_u_limits", "singular")
 
 
-def assert_rel(ours: np.ndarray, ref: np.ndarray) -> None:
+def kernel_module(kernel: str) -> ModuleType:
+    if kernel == "numba":
+        from upspu_pin.batch import kernel_numba
+
+        return kernel_numba
+    from upspu_pin.batch import kernel_numpy
+
+    return kernel_numpy
+
+
+def assert_rel(ours: np.ndarray, ref: np.ndarray, err_msg: str = "") -> None:
     """Equal to RTOL relative to the reference's largest entry."""
     ref = np.asarray(ref, dtype=float)
     scale = float(np.max(np.abs(ref)))
     assert scale > 0
-    np.testing.assert_allclose(ours, ref, rtol=0, atol=RTOL * scale)
+    np.testing.assert_allclose(ours, ref, rtol=0, atol=RTOL * scale, err_msg=err_msg)
+
+
+def any_geometry(name: str, rng: np.random.Generator) -> dict[str, float]:
+    """Random generator parameters, m included (m >= n)."""
+    n = len(up.VARIANTS[name].home)
+    return random_geometry(rng) | {
+        "m": int(rng.integers(n, n + 3)),
+        "base_stagger": float(rng.uniform(-40, 40)),
+        "platform_stagger": float(rng.uniform(-40, 40)),
+    }
+
+
+def models_from(J: np.ndarray, Js: np.ndarray, k: np.ndarray, c: np.ndarray) -> dict[str, np.ndarray]:
+    """The models as the paper defines them, from J_rigid (m, n) and J_s (6, n)."""
+    K = J.T @ np.diag(k) @ J
+    C = np.linalg.inv(K)
+    Cc = Js @ np.linalg.inv(J.T @ np.diag(1.0 / c) @ J) @ Js.T
+    sigma = np.linalg.svd(J, compute_uv=False)
+    total = float(sigma @ sigma)
+    return {"tsm_K": K, "tsm_C": C, "kcm_C": Cc, "dsm_K": K / total, "dsm_C": C * total,
+            "sigma_min": sigma[-1:], "condition": sigma[:1] / sigma[-1:]}
+
+
+def assert_sweep_equals(
+    result: up.SweepResult, i: int, ref: dict[str, np.ndarray], lengths: np.ndarray
+) -> None:
+    assert result.full is not None
+    assert_rel(result.leg_lengths[i], lengths, "leg_lengths")
+    for key in FULL_KEYS:
+        assert_rel(result.full[key][i], ref[key], key)
+    for model in ("tsm", "dsm", "kcm"):
+        C = ref[f"{model}_C"]
+        assert_rel(getattr(result, f"{model}_C_diag")[i], np.diag(C), model)
+        assert_rel(getattr(result, f"{model}_C_trace")[i], np.trace(C), model)
+    assert_rel(result.sigma_min[i], ref["sigma_min"][0], "sigma_min")
+    assert_rel(result.condition[i], ref["condition"][0], "condition")
 
 
 def assert_matches_per_pose(robot: up.Robot, q: np.ndarray, kernel: str, **kc: object) -> None:
@@ -40,21 +95,48 @@ def assert_matches_per_pose(robot: up.Robot, q: np.ndarray, kernel: str, **kc: o
     assert result.valid.all()
     for i, qi in enumerate(q):
         ref = up.stiffness_models(robot, qi, **kc)  # type: ignore[arg-type]
-        assert_rel(result.leg_lengths[i], ref.leg_lengths)
-        assert_rel(result.tsm_C_diag[i], np.diag(ref.tsm.C))
-        assert_rel(result.kcm_C_diag[i], np.diag(ref.kcm.C))
-        assert_rel(result.dsm_C_diag[i], np.diag(ref.dsm.C))
-        assert_rel(result.tsm_C_trace[i], np.trace(ref.tsm.C))
-        assert_rel(result.kcm_C_trace[i], np.trace(ref.kcm.C))
-        assert_rel(result.dsm_C_trace[i], np.trace(ref.dsm.C))
-        assert_rel(result.sigma_min[i], ref.sigma_min)
-        assert_rel(result.condition[i], ref.condition)
-        assert result.full is not None
-        assert_rel(result.full["tsm_K"][i], ref.tsm.K)
-        assert_rel(result.full["tsm_C"][i], ref.tsm.C)
-        assert_rel(result.full["kcm_C"][i], ref.kcm.C)
-        assert_rel(result.full["dsm_K"][i], ref.dsm.K)
-        assert_rel(result.full["dsm_C"][i], ref.dsm.C)
+        sigma_max = ref.sigma_min * ref.condition
+        matrices = {"tsm_K": ref.tsm.K, "tsm_C": ref.tsm.C, "kcm_C": ref.kcm.C, "dsm_K": ref.dsm.K,
+                    "dsm_C": ref.dsm.C, "sigma_min": np.array([ref.sigma_min]),
+                    "condition": np.array([sigma_max / ref.sigma_min])}
+        assert_sweep_equals(result, i, matrices, ref.leg_lengths)
+
+
+# ---------------------------------------------------------------- the definitions
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+@pytest.mark.parametrize("name", VARIANT_NAMES)
+def test_kernel_jacobians_equal_the_definition_at_random_geometry(name: str, kernel: str) -> None:
+    rng = np.random.default_rng(31 + VARIANT_NAMES.index(name))
+    for _ in range(2):
+        robot = up.load(name, **any_geometry(name, rng))
+        geom = robot.geometry
+        q = geom.lower + (geom.upper - geom.lower) * rng.uniform(0, 1, (40, robot.n))  # full range
+        kin = kernel_module(kernel).jacobians(kernel_geometry(geom), q)
+        for i, qi in enumerate(q):
+            ref = up.parallel_jacobians(robot, qi)
+            assert_rel(kin.J[i], ref.J_rigid, "J_rigid")
+            assert_rel(kin.Js[i], ref.Js, "Js")
+            assert_rel(kin.lengths[i], ref.B, "lengths")
+            assert_rel(kin.leg_vectors[i], ref.A[:, :3], "leg vectors")
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+@pytest.mark.parametrize("name", VARIANT_NAMES)
+def test_sweep_equals_the_definition_at_random_geometry(name: str, kernel: str) -> None:
+    rng = np.random.default_rng(47 + VARIANT_NAMES.index(name))
+    robot = up.load(name, **any_geometry(name, rng))
+    q = random_poses(robot, up.VARIANTS[name].home, rng, 30)
+    for k, c in ((np.full(robot.m, 2500.0), np.full(robot.m, 4e-4)),
+                 (rng.uniform(500, 2000, robot.m), rng.uniform(5e-4, 2e-3, robot.m))):
+        uniform = bool(np.all(k == k[0]))
+        result = sweep(robot, q, kernel=kernel, full=True,
+                       k=float(k[0]) if uniform else k, c=float(c[0]) if uniform else c)
+        assert result.valid.sum() >= 20, result.valid.sum()
+        for i in np.flatnonzero(result.valid):
+            ref = up.parallel_jacobians(robot, q[i])
+            assert_sweep_equals(result, i, models_from(ref.J_rigid, ref.Js, k, c), ref.B)
 
 
 @pytest.mark.parametrize("kernel", KERNELS)
@@ -80,45 +162,132 @@ def test_sweep_equals_stiffness_models_at_random_geometry(name: str, kernel: str
     assert_matches_per_pose(robot, q, kernel, k=2500.0, c=4e-4)
 
 
-def _perturbed(name: str, seed: int) -> up.Robot:
-    """A variant whose passive placements and platform frame are moved off identity."""
-    rng = np.random.default_rng(seed)
-    robot = up.load(name)
-    for jid in robot.passive.joint_ids:
-        rotation = pin.utils.rpyToMatrix(*rng.uniform(-0.15, 0.15, 3))
-        robot.model.jointPlacements[jid] = pin.SE3(rotation, rng.uniform(-0.02, 0.02, 3))
-    rotation = pin.utils.rpyToMatrix(*rng.uniform(-0.2, 0.2, 3))
-    robot.model.frames[robot.passive.platform_frame].placement = pin.SE3(
-        rotation, rng.uniform(-0.02, 0.02, 3)
-    )
-    robot.data = robot.model.createData()
-    return robot
+# ---------------------------------------------------------------- one validity rule
 
 
-@pytest.mark.parametrize("name", VARIANT_NAMES)
-def test_platform_pose_and_jacobian_equal_pinocchio_for_moved_placements(name: str) -> None:
-    robot = _perturbed(name, 5)
-    rng = np.random.default_rng(5)
-    q = random_poses(robot, up.VARIANTS[name].home, rng, 12)
-    P, Q, Js = platform_kinematics(chain_geometry(robot), q)
-    model, data = robot.model, robot.model.createData()
-    for i, qi in enumerate(q):
-        full = pin.neutral(model)
-        full[list(robot.passive.idx_q)] = qi
-        ref_J = pin.computeFrameJacobian(
-            model, data, full, robot.passive.platform_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        )[:, list(robot.passive.idx_v)]
-        oMf = pin.updateFramePlacement(model, data, robot.passive.platform_frame)
-        np.testing.assert_allclose(P[i], oMf.translation, atol=1e-13)
-        np.testing.assert_allclose(Q[i], oMf.rotation, atol=1e-13)
-        np.testing.assert_allclose(Js[i], ref_J, atol=1e-13)
+def per_pose_outcome(robot: up.Robot, q: np.ndarray) -> str:
+    """What the per-pose route says of a pose: the first part of the rule that fails, or valid."""
+    try:
+        up.stiffness_models(robot, q)
+    except up.JointLimitError:
+        return "outside_joint_limits"
+    except up.UnreachablePoseError as exc:
+        if exc.quantity.startswith("length"):
+            return "outside_strokes"
+        assert "angle" in exc.quantity or "U reach" in exc.quantity, exc.quantity
+        return "outside_u_limits"
+    except up.SingularConfigurationError:
+        return "singular"
+    return "valid"
+
+
+def sweep_outcome(result: up.SweepResult, i: int) -> str:
+    """The first part of the rule that the sweep's masks flag at pose i, or valid."""
+    for key in _MASKS:
+        if getattr(result, key)[i]:
+            return key
+    return "valid"
+
+
+def property_robots() -> list[up.Robot]:
+    """Every variant at two random geometries (one with narrow U limits), plus a singular design."""
+    rng = np.random.default_rng(2026)
+    out = []
+    for name in VARIANT_NAMES:
+        out.append(up.load(name, **any_geometry(name, rng)))
+        out.append(up.load(name, **any_geometry(name, rng), u_limit=float(rng.uniform(15, 35))))
+    # Evenly spaced points: every pose of the 6-6 platform is singular.
+    out.append(up.load("6ups_ppps", base_stagger=0.0, platform_stagger=0.0))
+    return out
+
+
+def full_range_poses(robot: up.Robot, rng: np.random.Generator, count: int) -> np.ndarray:
+    """Uniform over the passive ranges, a tenth of the poses a little beyond them."""
+    lower, upper = robot.geometry.lower, robot.geometry.upper
+    q = lower + (upper - lower) * rng.uniform(0, 1, (count, robot.n))
+    beyond = rng.uniform(0, 1, count) < 0.1
+    q[beyond] = lower + (upper - lower) * rng.uniform(-0.1, 1.1, (int(beyond.sum()), robot.n))
+    return q
 
 
 @pytest.mark.parametrize("kernel", KERNELS)
-def test_sweep_follows_moved_placements(kernel: str) -> None:
-    robot = _perturbed("4ups_ps", 9)
-    q = random_poses(robot, up.VARIANTS["4ups_ps"].home, np.random.default_rng(9), 10)
-    assert_matches_per_pose(robot, q, kernel)
+def test_masks_agree_with_the_per_pose_route_in_the_full_ranges(kernel: str) -> None:
+    rng = np.random.default_rng(7)
+    seen: Counter[str] = Counter()
+    for robot in property_robots():
+        q = full_range_poses(robot, rng, 160)
+        result = sweep(robot, q, kernel=kernel, chunk_size=100)  # chunks of 100 and 60 poses
+        for i, qi in enumerate(q):
+            expected = per_pose_outcome(robot, qi)
+            assert sweep_outcome(result, i) == expected, (robot.name, qi.tolist())
+            assert bool(result.valid[i]) == (expected == "valid"), (robot.name, qi.tolist())
+            seen[expected] += 1
+        finite = np.isfinite(result.tsm_C_trace)
+        np.testing.assert_array_equal(finite, result.valid)
+    # Every part of the rule decided some poses (else the test would prove nothing about it).
+    for outcome in (*_MASKS, "valid"):
+        assert seen[outcome] >= 10, seen
+
+
+def _edited(robot: up.Robot, edit: object) -> up.Robot:
+    model = robot.model
+    edit(model)  # type: ignore[operator]
+    return robot.with_model(model)
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+@pytest.mark.parametrize("too", ["short", "long"])
+def test_every_legs_stroke_is_checked(robots: dict[str, up.Robot], kernel: str, too: str) -> None:
+    robot = robots["6ups_ppps"]
+    home = np.array(up.VARIANTS["6ups_ppps"].home)
+    lengths = up.stiffness_models(robot, home).leg_lengths
+    for i, leg in enumerate(robot.legs):
+
+        def narrow(model: pin.Model, leg: up.Leg = leg, i: int = i) -> None:
+            j = leg.idx_q[2]
+            value = lengths[i] - leg.length_offset  # the prismatic joint's value at home
+            if too == "short":
+                model.lowerPositionLimit[j] = value + 1e-3
+            else:
+                model.upperPositionLimit[j] = value - 1e-3
+
+        edited = _edited(robot, narrow)
+        result = sweep(edited, home[None, :], kernel=kernel)
+        assert result.outside_strokes.tolist() == [True], (leg.name, too)
+        assert not result.outside_u_limits[0] and not result.valid[0]
+        assert np.isnan(result.kcm_C_trace[0])
+        with pytest.raises(up.UnreachablePoseError) as info:
+            up.stiffness_models(edited, home)
+        assert info.value.leg == leg.name and info.value.quantity.startswith("length")
+    assert sweep(robot, home[None, :], kernel=kernel).valid.all()
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+@pytest.mark.parametrize("joint", [0, 1])
+def test_every_legs_u_limits_are_checked(robots: dict[str, up.Robot], kernel: str, joint: int) -> None:
+    robot = robots["5ups_pppu"]
+    home = np.array(up.VARIANTS["5ups_pppu"].home)
+    full = up.inverse_kinematics(robot, home).q
+    for leg in robot.legs:
+        angle = float(full[leg.idx_q[joint]])
+
+        def narrow(model: pin.Model, leg: up.Leg = leg, angle: float = angle) -> None:
+            j = leg.idx_q[joint]
+            # The other U solution lies beyond +-90 degrees: excluded by +-80 degree limits.
+            if angle > 0:
+                model.upperPositionLimit[j] = angle - 1e-3
+            else:
+                model.lowerPositionLimit[j] = angle + 1e-3
+
+        edited = _edited(robot, narrow)
+        result = sweep(edited, home[None, :], kernel=kernel)
+        assert result.outside_u_limits.tolist() == [True], leg.name
+        assert not result.outside_strokes[0] and not result.valid[0]
+        with pytest.raises(up.UnreachablePoseError) as info:
+            up.stiffness_models(edited, home)
+        assert info.value.leg == leg.name and info.value.quantity == f"{leg.joints[joint]} angle [rad]"
+        unmasked = sweep(edited, home[None, :], kernel=kernel, limits=False)
+        assert unmasked.outside_u_limits[0] and unmasked.valid[0]
 
 
 @pytest.mark.parametrize("kernel", KERNELS)
@@ -142,16 +311,10 @@ def test_out_of_limits_poses_are_flagged_and_nan(robots: dict[str, up.Robot], ke
             assert (finite == result.valid).all(), key
         else:
             assert finite.all(), key
-    # The per-pose route refuses exactly those poses.
-    for qi, ok in zip(q, result.valid):
-        if ok:
-            up.stiffness_models(robot, qi)
-        else:
-            with pytest.raises((up.JointLimitError, up.UnreachablePoseError)):
-                up.stiffness_models(robot, qi)
     unmasked = sweep(robot, q, kernel=kernel, limits=False)
     assert unmasked.valid.all()
-    assert unmasked.outside_joint_limits.tolist() == result.outside_joint_limits.tolist()
+    for key in _MASKS:
+        assert getattr(unmasked, key).tolist() == getattr(result, key).tolist(), key
     np.testing.assert_array_equal(unmasked.tsm_C_diag[result.valid], result.tsm_C_diag[result.valid])
 
 
@@ -171,6 +334,92 @@ def test_singular_poses_are_flagged_not_raised(kernel: str) -> None:
             up.stiffness_models(robot, qi)
         assert info.value.sigma_min <= info.value.threshold
         assert abs(smin) <= 1e-9 * info.value.sigma_max
+
+
+# ---------------------------------------------------------------- an edited model
+
+
+def _move_placements(model: pin.Model, robot: up.Robot, rng: np.random.Generator) -> None:
+    """Move the passive joint placements and the platform frame off identity, in ``model``."""
+    for jid in robot.passive.joint_ids:
+        rotation = pin.utils.rpyToMatrix(*rng.uniform(-0.15, 0.15, 3))
+        model.jointPlacements[jid] = pin.SE3(rotation, rng.uniform(-0.02, 0.02, 3))
+    rotation = pin.utils.rpyToMatrix(*rng.uniform(-0.2, 0.2, 3))
+    model.frames[robot.passive.platform_frame].placement = pin.SE3(rotation, rng.uniform(-0.02, 0.02, 3))
+
+
+def pinocchio_reference(
+    model: pin.Model, robot: up.Robot, qi: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Pinocchio's own P, Q, J_s, leg vectors and J_rigid at qi, from ``model`` (A, B built here)."""
+    data = model.createData()
+    full = pin.neutral(model)
+    full[list(robot.passive.idx_q)] = qi
+    frame = robot.passive.platform_frame
+    Js = pin.computeFrameJacobian(model, data, full, frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+    Js = Js[:, list(robot.passive.idx_v)]
+    pin.forwardKinematics(model, data, full)  # every joint, the legs' U joints too
+    pin.updateFramePlacements(model, data)
+    P, Q = data.oMf[frame].translation.copy(), data.oMf[frame].rotation.copy()
+    sockets = np.array([data.oMf[model.getFrameId(f"closing_{leg.name}_2")].translation
+                        for leg in robot.legs])
+    bases = np.array([data.oMi[model.getJointId(leg.joints[0])].translation for leg in robot.legs])
+    d = sockets - bases
+    A = np.hstack([d, np.cross(sockets - P, d)])
+    B = np.linalg.norm(d, axis=1)
+    return P, Q, Js, d, (A / B[:, None]) @ Js
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+@pytest.mark.parametrize("name", VARIANT_NAMES)
+def test_sweep_follows_an_edited_model(name: str, kernel: str) -> None:
+    rng = np.random.default_rng(5 + VARIANT_NAMES.index(name))
+    robot = up.load(name)
+    model = robot.model
+    _move_placements(model, robot, rng)
+    moved = robot.with_model(model)
+    q = random_poses(robot, up.VARIANTS[name].home, rng, 12)
+    kin = kernel_module(kernel).jacobians(kernel_geometry(moved.geometry), q)
+    result = sweep(moved, q, kernel=kernel, full=True)
+    assert result.valid.sum() >= 8
+    k, c = np.full(robot.m, DEFAULT_K), np.full(robot.m, DEFAULT_C)
+    for i, qi in enumerate(q):
+        P, Q, Js, d, J = pinocchio_reference(model, robot, qi)
+        np.testing.assert_allclose(kin.P[i], P, atol=1e-13)
+        np.testing.assert_allclose(kin.Q[i], Q, atol=1e-13)
+        np.testing.assert_allclose(kin.Js[i], Js, atol=1e-13)
+        np.testing.assert_allclose(kin.leg_vectors[i], d, atol=1e-13)
+        assert_rel(kin.J[i], J, "J_rigid")
+        if result.valid[i]:
+            assert_sweep_equals(result, i, models_from(J, Js, k, c), np.linalg.norm(d, axis=1))
+    # The edit matters: the original robot gives other values.
+    original = sweep(robot, q, kernel=kernel)
+    assert np.nanmax(np.abs(original.tsm_C_trace / result.tsm_C_trace - 1)) > 1e-3
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_editing_robot_model_changes_nothing(kernel: str) -> None:
+    robot = up.load("4ups_ps")
+    q = random_poses(robot, up.VARIANTS["4ups_ps"].home, np.random.default_rng(9), 20)
+    before = sweep(robot, q, kernel=kernel, full=True).as_arrays()
+    per_pose = [up.stiffness_models(robot, qi).kcm.C for qi in q[:5]]
+    geometry = {key: np.array(value) for key, value in vars(robot.geometry).items()}
+    model = robot.model
+    _move_placements(model, robot, np.random.default_rng(9))
+    for j in robot.legs[-1].idx_q:
+        model.upperPositionLimit[j] = model.lowerPositionLimit[j]
+    after = sweep(robot, q, kernel=kernel, full=True).as_arrays()
+    for key in before:
+        np.testing.assert_array_equal(after[key], before[key], err_msg=key)
+    for key, value in geometry.items():
+        np.testing.assert_array_equal(getattr(robot.geometry, key), value, err_msg=key)
+    for qi, C in zip(q, per_pose):  # the per-pose route, which runs Pinocchio on the robot's model
+        np.testing.assert_array_equal(up.stiffness_models(robot, qi).kcm.C, C)
+    edited = sweep(robot.with_model(model), q, kernel=kernel).as_arrays()
+    assert not np.array_equal(edited["tsm_C_trace"], before["tsm_C_trace"], equal_nan=True)
+
+
+# ---------------------------------------------------------------- the two kernels, chunks, memory
 
 
 def test_kernels_agree_on_many_poses(robots: dict[str, up.Robot]) -> None:
@@ -196,11 +445,14 @@ def test_result_shapes_keys_and_labels(robots: dict[str, up.Robot]) -> None:
     result = sweep(robot, q, kernel="numpy")
     arrays = result.as_arrays()
     assert tuple(arrays) == ARRAY_KEYS + MASK_KEYS
+    assert "outside_u_limits" in MASK_KEYS
     n, m = robot.n, robot.m
     shapes = {"q": (7, n), "leg_lengths": (7, m), "tsm_C_diag": (7, n), "kcm_C_diag": (7, 6),
               "dsm_C_diag": (7, n)}
     for key in ARRAY_KEYS:
         assert arrays[key].shape == shapes.get(key, (7,)), key
+    for key in MASK_KEYS:
+        assert arrays[key].shape == (7,) and arrays[key].dtype == bool, key
     assert result.kcm_axes == up.TWIST_AXES
     assert result.passive_joints == robot.passive_joints
     assert len(result) == 7
@@ -226,13 +478,16 @@ def test_bad_inputs_raise_with_the_data(robots: dict[str, up.Robot]) -> None:
         sweep(robot, q[:2], chunk_size=0)
 
 
-def test_chunking_does_not_change_results(robots: dict[str, up.Robot]) -> None:
-    robot = robots["4ups_pu"]
-    q = random_poses(robot, up.VARIANTS["4ups_pu"].home, np.random.default_rng(4), 1000)
-    one = sweep(robot, q, kernel="numpy", chunk_size=1000).as_arrays()
-    many = sweep(robot, q, kernel="numpy", chunk_size=97).as_arrays()
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_chunking_does_not_change_results(kernel: str) -> None:
+    robot = up.load("5ups_pppu", u_limit=30.0)
+    rng = np.random.default_rng(4)
+    q = full_range_poses(robot, rng, 1000)
+    one = sweep(robot, q, kernel=kernel, chunk_size=1000).as_arrays()
+    many = sweep(robot, q, kernel=kernel, chunk_size=97).as_arrays()
+    assert one["outside_u_limits"].any() and one["valid"].any()
     for key in one:
-        np.testing.assert_array_equal(one[key], many[key])
+        np.testing.assert_array_equal(one[key], many[key], err_msg=key)
 
 
 def test_progress_is_reported_per_chunk(robots: dict[str, up.Robot]) -> None:

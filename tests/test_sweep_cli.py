@@ -36,8 +36,10 @@ def test_grid_errors_name_the_valid_axes() -> None:
     with pytest.raises(up.UnknownNameError) as info:
         parse_grid(robot, ["z=0.5", "theta2=0", "yaw=0"])
     assert {"passive_pz", "z", "theta2", "theta3"} <= set(info.value.choices)
-    with pytest.raises(up.ParameterError, match="missing: passive_ry"):
-        parse_grid(robot, ["z=0.5", "theta2=0"])
+    home = parse_grid(robot, ["z=0.5", "theta2=0"])  # an axis left unset: the home pose
+    assert home.shape == (1, 1, 1) and home.values[2][0] == 0.0
+    with pytest.raises(up.ParameterError, match="unit"):
+        parse_grid(robot, ["z=0.66", "theta2=0deg:30:7", "theta3=0"])
     with pytest.raises(up.ParameterError, match="twice"):
         parse_grid(robot, ["z=0.5", "passive_pz=0.6", "theta2=0", "theta3=0"])
     for bad in ("0.2:1.2", "a:b:3", "0:1:0", "0:1:2.5", ""):
@@ -90,9 +92,14 @@ def test_cli_errors_are_one_line_with_usage_code(
     assert code == 2
     err = capsys.readouterr().err.strip()
     assert "theta9" in err and "theta2" in err and "passive_pz" in err and "\n" not in err
-    code = main(["sweep", "3ups_pu", "--grid", "z=0.5", "--out", str(tmp_path / "a.csv")])
+    code = main(["sweep", "3ups_pu", "--grid", "z=0.5", "theta2=0deg:30:7", "--out",
+                 str(tmp_path / "a.csv")])
     assert code == 2
-    assert "missing" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "unit" in err and "0deg:30:7" in err and len(err.strip().splitlines()) == 1
+    code = main(["sweep", "3ups_pu", "--grid", "z=0.5", "Z=0.6", "--out", str(tmp_path / "a.csv")])
+    assert code == 2
+    assert "twice" in capsys.readouterr().err
     code = main(["sweep", "3ups_pu", "--grid", "z=0.5", "theta2=0", "theta3=0", "--out",
                  str(tmp_path / "a.txt")])
     assert code == 2
@@ -125,3 +132,52 @@ def test_cli_param_changes_the_design(tmp_path: Path) -> None:
     assert not np.allclose(a["tsm_C_trace"], b["tsm_C_trace"])
     expected = sweep(up.load("3ups_pu", rp=0.1), b["q"]).tsm_C_trace
     np.testing.assert_allclose(b["tsm_C_trace"], expected, rtol=1e-12)
+
+
+def test_cli_fills_unset_axes_from_home_and_says_so(tmp_path: Path,
+                                                    capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "h.csv"
+    assert main(["sweep", "3ups_pu", "--grid", "z=0.4:0.8:3", "--kernel", "numpy", "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "at the home pose: passive_rx = 0.174533 rad (10 deg), passive_ry = 0 rad" in err
+    body = np.loadtxt(out, delimiter=",", skiprows=1)
+    np.testing.assert_allclose(body[:, :3], [[0.4, math.radians(10), 0], [0.6, math.radians(10), 0],
+                                             [0.8, math.radians(10), 0]], rtol=1e-15)
+
+
+def test_cli_per_leg_k_and_c(tmp_path: Path) -> None:
+    out = tmp_path / "k.npz"
+    assert main(["sweep", "3ups_pu", "--grid", "z=0.4:0.9:4", "theta2=-5deg", "theta3=3deg",
+                 "--k", "1000", "1500", "800", "--c", "1e-3", "2e-3", "5e-4", "--kernel", "numpy",
+                 "--out", str(out)]) == 0
+    data = np.load(out)
+    ref = sweep(up.load("3ups_pu"), data["q"], k=[1000.0, 1500.0, 800.0], c=[1e-3, 2e-3, 5e-4],
+                kernel="numpy")
+    np.testing.assert_allclose(data["tsm_C_trace"], ref.tsm_C_trace, rtol=1e-12)
+    np.testing.assert_allclose(data["kcm_C_trace"], ref.kcm_C_trace, rtol=1e-12)
+    same = sweep(up.load("3ups_pu"), data["q"], k=1000.0)
+    assert not np.allclose(data["tsm_C_trace"], same.tsm_C_trace)
+
+
+def test_cli_says_when_a_long_write_starts(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                           monkeypatch: pytest.MonkeyPatch) -> None:
+    import upspu_pin.cli.sweep as command
+
+    monkeypatch.setattr(command, "PROGRESS_MIN_POSES", 5)
+    grid = ["--grid", "z=0.4:0.9:7", "theta2=0", "theta3=0", "--kernel", "numpy"]
+    assert main(["sweep", "3ups_pu", *grid, "--out", str(tmp_path / "a.csv")]) == 0
+    err = capsys.readouterr().err
+    assert f"writing 7 poses to {tmp_path / 'a.csv'} ..." in err
+    assert err.index("writing 7 poses") < err.index(": 7 poses (")
+    assert main(["sweep", "3ups_pu", *grid, "--no-progress", "--out", str(tmp_path / "b.csv")]) == 0
+    assert "writing" not in capsys.readouterr().err
+
+
+def test_cli_max_poses(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    grid = ["--grid", "z=0.4:0.9:7", "--kernel", "numpy"]
+    assert main(["sweep", "3ups_pu", *grid, "--max-poses", "5", "--out", str(tmp_path / "a.csv")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "7 poses" in err and "5" in err
+    assert not list(tmp_path.iterdir())
+    assert main(["sweep", "3ups_pu", *grid, "--max-poses", "7", "--out", str(tmp_path / "a.csv")]) == 0
+    assert main(["sweep", "3ups_pu", *grid, "--max-poses", "0", "--out", str(tmp_path / "b.csv")]) == 2

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import base64
 import os
+import re
 import signal
 import socket
 import subprocess
@@ -35,10 +37,10 @@ def test_sweep_export_with_degrees(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize(("args", "code", "message"), [
-    (["--sweep", "theta2=0:1:3"], 2, "unknown passive coordinate 'theta2'"),
-    (["--sweep", "z=0.2:1.2"], 2, "AXIS=START:STOP:N"),
+    (["--sweep", "theta9=0:1:3"], 2, "unknown passive coordinate 'theta9'"),
+    (["--sweep", "z=0.2:1.2"], 2, "START:STOP:COUNT"),
     (["--sweep", "z=0.05:1.2:5"], 2, "passive_pz = 0.05 is outside"),
-    (["--q", "0.66", "10m", "0"], 2, "a value in rad"),
+    (["--q", "0.66", "10m", "0"], 2, "an angle in rad"),
     (["--q", "0.66", "0"], 2, "3 values"),
     (["--q", "1.5", "1.0", "1.0"], 1, "pose unreachable"),
     (["--scale", "a,b"], 2, "scale"),
@@ -51,20 +53,56 @@ def test_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str], args: list[s
     assert not out.exists()
 
 
-def test_non_local_host_warns(monkeypatch: pytest.MonkeyPatch, tmp_path: Path,
-                              capsys: pytest.CaptureFixture[str]) -> None:
+def test_html_binds_no_port(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    """``view --html`` writes the page with no server: no bind, no listen, no process."""
+    import zmq
+
+    def refuse(*args: object, **kwargs: object) -> None:
+        raise AssertionError(f"view --html tried to open a port or start a process: {args!r}")
+
+    monkeypatch.setattr(socket.socket, "bind", refuse)
+    monkeypatch.setattr(socket.socket, "listen", refuse)
+    monkeypatch.setattr(zmq.Socket, "bind", refuse)
+    monkeypatch.setattr(subprocess.Popen, "__init__", refuse)
+    monkeypatch.setattr("upspu_pin.viewer.server.MeshcatServer.__init__", refuse)
+    out = tmp_path / "out.html"
+    args = ["view", "3ups_pu", *PAPER, "--ellipsoid", "all", "--sweep", "z=0.4:0.8:3", "--html", str(out)]
+    assert main(args) == 0
+    text = out.read_text()
+    assert "MeshCat.Viewer" in text and "3 frames" in text
+
+
+def test_html_page_is_the_servers(robots: dict, tmp_path: Path) -> None:
+    """The offline page holds exactly the drawing commands a meshcat server would hand out."""
+    from upspu_pin.viewer import Viewer
+
+    robot = robots["3ups_pu"]
+    pages = []
+    for offline in (True, False):
+        with Viewer(robot, offline=offline) as v:
+            v.show_ellipsoids((0.66, 0.174533, 0.0), ("kcm", "dsm"))
+            pages.append(v.html())
+    blobs = [re.findall(r"base64,([A-Za-z0-9+/=]+)", page) for page in pages]
+    assert len(blobs[0]) > 50
+    uuid = re.compile(rb"[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}")
+    decoded = [[uuid.sub(b"U", base64.b64decode(b)) for b in page] for page in blobs]
+    assert decoded[0] == decoded[1]
+
+
+def test_non_local_host_warns(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
     # Pretend 127.0.0.1 is not loopback, so that no test listens on a public address.
     monkeypatch.setattr("upspu_pin.viewer.server.is_loopback", lambda host: False)
-    assert main(["view", "3ups_pu", "--html", str(tmp_path / "x.html")]) == 0
+    monkeypatch.setattr("upspu_pin.cli.view._serve", lambda viewer: None)  # serve no time
+    assert main(["view", "3ups_pu"]) == 0
     assert "warning: the meshcat viewer listens on 127.0.0.1" in capsys.readouterr().err
 
 
-def test_busy_port(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+def test_busy_port(capsys: pytest.CaptureFixture[str]) -> None:
     with socket.socket() as busy:
         busy.bind(("127.0.0.1", 0))
         busy.listen()
         port = busy.getsockname()[1]
-        assert main(["view", "3ups_pu", "--port", str(port), "--html", str(tmp_path / "x.html")]) == 1
+        assert main(["view", "3ups_pu", "--port", str(port)]) == 1
     assert f"port {port} is already in use" in capsys.readouterr().err
 
 

@@ -14,13 +14,14 @@ from upspu_pin.viewer.sweep import parse_sweep, parse_value, resolve_axis
 @pytest.mark.parametrize(("name", "joint"), [
     ("passive_pz", "passive_pz"), ("pz", "passive_pz"), ("z", "passive_pz"), ("Z", "passive_pz"),
     ("rx", "passive_rx"), ("theta_x", "passive_rx"), ("thetay", "passive_ry"), ("passive_RY", "passive_ry"),
+    ("theta2", "passive_rx"), ("theta3", "passive_ry"),  # the paper's names, as everywhere (one grammar)
 ])
 def test_axis_names(robots: dict[str, up.Robot], name: str, joint: str) -> None:
     robot = robots["3ups_pu"]
     assert robot.passive_joints[resolve_axis(robot, name)] == joint
 
 
-@pytest.mark.parametrize("name", ["x", "theta_z", "theta2", "passive", ""])
+@pytest.mark.parametrize("name", ["x", "theta_z", "theta9", "passive", ""])
 def test_unknown_axes_list_the_choices(robots: dict[str, up.Robot], name: str) -> None:
     with pytest.raises(up.UnknownNameError) as info:
         resolve_axis(robots["3ups_pu"], name)

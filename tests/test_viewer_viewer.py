@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 import pytest
 import umsgpack
 
@@ -61,16 +62,17 @@ def test_display_draws_every_part_at_the_closed_pose(viewer: Viewer) -> None:
     for leg in viewer.robot.legs:
         for part in ("u_joint", "housing", "rod", "socket"):
             assert f"/meshcat/robot/legs/{leg.name}/{part}/shape" in objs
-    for part in ("base", "platform/disc", "passive/pz", "passive/rx"):
+    for part in ("base", "platform/disc", "passive/column/housing", "passive/column/rod", "passive/rx"):
         assert f"/meshcat/robot/{part}/shape" in objs
     # The rod's upper end (the leg's tip, its S centre) is on the platform's socket; the
-    # cylinder lies along the node's z (its shape child turns meshcat's y onto z).
+    # cylinder lies along the node's z from its origin (its shape child turns meshcat's y onto z).
     for leg in viewer.robot.legs:
         node = f"/meshcat/robot/legs/{leg.name}"
         rod, socket = T[f"{node}/rod"], T[f"{node}/socket"]
         np.testing.assert_allclose(T[f"{node}/rod/shape"][:3, :3] @ [0, 1, 0], [0, 0, 1], atol=1e-12)
-        half = objs[f"{node}/rod/shape"]["geometries"][0]["height"] / 2
-        np.testing.assert_allclose(rod[:3, 3] + half * rod[:3, 2], socket[:3, 3], atol=1e-9)
+        length = objs[f"{node}/rod/shape"]["geometries"][0]["height"]
+        np.testing.assert_allclose(T[f"{node}/rod/shape"][:3, 3], [0, 0, length / 2], atol=1e-12)
+        np.testing.assert_allclose(rod[:3, 3] + length * rod[:3, 2], socket[:3, 3], atol=1e-9)
     np.testing.assert_allclose(T["/meshcat/robot/platform/disc"][:3, 3], [0, 0, PAPER_Q[0]], atol=1e-12)
 
 
@@ -112,10 +114,16 @@ def test_ellipsoids_drawn_follow_their_definition(viewer: Viewer) -> None:
             assert r[i] == pytest.approx(max(scale * lam, up.viewer.ellipsoids.MIN_RADIUS), abs=1e-12)
         obj = objs[path + "/shape"]
         assert obj["geometries"][0]["type"] == "SphereGeometry" and obj["geometries"][0]["radius"] == 1.0
+        assert obj["materials"][0]["wireframe"] is True  # nested ellipsoids show through
         colour = obj["materials"][0]["color"]
         assert colour == COLORS[e.model]
         colours.add(colour)
     assert len(colours) == 3
+    # Side by side, none at the platform centre, one slot apart along one horizontal line.
+    shifts = np.array([T[f"/meshcat/ellipsoids/{m}"][:3, 3] for m in ("tsm", "kcm", "dsm")])
+    np.testing.assert_allclose(shifts, np.array([viewer.offsets[m] for m in ("tsm", "kcm", "dsm")]))
+    assert np.all(np.linalg.norm(shifts, axis=1) > 2 * max(float(e.radii.max()) for e in ells))
+    np.testing.assert_allclose(shifts[:, 2], 0.0)
     assert "TSM and KCM coincide" in viewer.legend and "needle" in viewer.legend and "disc" in viewer.legend
 
 
@@ -207,14 +215,129 @@ def test_a_urdf_without_visuals_gets_primitives(robots: dict[str, up.Robot], tmp
         assert not v.shapes.from_urdf
         pose = v.display(PAPER_Q)
         T = transforms(v.html())
-        sockets = up.kinematics.inverse.socket_points(robot, pose.q_passive)[2]
-        for leg, Pi in zip(robot.legs, sockets):
+        objs = objects(v.html())
+        for leg, (base, socket) in zip(robot.legs, link_ends(robot, pose.q_passive)):
             node = f"/meshcat/robot/legs/{leg.name}"
             housing, rod = T[f"{node}/housing"], T[f"{node}/rod"]
-            # unit cylinders stretched along their z: housing from B_i to the middle, rod on to P_i
-            np.testing.assert_allclose(housing[:3, 3] - housing[:3, 2] / 2, leg.base_point, atol=1e-9)
-            np.testing.assert_allclose(rod[:3, 3] + rod[:3, 2] / 2, Pi, atol=1e-9)
+            length = objs[f"{node}/rod/shape"]["geometries"][0]["height"]
+            # telescope stages along their z: the housing from the U centre, the rod up to the S centre
+            np.testing.assert_allclose(housing[:3, 3], base, atol=1e-9)
+            np.testing.assert_allclose(rod[:3, 3] + length * rod[:3, 2], socket, atol=1e-9)
         v.animate(np.tile(PAPER_Q, (3, 1)) + np.array([[0.0, 0, 0], [0.1, 0, 0], [0.2, 0, 0]]))
         (anim,) = [c for c in commands(v.html()) if c["type"] == "set_animation"]
         tracks = {a["path"]: {t["name"] for t in a["clip"]["tracks"]} for a in anim["animations"]}
         assert tracks["/meshcat/robot/legs/leg1/rod"] == {".position", ".quaternion", ".scale"}
+
+
+def link_ends(robot: up.Robot, q: Any) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(U centre, S centre) of every leg, then (foot, top) of the column if the robot has
+    ``passive_pz``: forward kinematics on a fresh copy of the model, not the viewer's code."""
+    model = robot.model
+    data = model.createData()
+    pin.forwardKinematics(model, data, up.inverse_kinematics(robot, q).q)
+    pin.updateFramePlacements(model, data)
+    out = [(data.oMi[model.getJointId(leg.joints[0])].translation.copy(),
+            data.oMf[model.getFrameId(f"closing_{leg.name}_2")].translation.copy()) for leg in robot.legs]
+    if "passive_pz" in robot.passive_joints:
+        top = data.oMf[robot.passive.platform_frame].translation.copy()
+        lateral = [q[robot.passive_joints.index(j)] if j in robot.passive_joints else 0.0
+                   for j in ("passive_px", "passive_py")]
+        out.append((np.array([*lateral, 0.0]), top))
+    return out
+
+
+def stage_segments(html: str, node: str) -> list[tuple[np.ndarray, np.ndarray, float]]:
+    """(start, end, radius) in the world of every telescope stage under ``node``, from the page."""
+    T, objs = transforms(html), objects(html)
+    out = []
+    for path, obj in objs.items():
+        if not path.startswith(node + "/") or path.count("/") != node.count("/") + 2:
+            continue
+        part = path.split("/")[-2]
+        if part not in ("housing", "rod") and not part.startswith("stage_"):
+            continue
+        geometry = obj["geometries"][0]
+        M = T[path.removesuffix("/shape")] @ T[path]  # node placement, then the shape's own
+        axis = M[:3, :3] @ [0.0, 1.0, 0.0]  # meshcat cylinders lie along their y
+        half = geometry["height"] / 2
+        out.append((M[:3, 3] - half * axis, M[:3, 3] + half * axis, geometry["radiusTop"]))
+    return out
+
+
+def check_link(segments: list[tuple[np.ndarray, np.ndarray, float]], base: np.ndarray, tip: np.ndarray,
+               *, clearance: float) -> dict[str, float]:
+    """Every stage on the line base-tip; together they cover it with overlaps; only the rod
+    (the thinnest stage) comes closer than ``clearance`` to the tip."""
+    axis = tip - base
+    length = float(np.linalg.norm(axis))
+    axis = axis / length
+    spans = []
+    for a, b, r in segments:
+        for p in (a, b):
+            off = (p - base) - ((p - base) @ axis) * axis
+            assert np.linalg.norm(off) < 1e-9, f"a stage leaves the axis by {np.linalg.norm(off):.3g} m"
+        spans.append((float((a - base) @ axis), float((b - base) @ axis), r))
+    spans.sort()
+    assert spans[0][0] == pytest.approx(0.0, abs=1e-9), "the housing does not start at the base end"
+    assert max(e for _, e, _ in spans) == pytest.approx(length, abs=1e-9), "no stage reaches the tip"
+    assert min(s for s, _, _ in spans) >= -1e-9, "a stage pokes out behind the base end"
+    reach, least = spans[0][1], np.inf
+    for start, end, _ in spans[1:]:
+        least = min(least, reach - start)
+        assert reach - start > 0.005, f"gap or thin overlap ({reach - start:.4f} m) at {start:.3f} m"
+        reach = max(reach, end)
+    thinnest = min(r for _, _, r in spans)
+    for _, end, r in spans:
+        if r > thinnest:
+            assert end <= length - clearance + 1e-9, f"a housing stage ends {length - end:.4f} m from the tip"
+    return {"length": length, "least_overlap": float(least)}
+
+
+@pytest.mark.parametrize("name", tuple(up.VARIANTS))
+def test_telescopes_hold_together_over_the_stroke(robots: dict[str, up.Robot], name: str) -> None:
+    """Scene data: at z = 0.2, z = 1.2 and seeded random poses within the limits, with leg lengths
+    near both ends of the stroke, every leg and the column are continuous telescopes."""
+    robot = robots[name]
+    rng = np.random.default_rng(7)
+    home = np.array(up.VARIANTS[name].home)
+    iz = robot.passive_joints.index("passive_pz")
+    poses = []
+    for z in (0.2, 1.2):
+        q = home.copy()
+        q[iz] = z
+        poses.append(q)
+    lengths: list[float] = []
+    while len(poses) < 14:
+        q = rng.uniform(robot.passive.lower, robot.passive.upper)
+        q[iz] = rng.choice([rng.uniform(0.1, 0.25), rng.uniform(1.3, 1.5)])
+        try:
+            up.inverse_kinematics(robot, q)
+        except up.UpspuError:
+            continue
+        poses.append(q)
+    with Viewer(robot, offline=True) as v:
+        for q in poses:
+            pose = v.display(q)
+            lengths += list(pose.leg_lengths)
+            html = v.html(legend=False)
+            ends = link_ends(robot, q)
+            for leg, (base, tip) in zip(robot.legs, ends):
+                check_link(stage_segments(html, f"/meshcat/robot/legs/{leg.name}"), base, tip,
+                           clearance=0.019)  # outside the socket sphere (1.2 leg radii)
+            if len(ends) > len(robot.legs):
+                check_link(stage_segments(html, "/meshcat/robot/passive/column"), *ends[-1], clearance=0.01)
+            if len(lengths) > 2 * robot.m:  # random tilts may put a leg itself through the disc
+                continue
+            # at z = 0.2 and 1.2 no housing goes through the platform: all but the rod end below it
+            model = robot.model
+            data = model.createData()
+            pin.forwardKinematics(model, data, pose.q)
+            platform = pin.updateFramePlacement(model, data, robot.passive.platform_frame)
+            for leg in robot.legs:
+                segments = stage_segments(html, f"/meshcat/robot/legs/{leg.name}")
+                thinnest = min(r for _, _, r in segments)
+                for _, end, r in segments:
+                    height = (platform.rotation.T @ (end - platform.translation))[2]
+                    assert r == thinnest or height < -0.005, f"{leg.name}: a housing reaches {height:.4f} m"
+    lo, hi = robot.legs[0].length_limits
+    assert min(lengths) < lo + 0.15 and max(lengths) > hi - 0.25, (min(lengths), max(lengths))

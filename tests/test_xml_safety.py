@@ -203,5 +203,6 @@ def test_code_in_a_xacro_argument_is_refused_and_not_run(
 def test_plain_xacro_arguments_still_work(folder: Path) -> None:
     text = generate.process_xacro(folder / "args.xacro", {"rb": "0.25"})
     assert 'name="l_0.25"' in text
-    text = generate.process_xacro(folder / "args.xacro", {"rb": "wide_base"})
-    assert 'name="l_wide_base"' in text
+    # An identifier is no longer passed: xacro would evaluate it inside ${...} (issue 11.12).
+    with pytest.raises(up.ParameterError, match="plain decimal"):
+        generate.process_xacro(folder / "args.xacro", {"rb": "wide_base"})

@@ -16,6 +16,9 @@ The public API:
 * :func:`sweep` evaluates the models over millions of poses (numba kernel
   with the ``fast`` extra, numpy otherwise), :func:`design_sweep` over a grid
   of designs, in-process or on a Dask cluster (``dask`` extra);
+* hybrid machines: :func:`mount` a serial arm (example-robot-data or any
+  URDF) on the platform; :func:`tool_compliance` at the tool tip,
+  :func:`compare_with_arm_alone`, :func:`hybrid_equilibrium`;
 * :class:`Viewer`, a meshcat viewer of the pose and the compliance ellipsoids;
 * the paper's figures and stiffness maps: :func:`write_paper_figures`,
   :func:`stiffness_map` (matplotlib is imported only to draw).
@@ -42,6 +45,7 @@ from upspu_pin.errors import (
     ParameterError,
     PortInUseError,
     SingularConfigurationError,
+    UnderactuatedError,
     UnknownNameError,
     UnreachablePoseError,
     UpspuError,
@@ -60,6 +64,26 @@ from upspu_pin.figures import (
     stiffness_map,
     write_paper_figures,
 )
+from upspu_pin.figures.deflection import DeflectionCurve, deflection_curve, plot_deflection_curve
+from upspu_pin.hybrid import (
+    TOOL_FRAME,
+    ArmComparison,
+    HybridEquilibrium,
+    HybridRobot,
+    SerialArm,
+    ToolCompliance,
+    ToolCongruenceStiffness,
+    available_arms,
+    compare_with_arm_alone,
+    hybrid_configuration,
+    hybrid_equilibrium,
+    load_arm,
+    mount,
+    tool_compliance,
+    tool_congruence_stiffness,
+    tool_jacobian,
+    tool_pose,
+)
 from upspu_pin.kinematics.closure import closure_residual, closure_residuals
 from upspu_pin.kinematics.forward import ForwardSolution, forward_kinematics
 from upspu_pin.kinematics.inverse import ClosedChainPose, inverse_kinematics
@@ -74,7 +98,6 @@ from upspu_pin.kinematics.jacobians import (
     platform_jacobian,
 )
 from upspu_pin.statics import Equilibrium, PassiveLegStiffness, loaded_equilibrium
-from upspu_pin.statics.curve import DeflectionCurve, deflection_curve, plot_deflection_curve
 from upspu_pin.stiffness.cct import congruence_stiffness
 from upspu_pin.stiffness.dsm import dexterous_stiffness
 from upspu_pin.stiffness.kcm import AXIS_ORDERS, kinetostatic_compliance
@@ -92,8 +115,10 @@ __all__ = [
     "CARTESIAN_FRAME",
     "PAPER_FIGURES",
     "PASSIVE_CODES",
+    "TOOL_FRAME",
     "TWIST_AXES",
     "VARIANTS",
+    "ArmComparison",
     "CartesianCompliance",
     "ClosedChainPose",
     "ConfigurationError",
@@ -104,6 +129,8 @@ __all__ = [
     "DesignSweepResult",
     "Equilibrium",
     "ForwardSolution",
+    "HybridEquilibrium",
+    "HybridRobot",
     "JointLimitError",
     "JointStiffness",
     "Leg",
@@ -121,10 +148,14 @@ __all__ = [
     "PlatformJacobian",
     "PortInUseError",
     "Robot",
+    "SerialArm",
     "SingularConfigurationError",
     "StiffnessMap",
     "StiffnessModels",
     "SweepResult",
+    "ToolCompliance",
+    "ToolCongruenceStiffness",
+    "UnderactuatedError",
     "UnknownNameError",
     "UnreachablePoseError",
     "UpspuError",
@@ -132,8 +163,10 @@ __all__ = [
     "Viewer",
     "ViewerError",
     "__version__",
+    "available_arms",
     "closure_residual",
     "closure_residuals",
+    "compare_with_arm_alone",
     "congruence_stiffness",
     "constraint_jacobian",
     "deflection_curve",
@@ -143,12 +176,16 @@ __all__ = [
     "figure_curves",
     "forward_kinematics",
     "generate_urdf",
+    "hybrid_configuration",
+    "hybrid_equilibrium",
     "inverse_kinematics",
     "kinetostatic_compliance",
     "kinetostatic_stiffness",
     "ksm_compliance",
     "load",
+    "load_arm",
     "loaded_equilibrium",
+    "mount",
     "paper_curves",
     "parallel_jacobians",
     "platform_jacobian",
@@ -159,6 +196,10 @@ __all__ = [
     "stiffness_map",
     "stiffness_models",
     "sweep",
+    "tool_compliance",
+    "tool_congruence_stiffness",
+    "tool_jacobian",
+    "tool_pose",
     "traditional_stiffness",
     "virtual_joint_stiffness",
     "write_paper_figures",

@@ -79,6 +79,28 @@ class ConventionError(UpspuError):
         super().__init__(f"{problem}; the file has: {listing}")
 
 
+class UnderactuatedError(ConventionError):
+    """A robot has fewer actuated legs than degrees of freedom, so it cannot hold any pose.
+
+    Attributes:
+        source: Where the model came from.
+        m: Number of actuated legs.
+        n: Number of degrees of freedom (passive joints).
+    """
+
+    def __init__(self, source: str, m: int, n: int) -> None:
+        self.source = source
+        self.m = m
+        self.n = n
+        UpspuError.__init__(
+            self,
+            f"{source}: {m} actuated leg(s) cannot hold {n} degrees of freedom; "
+            f"a robot needs m >= n (at least {n} legs)",
+        )
+        self.problem = str(self)
+        self.found = ()
+
+
 class ConfigurationError(UpspuError, ValueError):
     """Passive coordinates are malformed: wrong count, NaN or infinity.
 
@@ -90,7 +112,10 @@ class ConfigurationError(UpspuError, ValueError):
     def __init__(self, q: object, expected: str) -> None:
         self.q = q
         self.expected = expected
-        super().__init__(f"bad coordinates {q!r}: expected {expected}")
+        shown = " ".join(repr(q).split())
+        if len(shown) > 120:
+            shown = shown[:100] + f"... ({len(shown)} characters)"
+        super().__init__(f"bad coordinates {shown}: expected {expected}")
 
 
 class JointLimitError(ConfigurationError):

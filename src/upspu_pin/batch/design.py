@@ -28,6 +28,18 @@ that a design with a singularity inside its workspace shows
 to the cluster's workers (each worker needs upspu_pin installed); a design's
 figures are computed by the same function on the same data either way, so
 the results are identical.
+
+**Checks before any work.** Every input is checked before the first design
+is loaded or sent: each design's parameters (parsed with the variant's as
+base), ``k`` and ``c`` against each design's number of legs (one value, or
+one per leg), every ``q_grid`` value, the kernel, the client, and the sizes
+(:mod:`upspu_pin.batch.budget`: the number of designs, and each design's
+poses). A bad input raises at once and nothing runs.
+
+**Failures at run time.** A design that fails while it is evaluated (for
+example a geometry whose URDF Pinocchio refuses, or a Dask task whose worker
+died) is reported in the result, ``DesignSummary.error`` says why and its
+figures are NaN, and the other designs are kept.
 """
 
 # The array names (tsm_C_diag, kcm_C, ...) are the public keys of the sweep results.
@@ -43,14 +55,17 @@ from typing import Any
 
 import numpy as np
 
+from upspu_pin.batch.budget import check_designs, check_poses
 from upspu_pin.batch.grid import axis_aliases, pose_grid
+from upspu_pin.batch.kernels import select_kernel
 from upspu_pin.batch.poses import sweep
+from upspu_pin.description.axes import code_aliases, parse_values
 from upspu_pin.description.load import load
-from upspu_pin.description.parameters import DesignParameters, parse_parameters
+from upspu_pin.description.parameters import PASSIVE_CODES, DesignParameters, parse_parameters
 from upspu_pin.description.registry import VARIANTS, get_variant
-from upspu_pin.errors import MissingDependencyError, ParameterError, UnknownNameError
+from upspu_pin.errors import MissingDependencyError, ParameterError, UnknownNameError, UpspuError
 from upspu_pin.kinematics.jacobians import TWIST_AXES
-from upspu_pin.stiffness.actuators import DEFAULT_C, DEFAULT_K
+from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K, per_leg
 
 #: The scalar figures of a :class:`DesignSummary`, in :meth:`DesignSweepResult.as_arrays`.
 SUMMARY_KEYS = (
@@ -94,6 +109,8 @@ class DesignSummary:
         kcm_C_diag_mean: (6,) its mean.
         sigma_min_min: Smallest sigma_min of J_rigid over the workspace.
         condition_max: Largest condition number over the workspace.
+        error: Why the design failed at run time (its figures are then NaN
+            and its counts 0), or ``""``.
     """
 
     params: dict[str, object]
@@ -111,6 +128,12 @@ class DesignSummary:
     kcm_C_diag_mean: np.ndarray
     sigma_min_min: float
     condition_max: float
+    error: str = ""
+
+    @property
+    def failed(self) -> bool:
+        """Whether the design failed at run time (see :attr:`error`)."""
+        return bool(self.error)
 
 
 @dataclass(frozen=True)
@@ -134,6 +157,11 @@ class DesignSweepResult:
     def __len__(self) -> int:
         return len(self.designs)
 
+    @property
+    def failed(self) -> tuple[int, ...]:
+        """Indices of the designs that failed at run time."""
+        return tuple(i for i, d in enumerate(self.designs) if d.failed)
+
     def as_arrays(self) -> dict[str, np.ndarray]:
         """One array per figure over the designs (and one per given parameter)."""
         out: dict[str, np.ndarray] = {}
@@ -152,11 +180,13 @@ def design_sweep(
     q_grid: QGrid,
     *,
     variant: str = "3ups_pu",
-    k: float = DEFAULT_K,
-    c: float = DEFAULT_C,
+    k: float | Sequence[float] = DEFAULT_K,
+    c: float | Sequence[float] = DEFAULT_C,
     kernel: str = "auto",
     client: Any = None,
     chunk_designs: int = 4,
+    max_poses: int | None = None,
+    max_designs: int | None = None,
 ) -> DesignSweepResult:
     """Evaluate every design of ``params_grid`` over its pose grid and summarize it.
 
@@ -170,38 +200,143 @@ def design_sweep(
             as ``"0.3:1.0:15"`` or ``"0:20:5deg"``; see the module doc for
             axes that a design lacks or that are left out.
         variant: The registered variant whose parameters the designs override.
-        k: Actuator stiffness [N/m].
-        c: Actuator compliance [m/N].
+        k: Actuator stiffness [N/m], one value or one per leg (then every
+            design must have that many legs).
+        c: Actuator compliance [m/N], the same way.
         kernel: The batch kernel, as for :func:`upspu_pin.batch.sweep`.
         client: A ``dask.distributed.Client`` to run on, or None (in-process).
         chunk_designs: Designs per task.
+        max_poses: The pose limit of one design's grid; None takes
+            ``UPSPU_MAX_POSES`` or the default (:mod:`upspu_pin.batch.budget`).
+        max_designs: The limit on the number of designs, the same way.
 
     Returns:
-        One summary per design, in grid order.
+        One summary per design, in grid order; a design that failed at run
+        time has its :attr:`DesignSummary.error` set.
 
     Raises:
-        UnknownNameError: Unknown variant, parameter or axis.
-        ParameterError: Bad parameter values, or an empty grid.
-        MissingDependencyError: ``client`` given without dask.distributed installed.
+        UnknownNameError: Unknown variant, parameter, axis or kernel.
+        ParameterError: Bad parameter values (the error names the design),
+            ``k`` or ``c`` that do not fit a design, a bad ``q_grid`` value,
+            an empty grid, or a ``client`` without ``map`` and ``gather``.
+        SizeLimitError: Too many designs, or too many poses in a design's grid.
+        MissingDependencyError: ``client`` given without dask.distributed
+            installed, or ``kernel="numba"`` without numba.
     """
     base = get_variant(variant)
-    designs = _designs(params_grid)
-    _check_axes(designs, q_grid, base.params)
     if isinstance(chunk_designs, bool) or not isinstance(chunk_designs, int) or chunk_designs < 1:
         raise ParameterError("chunk_designs", chunk_designs, "a whole number >= 1")
-    chunks = [designs[i : i + chunk_designs] for i in range(0, len(designs), chunk_designs)]
+    select_kernel(kernel)
+    if client is not None:
+        _check_client(client)
+    check_designs(_design_count(params_grid), poses=0, max_designs=max_designs)
+    designs = _designs(params_grid)
+    parsed = [_parse_design(i, params, base.params) for i, params in enumerate(designs)]
+    _check_axes(parsed, q_grid)
+    counts = _axis_counts(q_grid)
+    total = 0
+    for i, design in enumerate(parsed):
+        _check_actuators(i, design, k=k, c=c)
+        poses = math.prod(counts.get(code, 1) for code in PASSIVE_CODES[design.passive])
+        _noted(i, check_poses, poses, n=design.n, m=design.m, max_poses=max_poses)
+        total += poses
+    check_designs(len(designs), poses=total, max_designs=max_designs)
+    indexed = list(enumerate(designs))
+    chunks = [indexed[i : i + chunk_designs] for i in range(0, len(indexed), chunk_designs)]
     options: dict[str, Any] = {"variant": variant, "q_grid": dict(q_grid), "k": k, "c": c, "kernel": kernel}
     if client is None:
-        parts = [evaluate_designs(chunk, **options) for chunk in chunks]
+        parts = [evaluate_designs([d for _, d in chunk], **options) for chunk in chunks]
     else:
-        try:
-            import distributed  # noqa: F401
-        except ImportError as exc:
-            raise MissingDependencyError("distributed", "dask", "design_sweep(client=...)") from exc
-        futures = client.map(evaluate_designs, chunks, pure=False, **options)
-        parts = client.gather(futures)
+        futures = client.map(evaluate_designs, [[d for _, d in chunk] for chunk in chunks],
+                             pure=False, **options)
+        parts = [_gathered(client, future, chunk, parsed) for future, chunk in zip(futures, chunks)]
     summaries = tuple(s for part in parts for s in part)
-    return DesignSweepResult(variant, summaries, TWIST_AXES, float(k), float(c))
+    return DesignSweepResult(variant, summaries, TWIST_AXES, _scalar(k), _scalar(c))
+
+
+def _scalar(value: float | Sequence[float]) -> float:
+    """``value`` as one float when it is one (the result's ``k``/``c``); NaN for per-leg values."""
+    array = np.asarray(value, dtype=float)
+    return float(array) if array.ndim == 0 else math.nan
+
+
+def _check_client(client: Any) -> None:
+    try:
+        import distributed  # noqa: F401
+    except ImportError as exc:
+        raise MissingDependencyError("distributed", "dask", "design_sweep(client=...)") from exc
+    if not (callable(getattr(client, "map", None)) and callable(getattr(client, "gather", None))):
+        raise ParameterError("client", client, "a dask.distributed.Client (with map and gather), or None")
+
+
+def _noted(index: int, check: Any, *args: Any, **kwargs: Any) -> Any:
+    """Run ``check``; an error it raises gets a note naming the design."""
+    try:
+        return check(*args, **kwargs)
+    except UpspuError as exc:
+        exc.add_note(f"design {index}")
+        raise
+
+
+def _parse_design(index: int, params: dict[str, object], base: DesignParameters) -> DesignParameters:
+    design: DesignParameters = _noted(index, parse_parameters, params, base=base)
+    return design
+
+
+def _check_actuators(index: int, design: DesignParameters, *, k: object, c: object) -> None:
+    _noted(index, per_leg, "k", k, design.m)
+    _noted(index, per_leg, "c", c, design.m)
+
+
+def _axis_counts(q_grid: QGrid) -> dict[str, int]:
+    """The number of values of each ``q_grid`` axis, by joint code (px ... rz), each checked."""
+    counts: dict[str, int] = {}
+    for name, raw in q_grid.items():
+        code = _code_of(name)
+        unit = "m" if code[0] == "p" else "rad"
+        if isinstance(raw, str):
+            count = parse_values(raw, unit=unit, axis=name).count
+        else:
+            try:
+                values = np.atleast_1d(np.asarray(raw, dtype=float)).reshape(-1)
+            except (TypeError, ValueError):
+                raise ParameterError(name, raw, "one or more finite values") from None
+            if values.size == 0 or not np.isfinite(values).all():
+                raise ParameterError(name, raw, "one or more finite values")
+            count = values.size
+        if code in counts:
+            raise ParameterError(name, raw, f"each axis once ({code} is given twice)")
+        counts[code] = count
+    return counts
+
+
+def _code_of(name: str) -> str:
+    for code in ("px", "py", "pz", "rx", "ry", "rz"):
+        if name.lower() in _aliases_of(code):
+            return code
+    raise UnknownNameError("grid axis", name, sorted(set().union(*map(_aliases_of, PASSIVE_CODES["PPPS"]))))
+
+
+def _gathered(
+    client: Any, future: Any, chunk: list[tuple[int, dict[str, object]]], parsed: list[DesignParameters]
+) -> list[DesignSummary]:
+    """A chunk's summaries from the cluster, or failed summaries if its task failed."""
+    try:
+        return list(client.gather(future))
+    except Exception as exc:  # a lost worker, a pickling error...: keep the other chunks
+        why = f"the task failed: {type(exc).__name__}: {exc}"
+        return [_failed(params, parsed[i], why) for i, params in chunk]
+
+
+def _design_count(params_grid: ParamsGrid) -> int:
+    """The number of designs, computed without building them."""
+    if isinstance(params_grid, Mapping):
+        sizes = []
+        for values in params_grid.values():
+            single = isinstance(values, (str, bytes)) or not isinstance(values, Sequence | np.ndarray)
+            sizes.append(1 if single else len(values))
+        return math.prod(sizes)
+    return len(params_grid) if isinstance(params_grid, Sequence) else 0
 
 
 def evaluate_designs(
@@ -213,9 +348,31 @@ def evaluate_designs(
     c: float,
     kernel: str,
 ) -> list[DesignSummary]:
-    """Load, sweep and summarize a chunk of designs (the unit of work of a task)."""
-    return [_summarize(params, variant=variant, q_grid=q_grid, k=k, c=c, kernel=kernel)
-            for params in designs]
+    """Load, sweep and summarize a chunk of designs (the unit of work of a task).
+
+    A design that fails gives a summary with :attr:`DesignSummary.error` set;
+    the others are computed as usual.
+    """
+    out = []
+    for params in designs:
+        try:
+            out.append(_summarize(params, variant=variant, q_grid=q_grid, k=k, c=c, kernel=kernel))
+        except Exception as exc:  # one bad design must not lose the others
+            design = parse_parameters(params, base=get_variant(variant).params)
+            kind = "" if isinstance(exc, UpspuError) else f"internal error {type(exc).__name__}: "
+            out.append(_failed(params, design, kind + " ".join(str(exc).split())))
+    return out
+
+
+def _failed(params: dict[str, object], design: DesignParameters, error: str) -> DesignSummary:
+    nan6 = np.full(6, np.nan)
+    return DesignSummary(
+        params=dict(params), design=design, n_poses=0, n_workspace=0, n_valid=0,
+        tsm_C_trace_max=math.nan, tsm_C_trace_mean=math.nan, kcm_C_trace_max=math.nan,
+        kcm_C_trace_mean=math.nan, dsm_C_trace_max=math.nan, dsm_C_trace_mean=math.nan,
+        kcm_C_diag_max=nan6, kcm_C_diag_mean=nan6.copy(), sigma_min_min=math.nan,
+        condition_max=math.nan, error=error or "failed",
+    )
 
 
 def _summarize(
@@ -224,7 +381,7 @@ def _summarize(
     robot = load(variant, **params)
     design = robot.params if robot.params is not None else get_variant(variant).params
     aliases = axis_aliases(robot)
-    axes = {name: values for name, values in q_grid.items() if name in aliases}
+    axes = {name: values for name, values in q_grid.items() if name.lower() in aliases}
     grid = pose_grid(robot, axes, defaults=_home(robot.passive.joints, design.passive))
     result = sweep(robot, grid.q, k=k, c=c, kernel=kernel)
     valid = result.valid
@@ -273,28 +430,21 @@ def _designs(params_grid: ParamsGrid) -> list[dict[str, object]]:
     return designs
 
 
-def _check_axes(designs: list[dict[str, object]], q_grid: QGrid, base: DesignParameters) -> None:
+def _check_axes(designs: list[DesignParameters], q_grid: QGrid) -> None:
     """Raise for an axis that no design of the grid has (checked before any work)."""
-    from upspu_pin.description.parameters import PASSIVE_CODES
-
-    codes = set()
-    for params in designs:
-        codes.add(parse_parameters(params, base=base).passive)
+    codes = {design.passive for design in designs}
     known: set[str] = set()
     for code in codes:
         for joint_code in PASSIVE_CODES[code]:
             known.update(_aliases_of(joint_code))
     for name in q_grid:
-        if name not in known:
+        if name.lower() not in known:
             raise UnknownNameError("grid axis", name, sorted(known))
 
 
 def _aliases_of(code: str) -> set[str]:
-    names = {code, f"passive_{code}"}
-    if code[0] == "p":
-        names.add(code[1])
-    names |= {"rx": {"theta2"}, "ry": {"theta3"}}.get(code, set())
-    return names
+    """Every spelling of joint code ``code`` (the pose grammar's, :mod:`upspu_pin.description.axes`)."""
+    return {*code_aliases(code), f"passive_{code}"}
 
 
 def _home(joints: tuple[str, ...], passive: str) -> dict[str, float]:

@@ -1,54 +1,47 @@
-r"""The geometry the batch kernels need, read from the loaded Pinocchio model.
+r"""The robot's geometry packed for the batch kernels: one NamedTuple of arrays.
 
-The batch path keeps no second copy of the design parameters: everything
-comes from ``robot.model`` and ``robot.legs``, so that it works for every
-variant and for a user's own URDF that follows the convention.
+Nothing here reads the Pinocchio model: every array comes from
+:attr:`upspu_pin.description.robot.Robot.geometry`
+(:class:`~upspu_pin.description.geometry.RobotGeometry`), which the robot
+computes once, when it is built, and never changes (see that module for the
+maths of the passive chain and the legs). A robot is immutable, so the packed
+geometry of a robot is always its current geometry; another geometry is
+another robot (:meth:`~upspu_pin.description.robot.Robot.with_model`).
 
-The passive chain is a serial chain of 1-DOF joints from the world to the
-platform. Joint :math:`j` has a fixed placement :math:`(R^0_j, p^0_j)`
-relative to joint :math:`j-1` (``model.jointPlacements``), then its motion:
-a rotation by :math:`q_j` about the unit axis :math:`a_j` (revolute) or a
-translation :math:`q_j a_j` (prismatic), :math:`a_j` in the joint's frame.
-The platform frame has a fixed placement :math:`(R_f, p_f)` relative to the
-last joint (``model.frames[platform_frame].placement``).
+The package is a :class:`typing.NamedTuple` so that the numba kernel takes
+it as one argument (numba types a named tuple of arrays field by field).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
-import pinocchio as pin
 
-from upspu_pin.description.robot import Robot
-from upspu_pin.errors import ConventionError
+from upspu_pin.description.geometry import PRISMATIC, REVOLUTE, RobotGeometry
 
-#: Codes of the joint kinds in :attr:`ChainGeometry.kinds`.
-PRISMATIC = 0
-REVOLUTE = 1
+__all__ = ["PRISMATIC", "REVOLUTE", "KernelGeometry", "kernel_geometry"]
 
 
-@dataclass(frozen=True)
-class ChainGeometry:
-    """Joint placements, axes and attachment points, as contiguous arrays.
+class KernelGeometry(NamedTuple):
+    """What the batch kernels need of a robot's geometry.
 
     Attributes:
-        kinds: (n,) int8, :data:`PRISMATIC` or :data:`REVOLUTE` for each passive joint.
-        axes: (n, 3) unit joint axes, each in its joint's frame.
-        rotations: (n, 3, 3) rotations of the joint placements, relative to
-            the previous passive joint (the world for the first).
-        translations: (n, 3) translations of the joint placements [m].
-        platform_rotation: (3, 3) rotation of the platform frame in the last joint's frame.
-        platform_translation: (3,) its translation [m].
-        base_points: (m, 3) U centres B_i in the world frame [m].
-        socket_points: (m, 3) S centres r_i in the platform frame [m].
-        lower: (n,) passive joint lower limits [m or rad].
-        upper: (n,) passive joint upper limits [m or rad].
-        length_lower: (m,) shortest leg lengths [m].
-        length_upper: (m,) longest leg lengths [m].
+        kinds: (n,) int64, :data:`PRISMATIC` or :data:`REVOLUTE` per passive joint.
+        shifted: (n,) bool, the joint placement has a nonzero translation.
+        turned: (n,) bool, the joint placement has a rotation other than the identity.
+        axes: (n, 3) unit passive joint axes, each in its joint's frame.
+        rotations: (n, 3, 3) rotations of the passive joint placements.
+        translations: (n, 3) their translations [m].
+        platform_rotation: (3, 3) the platform frame in the last joint's frame.
+        platform_translation: (3,) [m].
+        base_points: (m, 3) U centres B_i, world frame [m].
+        socket_points: (m, 3) S centres r'_i, platform frame [m].
     """
 
     kinds: np.ndarray
+    shifted: np.ndarray
+    turned: np.ndarray
     axes: np.ndarray
     rotations: np.ndarray
     translations: np.ndarray
@@ -56,10 +49,6 @@ class ChainGeometry:
     platform_translation: np.ndarray
     base_points: np.ndarray
     socket_points: np.ndarray
-    lower: np.ndarray
-    upper: np.ndarray
-    length_lower: np.ndarray
-    length_upper: np.ndarray
 
     @property
     def n(self) -> int:
@@ -72,54 +61,17 @@ class ChainGeometry:
         return int(self.base_points.shape[0])
 
 
-def chain_geometry(robot: Robot) -> ChainGeometry:
-    """Read the batch geometry from ``robot``'s Pinocchio model.
-
-    It is read afresh on every call (a few microseconds), so a model edited
-    in place is seen as it is.
-
-    Raises:
-        ConventionError: The passive joints do not form one serial chain from
-            the world to the platform frame.
-    """
-    model = robot.model
-    chain = robot.passive.joint_ids
-    parents = [0, *chain[:-1]]
-    for jid, parent in zip(chain, parents):
-        if model.parents[jid] != parent:
-            raise ConventionError(
-                f"{robot.source}: passive joint {model.names[jid]} does not follow "
-                f"{model.names[parent]} in one serial chain",
-                [model.names[j] for j in chain],
-            )
-    frame = model.frames[robot.passive.platform_frame]
-    if frame.parentJoint != chain[-1]:
-        raise ConventionError(
-            f"{robot.source}: the platform frame {frame.name} is not on the last passive joint",
-            [model.names[j] for j in chain],
-        )
-    data = model.createData()
-    pin.forwardKinematics(model, data, pin.neutral(model))
-    kinds = np.empty(len(chain), dtype=np.int8)
-    axes = np.empty((len(chain), 3))
-    for i, (jid, kind) in enumerate(zip(chain, robot.passive.kinds)):
-        s = np.asarray(data.joints[jid].S).reshape(6)
-        axis = s[3:] if kind == "revolute" else s[:3]
-        axes[i] = axis / np.linalg.norm(axis)
-        kinds[i] = REVOLUTE if kind == "revolute" else PRISMATIC
-    placements = [model.jointPlacements[jid] for jid in chain]
-    legs = robot.legs
-    return ChainGeometry(
-        kinds=kinds,
-        axes=axes,
-        rotations=np.ascontiguousarray([p.rotation for p in placements], dtype=float),
-        translations=np.ascontiguousarray([p.translation for p in placements], dtype=float),
-        platform_rotation=np.ascontiguousarray(frame.placement.rotation, dtype=float),
-        platform_translation=np.ascontiguousarray(frame.placement.translation, dtype=float),
-        base_points=np.ascontiguousarray([leg.base_point for leg in legs], dtype=float),
-        socket_points=np.ascontiguousarray([leg.socket_point for leg in legs], dtype=float),
-        lower=np.asarray(robot.passive.lower, dtype=float).copy(),
-        upper=np.asarray(robot.passive.upper, dtype=float).copy(),
-        length_lower=np.array([leg.length_limits[0] for leg in legs]),
-        length_upper=np.array([leg.length_limits[1] for leg in legs]),
+def kernel_geometry(geom: RobotGeometry) -> KernelGeometry:
+    """Pack ``geom`` for the kernels (the arrays are ``geom``'s own, read-only; a few microseconds)."""
+    return KernelGeometry(
+        kinds=geom.kinds.astype(np.int64),
+        shifted=np.abs(geom.translations).max(axis=1) > 0.0,
+        turned=np.abs(geom.rotations - np.eye(3)).reshape(-1, 9).max(axis=1) > 0.0,
+        axes=geom.axes,
+        rotations=geom.rotations,
+        translations=geom.translations,
+        platform_rotation=geom.platform_rotation,
+        platform_translation=geom.platform_translation,
+        base_points=geom.base_points,
+        socket_points=geom.socket_points,
     )

@@ -1,31 +1,44 @@
 r"""The pure-numpy batch kernel: every step vectorized over a chunk of poses.
 
 Arrays are laid out with the pose index last (structure of arrays), so that
-each elementary operation runs over one contiguous block of poses. For each
-pose:
+each elementary operation runs over one contiguous block of poses. The steps,
+each one function below:
 
-1. platform pose :math:`P(q), Q(q)` and the ``LOCAL_WORLD_ALIGNED`` Jacobian
-   :math:`J_s` from the chain geometry (see :mod:`upspu_pin.batch.geometry`):
-   column :math:`[\omega_j \times (P - o_j); \omega_j]` for a revolute joint,
-   :math:`[a_j; 0]` for a prismatic one, world coordinates;
-2. :math:`J_{rigid}`, row i: :math:`[u_i^T, ((Q r_i) \times u_i)^T] J_s` with
-   :math:`u_i = (P + Q r_i - B_i)/\rho_i`;
-3. a one-sided (Hestenes) Jacobi SVD :math:`J V = U \Sigma`, vectorized over
-   the poses (see :func:`jacobi_svd`): singular values to high relative
-   accuracy, and :math:`(J^T J)^{-1} = V \Sigma^{-2} V^T`;
-4. TSM :math:`C = (J^T K_q J)^{-1}`, KCM :math:`J_s (J^T C_q^{-1} J)^{-1} J_s^T`,
-   DSM :math:`C' = C \sum\sigma_i^2`. With one k (or c) for all legs the SVD
-   of J serves; with one per leg the kernel takes the SVD of
+1. :func:`forward_kinematics`: the platform pose :math:`P(q), Q(q)`, the joint
+   origins :math:`o_j` and world axes :math:`\omega_j`, from the packed
+   geometry (:mod:`upspu_pin.batch.geometry`);
+2. :func:`platform_jacobian`: the ``LOCAL_WORLD_ALIGNED`` Jacobian
+   :math:`J_s`, column :math:`[\omega_j \times (P - o_j); \omega_j]` for a
+   revolute joint, :math:`[\omega_j; 0]` for a prismatic one;
+3. :func:`rigid_jacobian`: the leg vectors
+   :math:`d_i = P + Q r'_i - B_i`, the leg lengths :math:`\rho_i = |d_i|`
+   and :math:`J_{rigid}`, row i: :math:`[u_i^T, ((Q r'_i) \times u_i)^T] J_s`
+   with :math:`u_i = d_i/\rho_i`;
+4. :func:`jacobi_svd`: a one-sided (Hestenes) Jacobi SVD :math:`J V = U \Sigma`,
+   vectorized over the poses: singular values to high relative accuracy,
+   and :math:`(J^T J)^{-1} = V \Sigma^{-2} V^T`;
+5. :func:`joint_models` and :func:`cartesian_model`: TSM
+   :math:`C = (J^T K_q J)^{-1}`, DSM :math:`C' = C \sum\sigma_i^2`, KCM
+   :math:`J_s (J^T C_q^{-1} J)^{-1} J_s^T`. With one k (or c) for all legs
+   the SVD of J serves; with one per leg the kernel takes the SVD of
    :math:`K_q^{1/2} J` (or :math:`C_q^{-1/2} J`).
 
-:mod:`upspu_pin.batch.kernel_numba` runs the same algorithm pose by pose.
+The masks are not a kernel's business: the sweep applies the one validity
+rule (:func:`upspu_pin.kinematics.validity.pose_masks`) to the leg lengths,
+leg vectors and singular values that the kernel wrote.
+
+:mod:`upspu_pin.batch.kernel_numba` runs the same algorithm, compiled, in
+blocks of 128 poses (one SIMD lane per pose).
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
-from upspu_pin.batch.geometry import REVOLUTE, ChainGeometry
+from upspu_pin.batch.geometry import REVOLUTE, KernelGeometry
+from upspu_pin.batch.kernels import Actuators
 from upspu_pin.batch.outputs import Outputs
 
 #: Off-diagonal tolerance of the Jacobi sweeps, relative to the column norms.
@@ -34,92 +47,93 @@ JACOBI_TOL = 1e-14
 JACOBI_MAX_SWEEPS = 30
 
 
+class Kinematics(NamedTuple):
+    """The kinematic quantities of a kernel at N poses (pose index first; for tests and tools).
+
+    Attributes:
+        P: (N, 3) platform centre, world frame [m].
+        Q: (N, 3, 3) platform rotation.
+        Js: (N, 6, n) ``LOCAL_WORLD_ALIGNED`` platform Jacobian at P, [linear; angular].
+        J: (N, m, n) J_rigid.
+        lengths: (N, m) leg lengths [m].
+        leg_vectors: (N, m, 3) d_i = P_i - B_i, world frame [m].
+    """
+
+    P: np.ndarray
+    Q: np.ndarray
+    Js: np.ndarray
+    J: np.ndarray
+    lengths: np.ndarray
+    leg_vectors: np.ndarray
+
+
 def evaluate(
-    geom: ChainGeometry, q: np.ndarray, k: np.ndarray, c: np.ndarray, out: Outputs
+    geom: KernelGeometry, q: np.ndarray, act: Actuators, out: Outputs, leg_vectors: np.ndarray
 ) -> None:
-    """Fill ``out`` (B poses) from passive coordinates ``q`` (B, n).
+    """Fill ``out`` and ``leg_vectors`` (B poses) from passive coordinates ``q`` (B, n).
 
     Args:
-        geom: The chain geometry.
+        geom: The packed geometry.
         q: (B, n) passive coordinates [m, rad].
-        k: (m,) actuator stiffness [N/m].
-        c: (m,) actuator compliance [m/N].
+        act: The actuators.
         out: Buffers of B poses, filled in place.
+        leg_vectors: (B, m, 3), filled with d_i = P_i - B_i [m].
     """
     if q.shape[0] == 0:
         return
-    qT = np.ascontiguousarray(q.T)
-    Jl, Ja, lengths, J = _jacobians(geom, qT)
+    P, Q, origins, waxes = forward_kinematics(geom, np.ascontiguousarray(q.T))
+    Jl, Ja = platform_jacobian(geom, P, origins, waxes)
+    d, lengths, J = rigid_jacobian(geom, P, Q, Jl, Ja)
     out.leg_lengths[:] = lengths.T
-    out.outside_joint_limits[:] = outside(q, geom.lower, geom.upper)
-    out.outside_strokes[:] = outside(out.leg_lengths, geom.length_lower, geom.length_upper)
+    leg_vectors[:] = d.transpose(2, 1, 0)
     sigma, V = jacobi_svd(J)
     out.sigma_max[:] = sigma.max(axis=0)
     out.sigma_min[:] = sigma.min(axis=0)
     total = (J * J).sum(axis=(0, 1))  # sum of sigma_i^2 = |J|_F^2
-    Js = np.concatenate((Jl, Ja), axis=0)  # (6, n, B)
-
-    if np.all(k == k[0]):
-        wt, Vt = 1.0 / (k[0] * sigma * sigma), V
+    if act.uniform_k:
+        wt, Vt = 1.0 / (act.k[0] * sigma * sigma), V
     else:
-        sk, Vt = jacobi_svd(J * np.sqrt(k)[None, :, None])
+        sk, Vt = jacobi_svd(J * act.sqrt_k[None, :, None])
         wt = 1.0 / (sk * sk)
-    if np.all(c == c[0]):
-        wc, Vc = c[0] / (sigma * sigma), V
+    if act.uniform_c:
+        wc, Vc = act.c[0] / (sigma * sigma), V
     else:
-        sc, Vc = jacobi_svd(J / np.sqrt(c)[None, :, None])
+        sc, Vc = jacobi_svd(J * act.inv_sqrt_c[None, :, None])
         wc = 1.0 / (sc * sc)
-    M = (Js[None, :, :, :] * Vc[:, None, :, :]).sum(axis=2)  # (n, 6, B): Js @ V[:, l]
-
-    tsm_diag = (Vt * Vt * wt[:, None, :]).sum(axis=0)
-    kcm_diag = (M * M * wc[:, None, :]).sum(axis=0)
-    out.tsm_C_diag[:] = tsm_diag.T
-    out.kcm_C_diag[:] = kcm_diag.T
-    out.dsm_C_diag[:] = (tsm_diag * total).T
-    out.tsm_C_trace[:] = tsm_diag.sum(axis=0)
-    out.kcm_C_trace[:] = kcm_diag.sum(axis=0)
-    out.dsm_C_trace[:] = out.tsm_C_trace * total
-    if out.full:
-        kJ = J * k[None, :, None]
-        K = (J[:, None, :, :] * kJ[None, :, :, :]).sum(axis=2)  # (n, n, B)
-        C = (Vt[:, :, None, :] * Vt[:, None, :, :] * wt[:, None, None, :]).sum(axis=0)
-        Cc = (M[:, :, None, :] * M[:, None, :, :] * wc[:, None, None, :]).sum(axis=0)
-        out.tsm_K[:] = np.moveaxis(K, -1, 0)
-        out.tsm_C[:] = np.moveaxis(C, -1, 0)
-        out.kcm_C[:] = np.moveaxis(Cc, -1, 0)
-        out.dsm_K[:] = np.moveaxis(K / total, -1, 0)
-        out.dsm_C[:] = np.moveaxis(C * total, -1, 0)
+    joint_models(J, Vt, wt, total, act.k, out)
+    cartesian_model(np.concatenate((Jl, Ja), axis=0), Vc, wc, out)
 
 
-def platform_kinematics(
-    geom: ChainGeometry, q: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Platform position, rotation and Jacobian at (N, n) passive coordinates.
+def jacobians(geom: KernelGeometry, q: np.ndarray) -> Kinematics:
+    """Steps 1 to 3 at (N, n) passive coordinates, pose index first."""
+    qT = np.ascontiguousarray(np.asarray(q, dtype=float).T)
+    P, Q, origins, waxes = forward_kinematics(geom, qT)
+    Jl, Ja = platform_jacobian(geom, P, origins, waxes)
+    d, lengths, J = rigid_jacobian(geom, P, Q, Jl, Ja)
+    return Kinematics(
+        P=np.moveaxis(P, -1, 0),
+        Q=np.moveaxis(Q, -1, 0),
+        Js=np.moveaxis(np.concatenate((Jl, Ja), axis=0), -1, 0),
+        J=J.transpose(2, 1, 0),
+        lengths=lengths.T,
+        leg_vectors=d.transpose(2, 1, 0),
+    )
 
-    Returns:
-        ``(P, Q, Js)``: P (N, 3) [m] and Q (N, 3, 3), the platform frame in
-        the world; Js (N, 6, n), ``LOCAL_WORLD_ALIGNED`` at P, rows
-        [linear; angular].
-    """
-    P, Q, Jl, Ja = _chain(geom, np.ascontiguousarray(np.asarray(q, dtype=float).T))
-    Js = np.concatenate((Jl, Ja), axis=0)
-    return np.moveaxis(P, -1, 0), np.moveaxis(Q, -1, 0), np.moveaxis(Js, -1, 0)
 
-
-def _chain(
-    geom: ChainGeometry, qT: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """P (3, B), Q (3, 3, B) and Js split in (3, n, B) linear and angular parts."""
+def forward_kinematics(
+    geom: KernelGeometry, qT: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, list[np.ndarray], list[np.ndarray]]:
+    """Step 1: P (3, B), Q (3, 3, B), and per joint its origin and world axis (3, B or 1)."""
     n, count = qT.shape
     R = np.eye(3)[:, :, None]  # (3, 3, 1) until a revolute joint moves it
     p = np.zeros((3, 1))
     origins: list[np.ndarray] = []
-    axes: list[np.ndarray] = []
+    waxes: list[np.ndarray] = []
     for j in range(n):
         p = p + _mv(R, geom.translations[j])
         R = _mm(R, geom.rotations[j][:, :, None])
         w = _mv(R, geom.axes[j])
-        axes.append(w)
+        waxes.append(w)
         origins.append(p)
         if geom.kinds[j] == REVOLUTE:
             R = _mm(R, _rodrigues(geom.axes[j], qT[j]))
@@ -127,41 +141,69 @@ def _chain(
             p = p + w * qT[j]
     P = np.broadcast_to(p + _mv(R, geom.platform_translation), (3, count))
     Q = np.broadcast_to(_mm(R, geom.platform_rotation[:, :, None]), (3, 3, count))
+    return P, Q, origins, waxes
+
+
+def platform_jacobian(
+    geom: KernelGeometry, P: np.ndarray, origins: list[np.ndarray], waxes: list[np.ndarray]
+) -> tuple[np.ndarray, np.ndarray]:
+    """Step 2: J_s split in (3, n, B) linear and angular parts."""
+    n, count = len(waxes), P.shape[1]
     Jl = np.empty((3, n, count))
     Ja = np.zeros((3, n, count))
     for j in range(n):
         if geom.kinds[j] == REVOLUTE:
-            Jl[:, j] = np.cross(axes[j], P - origins[j], axis=0)
-            Ja[:, j] = axes[j]
+            Jl[:, j] = np.cross(waxes[j], P - origins[j], axis=0)
+            Ja[:, j] = waxes[j]
         else:
-            Jl[:, j] = axes[j]
-    return P, Q, Jl, Ja
+            Jl[:, j] = waxes[j]
+    return Jl, Ja
 
 
-def outside(values: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
-    """(N,) bool: a row of ``values`` (N, k) has an entry outside [lower, upper] (or NaN)."""
-    out = np.zeros(values.shape[0], dtype=bool)
-    for j in range(values.shape[1]):
-        column = values[:, j]
-        out |= ~((column >= lower[j]) & (column <= upper[j]))
-    return out
-
-
-def _jacobians(
-    geom: ChainGeometry, qT: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Js split in (3, n, B) linear and angular parts, leg lengths (m, B), J (n, m, B).
+def rigid_jacobian(
+    geom: KernelGeometry, P: np.ndarray, Q: np.ndarray, Jl: np.ndarray, Ja: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Step 3: leg vectors d (3, m, B), leg lengths (m, B), J_rigid (n, m, B).
 
     ``J[j]`` is column j of J_rigid, for all poses: (m, B).
     """
-    P, Q, Jl, Ja = _chain(geom, qT)
     r = (Q[:, :, None, :] * geom.socket_points.T[None, :, :, None]).sum(axis=1)  # (3, m, B)
     d = P[:, None, :] + r - geom.base_points.T[:, :, None]
     lengths = np.sqrt((d * d).sum(axis=0))  # (m, B)
     u = d / lengths
     rxu = np.cross(r, u, axis=0)
     J = (u[:, None] * Jl[:, :, None]).sum(axis=0) + (rxu[:, None] * Ja[:, :, None]).sum(axis=0)
-    return Jl, Ja, lengths, J
+    return d, lengths, J
+
+
+def joint_models(
+    J: np.ndarray, V: np.ndarray, w: np.ndarray, total: np.ndarray, k: np.ndarray, out: Outputs
+) -> None:
+    """Step 5, TSM and DSM, from C = V diag(w) V^T (V (n, n, B), w (n, B)) and J (n, m, B)."""
+    diag = (V * V * w[:, None, :]).sum(axis=0)
+    out.tsm_C_diag[:] = diag.T
+    out.dsm_C_diag[:] = (diag * total).T
+    out.tsm_C_trace[:] = diag.sum(axis=0)
+    out.dsm_C_trace[:] = out.tsm_C_trace * total
+    if out.full:
+        kJ = J * k[None, :, None]
+        K = (J[:, None, :, :] * kJ[None, :, :, :]).sum(axis=2)  # (n, n, B)
+        C = (V[:, :, None, :] * V[:, None, :, :] * w[:, None, None, :]).sum(axis=0)
+        out.tsm_K[:] = np.moveaxis(K, -1, 0)
+        out.tsm_C[:] = np.moveaxis(C, -1, 0)
+        out.dsm_K[:] = np.moveaxis(K / total, -1, 0)
+        out.dsm_C[:] = np.moveaxis(C * total, -1, 0)
+
+
+def cartesian_model(Js: np.ndarray, V: np.ndarray, w: np.ndarray, out: Outputs) -> None:
+    """Step 5, KCM: C_c = M diag(w) M^T with M = J_s V (J_s (6, n, B))."""
+    M = (Js[None, :, :, :] * V[:, None, :, :]).sum(axis=2)  # (n, 6, B): Js @ V[:, l]
+    diag = (M * M * w[:, None, :]).sum(axis=0)
+    out.kcm_C_diag[:] = diag.T
+    out.kcm_C_trace[:] = diag.sum(axis=0)
+    if out.full:
+        Cc = (M[:, :, None, :] * M[:, None, :, :] * w[:, None, None, :]).sum(axis=0)
+        out.kcm_C[:] = np.moveaxis(Cc, -1, 0)
 
 
 def _mv(R: np.ndarray, x: np.ndarray) -> np.ndarray:

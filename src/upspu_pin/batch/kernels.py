@@ -1,19 +1,64 @@
-"""Choosing a batch kernel: numba when it is installed, numpy otherwise."""
+"""The batch kernels' interface, and choosing one: numba when it is installed, numpy otherwise.
+
+A kernel is called once per chunk of B poses as
+``evaluate(geometry, q, actuators, out, leg_vectors)``: it reads the packed
+geometry (:class:`~upspu_pin.batch.geometry.KernelGeometry`), the (B, n)
+passive coordinates and the actuators (:class:`Actuators`), and fills the
+(B-pose) :class:`~upspu_pin.batch.outputs.Outputs` and the (B, m, 3) leg
+vectors :math:`d_i = P_i - B_i`. It checks nothing: the sweep applies the
+validity rule to what it computed.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 
-from upspu_pin.batch.geometry import ChainGeometry
+from upspu_pin.batch.geometry import KernelGeometry
 from upspu_pin.batch.outputs import Outputs
 from upspu_pin.errors import MissingDependencyError, UnknownNameError
 
 #: The ``kernel=`` choices.
 KERNELS = ("auto", "numba", "numpy")
 
-Kernel = Callable[[ChainGeometry, np.ndarray, np.ndarray, np.ndarray, Outputs], None]
+
+class Actuators(NamedTuple):
+    """The legs' actuator stiffness and compliance, as the kernels use them.
+
+    Attributes:
+        k: (m,) stiffness [N/m].
+        c: (m,) compliance [m/N].
+        sqrt_k: (m,) sqrt(k).
+        inv_sqrt_c: (m,) 1 / sqrt(c).
+        uniform_k: All legs have the same k (the SVD of J serves the TSM).
+        uniform_c: All legs have the same c (the SVD of J serves the KCM).
+    """
+
+    k: np.ndarray
+    c: np.ndarray
+    sqrt_k: np.ndarray
+    inv_sqrt_c: np.ndarray
+    uniform_k: bool
+    uniform_c: bool
+
+
+def actuators(k: np.ndarray, c: np.ndarray) -> Actuators:
+    """Pack checked per-leg ``k`` and ``c`` (m,) for the kernels."""
+    kf = np.ascontiguousarray(k, dtype=float)
+    cf = np.ascontiguousarray(c, dtype=float)
+    return Actuators(
+        k=kf,
+        c=cf,
+        sqrt_k=np.sqrt(kf),
+        inv_sqrt_c=1.0 / np.sqrt(cf),
+        uniform_k=bool(np.all(kf == kf[0])),
+        uniform_c=bool(np.all(cf == cf[0])),
+    )
+
+
+Kernel = Callable[[KernelGeometry, np.ndarray, Actuators, Outputs, np.ndarray], None]
 
 
 def numba_available() -> bool:

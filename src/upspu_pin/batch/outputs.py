@@ -5,17 +5,19 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from typing import NamedTuple
 
 import numpy as np
 
 
-@dataclass(frozen=True)
-class Outputs:
+class Outputs(NamedTuple):
     """Arrays that a kernel writes, first axis the pose.
 
-    A kernel writes every pose's values as computed, with no masking: the
-    caller decides afterwards which poses are singular or out of limits.
+    A named tuple of arrays, so that the numba kernel takes it as one
+    argument. A kernel writes every pose's values as computed, with no
+    masking and no validity check: the sweep applies the validity rule
+    (:func:`upspu_pin.kinematics.validity.pose_masks`) afterwards, to the raw
+    leg lengths, leg vectors and singular values.
 
     Attributes:
         leg_lengths: (N, m) [m].
@@ -27,8 +29,6 @@ class Outputs:
         dsm_C_trace: (N,).
         sigma_min: (N,) smallest singular value of J_rigid.
         sigma_max: (N,) largest singular value of J_rigid.
-        outside_joint_limits: (N,) bool, a passive coordinate outside its limits.
-        outside_strokes: (N,) bool, a leg length outside its stroke.
         tsm_K: (N, n, n), or (0, n, n) when full matrices are not wanted.
         tsm_C: (N, n, n) or (0, n, n).
         kcm_C: (N, 6, 6) or (0, 6, 6).
@@ -45,8 +45,6 @@ class Outputs:
     dsm_C_trace: np.ndarray
     sigma_min: np.ndarray
     sigma_max: np.ndarray
-    outside_joint_limits: np.ndarray
-    outside_strokes: np.ndarray
     tsm_K: np.ndarray
     tsm_C: np.ndarray
     kcm_C: np.ndarray
@@ -72,8 +70,6 @@ class Outputs:
             dsm_C_trace=np.empty(count),
             sigma_min=np.empty(count),
             sigma_max=np.empty(count),
-            outside_joint_limits=np.empty(count, dtype=bool),
-            outside_strokes=np.empty(count, dtype=bool),
             tsm_K=np.empty((nf, n, n)),
             tsm_C=np.empty((nf, n, n)),
             kcm_C=np.empty((nf, 6, 6)),
@@ -83,8 +79,4 @@ class Outputs:
 
     def rows(self, start: int, stop: int) -> Outputs:
         """Views of the poses ``start:stop`` (the full matrices only when allocated)."""
-        values = {}
-        for f in fields(self):
-            array = getattr(self, f.name)
-            values[f.name] = array[start:stop] if array.shape[0] else array
-        return Outputs(**values)
+        return Outputs(*(array[start:stop] if array.shape[0] else array for array in self))

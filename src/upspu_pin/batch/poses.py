@@ -3,36 +3,44 @@ r"""The batch API: TSM, KCM and DSM figures at many poses at once.
 :func:`sweep` computes, at N poses, what :func:`upspu_pin.stiffness_models`
 computes at one: leg lengths, the diagonals and traces of the three
 compliances, :math:`\sigma_{min}` and the condition number of
-:math:`J_{rigid}`, optionally the full matrices. The geometry comes from the
-loaded Pinocchio model (:mod:`upspu_pin.batch.geometry`), the poses are
-processed in chunks so that working memory stays bounded whatever N is, and
-a bad pose is flagged in a mask instead of stopping the sweep.
+:math:`J_{rigid}`, optionally the full matrices. The geometry is the robot's
+own (:attr:`~upspu_pin.description.robot.Robot.geometry`, packed by
+:mod:`upspu_pin.batch.geometry`), the poses are processed in chunks so that
+working memory stays bounded whatever N is, and a bad pose is flagged in a
+mask instead of stopping the sweep. The masks are the one validity rule of
+:mod:`upspu_pin.kinematics.validity`, applied chunk by chunk to what the
+kernel computed.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import fields
 
 import numpy as np
 
-from upspu_pin.batch.geometry import chain_geometry
-from upspu_pin.batch.kernels import select_kernel
+from upspu_pin.batch.geometry import kernel_geometry
+from upspu_pin.batch.kernels import actuators, select_kernel
 from upspu_pin.batch.outputs import Outputs
 from upspu_pin.batch.result import FULL_KEYS, SweepResult
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ConfigurationError, ParameterError
 from upspu_pin.kinematics.jacobians import CARTESIAN_FRAME, TWIST_AXES
-from upspu_pin.stiffness.actuators import DEFAULT_C, DEFAULT_K, per_leg
-from upspu_pin.stiffness.singularity import SINGULAR_RTOL
+from upspu_pin.kinematics.validity import PoseMasks, pose_masks
+from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K, per_leg
 
 #: Poses per chunk of the numpy kernel: its temporaries take about 20 kB a
 #: pose at n = m = 6 with full matrices, so a chunk stays under 200 MB.
 NUMPY_CHUNK = 8192
-#: Poses per chunk of the numba kernel (it has no per-pose temporaries; the
-#: chunk only sets how often progress is reported).
-NUMBA_CHUNK = 1 << 16
+#: Poses per chunk of the numba kernel. It has no per-pose temporaries; the chunk bounds the
+#: leg-vector buffer and keeps it and the mask temporaries in cache (16384: 3-4 % faster
+#: than 65536, measured), and sets how often progress is reported.
+NUMBA_CHUNK = 1 << 14
 
 Progress = Callable[[int, int], None]
+
+#: The parts of the validity rule, as :class:`~upspu_pin.kinematics.validity.PoseMasks` names them.
+_MASKS = tuple(f.name for f in fields(PoseMasks))
 
 
 def sweep(
@@ -55,16 +63,26 @@ def sweep(
     at the platform centre, axes (x, y, z, theta_x, theta_y, theta_z).
 
     Bad poses do not stop the sweep; they are flagged, and their model values
-    (``tsm_*``, ``kcm_*``, ``dsm_*``, full matrices) are NaN:
+    (``tsm_*``, ``kcm_*``, ``dsm_*``, full matrices) are NaN. The flags are
+    the validity rule of :mod:`upspu_pin.kinematics.validity`, the same that
+    the per-pose route enforces (:func:`upspu_pin.stiffness_models` raises
+    the error of the first part that fails):
 
-    * ``singular``: :math:`\sigma_{min} \le 10^{-9} \sigma_{max}` (the rule
-      of :func:`upspu_pin.stiffness.singularity.check_regular`);
-    * ``outside_joint_limits``: a passive coordinate outside its limits;
-    * ``outside_strokes``: a leg length outside its stroke.
+    * ``outside_joint_limits``: a passive coordinate outside its limits
+      (inclusive; :class:`~upspu_pin.errors.JointLimitError` per pose);
+    * ``outside_strokes``: a leg length outside its stroke
+      (:class:`~upspu_pin.errors.UnreachablePoseError`, quantity ``length``);
+    * ``outside_u_limits``: a leg's U cannot point the leg at its socket
+      with both U angles within their limits
+      (:class:`~upspu_pin.errors.UnreachablePoseError`, quantity a U angle
+      or ``U reach``);
+    * ``singular``: :math:`\sigma_{min} \le 10^{-6} \sigma_{max}` of
+      :math:`J_{rigid}` (:data:`~upspu_pin.kinematics.validity.SINGULAR_RTOL`),
+      or NaN (:class:`~upspu_pin.errors.SingularConfigurationError`).
 
-    ``valid`` is the complement of their union (with ``limits=False`` the
-    limits are reported but do not mask). U-joint angle limits are not
-    checked, as in :func:`upspu_pin.stiffness_models`.
+    Every flag is computed at every pose. ``valid`` is the complement of
+    their union; with ``limits=False`` the three limit flags are reported but
+    do not mask (only ``singular`` does).
 
     Args:
         robot: The robot.
@@ -75,8 +93,8 @@ def sweep(
             (N, n, n) and kcm_C (N, 6, 6).
         kernel: ``"auto"`` (numba when installed, else numpy), ``"numba"``
             or ``"numpy"``. Both give the same values to rounding.
-        limits: Mask poses outside the joint limits or leg strokes (True,
-            like the per-pose route, which refuses them) or compute them too.
+        limits: Mask poses outside the joint limits, leg strokes or U limits
+            (True, like the per-pose route, which refuses them) or compute them too.
         chunk_size: Poses per chunk (default: by kernel).
         progress: Called as ``progress(done, total)`` after each chunk.
 
@@ -88,7 +106,6 @@ def sweep(
         ParameterError: Bad ``k``, ``c`` or ``chunk_size``.
         UnknownNameError: Unknown kernel.
         MissingDependencyError: ``kernel="numba"`` without numba installed.
-        ConventionError: The passive joints are not one serial chain.
     """
     qa = check_poses(robot, q)
     kq = np.array(per_leg("k", k, robot.m), dtype=float)
@@ -99,22 +116,28 @@ def sweep(
     )
     if isinstance(step, bool) or not isinstance(step, int) or step < 1:
         raise ParameterError("chunk_size", chunk_size, "a whole number >= 1")
-    geom = chain_geometry(robot)
     count = qa.shape[0]
+    geom = robot.geometry
+    packed, act = kernel_geometry(geom), actuators(kq, cq)
     out = Outputs.allocate(count, robot.n, robot.m, full=full)
+    masks = {key: np.zeros(count, dtype=bool) for key in _MASKS}
+    # One chunk's leg vectors; NaN until a kernel writes them (a vector not written is invalid).
+    leg_vectors = np.full((min(step, count), robot.m, 3), np.nan)
     for start in range(0, count, step):
         stop = min(count, start + step)
-        evaluate(geom, qa[start:stop], kq, cq, out.rows(start, stop))
+        rows, qc, vectors = out.rows(start, stop), qa[start:stop], leg_vectors[: stop - start]
+        evaluate(packed, qc, act, rows, vectors)
+        chunk = pose_masks(geom, qc, rows.leg_lengths, vectors, rows.sigma_min, rows.sigma_max)
+        for key in _MASKS:
+            masks[key][start:stop] = getattr(chunk, key)
         if progress is not None:
             progress(stop, count)
 
-    lengths = out.leg_lengths
-    outside_q = out.outside_joint_limits
-    outside_l = out.outside_strokes
-    singular = ~(out.sigma_min > SINGULAR_RTOL * out.sigma_max)
-    with np.errstate(divide="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore"):
         condition = out.sigma_max / out.sigma_min
-    invalid = singular | (outside_q | outside_l) if limits else singular
+    invalid = masks["singular"].copy()
+    if limits:
+        invalid |= masks["outside_joint_limits"] | masks["outside_strokes"] | masks["outside_u_limits"]
     arrays = [out.tsm_C_diag, out.kcm_C_diag, out.dsm_C_diag,
               out.tsm_C_trace, out.kcm_C_trace, out.dsm_C_trace]
     if full:
@@ -124,7 +147,7 @@ def sweep(
             array[invalid] = np.nan
     return SweepResult(
         q=qa,
-        leg_lengths=lengths,
+        leg_lengths=out.leg_lengths,
         tsm_C_diag=out.tsm_C_diag,
         kcm_C_diag=out.kcm_C_diag,
         dsm_C_diag=out.dsm_C_diag,
@@ -133,9 +156,10 @@ def sweep(
         dsm_C_trace=out.dsm_C_trace,
         sigma_min=out.sigma_min,
         condition=condition,
-        singular=singular,
-        outside_joint_limits=outside_q,
-        outside_strokes=outside_l,
+        singular=masks["singular"],
+        outside_joint_limits=masks["outside_joint_limits"],
+        outside_strokes=masks["outside_strokes"],
+        outside_u_limits=masks["outside_u_limits"],
         passive_joints=robot.passive_joints,
         units=robot.passive.units,
         kcm_axes=TWIST_AXES,

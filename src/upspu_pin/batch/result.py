@@ -23,7 +23,7 @@ ARRAY_KEYS = (
     "condition",
 )
 #: Boolean masks, also in :meth:`SweepResult.as_arrays`.
-MASK_KEYS = ("valid", "singular", "outside_joint_limits", "outside_strokes")
+MASK_KEYS = ("valid", "singular", "outside_joint_limits", "outside_strokes", "outside_u_limits")
 #: Full matrices, in :meth:`SweepResult.as_arrays` when the sweep ran with ``full=True``.
 FULL_KEYS = ("tsm_K", "tsm_C", "kcm_C", "dsm_K", "dsm_C")
 
@@ -34,7 +34,9 @@ class SweepResult:
 
     Model values (``tsm_*``, ``kcm_*``, ``dsm_*`` and the full matrices) are
     NaN exactly where ``valid`` is False; ``singular``,
-    ``outside_joint_limits`` and ``outside_strokes`` say why. ``q``,
+    ``outside_joint_limits``, ``outside_strokes`` and ``outside_u_limits``
+    say why (the parts of the one validity rule,
+    :mod:`upspu_pin.kinematics.validity`). ``q``,
     ``leg_lengths``, ``sigma_min`` and ``condition`` are computed at every
     pose (``condition`` is ``inf`` where ``sigma_min`` is exactly 0, a
     singular pose).
@@ -53,10 +55,12 @@ class SweepResult:
         dsm_C_trace: (N,) trace of the DSM compliance.
         sigma_min: (N,) smallest singular value of J_rigid [1 or m/rad].
         condition: (N,) sigma_max / sigma_min of J_rigid.
-        singular: (N,) bool, sigma_min <= 1e-6 sigma_max (SINGULAR_RTOL) (as
-            :func:`upspu_pin.stiffness.singularity.check_regular`).
+        singular: (N,) bool, sigma_min <= 1e-6 sigma_max (SINGULAR_RTOL), or
+            NaN (as :func:`upspu_pin.kinematics.validity.check_regular`).
         outside_joint_limits: (N,) bool, a passive coordinate outside its limits.
         outside_strokes: (N,) bool, a leg length outside its stroke.
+        outside_u_limits: (N,) bool, a leg's U cannot point the leg at its
+            socket with both U angles within their limits.
         passive_joints: Names of the passive coordinates.
         units: Their units, ``"m"`` or ``"rad"``.
         kcm_axes: Column labels of ``kcm_C_diag`` (Pinocchio's [linear; angular]).
@@ -82,6 +86,7 @@ class SweepResult:
     singular: np.ndarray
     outside_joint_limits: np.ndarray
     outside_strokes: np.ndarray
+    outside_u_limits: np.ndarray
     passive_joints: tuple[str, ...]
     units: tuple[str, ...]
     kcm_axes: tuple[str, ...]
@@ -100,11 +105,11 @@ class SweepResult:
         """(N,) bool: the poses whose model values are finite and meaningful.
 
         Not singular and, when the sweep checked limits, inside the joint
-        limits and leg strokes.
+        limits, the leg strokes and the U limits.
         """
         bad = self.singular.copy()
         if self.limits:
-            bad |= self.outside_joint_limits | self.outside_strokes
+            bad |= self.outside_joint_limits | self.outside_strokes | self.outside_u_limits
         return ~bad
 
     def as_arrays(self) -> dict[str, np.ndarray]:

@@ -1,4 +1,4 @@
-"""The ``upspu-pin`` command line: one module per subcommand.
+r"""The ``upspu-pin`` command line: one module per subcommand.
 
 Each subcommand is a module of this package with ``add_parser(subparsers)``,
 which registers its parser and sets ``func`` to a function ``run(args) -> int``.
@@ -10,23 +10,42 @@ Errors: every error is reported as one line on standard error,
 (bad arguments, bad values, unknown names) and 1 for failures (singular pose,
 no convergence, unreadable or unsafe file, unwritable output). ``--debug``
 (before or after the subcommand) adds the traceback. See ``docs/errors.md``.
+
+Streams (:mod:`upspu_pin.io.streams`): output that cannot be written (a
+closed or full standard output) is a failure, never a silent exit 0; text
+that the output encoding cannot show is escaped (``\xb7``), never a
+traceback. Warnings are one line each, ``upspu-pin <command>: warning: ...``;
+numerical RuntimeWarnings are held back and dropped when the command fails
+(its error line says what went wrong), shown after the output when it
+succeeds. SIGTERM and SIGHUP end the command like Ctrl-C: files being
+written are left as they were and their temporary files removed (exit
+128 + the signal number).
 """
 
 from __future__ import annotations
 
 import argparse
-import contextlib
 import importlib
-import os
 import pkgutil
-import re
 import sys
 import traceback
 from collections.abc import Sequence
 from types import ModuleType
-from typing import Any, NoReturn
+from typing import TYPE_CHECKING, Any, NoReturn
 
+if TYPE_CHECKING:
+    from _typeshed import SupportsWrite
+
+from upspu_pin.description.axes import NEGATIVE_VALUE
 from upspu_pin.errors import ConfigurationError, ParameterError, UnknownNameError, UpspuError
+from upspu_pin.io.streams import (
+    Terminated,
+    deferred_warnings,
+    finish_output,
+    prepare_streams,
+    silence_stdout,
+    terminate_on_signals,
+)
 
 #: Exit code for bad usage (bad arguments or values).
 EXIT_USAGE = 2
@@ -34,7 +53,6 @@ EXIT_USAGE = 2
 EXIT_FAILURE = 1
 
 _USAGE_ERRORS = (ParameterError, UnknownNameError, ConfigurationError)
-_NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$|^-(inf|infinity|nan)$", re.I)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -48,7 +66,12 @@ class _Parser(argparse.ArgumentParser):
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
-        self._negative_number_matcher = _NEGATIVE_NUMBER
+        self._negative_number_matcher = NEGATIVE_VALUE  # the pose grammar's rule
+
+    def _print_message(self, message: str, file: SupportsWrite[str] | None = None) -> None:
+        # argparse drops a failed write silently (help lost, exit 0): let main() report it.
+        if message:
+            (file or sys.stderr).write(message)
 
     def error(self, message: str) -> NoReturn:
         self.exit(EXIT_USAGE, f"{self.prog}: error: {one_line(message)} (see {self.prog} --help)\n")
@@ -94,20 +117,41 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; return the exit code (0 success, 1 failure, 2 usage)."""
+    prepare_streams()
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse: --help, --version, or a usage error
-        return int(exc.code) if isinstance(exc.code, int) else EXIT_USAGE
+        code = int(exc.code) if isinstance(exc.code, int) else EXIT_USAGE
+        return _finish("upspu-pin", code, debug=False)
+    except BrokenPipeError:
+        silence_stdout()
+        return 0
+    except (UpspuError, OSError) as exc:  # --help or --version to a closed or full stdout
+        silence_stdout()
+        print(f"upspu-pin: error: {one_line(_report(exc)[1])}", file=sys.stderr)
+        return EXIT_FAILURE
     prog = f"upspu-pin {args.command}"
+    with terminate_on_signals(), deferred_warnings(prog) as held:
+        code = _run(args, prog)
+        code = _finish(prog, code, debug=bool(args.debug))
+        if code == 0:
+            held.show()
+    return code
+
+
+def _run(args: argparse.Namespace, prog: str) -> int:
+    """Run the subcommand; turn every exception into one stderr line and an exit code."""
     try:
         return int(args.func(args))
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
         return 130
+    except Terminated as exc:
+        print(f"{prog}: terminated by {exc.name}", file=sys.stderr)
+        return 128 + exc.signum
     except BrokenPipeError:  # the reader went away (| head): not an error of ours
-        with contextlib.suppress(OSError):
-            sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silence the flush at exit
+        silence_stdout()
         return 0
     except Exception as exc:
         if args.debug:
@@ -115,6 +159,22 @@ def main(argv: Sequence[str] | None = None) -> int:
         code, message = _report(exc)
         print(f"{prog}: error: {one_line(message)}", file=sys.stderr)
         return code
+
+
+def _finish(prog: str, code: int, *, debug: bool) -> int:
+    """Flush standard output; a failure to write it is an error (exit 1), never lost output."""
+    try:
+        finish_output()
+    except BrokenPipeError:
+        silence_stdout()
+    except Exception as exc:
+        silence_stdout()
+        if debug:
+            traceback.print_exception(exc)
+        _, message = _report(exc)
+        print(f"{prog}: error: {one_line(message)}", file=sys.stderr)
+        return code or EXIT_FAILURE
+    return code
 
 
 def _report(exc: Exception) -> tuple[int, str]:

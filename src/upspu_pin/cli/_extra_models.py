@@ -14,10 +14,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from upspu_pin.cli.options import parse_params
+from upspu_pin.cli.options import number, parse_list, parse_params
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ParameterError, UnknownNameError
-from upspu_pin.statics.chain import PassiveLegStiffness
+from upspu_pin.mechanics.passive_leg import PassiveLegStiffness
 from upspu_pin.stiffness.cct import congruence_stiffness
 from upspu_pin.stiffness.ksm import DEFAULT_PASSIVE, kinetostatic_stiffness
 from upspu_pin.stiffness.vjm import LinkStiffness, virtual_joint_stiffness
@@ -32,9 +32,9 @@ _LINK_KEYS = {"E": "E", "nu": "nu", "d": "diameter", "diameter": "diameter",
 
 def add_load_options(parser: argparse.ArgumentParser) -> None:
     """``--force FX FY FZ`` and ``--moment MX MY MZ`` (world axes, at the platform centre)."""
-    parser.add_argument("--force", type=float, nargs=3, default=[0.0, 0.0, 0.0],
+    parser.add_argument("--force", type=number, nargs=3, default=[0.0, 0.0, 0.0],
                         metavar=("FX", "FY", "FZ"), help="force at the platform centre [N], world axes")
-    parser.add_argument("--moment", type=float, nargs=3, default=[0.0, 0.0, 0.0],
+    parser.add_argument("--moment", type=number, nargs=3, default=[0.0, 0.0, 0.0],
                         metavar=("MX", "MY", "MZ"),
                         help="moment [N m], world axes, a dead load (not conservative)")
 
@@ -50,8 +50,9 @@ def add_passive_option(parser: argparse.ArgumentParser) -> None:
 
 def add_extra_model_options(parser: argparse.ArgumentParser) -> None:
     """``--models ksm,cct,vjm``, the load, ``--passive-stiffness`` and ``--link``."""
-    parser.add_argument("--models", default="",
-                        help="extra models, comma-separated: " + ",".join(EXTRA_MODELS))
+    parser.add_argument("--models", action="append", default=[], metavar="NAME[,NAME...]",
+                        help="extra models, comma-separated or repeated: " + ", ".join(EXTRA_MODELS)
+                             + " (all for every one)")
     add_load_options(parser)
     add_passive_option(parser)
     parser.add_argument(
@@ -61,17 +62,13 @@ def add_extra_model_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def parse_models(text: str) -> tuple[str, ...]:
-    """``"ksm,cct"`` to ``("ksm", "cct")``.
+def parse_models(values: str | Sequence[str]) -> tuple[str, ...]:
+    """``["ksm,cct"]`` (or ``"ksm,cct"``) to ``("ksm", "cct")``.
 
     Raises:
         UnknownNameError: A name is not one of :data:`EXTRA_MODELS`.
     """
-    names = tuple(n.strip().lower() for n in text.split(",") if n.strip())
-    for name in names:
-        if name not in EXTRA_MODELS:
-            raise UnknownNameError("model", name, EXTRA_MODELS)
-    return names
+    return parse_list([values] if isinstance(values, str) else values, EXTRA_MODELS, kind="model")
 
 
 def parse_passive_stiffness(items: Sequence[str] | None) -> PassiveLegStiffness:
@@ -87,25 +84,27 @@ def parse_links(items: Sequence[str] | None) -> LinkStiffness:
 
 
 def extra_model_payload(
-    robot: Robot, q: Sequence[float] | np.ndarray, args: argparse.Namespace
+    robot: Robot, q: Sequence[float] | np.ndarray, args: argparse.Namespace,
+    *, k: float | Sequence[float],
 ) -> dict[str, object]:
     """The JSON entries ``ksm``, ``cct`` and ``vjm`` asked for by ``args.models``.
 
-    Each entry carries its matrices, their axes and the parameters used.
+    Each entry carries its matrices, their axes and the parameters used;
+    ``k`` is the actuator stiffness [N/m], one value or one per leg.
     """
     out: dict[str, object] = {}
     models = parse_models(args.models)
     passive = parse_passive_stiffness(args.passive_stiffness)
     if "ksm" in models:
-        out["ksm"] = kinetostatic_stiffness(robot, q, k=args.k, passive=passive).as_dict()
+        out["ksm"] = kinetostatic_stiffness(robot, q, k=k, passive=passive).as_dict()
     if "cct" in models:
-        cct = congruence_stiffness(robot, q, force=args.force, moment=args.moment, k=args.k)
+        cct = congruence_stiffness(robot, q, force=args.force, moment=args.moment, k=k)
         out["cct"] = cct.as_dict() | {
             "note": "K_CCT at this pose with the actuator forces that balance the wrench; "
                     "for the stiffness at the loaded equilibrium use `upspu-pin statics`"}
     if "vjm" in models:
         links = parse_links(args.link)
-        vjm = virtual_joint_stiffness(robot, q, k=args.k, links=links)
+        vjm = virtual_joint_stiffness(robot, q, k=k, links=links)
         out["vjm"] = {
             "K": vjm.K.tolist(), "C": vjm.C.tolist(), "axes": list(vjm.axes),
             "C_cartesian": vjm.C_cartesian.tolist(), "cartesian_axes": list(vjm.cartesian_axes),

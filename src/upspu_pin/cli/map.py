@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import argparse
 
-from upspu_pin.batch.grid import parse_values
-from upspu_pin.cli.options import add_actuators, add_model, load_model, parse_params
+from upspu_pin.cli.options import add_actuators, add_model, load_model, number, single
+from upspu_pin.description.axes import fill_unset, parse_assignment, parse_assignments
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ParameterError
-from upspu_pin.figures.maps import MapAxis, resolve_joint, stiffness_map
+from upspu_pin.figures.maps import MAX_SAMPLES_PER_AXIS, AxisSpec, stiffness_map
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -22,8 +22,9 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "leg strokes) are grey and hatched //, singular poses dark red and hatched xx. "
         "Axis names are passive joint names (passive_pz, passive_rx, ...) or aliases "
         "(x, y, z, px ... rz, and the paper's theta2/theta3 for passive_rx/passive_ry). "
-        "Values are SI (m, rad); 'deg' after a number, or after the whole range, gives "
-        "degrees (the pose-grid syntax of the sweeps). Example: upspu-pin map 3ups_pu "
+        "Values are SI (m, rad); 'deg' on both bounds, or once after the whole range, gives "
+        "degrees (the one pose grammar of every subcommand; mixed units are refused). Other "
+        "coordinates not given with --fixed stay at the home pose. Example: upspu-pin map 3ups_pu "
         "--x theta2=-30deg:30deg:121 --y theta3=-30deg:30deg:121 --fixed z=0.66 "
         "--quantity sigma_min --out map.png",
     )
@@ -31,39 +32,37 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("--x", required=True, metavar="JOINT=LO:HI:N", help="the x axis")
     p.add_argument("--y", required=True, metavar="JOINT=LO:HI:N", help="the y axis")
     p.add_argument("--fixed", action="append", default=[], metavar="JOINT=VALUE",
-                   help="another passive coordinate's value (default: the variant's home)")
+                   help="another passive coordinate's value (default: the home pose)")
     p.add_argument("--quantity", default="sigma_min",
                    help="sigma_min, condition, {tsm,kcm,dsm}_C_trace, tsm_C_diag:JOINT, "
                    "dsm_C_diag:JOINT, kcm_C_diag:AXIS (x, y, z, theta_x, theta_y, theta_z; "
                    "world-aligned) (default: sigma_min)")
-    add_actuators(p)
+    add_actuators(p, legs=False)
     scale = p.add_mutually_exclusive_group()
     scale.add_argument("--log", dest="log", action="store_const", const=True, default=None,
                        help="logarithmic colour scale (default: when the values span > 2 decades)")
     scale.add_argument("--linear", dest="log", action="store_const", const=False,
                        help="linear colour scale")
     p.add_argument("--levels", default="100,1000", metavar="K1,K2,...",
-                   help="condition numbers at which to draw contour lines ('' for none)")
-    p.add_argument("--out", required=True, metavar="FILE.png", help="the PNG to write")
+                   help="condition numbers (finite, >= 1) at which to draw contour lines ('' for none)")
+    p.add_argument("--out", required=True, metavar="FILE.png", help="the PNG to write (.png only)")
     p.set_defaults(func=run)
 
 
-def parse_axis(robot: Robot, text: str, *, option: str) -> MapAxis:
-    """``"JOINT=LO:HI:N"`` to a :class:`MapAxis` (values as in the pose grids of ``sweep``).
+def parse_axis(robot: Robot, text: str, *, option: str) -> AxisSpec:
+    """``"JOINT=LO:HI:N"`` to ``(joint, lo, hi, n)`` [m or rad] (the one grammar of axes).
 
     Raises:
         UnknownNameError: An unknown joint or alias.
-        ParameterError: Not of that form, or fewer than 2 values.
+        ParameterError: Not of that form, N outside 2..MAX_SAMPLES_PER_AXIS, or LO >= HI.
     """
-    name, sep, rest = text.partition("=")
-    if not sep or not name.strip() or rest.count(":") != 2:
-        raise ParameterError(option, text, "JOINT=LO:HI:N, for example theta2=-30deg:30deg:121")
-    joint = resolve_joint(robot, name.strip())
-    unit = robot.passive.units[robot.passive_joints.index(joint)]
-    values = parse_values(rest, axis=name.strip(), unit=unit)
-    if values.size < 2:
-        raise ParameterError(option, text, "at least 2 values (N >= 2)")
-    return MapAxis(joint, values, unit)
+    joint, values = parse_assignment(robot, text, option=option, min_count=2, allow_single=False)
+    if values.count > MAX_SAMPLES_PER_AXIS:
+        raise ParameterError(option, text, f"at most {MAX_SAMPLES_PER_AXIS} samples per axis "
+                             f"({values.count} asked)")
+    if not values.start < values.stop:
+        raise ParameterError(option, text, "LO < HI (an increasing range)")
+    return joint, values.start, values.stop, values.count
 
 
 def parse_fixed(robot: Robot, items: list[str]) -> dict[str, float]:
@@ -71,33 +70,48 @@ def parse_fixed(robot: Robot, items: list[str]) -> dict[str, float]:
 
     Raises:
         UnknownNameError: An unknown joint or alias.
-        ParameterError: Not one number.
+        ParameterError: Not one number, or an axis given twice.
     """
-    out: dict[str, float] = {}
-    for name, text in parse_params(items).items():
-        joint = resolve_joint(robot, name)
-        unit = robot.passive.units[robot.passive_joints.index(joint)]
-        values = parse_values(text, axis=name, unit=unit)
-        if values.size != 1:
-            raise ParameterError(f"--fixed {name}", text, "one value")
-        out[joint] = float(values[0])
-    return out
+    given = parse_assignments(robot, items, option="--fixed", allow_range=False)
+    return {joint: values.start for joint, values in given.items()}
+
+
+def parse_levels(text: str) -> list[float]:
+    """``"100,1000"`` to ``[100.0, 1000.0]``: condition numbers, finite and >= 1, sorted.
+
+    Raises:
+        ParameterError: Not comma-separated numbers, or one not finite or < 1.
+    """
+    levels = []
+    for part in (v for v in text.split(",") if v.strip()):
+        try:
+            value = number(part)
+        except argparse.ArgumentTypeError:
+            raise ParameterError("--levels", text, "comma-separated finite numbers >= 1") from None
+        if value < 1:
+            raise ParameterError("--levels", text, "condition numbers >= 1 (a condition number is >= 1)")
+        levels.append(value)
+    return sorted(set(levels))
 
 
 def run(args: argparse.Namespace) -> int:
     """Compute, draw and write the map; print the path."""
+    if not str(args.out).lower().endswith(".png"):
+        raise ParameterError("--out", args.out, "a file name ending in .png (the map is drawn as a PNG)")
+    levels = parse_levels(args.levels)
+    robot = load_model(args)
+    x, y = parse_axis(robot, args.x, option="--x"), parse_axis(robot, args.y, option="--y")
+    if x[0] == y[0]:
+        raise ParameterError("--y", args.y, f"a joint other than the x axis's {x[0]}")
+    fixed = parse_fixed(robot, args.fixed)
+    for joint in (x[0], y[0]):
+        if joint in fixed:
+            raise ParameterError("--fixed", joint, "a joint that is not a map axis")
+    fixed |= fill_unset(robot, {**fixed, x[0]: x, y[0]: y}, option="--fixed")
     from upspu_pin.figures.map_plot import save_stiffness_map
 
-    robot = load_model(args)
-    fixed = parse_fixed(robot, args.fixed)
-    try:
-        levels = [float(v) for v in args.levels.split(",") if v.strip()]
-    except ValueError:
-        raise ParameterError("--levels", args.levels, "comma-separated numbers") from None
-    result = stiffness_map(
-        robot, x=parse_axis(robot, args.x, option="--x"), y=parse_axis(robot, args.y, option="--y"),
-        fixed=fixed, quantity=args.quantity, k=args.k, c=args.c,
-    )
+    result = stiffness_map(robot, x=x, y=y, fixed=fixed, quantity=args.quantity,
+                           k=single(args.k, "--k"), c=single(args.c, "--c"))
     save_stiffness_map(result, args.out, log=args.log, condition_levels=levels)
     bad = int(result.unreachable.sum() + result.singular.sum())
     print(f"{args.out}: {result.quantity} on {result.values.size} poses "

@@ -32,7 +32,9 @@ def run(args: argparse.Namespace) -> int:
     print("pose z = 0.66 m, theta2 = 10 deg, theta3 = 0; k = 1000 N/m, c = 0.001 m/N")
     print("TSM and DSM axes: (z, theta2, theta3). KCM: LOCAL_WORLD_ALIGNED at the platform")
     print("centre, rows in the paper's printed order (theta_y, theta_x, theta_z, x, y, z).")
-    print("'sign' = the printed digits match but the paper lost the minus sign in print.")
+    print("'sign' = the printed digits with the opposite sign, at an entry listed in")
+    print("upspu_pin.paper.reference.OPPOSITE_SIGN (TSM and DSM: the theta3 couplings, the")
+    print("paper's theta3 turns the other way; KCM: C[theta_y, z]). Every other sign must match.")
     section = ""
     for e in entries:
         if e.section != section:
@@ -45,7 +47,7 @@ def run(args: argparse.Namespace) -> int:
     n_ok = sum(e.ok for e in entries)
     n_sign = sum(e.status == "sign" for e in entries)
     print(f"\n{n_ok} of {len(entries)} printed numbers reproduced to the printed digits "
-          f"({n_sign} with a minus sign the paper lost in print).")
+          f"({n_sign} of them with the listed opposite sign).")
     bad = [e for e in entries if not e.ok]
     for e in bad:
         print(f"DIFFERS: {e.section} {e.label}: printed {e.printed}, computed {e.computed:.7g}")

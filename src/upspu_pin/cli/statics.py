@@ -6,7 +6,9 @@ import argparse
 import json
 
 from upspu_pin.cli._extra_models import add_load_options, add_passive_option, parse_passive_stiffness
-from upspu_pin.cli.options import add_model, load_model
+from upspu_pin.cli.options import add_actuators, add_model, add_pose, design_payload, load_model, per_leg
+from upspu_pin.cli.text import pose_labels, render
+from upspu_pin.description.axes import parse_pose
 from upspu_pin.statics.equilibrium import loaded_equilibrium
 
 
@@ -19,12 +21,12 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "their lengths at --q; the wrench is a dead load (world axes, force at the platform "
         "centre). The passive leg is rigid unless --compliant-passive or --passive-stiffness. "
         "Prints q_loaded, the deflection [P - P0; log3(Q Q0^T)] (LOCAL_WORLD_ALIGNED at the "
-        "platform centre), the actuator forces (positive in tension) and the tangent stiffness.",
+        "platform centre), the actuator forces (positive in tension) and the tangent stiffness; "
+        "text and --json show the same content.",
     )
     add_model(p)
-    p.add_argument("--q", type=float, nargs="+", required=True, metavar="Q",
-                   help="unloaded passive coordinates, in the order of the model's passive joints")
-    p.add_argument("--k", type=float, default=1000.0, help="actuator stiffness [N/m]")
+    add_pose(p, what="unloaded passive coordinates")
+    add_actuators(p, compliance=False)
     add_load_options(p)
     add_passive_option(p)
     p.add_argument("--compliant-passive", action="store_true",
@@ -34,23 +36,19 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
 
 def run(args: argparse.Namespace) -> int:
-    """Solve and print."""
+    """Solve and print (text and --json show the same content)."""
     robot = load_model(args)
+    q = parse_pose(robot, args.q)
     compliant = args.compliant_passive or args.passive_stiffness is not None
     passive = parse_passive_stiffness(args.passive_stiffness) if compliant else None
-    eq = loaded_equilibrium(robot, args.q, force=args.force, moment=args.moment, k=args.k,
+    eq = loaded_equilibrium(robot, q, force=args.force, moment=args.moment, k=per_leg(args.k),
                             passive=passive)
+    payload = design_payload(robot) | {"passive_joints": list(robot.passive_joints),
+                                       "passive_leg": passive.as_dict() if passive else "rigid"}
+    payload |= eq.as_dict()
     if args.json:
-        print(json.dumps({"model": robot.name, "passive_joints": list(robot.passive_joints)}
-                         | eq.as_dict()))
-        return 0
-    print(f"model {robot.name}; wrench [N, N m] = {eq.wrench.tolist()}; "
-          f"passive leg {'compliant ' + str(passive.as_dict()) if passive else 'rigid'}")
-    print("q_loaded: " + ", ".join(f"{n} = {v:.9g}" for n, v in zip(robot.passive_joints, eq.q_loaded)))
-    print("deflection [m, rad]: " + ", ".join(f"{a} = {v:.6g}" for a, v in zip(eq.axes, eq.deflection)))
-    print("actuator forces [N]: " + " ".join(f"{v:.6g}" for v in eq.actuator_forces))
-    print(f"Newton: {eq.iterations} iterations, {eq.load_steps} load steps, residual {eq.residual:.3e}")
-    print("tangent K, axes " + ", ".join(eq.coordinates) + ":")
-    for row in eq.K_tangent:
-        print("  " + " ".join(f"{v:>14.6g}" for v in row))
+        print(json.dumps(payload))
+    else:
+        labels = pose_labels(robot.passive_joints, robot.m) | {"x_loaded": list(eq.coordinates)}
+        print(render(payload, labels=labels), end="")
     return 0

@@ -1,15 +1,32 @@
-"""``upspu-pin stiffness``: the three models at one pose, as JSON or a table."""
+"""``upspu-pin stiffness``: the stiffness models at one pose, as JSON or as aligned tables.
+
+The text output is the JSON payload rendered by :mod:`upspu_pin.cli.text`, so
+both show the same content: the model's name and design parameters, the
+pose, the leg lengths, J_rigid and its singular values, TSM, KCM and DSM, and
+the models asked for with ``--models`` (KSM, CCT, VJM).
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
 
-import numpy as np
-
 from upspu_pin.cli._extra_models import add_extra_model_options, extra_model_payload
-from upspu_pin.cli.options import add_actuators, add_model, load_model
+from upspu_pin.cli.options import (
+    DeprecatedAlias,
+    add_actuators,
+    add_model,
+    add_pose,
+    design_payload,
+    load_model,
+    per_leg,
+)
+from upspu_pin.cli.text import pose_labels, render
+from upspu_pin.description.axes import parse_pose
 from upspu_pin.stiffness.models import stiffness_models
+
+#: The values of ``--kcm-axes``: Pinocchio's [linear; angular] order, or the paper's rows.
+KCM_AXES = ("pinocchio", "paper")
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -18,26 +35,35 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "stiffness",
         help="TSM, KCM and DSM at one pose (and KSM, CCT, VJM with --models)",
         description="Compute the paper's three stiffness models at passive coordinates q "
-        "(SI units: m, rad). KCM axes are [linear; angular] in LOCAL_WORLD_ALIGNED at the "
-        "platform centre unless --kcm-order paper.",
+        "(SI units: m, rad; angles also in degrees, -15deg). KCM axes are [linear; angular] in "
+        "LOCAL_WORLD_ALIGNED at the platform centre unless --kcm-axes paper. Text and --json "
+        "show the same content.",
     )
     add_model(p)
-    p.add_argument("--q", type=float, nargs="+", required=True, metavar="Q",
-                   help="passive coordinates, in the order of the model's passive joints")
+    add_pose(p)
     add_actuators(p)
-    p.add_argument("--kcm-order", choices=("pinocchio", "paper"), default="pinocchio",
-                   help="axis order of the KCM matrix")
+    add_kcm_axes(p, default="pinocchio")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     add_extra_model_options(p)
     p.set_defaults(func=run)
 
 
+def add_kcm_axes(parser: argparse.ArgumentParser, *, default: str) -> None:
+    """``--kcm-axes pinocchio|paper`` (and the deprecated ``--kcm-order``)."""
+    parser.add_argument("--kcm-axes", choices=KCM_AXES, default=default,
+                        help="KCM axes: pinocchio (x, y, z, theta_x, theta_y, theta_z, world-aligned) "
+                             f"or paper (its printed row order) (default {default})")
+    parser.add_argument("--kcm-order", action=DeprecatedAlias, dest="kcm_axes", new_option="--kcm-axes",
+                        choices=KCM_AXES, help=argparse.SUPPRESS)
+
+
 def run(args: argparse.Namespace) -> int:
     """Compute and print."""
     robot = load_model(args)
-    models = stiffness_models(robot, args.q, k=args.k, c=args.c, order=args.kcm_order)
-    payload = {
-        "model": robot.name,
+    q = parse_pose(robot, args.q)
+    k, c = per_leg(args.k), per_leg(args.c)
+    models = stiffness_models(robot, q, k=k, c=c, order=args.kcm_axes)
+    payload = design_payload(robot) | {
         "passive_joints": list(robot.passive_joints),
         "units": {"q": list(robot.passive.units), "leg_lengths": "m"},
         "q": models.q.tolist(),
@@ -51,25 +77,9 @@ def run(args: argparse.Namespace) -> int:
         "dsm": {"K": models.dsm.K.tolist(), "C": models.dsm.C.tolist(),
                 "axes": list(models.dsm.axes), "k_prime": (models.dsm.scale * models.dsm.k).tolist()},
     }
-    payload |= extra_model_payload(robot, args.q, args)
+    payload |= extra_model_payload(robot, q, args, k=k)
     if args.json:
         print(json.dumps(payload))
-        return 0
-    design = f" with {' '.join(args.param)}" if args.param else ""
-    print(f"model {robot.name}{design}: q = " + ", ".join(
-        f"{j} = {v:.6g} {u}" for j, v, u in zip(robot.passive_joints, models.q, robot.passive.units)))
-    print("leg lengths [m]: " + " ".join(f"{v:.6f}" for v in models.leg_lengths))
-    _table("TSM stiffness K", models.tsm.K, models.tsm.axes)
-    _table("TSM compliance C", models.tsm.C, models.tsm.axes)
-    _table(f"KCM compliance C ({models.kcm.frame})", models.kcm.C, models.kcm.axes)
-    _table("DSM stiffness K'", models.dsm.K, models.dsm.axes)
-    _table("DSM compliance C'", models.dsm.C, models.dsm.axes)
+    else:
+        print(render(payload, labels=pose_labels(robot.passive_joints, robot.m)), end="")
     return 0
-
-
-def _table(title: str, matrix: np.ndarray, axes: tuple[str, ...]) -> None:
-    width = max(12, *(len(a) + 1 for a in axes))
-    print(f"\n{title}")
-    print(" " * width + "".join(f"{a:>{width}}" for a in axes))
-    for name, row in zip(axes, matrix):
-        print(f"{name:<{width}}" + "".join(f"{v:>{width}.6g}" for v in row))

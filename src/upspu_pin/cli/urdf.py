@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
-from upspu_pin.cli.options import parse_params
+from upspu_pin.cli.options import make_folder, parse_params
 from upspu_pin.description.generate import generate_urdf
 from upspu_pin.description.parameters import parse_parameters
 from upspu_pin.description.registry import VARIANTS, get_variant
+from upspu_pin.errors import OutputError
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -26,18 +28,23 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("--name", help="the robot's name in the URDF")
     p.add_argument("--out", help="write the URDF here (default: standard output)")
     p.add_argument("--all-variants", metavar="DIR",
-                   help="write every registered variant as DIR/<name>.urdf")
+                   help="write every registered variant as DIR/<name>.urdf (DIR is created if missing)")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Generate and write."""
     if args.all_variants:
+        folder = Path(args.all_variants)
+        make_folder(folder)
         for variant in VARIANTS.values():
-            out = Path(args.all_variants) / variant.urdf_filename
+            out = folder / variant.urdf_filename
             generate_urdf(variant.params, name=variant.name, out=out)
             print(f"wrote {out}")
         return 0
+    if args.out is not None and args.out.endswith(("/", os.sep)):
+        raise OutputError(args.out, "a name ending in '/' is a folder, not a file "
+                          "(--all-variants DIR writes into a folder)")
     base = get_variant(args.variant).params if args.variant else None
     params = parse_parameters(parse_params(args.param), base=base)
     name = args.name or (args.variant if args.variant and not args.param else None)

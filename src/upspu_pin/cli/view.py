@@ -15,14 +15,17 @@ import warnings
 from types import FrameType
 from typing import TYPE_CHECKING
 
-from upspu_pin.cli.options import add_actuators, add_model, load_model
-from upspu_pin.description.registry import VARIANTS
+from upspu_pin.cli.options import add_actuators, add_model, add_pose, load_model, number, parse_list, per_leg
+from upspu_pin.description.axes import home_pose, parse_pose
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ConfigurationError, ParameterError
 from upspu_pin.kinematics.inverse import inverse_kinematics
 from upspu_pin.viewer.ellipsoids import MODELS
 from upspu_pin.viewer.server import DEFAULT_HOST, NonLocalHostWarning
-from upspu_pin.viewer.sweep import parse_sweep, parse_value
+from upspu_pin.viewer.sweep import parse_sweep
+
+#: The largest ``--fps``.
+MAX_FPS = 1000.0
 
 if TYPE_CHECKING:
     from upspu_pin.viewer.viewer import Viewer
@@ -38,17 +41,19 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "sweep, then serve on http://127.0.0.1 until Ctrl-C, or write a self-contained HTML file.",
     )
     add_model(p)
-    p.add_argument("--q", nargs="+", metavar="Q",
-                   help="passive coordinates in the model's joint order (default: the variant's home pose)")
-    p.add_argument("--ellipsoid", action="append", choices=(*MODELS, "all"), default=[],
-                   help="draw this model's ellipsoids (repeatable; all = tsm, kcm, dsm)")
+    add_pose(p, required=False, what="passive coordinates (default: the home pose)")
+    p.add_argument("--ellipsoids", "--ellipsoid", dest="ellipsoids", action="append", default=[],
+                   metavar="MODEL[,MODEL...]",
+                   help="draw these models' ellipsoids: " + ", ".join(MODELS)
+                   + " or all, comma-separated or repeated (--ellipsoid is the old name)")
     p.add_argument("--scale", metavar="S[,S_ROT]",
                    help="metres per unit of compliance: one value, or translational [N] and "
                    "rotational [N·m/rad]; default: the largest semi-axis of each kind is 0.3 m")
     p.add_argument("--sweep", metavar="AXIS=START:STOP:N",
-                   help="animate one passive coordinate, e.g. z=0.2:1.2:51 or rx=-10deg:10deg:21 "
-                   "(AXIS: passive_pz, pz, z, passive_rx, rx, theta_x, ...)")
-    p.add_argument("--fps", type=float, default=30.0, help="animation frames per second")
+                   help="animate one passive coordinate, e.g. z=0.2:1.2:51 or theta2=-10deg:10deg:21 "
+                   "(AXIS: passive_pz, pz, z, passive_rx, rx, theta_x, theta2, ...); the others stay at --q")
+    p.add_argument("--fps", type=number, default=30.0,
+                   help=f"animation frames per second, > 0 and <= {MAX_FPS:g} (default 30)")
     add_actuators(p)
     p.add_argument("--html", metavar="FILE", help="write a self-contained HTML file and exit")
     p.add_argument("--host", default=DEFAULT_HOST,
@@ -63,8 +68,10 @@ def run(args: argparse.Namespace) -> int:
     """Draw, then serve or export."""
     robot = load_model(args)
     q = _pose(robot, args.q)
-    models = MODELS if "all" in args.ellipsoid else tuple(dict.fromkeys(args.ellipsoid))
+    models = parse_list(args.ellipsoids, MODELS, kind="ellipsoid model")
     scale = _scale(args.scale)
+    if not 0 < args.fps <= MAX_FPS:
+        raise ParameterError("--fps", args.fps, f"a number of frames per second > 0 and <= {MAX_FPS:g}")
     if args.port is not None and not 1 <= args.port <= 65535:
         raise ParameterError("port", args.port, "a TCP port number in 1..65535")
     path = parse_sweep(robot, args.sweep).path(q) if args.sweep else None
@@ -74,8 +81,9 @@ def run(args: argparse.Namespace) -> int:
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", NonLocalHostWarning)
-        viewer = Viewer(robot, host=args.host, port=args.port, k=args.k, c=args.c,
-                        open_browser=args.open and not args.html)
+        viewer = Viewer(robot, host=args.host, port=args.port, k=per_leg(args.k), c=per_leg(args.c),
+                        open_browser=args.open and not args.html,
+                        offline=bool(args.html))  # --html: no server, no port
     for w in caught:
         if issubclass(w.category, NonLocalHostWarning):
             print(f"upspu-pin view: warning: {w.message}", file=sys.stderr)
@@ -114,14 +122,14 @@ def _serve(viewer: Viewer) -> None:
 
 
 def _pose(robot: Robot, values: list[str] | None) -> list[float]:
-    if values is None:
-        variant = VARIANTS.get(robot.name)
-        if variant is None:
-            raise ConfigurationError(None, f"--q with {robot.n} values ({', '.join(robot.passive_joints)})")
-        return list(variant.home)
-    if len(values) != robot.n:
-        raise ConfigurationError(values, f"{robot.n} values ({', '.join(robot.passive_joints)})")
-    return [parse_value(v, u) for v, u in zip(values, robot.passive.units)]
+    """``--q`` in the one pose grammar; without it, the home pose (every axis unset)."""
+    if values:
+        return [float(v) for v in parse_pose(robot, values)]
+    home = home_pose(robot)
+    if home is None:
+        raise ConfigurationError(None, f"--q with {robot.n} values ({', '.join(robot.passive_joints)}): "
+                                 f"{robot.name} has no home pose")
+    return [home[j] for j in robot.passive_joints]
 
 
 def _scale(text: str | None) -> float | tuple[float, float] | None:

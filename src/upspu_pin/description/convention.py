@@ -107,6 +107,7 @@ def read_convention(text: str, *, source: str) -> UrdfConvention:
                 f"has no partner {missing}",
                 sorted(f for f in frames if f.startswith("closing_")),
             )
+    check_numbers(root, source=source)
     _check_axes(root, source=source)
     actuated: list[str] = []
     for transmission in root.findall("transmission"):
@@ -131,6 +132,49 @@ def read_convention(text: str, *, source: str) -> UrdfConvention:
         joints=joints,
         links=links,
     )
+
+
+#: The numeric attributes of a URDF, by element, each with the largest magnitude
+#: allowed (origins [m], masses [kg], inertias [kg m^2], limits, sizes [m]).
+#: urdfdom accepts NaN and infinity in some of them (a NaN mass only prints
+#: ``Error:`` lines and drops the visual); a huge origin makes every leg
+#: length NaN. Both are refused here, before Pinocchio sees the file.
+NUMERIC_ATTRIBUTES: dict[str, tuple[tuple[str, ...], float]] = {
+    "origin": (("xyz", "rpy"), 1e6),
+    "mass": (("value",), 1e12),
+    "inertia": (("ixx", "ixy", "ixz", "iyy", "iyz", "izz"), 1e15),
+    "limit": (("lower", "upper", "effort", "velocity"), 1e12),
+    "box": (("size",), 1e6),
+    "cylinder": (("radius", "length"), 1e6),
+    "sphere": (("radius",), 1e6),
+    "mesh": (("scale",), 1e6),
+    "dynamics": (("damping", "friction"), 1e12),
+}
+
+
+def check_numbers(root: Element, *, source: str) -> None:
+    """Every numeric attribute of :data:`NUMERIC_ATTRIBUTES` is finite, not too large, masses >= 0.
+
+    Raises:
+        ModelFileError: The first bad value, with its element and attribute.
+    """
+    for tag, (names, bound) in NUMERIC_ATTRIBUTES.items():
+        for element in root.iter(tag):
+            for name in names:
+                text = element.get(name)
+                if text is None:
+                    continue
+                try:
+                    values = [float(t) for t in text.split()]
+                except ValueError:
+                    continue  # not numbers: urdfdom says so, with its own message
+                bad = not all(math.isfinite(v) and abs(v) <= bound for v in values)
+                if bad or (tag == "mass" and any(v < 0 for v in values)):
+                    limit = "a finite number >= 0" if tag == "mass" else "finite numbers"
+                    raise ModelFileError(
+                        source, f"<{tag} {name}=\"{text[:60]}\">: expected {limit} of magnitude "
+                        f"<= {bound:g}",
+                    )
 
 
 def _check_axes(root: Element, *, source: str) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import math
 import os
 import re
 import threading
@@ -13,13 +14,21 @@ from pathlib import Path
 from typing import Any
 
 from upspu_pin.description.convention import parse_xml
-from upspu_pin.description.parameters import DesignParameters, parse_parameters
-from upspu_pin.description.resources import FAMILY_XACRO, models_dir
+from upspu_pin.description.naming import design_name
+from upspu_pin.description.parameters import (
+    DECIMAL,
+    PASSIVE_CODES,
+    DesignParameters,
+    parse_parameters,
+)
+from upspu_pin.description.resources import FAMILY_XACRO, model_file_problem, models_dir
 from upspu_pin.errors import ModelFileError, ParameterError, UpspuError
 from upspu_pin.io.atomic import atomic_write_text
 
-#: A xacro argument: a plain number or identifier, never an expression.
-_SAFE_ARG = re.compile(r"^[A-Za-z0-9_.+\-]{1,64}$")
+#: A robot name or xacro argument name: letters, digits and ``_ . + -``.
+_SAFE_ARG = re.compile(r"^[A-Za-z0-9_.+\-]{1,64}$", re.ASCII)
+#: A robot name: the same characters, up to 255 (a design's name lists its parameters).
+_ROBOT_NAME = re.compile(r"^[A-Za-z0-9_.+\-]{1,255}$", re.ASCII)
 #: xacro keeps its state in module globals: one run at a time.
 _XACRO_LOCK = threading.Lock()
 
@@ -35,7 +44,9 @@ def generate_urdf(
     Args:
         params: Design parameters, or a mapping of parameter names to numbers or
             numeric strings (checked before xacro sees them); defaults if omitted.
-        name: The robot's name in the URDF; ``"<m>ups_<passive>"`` if omitted.
+        name: The robot's name in the URDF; if omitted, the design's name
+            (:func:`upspu_pin.description.naming.design_name`: ``"<m>ups_<passive>"``
+            and every parameter that differs from the family defaults).
         out: If given, the URDF is also written there, atomically.
 
     Returns:
@@ -48,8 +59,8 @@ def generate_urdf(
     """
     if not isinstance(params, DesignParameters):
         params = parse_parameters(params or {})
-    robot_name = name or f"{params.m}ups_{params.passive.lower()}"
-    if not _SAFE_ARG.match(robot_name):
+    robot_name = name or design_name(params)
+    if not _ROBOT_NAME.match(robot_name):
         raise ParameterError("name", robot_name, "letters, digits, '_', '.', '+' or '-'")
     with models_dir() as folder:
         text = process_xacro(folder / FAMILY_XACRO, params.xacro_args(), robot_name=robot_name)
@@ -63,7 +74,10 @@ def generate_urdf(
 
 
 def process_xacro(
-    path: str | os.PathLike[str], mappings: Mapping[str, str], *, robot_name: str | None = None
+    path: str | os.PathLike[str],
+    mappings: Mapping[str, str],
+    *,
+    robot_name: str | None = None,
 ) -> str:
     """Run xacro on ``path`` with arguments ``mappings`` and return URDF text.
 
@@ -71,9 +85,13 @@ def process_xacro(
     contain (it forbids ``__`` names, a blacklist), and ``$(env ...)``,
     ``<xacro:include>`` and ``load_yaml`` read environment variables and
     files. Only run xacro files you trust. The argument values given here
-    must be plain numbers or identifiers (no ``__``), so that they cannot
-    smuggle an expression in. ``robot_name``, if given, replaces the
-    ``<robot name>``.
+    must be plain decimal numbers (``0.2``, ``-3``, ``1e-3``; finite, ASCII
+    digits), so that they cannot smuggle an expression in: xacro evaluates an
+    argument used in ``${...}``, so ``pi+e`` would give 5.86 and ``rb`` the
+    value of another property. The one exception is a passive code of the
+    family (``PU``, ``PS``, ``PPPU``, ``PPPS``), so that the family's xacro
+    can be run by path.
+    ``robot_name``, if given, replaces the ``<robot name>``.
 
     Every XML file xacro reads (``path`` and each included file) is first
     parsed with :mod:`defusedxml`: a file that declares entities (a "billion
@@ -81,18 +99,23 @@ def process_xacro(
     (:mod:`xml.dom.minidom`, expat) sees it.
 
     Raises:
-        ParameterError: An argument value is not a plain number or identifier.
+        ParameterError: An argument value is not a plain decimal number (or
+            a passive code), or an argument name is not plain.
         ModelFileError: The file is missing, an XML file declares entities, or
             xacro fails on it.
     """
     for key, value in mappings.items():
-        if not isinstance(value, str) or not _SAFE_ARG.match(value) or "__" in value:
-            raise ParameterError(key, value, "a plain number or identifier")
-        if not _SAFE_ARG.match(key) or "__" in key:
-            raise ParameterError(key, value, "an argument name of letters, digits and '_'")
+        if not isinstance(key, str) or not _SAFE_ARG.match(key) or "__" in key:
+            raise ParameterError(str(key), value, "an argument name of letters, digits and '_'")
+        if not _plain_argument(value):
+            raise ParameterError(
+                key, value, "a plain decimal number such as 0.2 or 1e-3 (xacro would evaluate "
+                "anything else as an expression)",
+            )
     source = Path(path)
-    if not source.is_file():
-        raise ModelFileError(str(source), "file not found")
+    problem = model_file_problem(source)
+    if problem:
+        raise ModelFileError(str(source), problem)
     with _safe_xacro() as xacro:
         try:
             doc = xacro.process_file(str(source), mappings=dict(mappings))
@@ -104,6 +127,15 @@ def process_xacro(
     if robot_name is not None:
         doc.documentElement.setAttribute("name", robot_name)
     return str(doc.toprettyxml(indent="  "))
+
+
+def _plain_argument(value: object) -> bool:
+    """Whether ``value`` is a finite plain decimal number, or a passive code of the family."""
+    if not isinstance(value, str) or len(value) > 64:
+        return False
+    if value in PASSIVE_CODES:
+        return True
+    return bool(DECIMAL.match(value)) and math.isfinite(float(value))
 
 
 @contextmanager

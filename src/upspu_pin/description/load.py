@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import contextlib
-import math
 import os
 import sys
 import tempfile
@@ -12,11 +11,12 @@ from pathlib import Path
 
 from upspu_pin.description.convention import read_convention
 from upspu_pin.description.generate import generate_urdf, process_xacro
+from upspu_pin.description.naming import argument_name, design_name
 from upspu_pin.description.parameters import DesignParameters, parse_parameters
 from upspu_pin.description.registry import VARIANTS, get_variant
-from upspu_pin.description.resources import read_text
+from upspu_pin.description.resources import model_file_problem, read_text
 from upspu_pin.description.robot import Robot, build_robot
-from upspu_pin.errors import ConventionError, ModelFileError, ParameterError, UpspuError
+from upspu_pin.errors import ModelFileError, ParameterError, UnknownNameError, UpspuError
 
 
 def load(name_or_path: str | os.PathLike[str], **params: object) -> Robot:
@@ -40,23 +40,37 @@ def load(name_or_path: str | os.PathLike[str], **params: object) -> Robot:
         ConventionError: The URDF lacks closing frames or transmissions.
         ParameterError: A parameter is bad.
     """
+    if not isinstance(name_or_path, (str, os.PathLike)):
+        raise UnknownNameError(
+            f"model (a variant name or a file path, not {type(name_or_path).__name__})",
+            repr(name_or_path), tuple(VARIANTS),
+        )
     text = os.fspath(name_or_path)
+    if not isinstance(text, str):
+        raise ModelFileError(repr(text), "a path must be text, not bytes")
     path = Path(text)
     if text in VARIANTS:
         variant = get_variant(text)
         if params:
             design = parse_parameters(params, base=variant.params)
-            urdf = generate_urdf(design, name=variant.name)
+            urdf = generate_urdf(
+                design, name=design_name(design, base=variant.name, base_params=variant.params)
+            )
             return _build(urdf, source=f"{text} with {params}", design=design)
         return _build(read_text(variant.urdf_filename), source=text, design=variant.params)
-    looks_like_path = path.suffix in (".urdf", ".xacro", ".xml") or os.sep in text or path.is_file()
+    looks_like_path = (
+        path.suffix in (".urdf", ".xacro", ".xml") or os.sep in text or os.path.lexists(text)
+    )
     if not looks_like_path:
         get_variant(text)  # raises UnknownNameError listing the variants
-    if not path.is_file():
-        raise ModelFileError(text, "file not found")
+    problem = model_file_problem(path)
+    if problem:
+        raise ModelFileError(text, problem)
     if text.endswith(".xacro"):
         mappings = {k: _as_arg(k, v) for k, v in params.items()}
-        return _build(process_xacro(path, mappings), source=text, design=None)
+        urdf = process_xacro(path, mappings)
+        name = argument_name(path.name.split(".")[0], mappings) if mappings else None
+        return _build(urdf, source=text, design=None, name=name)
     if params:
         raise ParameterError(
             next(iter(params)), next(iter(params.values())),
@@ -75,13 +89,13 @@ def _as_arg(name: str, value: object) -> str:
     return repr(value) if isinstance(value, float) else str(value)
 
 
-def _build(urdf: str, *, source: str, design: DesignParameters | None) -> Robot:
+def _build(urdf: str, *, source: str, design: DesignParameters | None, name: str | None = None) -> Robot:
     # The first parse of the text is defusedxml's, in read_convention; only
     # then does Pinocchio (urdfdom, TinyXML2) see the same text.
     convention = read_convention(urdf, source=source)
     with _captured_stderr() as messages:
         try:
-            robot = build_robot(urdf, convention, source=source, params=design)
+            robot = build_robot(urdf, convention, source=source, params=design, name=name)
         except UpspuError:
             raise
         except (ValueError, RuntimeError) as exc:  # Pinocchio's URDF parser
@@ -90,25 +104,11 @@ def _build(urdf: str, *, source: str, design: DesignParameters | None) -> Robot:
                 source, f"Pinocchio cannot build a model: {why or exc}"
             ) from exc
         leftover = messages()
+    if any(line.strip().startswith("Error:") for line in leftover.splitlines()):
+        raise ModelFileError(source, f"Pinocchio's URDF parser reports: {_urdfdom_reason(leftover)}")
     if leftover:  # urdfdom warned but built the model: let the user see it
         sys.stderr.write(leftover)
-    _check_limits(robot, source=source)
     return robot
-
-
-def _check_limits(robot: Robot, *, source: str) -> None:
-    """Every passive and leg joint needs finite limits with lower <= upper."""
-    model = robot.model
-    joints = list(robot.passive.joint_ids) + [j for leg in robot.legs for j in leg.joint_ids]
-    for jid in joints:
-        i = model.idx_qs[jid]
-        lower, upper = float(model.lowerPositionLimit[i]), float(model.upperPositionLimit[i])
-        if not (math.isfinite(lower) and math.isfinite(upper) and lower <= upper):
-            raise ConventionError(
-                f"{source}: joint {model.names[jid]} has limits [{lower:.6g}, {upper:.6g}]; "
-                "they must be finite with lower <= upper",
-                [model.names[j] for j in joints],
-            )
 
 
 @contextlib.contextmanager

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
+import os
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -20,7 +22,39 @@ PASSIVE_CODES: dict[str, tuple[str, ...]] = {
     "PPPS": ("px", "py", "pz", "rx", "ry", "rz"),
 }
 
-_CODE_RE = re.compile(r"^[A-Za-z]+$")
+_CODE_RE = re.compile(r"^[A-Za-z]+$", re.ASCII)
+#: A plain decimal number: ASCII digits, an optional sign, point and exponent.
+#: No ``_`` separators, no other scripts' digits, no ``inf``/``nan``, no expressions.
+DECIMAL = re.compile(r"^[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?$", re.ASCII)
+_WHOLE = re.compile(r"^[+-]?[0-9]+$", re.ASCII)
+
+#: The default largest number of legs the generator accepts. The family xacro
+#: unrolls one macro per leg: m = 200 takes about a minute and m = 1000
+#: exhausts xacro's recursion. Raise it on purpose with ``UPSPU_MAX_LEGS``.
+MAX_LEGS = 24
+#: The environment variable that raises :data:`MAX_LEGS` (at most :data:`HARD_MAX_LEGS`).
+MAX_LEGS_ENV = "UPSPU_MAX_LEGS"
+#: Past this xacro's recursion fails, whatever the user asks.
+HARD_MAX_LEGS = 200
+
+#: Ranges of the parameters (inclusive), wide enough for any real machine and
+#: narrow enough that no derived quantity (masses, inertias, positions)
+#: overflows or loses all precision. Lengths [m], angles [deg], density
+#: [kg/m^3], effort [N].
+RANGES: dict[str, tuple[float, float]] = {
+    **dict.fromkeys(("rb", "rp", "leg_min", "leg_max", "leg_radius", "housing_length",
+                     "rod_length", "lateral_limit"), (1e-6, 100.0)),
+    "z_min": (-100.0, 100.0),
+    "z_max": (-100.0, 100.0),
+    "base_angle": (-360.0, 360.0),
+    "platform_angle": (-360.0, 360.0),
+    "base_stagger": (-180.0, 180.0),
+    "platform_stagger": (-180.0, 180.0),
+    "u_limit": (1e-6, 90.0),
+    "tilt_limit": (1e-6, 90.0),
+    "density": (1e-3, 1e5),
+    "actuator_effort": (1e-6, 1e9),
+}
 
 
 @dataclass(frozen=True)
@@ -101,13 +135,29 @@ def parameter_names() -> tuple[str, ...]:
     return tuple(f.name for f in dataclasses.fields(DesignParameters))
 
 
+def max_legs() -> int:
+    """The largest m accepted: :data:`MAX_LEGS`, or ``UPSPU_MAX_LEGS`` (at most :data:`HARD_MAX_LEGS`).
+
+    Raises:
+        ParameterError: ``UPSPU_MAX_LEGS`` is not a whole number in [3, HARD_MAX_LEGS].
+    """
+    text = os.environ.get(MAX_LEGS_ENV, "").strip()
+    if not text:
+        return MAX_LEGS
+    if not _WHOLE.match(text) or not 3 <= int(text) <= HARD_MAX_LEGS:
+        raise ParameterError(MAX_LEGS_ENV, text, f"a whole number in [3, {HARD_MAX_LEGS}]")
+    return int(text)
+
+
 def parse_parameters(
     raw: Mapping[str, object], *, base: DesignParameters | None = None
 ) -> DesignParameters:
     """Parse user-given parameters (numbers or strings) into :class:`DesignParameters`.
 
-    Strings are parsed as numbers (or, for ``passive``, as a known code)
-    without evaluating anything.
+    Strings are parsed as plain decimal numbers (:data:`DECIMAL`; or, for
+    ``passive``, as a known code) without evaluating anything: ``0_2``,
+    Arabic or full-width digits, ``inf``, ``nan`` and expressions such as
+    ``pi+e`` or ``rb`` are refused.
 
     Args:
         raw: Parameter names to values.
@@ -132,30 +182,30 @@ def parse_parameters(
     return dataclasses.replace(base, **values)  # type: ignore[arg-type]
 
 
+def _is_bool(value: object) -> bool:
+    return isinstance(value, bool) or type(value).__name__ == "bool_"  # numpy's too
+
+
 def _parse_int(name: str, value: object) -> int:
-    if isinstance(value, bool):
+    if _is_bool(value):
         raise ParameterError(name, value, "a whole number")
-    if isinstance(value, int):
-        return value
-    if isinstance(value, float) and value.is_integer():
+    if isinstance(value, numbers.Integral):
         return int(value)
-    if isinstance(value, str) and re.fullmatch(r"\s*[+-]?\d+\s*", value):
+    if isinstance(value, numbers.Real) and float(value).is_integer():
+        return int(float(value))
+    if isinstance(value, str) and _WHOLE.match(value.strip()):
         return int(value)
-    raise ParameterError(name, value, "a whole number")
+    raise ParameterError(name, value, "a whole number (ASCII digits)")
 
 
 def _parse_float(name: str, value: object) -> float:
-    if isinstance(value, bool):
-        raise ParameterError(name, value, "a finite number")
-    if isinstance(value, (int, float)):
+    expected = "a plain decimal number such as 0.2 or 1e-3 (ASCII digits)"
+    if _is_bool(value):
+        raise ParameterError(name, value, expected)
+    if isinstance(value, numbers.Real) or (isinstance(value, str) and DECIMAL.match(value.strip())):
         number = float(value)
-    elif isinstance(value, str):
-        try:
-            number = float(value)
-        except ValueError:
-            raise ParameterError(name, value, "a finite number") from None
     else:
-        raise ParameterError(name, value, "a finite number")
+        raise ParameterError(name, value, expected)
     if not math.isfinite(number):
         raise ParameterError(name, value, "a finite number")
     return number
@@ -184,6 +234,11 @@ def _check(p: DesignParameters) -> None:
             raise ParameterError(f.name, value, "a finite number")
     if p.m < 3:
         raise ParameterError("m", p.m, "a whole number >= 3")
+    if p.m > max_legs():
+        raise ParameterError(
+            "m", p.m, f"at most {max_legs()} legs (the generator's time grows with m: "
+            f"raise the limit on purpose with {MAX_LEGS_ENV}=N, N <= {HARD_MAX_LEGS})",
+        )
     n = len(PASSIVE_CODES[p.passive])
     if p.m < n:
         raise ParameterError(
@@ -202,3 +257,7 @@ def _check(p: DesignParameters) -> None:
         raise ParameterError("tilt_limit", p.tilt_limit, "an angle in (0, 90) degrees")
     if p.z_max <= p.z_min:
         raise ParameterError("z_max", p.z_max, f"a height > z_min = {p.z_min}")
+    for name, (lo, hi) in RANGES.items():
+        value = getattr(p, name)
+        if not lo <= value <= hi:
+            raise ParameterError(name, value, f"a number in [{lo:g}, {hi:g}]")

@@ -8,6 +8,9 @@ its models through :mod:`importlib.resources`, never by guessing paths.
 from __future__ import annotations
 
 import contextlib
+import errno
+import os
+import stat
 from collections.abc import Iterator
 from importlib import resources
 from pathlib import Path
@@ -39,3 +42,39 @@ def models_dir() -> Iterator[Path]:
     """A real folder holding the packaged xacro and URDF files (for xacro's includes)."""
     with resources.as_file(resources.files(URDF_PACKAGE).joinpath(FAMILY_XACRO)) as path:
         yield Path(path).parent
+
+
+_KINDS = (
+    (stat.S_ISDIR, "it is a folder, not a file"),
+    (stat.S_ISCHR, "it is a character device (such as /dev/null), not a model file"),
+    (stat.S_ISBLK, "it is a block device, not a model file"),
+    (stat.S_ISFIFO, "it is a FIFO (named pipe), not a model file; upspu-pin reads regular files only"),
+    (stat.S_ISSOCK, "it is a socket, not a model file"),
+)
+
+
+def model_file_problem(path: str | os.PathLike[str]) -> str:
+    """What keeps ``path`` from being read as a model file, or ``""`` if it is a regular file.
+
+    Symbolic links are followed. The answer names what the path is (a
+    folder, a device such as ``/dev/null``, a FIFO, a socket, a loop of
+    symbolic links, a dangling link), so that "file not found" is said only
+    of a path where nothing is. Nothing is opened: a FIFO is never read.
+    """
+    text = os.fspath(path)
+    try:
+        status = os.stat(text)
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            return "it is a loop of symbolic links"
+        if exc.errno == errno.ENOENT and os.path.islink(text):
+            return f"it is a symbolic link to {os.readlink(text)!r}, which does not exist"
+        if exc.errno == errno.ENOENT:
+            return "file not found"
+        if exc.errno == errno.ENAMETOOLONG:
+            return "the file name is too long"
+        return f"cannot read it: {exc.strerror or exc}"
+    for test, reason in _KINDS:
+        if test(status.st_mode):
+            return reason
+    return "" if stat.S_ISREG(status.st_mode) else "it is not a regular file"

@@ -1,15 +1,39 @@
-"""The loaded closed-chain robot: Pinocchio model, loop closures, legs and passive chain."""
+"""The loaded closed-chain robot: Pinocchio model, loop closures, legs and passive chain.
+
+A :class:`Robot` is immutable. Everything derived from its Pinocchio model
+(the legs, the passive chain, the :class:`RobotGeometry` of the fast paths
+and the batch kernels, the passive-leg chains of the statics) is computed
+once, here, in :func:`assemble`, and nothing can change it afterwards:
+dataclasses are frozen, arrays read-only, and :attr:`Robot.model` hands out a
+copy. Scratch space (Pinocchio datas) comes from :meth:`Robot.workspace`, one
+per caller and thread, so every public function is safe to call from many
+threads on one robot. Another geometry is another robot:
+:meth:`Robot.with_model` builds one from an edited Pinocchio model, and
+:func:`upspu_pin.load` from new parameters.
+"""
 
 from __future__ import annotations
 
+import math
+from contextlib import AbstractContextManager
 from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
 
+from upspu_pin.description.chains import Chain, build_chain
 from upspu_pin.description.convention import UrdfConvention
+from upspu_pin.description.geometry import (
+    PRISMATIC,
+    REVOLUTE,
+    RobotGeometry,
+    quadratic_forms,
+    readonly,
+    u_safe_cone,
+)
 from upspu_pin.description.parameters import DesignParameters
-from upspu_pin.errors import ConventionError
+from upspu_pin.description.workspace import WorkspacePool
+from upspu_pin.errors import ConventionError, UnderactuatedError
 
 _REVOLUTE = ("JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned")
 _PRISMATIC = ("JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned")
@@ -68,6 +92,8 @@ class PassiveChain:
         lower: Lower limits [m or rad].
         upper: Upper limits [m or rad].
         platform_frame: Frame id of the platform centre P.
+        q_index: ``idx_q`` as a slice when contiguous (cheaper to index with), else an array.
+        v_index: ``idx_v`` likewise.
     """
 
     joints: tuple[str, ...]
@@ -79,37 +105,63 @@ class PassiveChain:
     lower: np.ndarray
     upper: np.ndarray
     platform_frame: int
+    q_index: slice | np.ndarray
+    v_index: slice | np.ndarray
 
 
-@dataclass(eq=False)
+@dataclass(frozen=True, eq=False)
+class Workspace:
+    """Scratch space of one caller: a Pinocchio data and constraint datas of the robot's model.
+
+    Attributes:
+        model: The robot's own Pinocchio model: read it, never edit it.
+        data: A Pinocchio data for ``model``, this caller's alone.
+        constraint_models: The robot's point-anchor loop closures (read only).
+        constraint_datas: Their datas, this caller's alone.
+        q: A configuration vector for the passive joints: set only the
+            passive entries (``robot.passive.idx_q``); the legs' stay neutral.
+    """
+
+    model: pin.Model
+    data: pin.Data
+    constraint_models: tuple[pin.PointAnchorConstraintModel, ...]
+    constraint_datas: tuple[pin.PointAnchorConstraintData, ...]
+    q: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
 class Robot:
     """A loaded member of the family (or a user's URDF that follows the convention).
+
+    Immutable: build another robot for another geometry (:meth:`with_model`,
+    or :func:`upspu_pin.load` with other parameters). Safe to share between
+    threads.
 
     Attributes:
         name: The robot's name.
         source: Where it was loaded from (variant name or path).
-        urdf: The URDF text.
-        model: The Pinocchio model (all joints: passive chain and every leg).
-        data: A Pinocchio data for ``model``, used as scratch space.
-        constraint_models: One 3-D point anchor constraint per leg, between
-            ``closing_<leg>_1`` and ``closing_<leg>_2``.
-        constraint_datas: Their datas.
+        urdf: The URDF text it was built from (for a robot made by
+            :meth:`with_model`, the original robot's text).
         passive: The central passive leg.
         legs: The actuated legs, in closure-name order.
+        geometry: Placements, axes, attachment points and limits as read-only arrays.
+        convention: The loop closures and actuated joints the URDF declares.
         params: The generator parameters, when the robot comes from the family xacro.
     """
 
     name: str
     source: str
     urdf: str
-    model: pin.Model
-    data: pin.Data
-    constraint_models: list[pin.PointAnchorConstraintModel]
-    constraint_datas: list[pin.PointAnchorConstraintData]
     passive: PassiveChain
     legs: tuple[Leg, ...]
-    params: DesignParameters | None = None
-    _cache: dict[str, object] = field(default_factory=dict, repr=False)
+    geometry: RobotGeometry
+    convention: UrdfConvention
+    params: DesignParameters | None
+    _model: pin.Model = field(repr=False)
+    _constraints: tuple[pin.PointAnchorConstraintModel, ...] = field(repr=False)
+    _chains: tuple[Chain, Chain] = field(repr=False)
+    _neutral: np.ndarray = field(repr=False)
+    _pool: WorkspacePool[Workspace] = field(repr=False)
 
     @property
     def n(self) -> int:
@@ -131,6 +183,66 @@ class Robot:
         """Actuated (prismatic) joint names, in leg order."""
         return tuple(leg.joints[2] for leg in self.legs)
 
+    @property
+    def model(self) -> pin.Model:
+        """A copy of the Pinocchio model (all joints: passive chain and every leg).
+
+        Editing the copy changes nothing in this robot; pass it to
+        :meth:`with_model` to build a robot with the edited geometry.
+        """
+        return pin.Model(self._model)
+
+    @property
+    def constraint_models(self) -> list[pin.PointAnchorConstraintModel]:
+        """Copies of the loop closures: one 3-D point anchor per leg.
+
+        Each is between ``closing_<leg>_1`` and ``closing_<leg>_2`` (frames of :attr:`model`).
+        """
+        return [_point_anchor(self._model, self.legs[i], cm.name) for i, cm in enumerate(self._constraints)]
+
+    @property
+    def neutral_configuration(self) -> np.ndarray:
+        """A new copy of Pinocchio's neutral configuration of :attr:`model`."""
+        return self._neutral.copy()
+
+    def workspace(self) -> AbstractContextManager[Workspace]:
+        """Lend the calling thread scratch space: ``with robot.workspace() as ws: ...``.
+
+        Each thread, and each nested call within a thread, gets its own
+        :class:`Workspace`; the robot's model is shared and never written.
+        """
+        return self._pool.acquire()
+
+    def chain(self, *, compliant: bool = False) -> Chain:
+        """The passive leg as a small chain (rigid, or with the virtual compliant joints)."""
+        return self._chains[1 if compliant else 0]
+
+    def with_model(self, model: pin.Model, *, name: str | None = None) -> Robot:
+        """A new robot from an edited copy of this robot's Pinocchio model.
+
+        The loop closures and actuated joints are this robot's (same frame and
+        joint names); everything derived from the model (legs, attachment
+        points, limits, geometry) is read afresh from ``model``. The model is
+        copied, so later edits to ``model`` do not reach the new robot.
+
+        Args:
+            model: A Pinocchio model, typically ``robot.model`` edited.
+            name: The new robot's name (default: this one's, with ``-edited``).
+
+        Raises:
+            ConventionError: The edited model no longer follows the convention.
+        """
+        if not isinstance(model, pin.Model):
+            raise ConventionError(f"with_model needs a pinocchio.Model, not {type(model).__name__}")
+        return assemble(
+            pin.Model(model),
+            self.convention,
+            source=f"{self.source} (edited model)",
+            urdf=self.urdf,
+            name=name if name is not None else f"{self.name}-edited",
+            params=None,
+        )
+
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, n={self.n}, m={self.m}, passive={list(self.passive_joints)})"
 
@@ -141,13 +253,39 @@ def build_robot(
     *,
     source: str,
     params: DesignParameters | None = None,
+    name: str | None = None,
 ) -> Robot:
     """Build the closed-chain :class:`Robot` from URDF text and its convention.
 
     Raises:
         ConventionError: The model is not an nUPS-passive closed chain.
+        UnderactuatedError: It has fewer legs than degrees of freedom.
     """
     model = pin.buildModelFromXML(urdf)
+    return assemble(
+        model, convention, source=source, urdf=urdf,
+        name=name or convention.robot_name or model.name, params=params,
+    )
+
+
+def assemble(
+    model: pin.Model,
+    convention: UrdfConvention,
+    *,
+    source: str,
+    urdf: str,
+    name: str,
+    params: DesignParameters | None,
+) -> Robot:
+    """Read everything the package needs from ``model``, once, into an immutable :class:`Robot`.
+
+    ``model`` becomes the robot's own: the caller must not keep editing it.
+
+    Raises:
+        ConventionError: The model is not an nUPS-passive closed chain, or a
+            passive or leg joint lacks finite limits.
+        UnderactuatedError: Fewer legs (m) than degrees of freedom (n).
+    """
     data = model.createData()
     pin.forwardKinematics(model, data, pin.neutral(model))
     frame_ids = {f.name: i for i, f in enumerate(model.frames)}
@@ -161,6 +299,8 @@ def build_robot(
                     sorted(frame_ids),
                 )
         sockets.append(model.frames[frame_ids[f"closing_{closure}_2"]])
+    if not sockets:
+        raise ConventionError(f"{source}: no loop closure (frames closing_<name>_1/_2)", sorted(frame_ids))
     platform_joint = sockets[0].parentJoint
     if any(s.parentJoint != platform_joint for s in sockets):
         raise ConventionError(
@@ -172,6 +312,8 @@ def build_robot(
         _leg(model, data, closure, frame_ids, passive, convention, source=source)
         for closure in convention.closures
     )
+    if len(legs) < len(passive.joints):
+        raise UnderactuatedError(source, len(legs), len(passive.joints))
     actuated = {leg.joints[2] for leg in legs}
     stray = [j for j in convention.actuated_joints if j not in actuated]
     if stray:
@@ -180,25 +322,109 @@ def build_robot(
             + ", ".join(stray),
             sorted(actuated),
         )
-    constraint_models = []
-    for leg in legs:
-        tip, socket = model.frames[leg.tip_frame], model.frames[leg.socket_frame]
-        cm = pin.PointAnchorConstraintModel(
-            model, tip.parentJoint, tip.placement, socket.parentJoint, socket.placement
+    _check_limits(model, passive, legs, source=source)
+    constraints = tuple(_point_anchor(model, leg, leg.name) for leg in legs)
+    geometry = _geometry(model, data, passive, legs, source=source)
+    chains = (
+        build_chain(model, passive, legs, compliant=False),
+        build_chain(model, passive, legs, compliant=True),
+    )
+
+    def workspace() -> Workspace:
+        return Workspace(
+            model=model,
+            data=model.createData(),
+            constraint_models=constraints,
+            constraint_datas=tuple(cm.createData() for cm in constraints),
+            q=pin.neutral(model),
         )
-        cm.name = leg.name
-        constraint_models.append(cm)
+
     return Robot(
-        name=convention.robot_name or model.name,
+        name=name,
         source=source,
         urdf=urdf,
-        model=model,
-        data=data,
-        constraint_models=constraint_models,
-        constraint_datas=[cm.createData() for cm in constraint_models],
         passive=passive,
         legs=legs,
+        geometry=geometry,
+        convention=convention,
         params=params,
+        _model=model,
+        _constraints=constraints,
+        _chains=chains,
+        _neutral=readonly(pin.neutral(model)),
+        _pool=WorkspacePool(workspace),
+    )
+
+
+def _point_anchor(model: pin.Model, leg: Leg, name: str) -> pin.PointAnchorConstraintModel:
+    tip, socket = model.frames[leg.tip_frame], model.frames[leg.socket_frame]
+    cm = pin.PointAnchorConstraintModel(
+        model, tip.parentJoint, tip.placement, socket.parentJoint, socket.placement
+    )
+    cm.name = name
+    return cm
+
+
+def _check_limits(model: pin.Model, passive: PassiveChain, legs: tuple[Leg, ...], *, source: str) -> None:
+    """Every passive and leg joint needs finite limits with lower <= upper."""
+    joints = list(passive.joint_ids) + [j for leg in legs for j in leg.joint_ids]
+    for jid in joints:
+        i = model.idx_qs[jid]
+        lower, upper = float(model.lowerPositionLimit[i]), float(model.upperPositionLimit[i])
+        if not (math.isfinite(lower) and math.isfinite(upper) and lower <= upper):
+            raise ConventionError(
+                f"{source}: joint {model.names[jid]} has limits [{lower:.6g}, {upper:.6g}]; "
+                "they must be finite with lower <= upper",
+                [model.names[j] for j in joints],
+            )
+
+
+def _geometry(
+    model: pin.Model, data: pin.Data, passive: PassiveChain, legs: tuple[Leg, ...], *, source: str
+) -> RobotGeometry:
+    """Pack the passive chain's placements and the legs into read-only arrays."""
+    chain = passive.joint_ids
+    parents = [0, *chain[:-1]]
+    for jid, parent in zip(chain, parents):
+        if model.parents[jid] != parent:
+            raise ConventionError(
+                f"{source}: passive joint {model.names[jid]} does not follow "
+                f"{model.names[parent]} in one serial chain",
+                [model.names[j] for j in chain],
+            )
+    frame = model.frames[passive.platform_frame]
+    if frame.parentJoint != chain[-1]:
+        raise ConventionError(
+            f"{source}: the platform frame {frame.name} is not on the last passive joint",
+            [model.names[j] for j in chain],
+        )
+    placements = [model.jointPlacements[jid] for jid in chain]
+    u_axes = np.array([leg.u_axes for leg in legs])
+    u_lower = np.array([[lim[0] for lim in leg.u_limits] for leg in legs])
+    u_upper = np.array([[lim[1] for lim in leg.u_limits] for leg in legs])
+    sockets = np.array([leg.socket_point for leg in legs])
+    bases = np.array([leg.base_point for leg in legs])
+    return RobotGeometry(
+        kinds=readonly([REVOLUTE if k == "revolute" else PRISMATIC for k in passive.kinds], np.int8),
+        axes=readonly([_joint_axis(model, data, jid) for jid in chain]),
+        rotations=readonly([p.rotation for p in placements]),
+        translations=readonly([p.translation for p in placements]),
+        platform_rotation=readonly(frame.placement.rotation),
+        platform_translation=readonly(frame.placement.translation),
+        lower=readonly(passive.lower),
+        upper=readonly(passive.upper),
+        base_points=readonly(bases),
+        socket_points=readonly(sockets),
+        length_lower=readonly([leg.length_limits[0] for leg in legs]),
+        length_upper=readonly([leg.length_limits[1] for leg in legs]),
+        length_offsets=readonly([leg.length_offset for leg in legs]),
+        u_frames=readonly([leg.u_frame for leg in legs]),
+        u_axes=readonly(u_axes),
+        u_lower=readonly(u_lower),
+        u_upper=readonly(u_upper),
+        u_zero_directions=readonly([leg.u_frame @ leg.u_axes[2] for leg in legs]),
+        u_cone_cos=readonly(u_safe_cone(u_axes, u_lower, u_upper)),
+        forms=readonly(quadratic_forms(sockets, bases)),
     )
 
 
@@ -216,7 +442,8 @@ def _joint_axis(model: pin.Model, data: pin.Data, jid: int) -> np.ndarray:
     """The joint's axis in its own frame (data must hold a forward kinematics)."""
     s = np.asarray(data.joints[jid].S).reshape(6)
     axis: np.ndarray = s[3:] if _joint_kind(model, jid) == "revolute" else s[:3]
-    return axis / float(np.linalg.norm(axis))
+    out: np.ndarray = axis / float(np.linalg.norm(axis))
+    return out
 
 
 def _passive_chain(model: pin.Model, platform_joint: int, *, source: str) -> PassiveChain:
@@ -248,10 +475,19 @@ def _passive_chain(model: pin.Model, platform_joint: int, *, source: str) -> Pas
         idx_v=tuple(model.idx_vs[j] for j in chain),
         kinds=kinds,
         units=tuple("m" if k == "prismatic" else "rad" for k in kinds),
-        lower=np.array([model.lowerPositionLimit[i] for i in idx_q]),
-        upper=np.array([model.upperPositionLimit[i] for i in idx_q]),
+        lower=readonly([model.lowerPositionLimit[i] for i in idx_q]),
+        upper=readonly([model.upperPositionLimit[i] for i in idx_q]),
         platform_frame=platform_frame,
+        q_index=_index(idx_q),
+        v_index=_index(tuple(model.idx_vs[j] for j in chain)),
     )
+
+
+def _index(indices: tuple[int, ...]) -> slice | np.ndarray:
+    first = indices[0]
+    if list(indices) == list(range(first, first + len(indices))):
+        return slice(first, first + len(indices))
+    return readonly(indices, int)
 
 
 def _leg(
@@ -316,11 +552,11 @@ def _leg(
         idx_v=(model.idx_vs[u1], model.idx_vs[u2], model.idx_vs[prism]),
         tip_frame=tip_id,
         socket_frame=socket_id,
-        base_point=model.jointPlacements[u1].translation.copy(),
-        socket_point=np.array(r),
+        base_point=readonly(model.jointPlacements[u1].translation),
+        socket_point=readonly(r),
         length_offset=offset,
         length_limits=(float(lo[iq[2]]) + offset, float(hi[iq[2]]) + offset),
         u_limits=((float(lo[iq[0]]), float(hi[iq[0]])), (float(lo[iq[1]]), float(hi[iq[1]]))),
-        u_frame=model.jointPlacements[u1].rotation.copy(),
-        u_axes=(a1, w2, p),
+        u_frame=readonly(model.jointPlacements[u1].rotation),
+        u_axes=(readonly(a1), readonly(w2), readonly(p)),
     )

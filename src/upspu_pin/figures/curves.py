@@ -32,6 +32,7 @@ import numpy as np
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ParameterError, UnknownNameError
 from upspu_pin.kinematics.jacobians import TWIST_AXES
+from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K
 from upspu_pin.stiffness.models import stiffness_models
 
 #: The paper's z range [m], its number of samples, and the fixed angles [rad].
@@ -120,8 +121,8 @@ def paper_curves(
     z: Sequence[float] | np.ndarray | None = None,
     theta2: float = PAPER_THETA2,
     theta3: float = PAPER_THETA3,
-    k: float = 1000.0,
-    c: float = 1e-3,
+    k: float = DEFAULT_K,
+    c: float = DEFAULT_C,
     kcm_axes: str = "paper",
 ) -> PaperCurves:
     """Compute the curves of Figures 2-8 on a robot with passive joints (z, theta2, theta3).

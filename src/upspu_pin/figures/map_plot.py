@@ -6,7 +6,10 @@ What a drawn map shows:
   than two decades, or when asked), angles in degrees on the axes;
 * black contour lines of the condition number of :math:`J_{rigid}` at
   ``condition_levels`` (default 100 and 1000): the approach to the singular
-  set, where :math:`\sigma_{min} / \sigma_{max}` falls to 1 % and 0.1 %;
+  set, where :math:`\sigma_{min} / \sigma_{max}` falls to 1 % and 0.1 %.
+  Levels outside the map's range of the condition number draw nothing; when
+  none of them lies inside, the map draws three levels chosen inside that
+  range instead (:func:`contour_levels`) and says so under the title;
 * unreachable poses (outside the passive joint limits, or a leg outside its
   stroke or U limits) in grey with ``//`` hatching;
 * singular poses (:math:`\sigma_{min} \le 10^{-9} \sigma_{max}`, where the
@@ -48,7 +51,9 @@ def plot_stiffness_map(
         log: Logarithmic colour scale; default: when the values span more
             than two decades.
         condition_levels: Condition numbers [1] at which to draw contour lines
-            (empty for none); levels outside the map's range are skipped.
+            (empty for none); levels outside the map's range are skipped, and
+            when all are, levels inside the range are drawn instead (the
+            figure says so).
         cmap: A matplotlib colour map name.
 
     Raises:
@@ -81,19 +86,18 @@ def plot_stiffness_map(
             handles.append(Patch(facecolor=style["facecolor"], hatch=style["hatch"],
                                  edgecolor="black", label=style["label"]))
     cond = np.where(np.isfinite(result.condition), result.condition, np.nan)
-    levels = sorted(v for v in condition_levels
-                    if np.nanmin(cond, initial=np.inf) < v < np.nanmax(cond, initial=-np.inf))
+    levels, note = contour_levels(cond, condition_levels)
     if levels:
         lines = ax.contour(X, Yd, np.log10(np.ma.masked_invalid(cond)),
                            levels=np.log10(levels), colors="black", linewidths=1.0)
-        ax.clabel(lines, fmt=lambda v: f"κ = {10**v:.0f}", fontsize=7)
+        ax.clabel(lines, fmt=lambda v: f"κ = {10**v:.3g}", fontsize=7)
         handles.append(plt.Line2D([], [], color="black", linewidth=1.0,
                                   label="condition number κ of J_rigid"))
     ax.set_xlabel(_axis_label(result, result.x.joint, result.x.unit))
     ax.set_ylabel(_axis_label(result, result.y.joint, result.y.unit))
     fixed = ", ".join(f"{_name(result, j)} = {_format(result, j, v)}" for j, v in result.fixed.items())
-    ax.set_title(f"{result.robot_name}: {result.quantity}" + (f"\n{fixed}" if fixed else ""),
-                 fontsize=9)
+    ax.set_title(f"{result.robot_name}: {result.quantity}" + (f"\n{fixed}" if fixed else "")
+                 + (f"\n{note}" if note else ""), fontsize=9)
     if handles:
         ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2,
                   fontsize=7, frameon=False)
@@ -107,6 +111,33 @@ def save_stiffness_map(result: StiffnessMap, path: str | os.PathLike[str], **opt
         OutputError: The folder cannot be written, or matplotlib is missing.
     """
     save_png(plot_stiffness_map(result, **options), path)
+
+
+def contour_levels(condition: np.ndarray, requested: Sequence[float]) -> tuple[list[float], str]:
+    """The condition numbers to draw contours at, and a note for the figure ("" when none is due).
+
+    The ``requested`` levels strictly inside the range of the finite values
+    of ``condition``; if there are some requested but none is inside, three
+    levels inside it instead (at 1/4, 1/2 and 3/4 of its logarithmic span,
+    rounded to two significant digits), and a note that says which levels
+    fell outside. A map with no finite condition number, or a flat one, gets
+    no contours and a note when levels were requested.
+    """
+    finite = condition[np.isfinite(condition)]
+    if not len(requested):
+        return [], ""
+    asked = ", ".join(f"{v:g}" for v in sorted(requested))
+    if finite.size == 0 or not finite.max() > finite.min():
+        return [], f"no κ contour: κ is {'undefined' if finite.size == 0 else 'constant'} here"
+    lo, hi = float(finite.min()), float(finite.max())
+    inside = sorted(v for v in requested if lo < v < hi)
+    if inside:
+        return inside, ""
+    span = np.log10(hi) - np.log10(lo)
+    picks = [float(f"{10 ** (np.log10(lo) + f * span):.2g}") for f in (0.25, 0.5, 0.75)]
+    chosen = sorted({v for v in picks if lo < v < hi})
+    shown = ", ".join(f"{v:g}" for v in chosen)
+    return chosen, f"κ spans {lo:.3g}–{hi:.3g}: no κ = {asked} here; contours at κ = {shown}"
 
 
 def _display(unit: str, values: np.ndarray) -> np.ndarray:

@@ -36,6 +36,7 @@ import numpy as np
 
 from upspu_pin.batch import sweep
 from upspu_pin.batch.grid import axis_aliases
+from upspu_pin.description.axes import home_pose, resolve_axis
 from upspu_pin.description.registry import VARIANTS
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import (
@@ -46,6 +47,7 @@ from upspu_pin.errors import (
     UnreachablePoseError,
 )
 from upspu_pin.kinematics.jacobians import TWIST_AXES
+from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K
 from upspu_pin.stiffness.models import stiffness_models
 
 #: The quantities a map can hold; ``<joint>`` and ``<axis>`` are filled in.
@@ -133,18 +135,17 @@ class StiffnessMap:
 def resolve_joint(robot: Robot, name: str) -> str:
     """The passive joint that ``name`` (a joint name or an alias) means.
 
-    The aliases are those of pose grids (:func:`upspu_pin.batch.grid.axis_aliases`):
-    ``x``, ``y``, ``z`` for the prismatic joints, ``px`` ... ``rz`` for the
-    joint codes, and the paper's ``theta2``, ``theta3`` for ``passive_rx``,
-    ``passive_ry``.
+    The names are those of the one grammar of axes
+    (:func:`upspu_pin.description.axes.resolve_axis`): ``x``, ``y``, ``z``
+    for the prismatic joints, ``px`` ... ``rz`` for the joint codes,
+    ``theta_x`` ... for the revolute ones, and the paper's ``theta2``,
+    ``theta3`` for ``passive_rx``, ``passive_ry``.
 
     Raises:
         UnknownNameError: ``name`` is neither; the error lists the valid names.
+        ParameterError: An alias that two joints answer to.
     """
-    aliases = axis_aliases(robot)
-    if name not in aliases:
-        raise UnknownNameError("passive joint", name, tuple(aliases))
-    return aliases[name]
+    return resolve_axis(robot, name)
 
 
 def stiffness_map(
@@ -154,8 +155,8 @@ def stiffness_map(
     y: AxisSpec | MapAxis,
     fixed: Mapping[str, float] | None = None,
     quantity: str = "sigma_min",
-    k: float = 1000.0,
-    c: float = 1e-3,
+    k: float = DEFAULT_K,
+    c: float = DEFAULT_C,
 ) -> StiffnessMap:
     """Evaluate ``quantity`` over a grid of two passive coordinates.
 
@@ -279,8 +280,8 @@ def _axis(robot: Robot, spec: AxisSpec | MapAxis, which: str) -> MapAxis:
 
 def _fixed(robot: Robot, fixed: Mapping[str, float], axes: Sequence[str]) -> np.ndarray:
     joints = list(robot.passive_joints)
-    variant = VARIANTS.get(robot.name)
-    base = np.array(variant.home if variant is not None else [np.nan] * robot.n, dtype=float)
+    home = home_pose(robot)  # the one rule for axes left unset (description/axes.py)
+    base = np.array([home[j] for j in joints] if home is not None else [np.nan] * robot.n, dtype=float)
     for name, value in fixed.items():
         joint = resolve_joint(robot, name)
         if joint in axes:

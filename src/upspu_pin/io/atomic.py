@@ -4,20 +4,29 @@ Every file upspu_pin writes (URDF, CSV, NPZ, PNG, HTML) goes through
 :func:`atomic_open`: the data goes to a hidden temporary file beside the
 destination, which is flushed, synced and then renamed onto the destination
 with :func:`os.replace`. A reader sees the old file or the new one, never half
-of one; if the writer fails (an exception, a full disk, Ctrl-C) the old file
-is left as it was and the temporary file is removed.
+of one; if the writer fails (an exception, a full disk, Ctrl-C, SIGTERM in the
+CLI) the old file is left as it was and the temporary file is removed.
+
+What is replaced (:mod:`upspu_pin.io.target`): a symbolic link is followed and
+its target replaced; a device, FIFO or socket is refused. The new file keeps
+the mode and, where the user may set them, the owner and group of the file it
+replaces; a new file gets ``0o666`` minus the umask. A hard link is broken, as
+by every rename-based tool (``sed -i``, ``rsync``, ``git``): the other names of
+the old file keep the old content. Temporary files left by a killed writer are
+removed by the next write to the same destination (:mod:`upspu_pin.io.tempname`).
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
-import tempfile
+import stat
 from collections.abc import Callable, Iterator
-from pathlib import Path
 from typing import IO
 
 from upspu_pin.errors import OutputError
+from upspu_pin.io import tempname
+from upspu_pin.io.target import resolve_target
 
 
 @contextlib.contextmanager
@@ -28,41 +37,62 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[IO[b
     it was.
 
     Args:
-        path: The destination.
-        mode: ``"wb"`` or ``"w"``.
+        path: The destination (a symbolic link is followed to its target).
+        mode: ``"wb"`` or ``"w"`` (UTF-8).
 
     Raises:
         OutputError: The folder does not exist or cannot be written, ``path``
-            is a folder, or writing fails (for example a full disk); the
-            original :class:`OSError` is the cause.
+            is a folder, a device, a FIFO, a socket, a dangling link or a loop
+            of links, or writing fails (for example a full disk); the original
+            :class:`OSError` is the cause.
     """
-    dest = Path(path)
-    folder = dest.parent if str(dest.parent) else Path(".")
-    if dest.is_dir():
-        raise OutputError(str(dest), "it is a folder, not a file")
-    if not folder.is_dir():
-        raise OutputError(str(dest), f"folder {str(folder)!r} does not exist")
+    shown = os.fspath(path)
+    dest, old = resolve_target(path)
+    tempname.remove_stale(dest)
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".tmp", dir=folder)
+        fd, tmp = tempname.create(dest)
     except OSError as exc:
-        raise OutputError(str(dest), exc.strerror or str(exc)) from exc
+        raise OutputError(shown, exc.strerror or str(exc)) from exc
     try:
-        with os.fdopen(fd, mode) as handle:
+        _copy_metadata(fd, old)
+        with tempname.handle_of(fd, mode) as handle:
             yield handle
             handle.flush()
             os.fsync(handle.fileno())
-        if dest.exists():
-            with contextlib.suppress(OSError):
-                os.chmod(tmp, dest.stat().st_mode & 0o777)
-        else:
-            os.chmod(tmp, 0o644)
         os.replace(tmp, dest)
     except BaseException as exc:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
         if isinstance(exc, OSError):
-            raise OutputError(str(dest), exc.strerror or str(exc)) from exc
+            raise OutputError(shown, exc.strerror or str(exc)) from exc
         raise
+
+
+def _copy_metadata(fd: int, old: os.stat_result | None) -> None:
+    """Give the temporary file the old file's mode, owner and group (or the umask's mode)."""
+    if old is None:
+        os.fchmod(fd, 0o666 & ~_umask())
+        return
+    with contextlib.suppress(OSError):  # as sed -i: keep what we may keep
+        os.fchown(fd, old.st_uid, old.st_gid)
+    with contextlib.suppress(OSError):
+        os.fchown(fd, -1, old.st_gid)
+    mode = stat.S_IMODE(old.st_mode)
+    now = os.fstat(fd)
+    if (now.st_uid, now.st_gid) != (old.st_uid, old.st_gid):
+        mode &= ~(stat.S_ISUID | stat.S_ISGID)  # never hand set-id bits to another owner
+    os.fchmod(fd, mode)
+
+
+def _umask() -> int:
+    """The process's umask, read without changing it where Linux allows."""
+    with contextlib.suppress(OSError, ValueError), open("/proc/self/status", encoding="ascii") as status:
+        for line in status:
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:

@@ -2,69 +2,75 @@
 
 from __future__ import annotations
 
-import math
-from collections.abc import Sequence
+import numbers
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from upspu_pin.description.robot import Robot
-from upspu_pin.errors import ConfigurationError, JointLimitError, UnreachablePoseError
+from upspu_pin.errors import ConfigurationError, JointLimitError, ParameterError
+from upspu_pin.kinematics.validity import check_passive_limits
 
 
 def check_passive(robot: Robot, q: Sequence[float] | np.ndarray, *, limits: bool = True) -> np.ndarray:
-    """Return ``q`` as a float array after checking its length, finiteness and limits.
+    """Return ``q`` as a new float array after checking its type, length, finiteness and limits.
 
     Args:
         robot: The robot.
-        q: Passive coordinates [m, rad], in ``robot.passive_joints`` order.
-        limits: Also check the passive joint limits.
+        q: Passive coordinates [m, rad], in ``robot.passive_joints`` order:
+            real numbers (not booleans, complex numbers, strings or masked arrays).
+        limits: Also check the passive joint limits (the validity rule's part 1).
 
     Raises:
-        ConfigurationError: Wrong number of values, or a NaN or infinity.
+        ConfigurationError: Not n real numbers, or a NaN or infinity.
         JointLimitError: A value lies outside its joint's limits.
     """
-    try:
-        arr = np.asarray(q, dtype=float)
-    except (TypeError, ValueError):
-        raise ConfigurationError(q, _expected(robot)) from None
-    if arr.shape != (robot.n,):
-        raise ConfigurationError(q, _expected(robot))
-    values = arr.tolist()
+    if not isinstance(robot, Robot):
+        raise ParameterError("robot", robot, "a Robot, from upspu_pin.load(...)")
+    arr = real_vector(q, robot.n, lambda: _expected(robot))
     if limits:
-        for i, (value, lower, upper) in enumerate(zip(values, *_bounds(robot))):
-            if not lower <= value <= upper:  # False for NaN too
-                if not math.isfinite(value):
-                    raise ConfigurationError(q, _expected(robot) + ", all finite")
-                raise JointLimitError(robot.passive.joints[i], value, lower, upper)
-    elif not all(math.isfinite(v) for v in values):
+        try:
+            check_passive_limits(robot, arr)  # NaN and infinities are outside too
+        except JointLimitError:
+            if not np.isfinite(arr).all():
+                raise ConfigurationError(q, _expected(robot) + ", all finite") from None
+            raise
+    elif not np.isfinite(arr).all():
         raise ConfigurationError(q, _expected(robot) + ", all finite")
     return arr
 
 
-def _bounds(robot: Robot) -> tuple[list[float], list[float]]:
-    cached = robot._cache.get("passive_bounds")
-    if cached is None:
-        cached = (robot.passive.lower.tolist(), robot.passive.upper.tolist())
-        robot._cache["passive_bounds"] = cached
-    return cached  # type: ignore[return-value]
+def real_vector(values: object, size: int, expected: str | Callable[[], str]) -> np.ndarray:
+    """``values`` as a new float array of ``size`` real numbers, or ConfigurationError.
+
+    Booleans, complex numbers, strings, masked arrays and other objects are
+    refused rather than converted (numpy would silently turn ``True`` into
+    1.0, drop an imaginary part or ignore a mask). ``expected`` (or what it
+    returns, built only on error) says what a valid value looks like.
+    """
+    try:
+        return _real_vector(values, size)
+    except (ValueError, TypeError, OverflowError):
+        raise ConfigurationError(values, expected if isinstance(expected, str) else expected()) from None
+
+
+def _real_vector(values: object, size: int) -> np.ndarray:
+    if isinstance(values, np.ndarray):
+        if isinstance(values, np.ma.MaskedArray) or values.dtype.kind not in "iuf":
+            raise ValueError
+        arr = np.array(values, dtype=float)
+    elif isinstance(values, (str, bytes)) or not isinstance(values, Sequence):
+        raise ValueError
+    else:
+        for v in values:
+            if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Real):
+                raise ValueError
+        arr = np.array(values, dtype=float)
+    if arr.shape != (size,):
+        raise ValueError
+    return arr
 
 
 def _expected(robot: Robot) -> str:
     names = ", ".join(f"{j} [{u}]" for j, u in zip(robot.passive.joints, robot.passive.units))
-    return f"{robot.n} values ({names})"
-
-
-def check_leg_lengths(robot: Robot, lengths: np.ndarray) -> None:
-    """Raise if a leg length leaves its actuator's stroke.
-
-    Args:
-        robot: The robot.
-        lengths: Leg lengths [m], in leg order.
-
-    Raises:
-        UnreachablePoseError: A length is outside the leg's limits (or NaN).
-    """
-    for leg, rho in zip(robot.legs, lengths.tolist()):
-        lo, hi = leg.length_limits
-        if not lo <= rho <= hi:  # False for NaN too
-            raise UnreachablePoseError(leg.name, "length [m]", rho, lo, hi)
+    return f"{robot.n} real values ({names})"

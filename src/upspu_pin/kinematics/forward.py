@@ -9,15 +9,18 @@ Pinocchio frame Jacobians:
 
 from __future__ import annotations
 
+import math
+import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from upspu_pin.description.robot import Robot
-from upspu_pin.errors import ConfigurationError, ConvergenceError, UnreachablePoseError
-from upspu_pin.kinematics.coordinates import check_passive
+from upspu_pin.errors import ConfigurationError, ConvergenceError, ParameterError, UnreachablePoseError
+from upspu_pin.kinematics.coordinates import check_passive, real_vector
 from upspu_pin.kinematics.rigid import rigid_jacobian
+from upspu_pin.kinematics.validity import outside
 
 
 @dataclass(frozen=True)
@@ -63,20 +66,27 @@ def forward_kinematics(
         UnreachablePoseError: A length is outside its leg's stroke.
         ConvergenceError: No convergence; carries the residual.
     """
-    target = np.asarray(leg_lengths, dtype=float)
-    if target.shape != (robot.m,) or not np.isfinite(target).all():
-        raise ConfigurationError(leg_lengths, f"{robot.m} finite leg lengths [m], one per leg")
-    for leg, rho in zip(robot.legs, target.tolist()):
-        lo, hi = leg.length_limits
-        if not lo <= rho <= hi:
-            raise UnreachablePoseError(leg.name, "length [m]", rho, lo, hi)
-    if guess is None:
-        q = (robot.passive.lower + robot.passive.upper) / 2
-    else:
-        q = check_passive(robot, guess, limits=False).copy()
+    expected = f"{robot.m} finite leg lengths [m], one per leg"
+    target = real_vector(leg_lengths, robot.m, expected)
+    if not np.isfinite(target).all():
+        raise ConfigurationError(leg_lengths, expected)
+    geom = robot.geometry
+    bad = outside(target, geom.length_lower, geom.length_upper)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise UnreachablePoseError(
+            robot.legs[i].name, "length [m]", float(target[i]),
+            float(geom.length_lower[i]), float(geom.length_upper[i]),
+        )
+    if isinstance(tol, bool) or not isinstance(tol, numbers.Real) or not 0 < tol < math.inf:
+        raise ParameterError("tol", tol, "a leg-length tolerance [m] > 0, for example 1e-13")
+    if (isinstance(max_iterations, bool) or not isinstance(max_iterations, numbers.Integral)
+            or max_iterations < 1):
+        raise ParameterError("max_iterations", max_iterations, "a whole number >= 1")
+    q = (geom.lower + geom.upper) / 2 if guess is None else check_passive(robot, guess, limits=False)
     residual = np.inf
     for iteration in range(1, max_iterations + 1):
-        J, _, lengths = rigid_jacobian(robot, q)
+        J, _, lengths, _ = rigid_jacobian(robot, q)
         r = lengths - target
         residual = float(np.abs(r).max())
         if not np.isfinite(residual):

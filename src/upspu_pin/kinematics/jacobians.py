@@ -91,11 +91,11 @@ def platform_jacobian(robot: Robot, q_passive: Sequence[float] | np.ndarray) -> 
         J_s, (6, n), in ``LOCAL_WORLD_ALIGNED`` at the platform centre, [linear; angular].
     """
     qp = check_passive(robot, q_passive, limits=False)
-    model, data = robot.model, robot.data
     q = passive_configuration(robot, qp)
-    J = pin.computeFrameJacobian(
-        model, data, q, robot.passive.platform_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-    )
+    with robot.workspace() as ws:
+        J = pin.computeFrameJacobian(
+            ws.model, ws.data, q, robot.passive.platform_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        )
     return PlatformJacobian(J[:, list(robot.passive.idx_v)].copy(), TWIST_AXES, robot.passive_joints)
 
 
@@ -107,15 +107,15 @@ def parallel_jacobians(robot: Robot, q_passive: Sequence[float] | np.ndarray) ->
         q_passive: Passive coordinates [m, rad].
     """
     qp = check_passive(robot, q_passive, limits=False)
-    model, data = robot.model, robot.data
     q = passive_configuration(robot, qp)
-    pin.computeJointJacobians(model, data, q)
-    pin.updateFramePlacements(model, data)
     frame = robot.passive.platform_frame
-    J = pin.getFrameJacobian(model, data, frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-    Js = J[:, list(robot.passive.idx_v)]
-    P = data.oMf[frame].translation
-    sockets = np.array([data.oMf[leg.socket_frame].translation for leg in robot.legs])
+    with robot.workspace() as ws:
+        pin.computeJointJacobians(ws.model, ws.data, q)
+        pin.updateFramePlacements(ws.model, ws.data)
+        J = pin.getFrameJacobian(ws.model, ws.data, frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        Js = J[:, list(robot.passive.idx_v)].copy()
+        P = ws.data.oMf[frame].translation.copy()
+        sockets = np.array([ws.data.oMf[leg.socket_frame].translation for leg in robot.legs])
     bases = np.array([leg.base_point for leg in robot.legs])
     d = sockets - bases
     A = np.hstack([d, np.cross(sockets - P, d)])
@@ -125,7 +125,7 @@ def parallel_jacobians(robot: Robot, q_passive: Sequence[float] | np.ndarray) ->
         A=A,
         B=B,
         J_parallel=J_parallel,
-        Js=Js.copy(),
+        Js=Js,
         J_rigid=J_parallel @ Js,
         axes=TWIST_AXES,
         joints=robot.passive_joints,
@@ -141,15 +141,17 @@ def direct_jacobian(robot: Robot, q_passive: Sequence[float] | np.ndarray) -> np
     joints and :math:`u_i` the unit leg direction. Returns (m, n) [1 or m/rad].
     """
     qp = check_passive(robot, q_passive, limits=False)
-    model, data = robot.model, robot.data
     q = passive_configuration(robot, qp)
-    pin.computeJointJacobians(model, data, q)
-    pin.updateFramePlacements(model, data)
     rows = []
-    for leg in robot.legs:
-        Jp = pin.getFrameJacobian(model, data, leg.socket_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-        d = data.oMf[leg.socket_frame].translation - leg.base_point
-        rows.append((d / np.linalg.norm(d)) @ Jp[:3, list(robot.passive.idx_v)])
+    with robot.workspace() as ws:
+        pin.computeJointJacobians(ws.model, ws.data, q)
+        pin.updateFramePlacements(ws.model, ws.data)
+        for leg in robot.legs:
+            Jp = pin.getFrameJacobian(
+                ws.model, ws.data, leg.socket_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+            )
+            d = ws.data.oMf[leg.socket_frame].translation - leg.base_point
+            rows.append((d / np.linalg.norm(d)) @ Jp[:3, list(robot.passive.idx_v)])
     return np.array(rows)
 
 
@@ -165,12 +167,12 @@ def constraint_jacobian(robot: Robot, q_passive: Sequence[float] | np.ndarray) -
     Jacobian. Returns (m, n) [1 or m/rad].
     """
     pose = inverse_kinematics(robot, q_passive)
-    model, data = robot.model, robot.data
-    pin.computeJointJacobians(model, data, pose.q)
     blocks = []
-    for cm, cd in zip(robot.constraint_models, robot.constraint_datas):
-        cm.calc(model, data, cd)  # the constraint frames at this configuration
-        blocks.append(cm.jacobian(model, data, cd))
+    with robot.workspace() as ws:
+        pin.computeJointJacobians(ws.model, ws.data, pose.q)
+        for cm, cd in zip(ws.constraint_models, ws.constraint_datas):
+            cm.calc(ws.model, ws.data, cd)  # the constraint frames at this configuration
+            blocks.append(np.array(cm.jacobian(ws.model, ws.data, cd)))
     G = np.vstack(blocks)
     leg_v = [i for leg in robot.legs for i in leg.idx_v]
     dq_legs = -np.linalg.solve(G[:, leg_v], G[:, list(robot.passive.idx_v)])

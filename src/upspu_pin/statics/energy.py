@@ -3,7 +3,7 @@ r"""The elastic closed chain under a load: potential energy, residual and tangen
 **Model.** Each actuated leg is a linear spring of stiffness :math:`k_i` about
 its unloaded length :math:`\rho_i^0` (the length at the start pose
 :math:`x_0`); the passive leg is rigid, or compliant with springs
-:math:`K_s` on its virtual coordinates (see :mod:`upspu_pin.statics.chain`).
+:math:`K_s` on its virtual coordinates (see :mod:`upspu_pin.description.chains`).
 With chain coordinates :math:`x` and a force :math:`F` at the platform centre
 :math:`P`:
 
@@ -44,8 +44,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from upspu_pin.statics.chain import Chain
-from upspu_pin.statics.hessians import ChainKinematics, chain_kinematics
+from upspu_pin.description.chains import Chain
+from upspu_pin.mechanics.chain_kinematics import ChainKinematics, chain_kinematics
 
 
 @dataclass(frozen=True)

@@ -33,15 +33,15 @@ import numpy as np
 import pinocchio as pin
 
 from upspu_pin.description.robot import Robot
-from upspu_pin.errors import LoadCapacityError, ParameterError, UnreachablePoseError
-from upspu_pin.kinematics.coordinates import check_leg_lengths, check_passive
-from upspu_pin.kinematics.inverse import leg_joint_values
+from upspu_pin.errors import JointLimitError, LoadCapacityError, UnreachablePoseError
+from upspu_pin.kinematics.coordinates import check_passive
 from upspu_pin.kinematics.jacobians import CARTESIAN_FRAME, TWIST_AXES
-from upspu_pin.statics.chain import PassiveLegStiffness, passive_chain
+from upspu_pin.kinematics.validity import check_legs, check_passive_limits, check_regular
+from upspu_pin.mechanics.actuators import DEFAULT_K, per_leg
+from upspu_pin.mechanics.chain_kinematics import ChainKinematics, chain_kinematics
+from upspu_pin.mechanics.loads import applied_wrench
+from upspu_pin.mechanics.passive_leg import PassiveLegStiffness, spring_stiffness
 from upspu_pin.statics.energy import ElasticSystem, actuator_forces, residual, tangent
-from upspu_pin.statics.hessians import ChainKinematics, chain_kinematics
-from upspu_pin.stiffness.actuators import DEFAULT_K, per_leg
-from upspu_pin.stiffness.singularity import check_regular
 
 _STEP_ITERATIONS = 40
 _EPS = float(np.finfo(float).eps)
@@ -167,12 +167,12 @@ def elastic_system(
     """
     qp = check_passive(robot, q)
     wrench = applied_wrench(force, moment)
-    chain = passive_chain(robot, compliant=passive is not None)
+    chain = robot.chain(compliant=passive is not None)
     x0 = chain.coordinates_from(qp)
     kin = chain_kinematics(chain, x0, hessians=False)
-    check_leg_lengths(robot, kin.lengths)
+    check_legs(robot, kin.lengths, kin.vectors)
     return ElasticSystem(chain, x0, kin.lengths, per_leg("k", k, robot.m),
-                         chain.spring_stiffness(passive), wrench)
+                         spring_stiffness(chain, passive), wrench)
 
 
 def loaded_equilibrium(
@@ -306,20 +306,17 @@ def _check_capacity(
     robot: Robot, system: ElasticSystem, kin: ChainKinematics, fraction: float,
     norm: float, iterations: int,
 ) -> None:
-    q = kin.x[system.chain.real]
-    for name, value, lo, hi in zip(robot.passive.joints, q.tolist(), robot.passive.lower.tolist(),
-                                   robot.passive.upper.tolist()):
-        if not lo <= value <= hi:
-            raise LoadCapacityError("joint limit", load_fraction=fraction, residual=norm,
-                                    iterations=iterations, joint=name, value=value)
-    sockets = kin.position + (np.array([leg.socket_point for leg in robot.legs]) @ kin.rotation.T)
-    for leg, socket in zip(robot.legs, sockets):
-        try:
-            leg_joint_values(leg, socket)
-        except UnreachablePoseError as exc:
-            raise LoadCapacityError("stroke", load_fraction=fraction, residual=norm,
-                                    iterations=iterations, joint=f"{leg.name} {exc.quantity}",
-                                    value=exc.value) from exc
+    try:  # the validity rule at the loaded pose (parts 1-3; part 4 is the tangent below)
+        check_passive_limits(robot, kin.x[system.chain.real])
+    except JointLimitError as exc:
+        raise LoadCapacityError("joint limit", load_fraction=fraction, residual=norm,
+                                iterations=iterations, joint=exc.joint, value=exc.value) from exc
+    try:
+        check_legs(robot, kin.lengths, kin.vectors)
+    except UnreachablePoseError as exc:
+        raise LoadCapacityError("stroke", load_fraction=fraction, residual=norm,
+                                iterations=iterations, joint=f"{exc.leg} {exc.quantity}",
+                                value=exc.value) from exc
     lowest = _lowest_eigenvalue(system, kin)
     if not lowest > 0:
         raise LoadCapacityError("unstable", load_fraction=fraction, residual=norm,
@@ -367,29 +364,3 @@ def _equilibrium(
         iterations=iterations,
         load_steps=steps,
     )
-
-
-def vector3(name: str, value: Sequence[float] | np.ndarray) -> np.ndarray:
-    """``value`` as 3 finite numbers.
-
-    Raises:
-        ParameterError: It is not 3 finite numbers.
-    """
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ParameterError(name, value, "3 finite numbers (world x, y, z)") from None
-    if arr.shape != (3,) or not np.isfinite(arr).all():
-        raise ParameterError(name, value, "3 finite numbers (world x, y, z)")
-    return arr
-
-
-def applied_wrench(
-    force: Sequence[float] | np.ndarray, moment: Sequence[float] | np.ndarray
-) -> np.ndarray:
-    """The wrench [F; M] [N, N·m], world axes, from a force and a moment.
-
-    Raises:
-        ParameterError: ``force`` or ``moment`` is not 3 finite numbers.
-    """
-    return np.concatenate([vector3("force", force), vector3("moment", moment)])

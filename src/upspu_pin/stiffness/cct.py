@@ -36,13 +36,12 @@ import numpy as np
 
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import LoadCapacityError, ParameterError
-from upspu_pin.kinematics.coordinates import check_leg_lengths, check_passive
-from upspu_pin.statics.chain import passive_chain
-from upspu_pin.statics.equilibrium import applied_wrench
-from upspu_pin.statics.hessians import chain_kinematics
-from upspu_pin.stiffness.actuators import DEFAULT_K, per_leg
-from upspu_pin.stiffness.singularity import check_regular
-from upspu_pin.stiffness.small_linalg import symmetrize
+from upspu_pin.kinematics.coordinates import check_passive
+from upspu_pin.kinematics.validity import check_legs, check_regular
+from upspu_pin.mechanics.actuators import DEFAULT_K, per_leg
+from upspu_pin.mechanics.chain_kinematics import chain_kinematics
+from upspu_pin.mechanics.loads import applied_wrench
+from upspu_pin.mechanics.small_linalg import symmetrize
 
 
 @dataclass(frozen=True)
@@ -117,8 +116,8 @@ def congruence_stiffness(
     qp = check_passive(robot, q)
     kq = per_leg("k", k, robot.m)
     wrench = applied_wrench(force, moment)
-    kin = chain_kinematics(passive_chain(robot), qp)
-    check_leg_lengths(robot, kin.lengths)
+    kin = chain_kinematics(robot.chain(), qp)
+    check_legs(robot, kin.lengths, kin.vectors)
     check_regular(np.linalg.svd(kin.J, compute_uv=False))
     K_el = kin.J.T @ (kq[:, None] * kin.J)
     generalised = kin.Js.T @ wrench

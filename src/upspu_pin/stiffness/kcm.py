@@ -31,11 +31,11 @@ import numpy as np
 
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import UnknownNameError
-from upspu_pin.kinematics.coordinates import check_leg_lengths, check_passive
+from upspu_pin.kinematics.coordinates import check_passive
 from upspu_pin.kinematics.jacobians import CARTESIAN_FRAME, TWIST_AXES, parallel_jacobians
-from upspu_pin.stiffness.actuators import DEFAULT_C, per_leg
+from upspu_pin.kinematics.validity import check_legs, check_regular
+from upspu_pin.mechanics.actuators import DEFAULT_C, per_leg
 from upspu_pin.stiffness.results import CartesianCompliance
-from upspu_pin.stiffness.singularity import check_regular
 
 #: Permutations of the 6 Cartesian axes, from Pinocchio's order.
 AXIS_ORDERS: dict[str, tuple[int, ...]] = {
@@ -67,7 +67,7 @@ def kinetostatic_compliance(
     qp = check_passive(robot, q)
     cq = per_leg("c", c, robot.m)
     jac = parallel_jacobians(robot, qp)
-    check_leg_lengths(robot, jac.B)
+    check_legs(robot, jac.B, jac.A[:, :3])
     check_regular(np.linalg.svd(jac.J_rigid, compute_uv=False))
     AJs = jac.A @ jac.Js
     BCBt = np.diag(jac.B * cq * jac.B)

@@ -3,8 +3,8 @@ r"""The kinetostatic stiffness model (KSM): Zhang's model with a compliant passi
 The paper's KCM takes the central passive leg as rigid, so its 6 × 6
 Cartesian compliance has rank n. Here the passive leg gets a finite stiffness
 in the 6 − n directions it constrains (for PU: lateral translation in x and y
-and torsion about z; see :mod:`upspu_pin.statics.chain` for the virtual
-joints and :class:`~upspu_pin.statics.chain.PassiveLegStiffness` for the
+and torsion about z; see :mod:`upspu_pin.description.chains` for the virtual
+joints and :class:`~upspu_pin.mechanics.passive_leg.PassiveLegStiffness` for the
 parameters and defaults). With the compliant chain's Jacobian
 :math:`J_x` (6 × 6, platform twist per chain rate, invertible at regular
 poses) and the spring stiffness :math:`K_s` of its virtual coordinates:
@@ -32,13 +32,13 @@ import numpy as np
 
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ParameterError
-from upspu_pin.kinematics.coordinates import check_leg_lengths, check_passive
+from upspu_pin.kinematics.coordinates import check_passive
 from upspu_pin.kinematics.jacobians import CARTESIAN_FRAME, TWIST_AXES, parallel_jacobians
-from upspu_pin.statics.chain import PassiveLegStiffness, passive_chain
-from upspu_pin.statics.hessians import chain_kinematics
-from upspu_pin.stiffness.actuators import DEFAULT_K, per_leg
-from upspu_pin.stiffness.singularity import check_regular
-from upspu_pin.stiffness.small_linalg import symmetrize
+from upspu_pin.kinematics.validity import check_legs, check_regular
+from upspu_pin.mechanics.actuators import DEFAULT_K, per_leg
+from upspu_pin.mechanics.chain_kinematics import chain_kinematics
+from upspu_pin.mechanics.passive_leg import PassiveLegStiffness, spring_stiffness
+from upspu_pin.mechanics.small_linalg import symmetrize
 
 #: The default passive-leg stiffness (1e6 N/m lateral, 1e4 N·m/rad torsion).
 DEFAULT_PASSIVE = PassiveLegStiffness()
@@ -105,13 +105,13 @@ def kinetostatic_stiffness(
     qp = check_passive(robot, q)
     kq = per_leg("k", k, robot.m)
     jac = parallel_jacobians(robot, qp)
-    check_leg_lengths(robot, jac.B)
+    check_legs(robot, jac.B, jac.A[:, :3])
     check_regular(np.linalg.svd(jac.J_rigid, compute_uv=False))
-    chain = passive_chain(robot, compliant=True)
+    chain = robot.chain(compliant=True)
     kin = chain_kinematics(chain, chain.coordinates_from(qp), hessians=False)
     Jx_inv = np.linalg.inv(kin.Js)
     K_act = jac.J_parallel.T @ (kq[:, None] * jac.J_parallel)
-    K_pas = Jx_inv.T @ (chain.spring_stiffness(passive)[:, None] * Jx_inv)
+    K_pas = Jx_inv.T @ (spring_stiffness(chain, passive)[:, None] * Jx_inv)
     K = symmetrize(K_act + K_pas)
     eig = np.linalg.eigvalsh(K)
     if not eig[0] > 1e-12 * eig[-1]:

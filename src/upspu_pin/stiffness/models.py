@@ -20,14 +20,14 @@ from collections.abc import Sequence
 import numpy as np
 
 from upspu_pin.description.robot import Robot
-from upspu_pin.kinematics.coordinates import check_leg_lengths, check_passive
+from upspu_pin.kinematics.coordinates import check_passive
 from upspu_pin.kinematics.jacobians import CARTESIAN_FRAME, TWIST_AXES
 from upspu_pin.kinematics.rigid import rigid_jacobian
-from upspu_pin.stiffness.actuators import DEFAULT_C, DEFAULT_K, per_leg
+from upspu_pin.kinematics.validity import check_legs, check_regular
+from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K, per_leg
+from upspu_pin.mechanics.small_linalg import spd_inverse_from_factor, thin_svd
 from upspu_pin.stiffness.kcm import axis_permutation, reorder
 from upspu_pin.stiffness.results import CartesianCompliance, JointStiffness, StiffnessModels
-from upspu_pin.stiffness.singularity import check_regular
-from upspu_pin.stiffness.small_linalg import spd_inverse_from_factor, thin_svd
 
 
 def stiffness_models(
@@ -50,15 +50,15 @@ def stiffness_models(
     Raises:
         ConfigurationError: Malformed coordinates.
         JointLimitError: A coordinate is outside its joint limits.
-        UnreachablePoseError: A leg would leave its stroke.
+        UnreachablePoseError: A leg would leave its stroke or its U limits.
         SingularConfigurationError: J_rigid loses rank; carries sigma_min.
     """
     perm = axis_permutation(order)
     qp = check_passive(robot, q)
     kq = per_leg("k", k, robot.m)
     cq = per_leg("c", c, robot.m)
-    J, Js, lengths = rigid_jacobian(robot, qp)
-    check_leg_lengths(robot, lengths)
+    J, Js, lengths, vectors = rigid_jacobian(robot, qp)
+    check_legs(robot, lengths, vectors)
     _, sigma, Vt = thin_svd(J)
     check_regular(sigma)
     JtJ_inv = (Vt.T / (sigma * sigma)) @ Vt  # (J^T J)^-1 = V Sigma^-2 V^T

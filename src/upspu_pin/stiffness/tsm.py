@@ -12,12 +12,12 @@ from collections.abc import Sequence
 import numpy as np
 
 from upspu_pin.description.robot import Robot
-from upspu_pin.kinematics.coordinates import check_leg_lengths, check_passive
+from upspu_pin.kinematics.coordinates import check_passive
 from upspu_pin.kinematics.jacobians import parallel_jacobians
-from upspu_pin.stiffness.actuators import DEFAULT_K, per_leg
+from upspu_pin.kinematics.validity import check_legs, check_regular
+from upspu_pin.mechanics.actuators import DEFAULT_K, per_leg
+from upspu_pin.mechanics.small_linalg import spd_inverse_from_factor
 from upspu_pin.stiffness.results import JointStiffness
-from upspu_pin.stiffness.singularity import check_regular
-from upspu_pin.stiffness.small_linalg import spd_inverse_from_factor
 
 
 def traditional_stiffness(
@@ -39,7 +39,7 @@ def traditional_stiffness(
     qp = check_passive(robot, q)
     kq = per_leg("k", k, robot.m)
     jac = parallel_jacobians(robot, qp)
-    check_leg_lengths(robot, jac.B)
+    check_legs(robot, jac.B, jac.A[:, :3])
     J = jac.J_rigid
     check_regular(np.linalg.svd(J, compute_uv=False))
     K = J.T @ (kq[:, None] * J)

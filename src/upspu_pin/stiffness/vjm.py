@@ -56,13 +56,25 @@ from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ParameterError
 from upspu_pin.kinematics.inverse import inverse_kinematics
 from upspu_pin.kinematics.jacobians import CARTESIAN_FRAME, TWIST_AXES, parallel_jacobians
-from upspu_pin.statics.chain import PassiveLegStiffness
-from upspu_pin.stiffness.actuators import DEFAULT_K, per_leg
+from upspu_pin.kinematics.validity import check_regular
+from upspu_pin.mechanics.actuators import DEFAULT_K, per_leg
+from upspu_pin.mechanics.passive_leg import PassiveLegStiffness
+from upspu_pin.mechanics.small_linalg import symmetrize
 from upspu_pin.stiffness.ksm import kinetostatic_stiffness
-from upspu_pin.stiffness.singularity import check_regular
-from upspu_pin.stiffness.small_linalg import symmetrize
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+#: Young's modulus of the links must lie in this range [Pa] (or be inf): from
+#: soft rubber to well beyond diamond, and far from the under- and overflow of
+#: the beam compliances (E I with I ~ d^4).
+MODULUS_RANGE = (1e3, 1e13)
+#: Link diameters and lengths must lie in this range [m].
+LENGTH_RANGE = (1e-4, 100.0)
+
+
+def _real(value: object) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and not math.isnan(value)
 
 
 @dataclass(frozen=True)
@@ -87,14 +99,16 @@ class LinkStiffness:
     rod_length: float | None = None
 
     def __post_init__(self) -> None:
-        if not self.E > 0 or math.isnan(self.E):
-            raise ParameterError("E", self.E, "a modulus > 0 [Pa] (inf for rigid links)")
-        if not -1 < self.nu < 0.5:
+        lo, hi = MODULUS_RANGE
+        if not _real(self.E) or not (lo <= self.E <= hi or math.inf == self.E):
+            raise ParameterError("E", self.E, f"a modulus in [{lo:g}, {hi:g}] Pa, or inf for rigid links")
+        if not _real(self.nu) or not -1 < self.nu < 0.5:
             raise ParameterError("nu", self.nu, "a Poisson's ratio in (-1, 0.5)")
+        lo, hi = LENGTH_RANGE
         for name in ("diameter", "housing_length", "rod_length"):
             value = getattr(self, name)
-            if value is not None and not (math.isfinite(value) and value > 0):
-                raise ParameterError(name, value, "a length > 0 [m]")
+            if value is not None and not (_real(value) and lo <= value <= hi):
+                raise ParameterError(name, value, f"a length in [{lo:g}, {hi:g}] m")
 
     @property
     def G(self) -> float:
@@ -182,19 +196,20 @@ def virtual_joint_stiffness(
     kq = per_leg("k", k, robot.m)
     jac = parallel_jacobians(robot, pose.q_passive)
     check_regular(np.linalg.svd(jac.J_rigid, compute_uv=False))
-    model, data = robot.model, robot.data
-    pin.computeJointJacobians(model, data, pose.q)
-    pin.updateFramePlacements(model, data)
-    P = data.oMf[robot.passive.platform_frame].translation
     K_arms = np.zeros((6, 6))
     K_legs = np.empty((robot.m, 3, 3))
-    for i, leg in enumerate(robot.legs):
-        tip = data.oMf[leg.tip_frame].translation
-        J_leg = pin.getFrameJacobian(model, data, leg.tip_frame, _LWA)[:, list(leg.idx_v)]
-        K_S = _leg_point_stiffness(robot, J_leg, tip, leg.base_point, float(kq[i]), links)
-        K_legs[i] = K_S
-        G = np.hstack([np.eye(3), -pin.skew(tip - P)])
-        K_arms += G.T @ K_S @ G
+    with robot.workspace() as ws:
+        model, data = ws.model, ws.data
+        pin.computeJointJacobians(model, data, pose.q)
+        pin.updateFramePlacements(model, data)
+        P = data.oMf[robot.passive.platform_frame].translation.copy()
+        for i, leg in enumerate(robot.legs):
+            tip = data.oMf[leg.tip_frame].translation.copy()
+            J_leg = pin.getFrameJacobian(model, data, leg.tip_frame, _LWA)[:, list(leg.idx_v)]
+            K_S = _leg_point_stiffness(robot, J_leg, tip, leg.base_point, float(kq[i]), links)
+            K_legs[i] = K_S
+            G = np.hstack([np.eye(3), -pin.skew(tip - P)])
+            K_arms += G.T @ K_S @ G
     u = (jac.A[:, :3] / jac.B[:, None])
     effective = np.einsum("ij,ijk,ik->i", u, K_legs, u)
     Js = jac.Js

@@ -33,9 +33,9 @@ from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ParameterError, UnknownNameError
 from upspu_pin.kinematics.inverse import socket_points
 from upspu_pin.kinematics.jacobians import CARTESIAN_FRAME, platform_jacobian
-from upspu_pin.stiffness.actuators import DEFAULT_C, DEFAULT_K
+from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K
+from upspu_pin.mechanics.small_linalg import symmetrize
 from upspu_pin.stiffness.models import stiffness_models
-from upspu_pin.stiffness.small_linalg import symmetrize
 
 #: The models that have a Cartesian compliance to draw.
 MODELS: tuple[str, ...] = ("tsm", "kcm", "dsm")

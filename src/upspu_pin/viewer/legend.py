@@ -2,7 +2,9 @@
 
 Meshcat 0.3.2 cannot draw text in its page, so the legend is text (printed
 by the CLI, shown under the viewer in Jupyter) and an HTML box laid over the
-scene in static HTML exports.
+scene in static HTML exports: a one-line box in the top left corner (the
+camera keeps the robot in the middle of the page), with the colours of the
+models; a click opens the full text.
 """
 
 from __future__ import annotations
@@ -17,9 +19,15 @@ from upspu_pin.viewer.ellipsoids import COLORS, SCALE_UNITS, ComplianceEllipsoid
 
 DEFINITION = (
     "Compliance ellipsoids at the platform centre (axes parallel to the world): semi-axes = "
-    "eigenvalues of the 3x3 translational [m/N] (opaque) or rotational [rad/(N·m)] (translucent) "
-    "block of the 6x6 Cartesian compliance (TSM, DSM: Js C Js^T) x scale, along its eigenvectors. "
-    "Zero-compliance axes (rigid passive leg) are drawn {thin:g} mm thin: a disc or a needle."
+    "eigenvalues of the 3x3 translational [m/N] (dense wireframe) or rotational [rad/(N·m)] "
+    "(sparse, faint wireframe) block of the 6x6 Cartesian compliance (TSM, DSM: Js C Js^T) x scale, "
+    "along its eigenvectors. Zero-compliance axes (rigid passive leg) are drawn {thin:g} mm thin: "
+    "a disc or a needle.{side}"
+)
+
+SIDE_BY_SIDE = (
+    " The models stand side by side, left and right of the robot (left to right in the order listed), "
+    "so that none hides inside another or the platform; each is the compliance at the platform centre."
 )
 
 
@@ -43,7 +51,8 @@ def legend_lines(
     if not ellipsoids:
         return lines
     thin = 1000 * min(float(e.radii.min()) for e in ellipsoids)
-    lines.append(DEFINITION.format(thin=thin))
+    several = len({e.model for e in ellipsoids}) > 1
+    lines.append(DEFINITION.format(thin=thin, side=SIDE_BY_SIDE if several else ""))
     scales = {e.kind: e.scale for e in ellipsoids}
     lines.append("scale: " + ", ".join(f"{k} {v:.4g} {SCALE_UNITS[k]}" for k, v in scales.items()))
     for model in dict.fromkeys(e.model for e in ellipsoids):
@@ -55,7 +64,7 @@ def legend_lines(
         lines.append(f"{model.upper()} (#{COLORS[model]:06x}) " + "; ".join(parts))
     same = _coincide(ellipsoids, "tsm", "kcm")
     if same:
-        lines.append("TSM and KCM coincide here (KCM = Js C_TSM Js^T when k = 1/c): one hides the other")
+        lines.append("TSM and KCM coincide here (KCM = Js C_TSM Js^T when k = 1/c)")
     return lines
 
 
@@ -67,17 +76,16 @@ def _coincide(ellipsoids: Sequence[ComplianceEllipsoid], a: str, b: str) -> bool
 
 
 def legend_html(lines: Sequence[str], ellipsoids: Sequence[ComplianceEllipsoid]) -> str:
-    """The legend as an HTML box (bottom left of the page), with colour swatches."""
-    rows = []
-    for line in lines:
-        swatch = ""
-        for e in ellipsoids:
-            if line.startswith(f"{e.model.upper()} (#"):
-                swatch = (f'<span style="display:inline-block;width:0.9em;height:0.9em;'
-                          f'background:#{COLORS[e.model]:06x};margin-right:0.4em"></span>')
-        rows.append(f"<div>{swatch}{html.escape(line)}</div>")
+    """The legend as an HTML box (top left, one line and the models' colours; a click shows all)."""
+    swatches = "".join(
+        f'<span style="display:inline-block;width:0.9em;height:0.9em;background:#{COLORS[m]:06x};'
+        f'margin:0 0.25em 0 0.6em;vertical-align:-0.1em"></span>{m.upper()}'
+        for m in dict.fromkeys(e.model for e in ellipsoids))
+    rows = [f"<div>{html.escape(line)}</div>" for line in lines[1:]]
+    head = html.escape(lines[0]) if lines else ""
     return (
-        '<div id="upspu-legend" style="position:fixed;left:8px;bottom:8px;max-width:55%;'
-        "font:11px/1.3 sans-serif;color:#222;background:rgba(255,255,255,0.85);"
-        'padding:6px 8px;border-radius:4px;pointer-events:none">' + "".join(rows) + "</div>"
+        '<details id="upspu-legend" style="position:fixed;left:6px;top:6px;max-width:34%;'
+        "font:10px/1.3 sans-serif;color:#222;background:rgba(255,255,255,0.8);"
+        'padding:3px 6px;border-radius:3px">'
+        f'<summary style="cursor:pointer">{head}{swatches}</summary>' + "".join(rows) + "</details>"
     )

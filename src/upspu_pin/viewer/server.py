@@ -4,6 +4,13 @@ Safe defaults:
 
 * the web server listens on 127.0.0.1 unless another ``host`` is given, and
   then :func:`check_host` warns; the ZMQ drawing socket is always on 127.0.0.1;
+* ``host`` must be an address or a name that resolves (within
+  :data:`RESOLVE_TIMEOUT`) to one of this machine's addresses: ``""`` (which
+  would listen on every interface) and unresolvable names are refused at
+  once, with one line;
+* the server answers only requests whose ``Host`` header names the bound
+  address or a loopback name (:func:`upspu_pin.viewer.bridge.host_allowed`),
+  so a DNS-rebinding page cannot read the scene;
 * ``port=None`` takes the first free web port from 7000 (meshcat's default);
   an explicit ``port`` that is busy raises :class:`~upspu_pin.errors.PortInUseError`;
 * the process is stopped by :meth:`MeshcatServer.close`, by garbage
@@ -13,10 +20,12 @@ Safe defaults:
 
 from __future__ import annotations
 
+import concurrent.futures
 import contextlib
 import ipaddress
 import os
 import selectors
+import socket
 import subprocess
 import sys
 import tempfile
@@ -26,15 +35,18 @@ import weakref
 from pathlib import Path
 from typing import IO
 
-from upspu_pin.errors import PortInUseError, ViewerError
+from upspu_pin.errors import ParameterError, PortInUseError, ViewerError
+from upspu_pin.viewer.bridge import LOOPBACK_NAMES
 
 #: Default web server address.
 DEFAULT_HOST = "127.0.0.1"
 #: Seconds to wait for the server to report its URLs, or to answer a request.
 TIMEOUT = 20.0
 
+#: Seconds to wait for ``host`` to resolve before refusing it.
+RESOLVE_TIMEOUT = 3.0
+
 _BRIDGE = Path(__file__).with_name("bridge.py")
-_LOOPBACK_NAMES = ("localhost", "localhost.localdomain", "ip6-localhost")
 
 
 class NonLocalHostWarning(UserWarning):
@@ -43,7 +55,7 @@ class NonLocalHostWarning(UserWarning):
 
 def is_loopback(host: str) -> bool:
     """Whether ``host`` names a loopback address (127.0.0.0/8, ::1 or localhost)."""
-    if host.lower() in _LOOPBACK_NAMES:
+    if host.lower() in LOOPBACK_NAMES:
         return True
     try:
         return ipaddress.ip_address(host.strip("[]")).is_loopback
@@ -60,6 +72,52 @@ def check_host(host: str) -> None:
             NonLocalHostWarning,
             stacklevel=3,
         )
+
+
+def check_address(host: object, port: object = None) -> tuple[str, int | None]:
+    """``host`` and ``port`` checked before a server process is started.
+
+    Raises:
+        ParameterError: ``host`` is empty or not text, does not resolve within
+            :data:`RESOLVE_TIMEOUT`, or ``port`` is not a whole number in [1, 65535].
+    """
+    if port is not None and (
+        isinstance(port, bool) or not isinstance(port, int) or not 1 <= port <= 65535
+    ):
+        raise ParameterError("port", port, "a whole number in [1, 65535], or None for the first free one")
+    if not isinstance(host, str) or not host.strip() or host != host.strip():
+        raise ParameterError(
+            "host", host, "an address or host name such as 127.0.0.1 "
+            "(0.0.0.0 listens on every interface, on purpose)",
+        )
+    problem = _resolve_problem(host)
+    if problem:
+        raise ParameterError("host", host, f"an address of this machine ({problem})")
+    return host, port
+
+
+def _resolve_problem(host: str) -> str:
+    """Why ``host`` does not resolve, or ``""``; never waits longer than :data:`RESOLVE_TIMEOUT`."""
+    if host.lower() in LOOPBACK_NAMES or _is_ip(host):
+        return ""
+    pool = concurrent.futures.ThreadPoolExecutor(max_workers=1)
+    future = pool.submit(socket.getaddrinfo, host, 0, 0, socket.SOCK_STREAM)
+    pool.shutdown(wait=False)
+    try:
+        future.result(timeout=RESOLVE_TIMEOUT)
+    except concurrent.futures.TimeoutError:
+        return f"it did not resolve within {RESOLVE_TIMEOUT:g} s"
+    except (OSError, UnicodeError) as exc:
+        return f"it does not resolve: {exc}"
+    return ""
+
+
+def _is_ip(host: str) -> bool:
+    try:
+        ipaddress.ip_address(host.strip("[]"))
+    except ValueError:
+        return False
+    return True
 
 
 class MeshcatServer:
@@ -83,9 +141,13 @@ class MeshcatServer:
             timeout: Seconds to wait for the server to come up.
 
         Raises:
+            ParameterError: ``host`` is empty or does not resolve, or ``port``
+                is not in [1, 65535] (see :func:`check_address`).
             PortInUseError: ``port`` is busy.
-            ViewerError: The process did not start.
+            ViewerError: The process did not start, or ``host`` is not an
+                address of this machine.
         """
+        check_address(host, port)
         check_host(host)
         self.host = host
         args = [sys.executable, "-u", str(_BRIDGE), "--host", host]
@@ -110,6 +172,8 @@ class MeshcatServer:
             self.close()
             if info["error"].startswith("port_in_use"):
                 raise PortInUseError(host, int(port or 0))
+            if info["error"].startswith("bad_host"):
+                raise ViewerError("", info["error"].removeprefix("bad_host").strip())
             raise ViewerError("", f"the server reported {info['error']}")
         if "zmq_url" not in info or "web_url" not in info:
             log = self.log()

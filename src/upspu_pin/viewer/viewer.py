@@ -5,6 +5,25 @@ Meshcat tree (each node can be toggled in the viewer's controls):
 ``ellipsoids/<model>/{translational, rotational}`` (see
 :mod:`upspu_pin.viewer.ellipsoids` for the definition drawn).
 
+Ellipsoids are wireframes, so that nested ones show through each other:
+translational ones dense and opaque, rotational ones sparse and faint. Each
+model's mesh is turned about its own polar axis by a third of the meridian
+spacing (a rotation that maps the ellipsoid onto itself), so that two models
+that coincide (TSM and KCM when k = 1/c) interleave their lines and both
+colours show. While ellipsoids are drawn, the platform is see-through.
+
+With more than one model, the models stand side by side, left and right of
+the robot (``ellipsoids/<model>`` is shifted along the screen's horizontal by
+:attr:`Viewer.offsets`, one slot of ``SLOT`` times the largest semi-axis per
+model, the robot in slot 0): a nested or coinciding ellipsoid would
+otherwise hide inside another, or inside the platform. Each is still the
+compliance at the platform centre; the legend says so. One model is drawn
+at the platform centre.
+
+``Viewer(robot, offline=True)`` records the scene in memory
+(:mod:`upspu_pin.viewer.offline`): :meth:`Viewer.html` and
+:meth:`Viewer.static_html` work, and no server, process or port is used.
+
 Every drawing method computes everything first (inverse kinematics, stiffness)
 and sends to meshcat only when that succeeded: a pose that cannot be reached
 is refused with the core's error and the viewer keeps its last good pose.
@@ -28,7 +47,7 @@ from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ConfigurationError, ViewerError
 from upspu_pin.io.atomic import atomic_write_text
 from upspu_pin.kinematics.inverse import ClosedChainPose, inverse_kinematics
-from upspu_pin.stiffness.actuators import DEFAULT_C, DEFAULT_K
+from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K
 from upspu_pin.viewer.ellipsoids import (
     COLORS,
     MIN_RADIUS,
@@ -40,11 +59,28 @@ from upspu_pin.viewer.ellipsoids import (
     resolve_scale,
 )
 from upspu_pin.viewer.legend import legend_html, legend_lines
-from upspu_pin.viewer.scene import RobotShapes, camera_view, local_transform, meshcat_object
+from upspu_pin.viewer.offline import RecordingWindow
+from upspu_pin.viewer.scene import (
+    CAMERA_DIRECTION,
+    CameraView,
+    RobotShapes,
+    camera_view,
+    local_transform,
+    meshcat_object,
+    points_of,
+)
 from upspu_pin.viewer.server import DEFAULT_HOST, TIMEOUT, MeshcatServer
 
-#: Opacity of the two kinds of ellipsoid.
-OPACITY: dict[str, float] = {"translational": 1.0, "rotational": 0.55}
+#: Opacity of the two kinds of ellipsoid (wireframe lines).
+OPACITY: dict[str, float] = {"translational": 1.0, "rotational": 0.45}
+#: Meridians (and parallels) of each kind's wireframe.
+SEGMENTS: dict[str, int] = {"translational": 24, "rotational": 12}
+#: Each model's turn about the mesh's polar axis, in meridian spacings.
+PHASE: dict[str, float] = {"tsm": 0.0, "kcm": 1 / 3, "dsm": 2 / 3}
+#: Opacity of the platform while ellipsoids are drawn.
+SEE_THROUGH = 0.35
+#: Width of each model's slot, in largest semi-axes of the ellipsoids drawn.
+SLOT = 2.2
 
 
 class Viewer:
@@ -75,8 +111,9 @@ class Viewer:
         c: float | Sequence[float] = DEFAULT_C,
         open_browser: bool = False,
         timeout: float = TIMEOUT,
+        offline: bool = False,
     ) -> None:
-        """Start a meshcat server (or attach to one) and draw nothing yet.
+        """Start a meshcat server (or attach to one, or record offline) and draw nothing yet.
 
         Args:
             robot: The robot.
@@ -89,6 +126,9 @@ class Viewer:
             c: Actuator compliance for KCM [m/N].
             open_browser: Open the viewer's page in a web browser.
             timeout: Seconds to wait for the server.
+            offline: Start no server and bind no port: record the scene in
+                memory for :meth:`html` and :meth:`static_html` only
+                (``host``, ``port``, ``zmq_url`` and ``open_browser`` are unused).
 
         Raises:
             PortInUseError: ``port`` is busy.
@@ -97,9 +137,12 @@ class Viewer:
         self.robot = robot
         self.k, self.c = k, c
         self.shapes = RobotShapes(robot)
-        self.server = None if zmq_url is not None else MeshcatServer(host=host, port=port, timeout=timeout)
+        self.offline = offline
+        self.server = None if zmq_url is not None or offline else MeshcatServer(
+            host=host, port=port, timeout=timeout)
         try:
-            self._vis = _connect(zmq_url or self.server.zmq_url, timeout)  # type: ignore[union-attr]
+            self._vis = _offline() if offline else _connect(
+                zmq_url or self.server.zmq_url, timeout)  # type: ignore[union-attr]
         except BaseException:
             if self.server is not None:
                 self.server.close()
@@ -112,13 +155,16 @@ class Viewer:
         self._framed = False
         self._animated = False
         self._frames, self._fps = 0, 30.0
-        if open_browser:
+        self.camera: CameraView | None = None
+        self.offsets: dict[str, np.ndarray] = {}
+        self._see_through = False
+        if open_browser and not offline:
             webbrowser.open(self.url, new=2)
 
     # ------------------------------------------------------------------ state
     @property
     def url(self) -> str:
-        """The page to open in a browser."""
+        """The page to open in a browser (``about:blank`` for an offline viewer)."""
         return str(self._vis.url())
 
     @property
@@ -174,7 +220,7 @@ class Viewer:
             ellipsoids = self._ellipsoids_at(pose, self._models, self._scales)
         with self._talking():
             self._stop_animation()
-            self._draw_pose(pose)
+            self._draw_pose(pose, ellipsoids)
             if self._models:
                 self._draw_ellipsoids(ellipsoids)
         return pose
@@ -189,8 +235,8 @@ class Viewer:
         """Draw the pose ``q`` and the compliance ellipsoids of ``models`` at its platform centre.
 
         Each model has its colour (``ellipsoids.COLORS``) and its meshcat paths
-        ``ellipsoids/<model>/translational`` (opaque) and ``.../rotational``
-        (translucent). Semi-axes: ``max(scale * eigenvalue, min_radius)``
+        ``ellipsoids/<model>/translational`` (dense wireframe) and
+        ``.../rotational`` (sparse, faint wireframe). Semi-axes: ``max(scale * eigenvalue, min_radius)``
         along the eigenvectors of the block (see :mod:`upspu_pin.viewer.ellipsoids`).
 
         Args:
@@ -213,7 +259,8 @@ class Viewer:
         ellipsoids = self._ellipsoids_at(pose, names, None, scale=scale) if names else ()
         with self._talking():
             self._stop_animation()
-            self._draw_pose(pose)
+            self.offsets = _offsets(names, [ellipsoids])
+            self._draw_pose(pose, ellipsoids)
             self._models = names
             self._scales = _scales_of(ellipsoids)
             self._draw_ellipsoids(ellipsoids)
@@ -222,7 +269,7 @@ class Viewer:
     def hide_ellipsoids(self) -> None:
         """Remove every ellipsoid."""
         with self._talking():
-            self._models, self._scales = (), None
+            self._models, self._scales, self.offsets = (), None, {}
             self._draw_ellipsoids(())
 
     def animate(
@@ -275,6 +322,8 @@ class Viewer:
             frames.append(ellipsoids_from_compliances(comp, _center(pose, self), scales, previous=previous))
         from meshcat.animation import Animation
 
+        offsets = _offsets(names, frames)
+        extent = np.vstack([points_of(self.shapes, poses), *(_extent(f, offsets) for f in frames)])
         animation = Animation(default_framerate=fps)
         for i, pose in enumerate(poses):
             with animation.at_frame(self._vis, i) as frame:
@@ -284,8 +333,10 @@ class Viewer:
                     _animate_node(frame["ellipsoids"][e.model][e.kind], e.transform())
         with self._talking():
             self._stop_animation()
+            self._frame_view(extent)  # the whole path is on screen
             self._draw_pose(poses[0])
             self._models, self._scales = names, (scales if names else None)
+            self.offsets = offsets
             self._draw_ellipsoids(frames[0] if frames else ())
             self._vis.set_animation(animation, play=play, repetitions=repetitions)
             self._animated = True
@@ -321,9 +372,14 @@ class Viewer:
         return text
 
     def jupyter_cell(self, height: int = 400) -> Any:
-        """The live viewer for a notebook cell (an iframe on :attr:`url`), with the legend."""
+        """The live viewer for a notebook cell (an iframe on :attr:`url`), with the legend.
+
+        An offline viewer has no live page: it gives :meth:`render_static`.
+        """
         from IPython.display import HTML
 
+        if self.offline:
+            return self.render_static(height)
         return HTML(  # type: ignore[no-untyped-call]
             f'<div style="height:{int(height)}px;width:100%;resize:both;overflow:hidden">'
             f'<iframe src="{self.url}" style="width:100%;height:100%;border:none"></iframe></div>'
@@ -372,19 +428,25 @@ class Viewer:
             scales = resolve_scale(scale, list(compliances.values()))
         return ellipsoids_from_compliances(compliances, _center(pose, self), scales, min_radius=MIN_RADIUS)
 
-    def _draw_pose(self, pose: ClosedChainPose) -> None:
+    def _draw_pose(self, pose: ClosedChainPose, ellipsoids: tuple[ComplianceEllipsoid, ...] = ()) -> None:
         vis = self._vis
-        for shape, M in zip(self.shapes.shapes, self.shapes.placements(pose)):
+        placements = self.shapes.placements(pose)
+        if not self._framed:
+            self._frame_view(np.vstack([points_of(self.shapes, [pose]), _extent(ellipsoids, self.offsets)]))
+        for shape, M in zip(self.shapes.shapes, placements):
             node = vis["robot"][shape.path]
             if shape.path not in self._drawn:
-                geometry, material = meshcat_object(shape)
-                node["shape"].set_object(geometry, material)
+                self._set_shape(shape)
                 node["shape"].set_transform(local_transform(shape))
                 self._drawn.add(shape.path)
             node.set_transform(M)
-        if not self._framed:
-            self._frame_view(pose)
         self.pose = pose
+
+    def _set_shape(self, shape: Any) -> None:
+        """Send a shape's geometry; the platform is see-through while ellipsoids are drawn."""
+        see_through = self._see_through and shape.path.startswith("platform/")
+        geometry, material = meshcat_object(shape, opacity=SEE_THROUGH if see_through else None)
+        self._vis["robot"][shape.path]["shape"].set_object(geometry, material)
 
     def _draw_ellipsoids(self, ellipsoids: tuple[ComplianceEllipsoid, ...]) -> None:
         import meshcat.geometry as g
@@ -399,23 +461,34 @@ class Viewer:
             node = self._vis[name]
             if name not in self._drawn:
                 opacity = OPACITY[e.kind]
-                material = g.MeshLambertMaterial(
-                    color=COLORS[e.model], opacity=opacity, transparent=opacity < 1
+                material = g.MeshBasicMaterial(
+                    color=COLORS[e.model], opacity=opacity, transparent=opacity < 1, wireframe=True
                 )
-                node["shape"].set_object(g.Sphere(1.0), material)
+                node["shape"].set_object(_WireSphere(SEGMENTS[e.kind]), material)
+                node["shape"].set_transform(_turn(PHASE[e.model] * 2 * np.pi / SEGMENTS[e.kind]))
                 self._drawn.add(name)
             node.set_transform(e.transform())
+        for model in dict.fromkeys(e.model for e in ellipsoids):
+            shift = np.eye(4)
+            shift[:3, 3] = self.offsets.get(model, np.zeros(3))
+            self._vis["ellipsoids"][model].set_transform(shift)
         if not ellipsoids:
             self._vis["ellipsoids"].delete()
         self.ellipsoids = ellipsoids
+        if bool(ellipsoids) != self._see_through:
+            self._see_through = bool(ellipsoids)
+            for shape in self.shapes.shapes:
+                if shape.path.startswith("platform/") and shape.path in self._drawn:
+                    self._set_shape(shape)
 
-    def _frame_view(self, pose: ClosedChainPose) -> None:
-        """Aim the camera, light background, no grid (it would cut the robot at mid-height).
+    def _frame_view(self, points: np.ndarray) -> None:
+        """Aim the camera at ``points`` (N, 3) [m]; light background, no grid (it would cut the robot).
 
         Meshcat 0.3.2's camera always looks at the origin, so the scene is shifted instead.
         """
         vis = self._vis
-        view = camera_view(self.robot, _center(pose, self))
+        view = camera_view(points)
+        self.camera = view
         shift = np.eye(4)
         shift[:3, 3] = -view.target
         vis.set_transform(shift)
@@ -441,10 +514,59 @@ class Viewer:
 
 def _center(pose: ClosedChainPose, viewer: Viewer) -> np.ndarray:
     """The platform centre P at ``pose`` [m] (world)."""
-    from upspu_pin.kinematics.inverse import socket_points
+    return viewer.shapes.platform_center(pose)
 
-    P, _, _ = socket_points(viewer.robot, pose.q_passive)
-    return P
+
+def _extent(ellipsoids: tuple[ComplianceEllipsoid, ...], offsets: dict[str, np.ndarray]) -> np.ndarray:
+    """Corners (N, 3) of boxes around the drawn ellipsoids [m] (each the cube of its largest semi-axis)."""
+    if not ellipsoids:
+        return np.empty((0, 3))
+    return np.vstack([e.center + offsets.get(e.model, 0.0) + s * float(e.radii.max())
+                      for e in ellipsoids for s in (-1.0, 1.0)])
+
+
+def _offsets(
+    models: Sequence[str], frames: Sequence[tuple[ComplianceEllipsoid, ...]]
+) -> dict[str, np.ndarray]:
+    """Each model's shift [m]: side by side along the screen's horizontal, left and right of the robot."""
+    largest = max((float(e.radii.max()) for frame in frames for e in frame), default=0.0)
+    if len(models) < 2 or largest <= 0:
+        return {}
+    view = np.asarray(CAMERA_DIRECTION, dtype=float)
+    right = np.cross([0.0, 0.0, 1.0], view)
+    right /= np.linalg.norm(right)
+    left = len(models) // 2
+    slots = [*range(-left, 0), *range(1, len(models) - left + 1)]  # slot 0 is the robot's
+    return {m: k * SLOT * largest * right for m, k in zip(models, slots)}
+
+
+def _turn(angle: float) -> np.ndarray:
+    """Rotation (4, 4) about y, the polar axis of three.js spheres [rad]."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, 0.0, s, 0.0], [0.0, 1.0, 0.0, 0.0], [-s, 0.0, c, 0.0], [0.0, 0.0, 0.0, 1.0]])
+
+
+class _WireSphere:
+    """A unit sphere with ``segments`` meridians and parallels (meshcat's Sphere has 20)."""
+
+    def __new__(cls, segments: int) -> Any:
+        import meshcat.geometry as g
+
+        class Sphere(g.Sphere):  # type: ignore[misc]
+            def lower(self, object_data: Any) -> dict[str, Any]:
+                data: dict[str, Any] = super().lower(object_data)
+                data["widthSegments"] = data["heightSegments"] = segments
+                return data
+
+        return Sphere(1.0)
+
+
+def _offline() -> Any:
+    """A meshcat Visualizer on a :class:`RecordingWindow` (imports meshcat, opens no socket)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)  # meshcat's zmq.eventloop import
+        import meshcat.visualizer
+    return meshcat.visualizer.Visualizer(window=RecordingWindow())
 
 
 def _scales_of(ellipsoids: tuple[ComplianceEllipsoid, ...]) -> dict[str, float] | None:

@@ -1,5 +1,6 @@
 r"""The passive leg as a small Pinocchio chain, rigid or with virtual compliant joints.
 
+Built once per robot, at load (see :func:`upspu_pin.description.robot.build_robot`).
 The statics and the KSM need the platform's pose as a function of a few
 generalised coordinates, with Jacobians and second derivatives. This module
 builds a small Pinocchio model of the central passive leg alone (no actuated
@@ -28,76 +29,34 @@ passive_ry) — a PPPS chain whose extra coordinates carry springs.
 
 from __future__ import annotations
 
-import math
+from collections.abc import Sequence
+from contextlib import AbstractContextManager
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
-from upspu_pin.description.robot import Robot
+from upspu_pin.description.geometry import readonly
+from upspu_pin.description.workspace import WorkspacePool
 from upspu_pin.errors import ParameterError
 
-#: Default lateral stiffness of the passive leg [N/m] (per virtual translation).
-DEFAULT_LATERAL = 1e6
-#: Default torsional stiffness of the passive leg [N·m/rad] (per virtual rotation).
-DEFAULT_TORSION = 1e4
-_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+if TYPE_CHECKING:
+    from upspu_pin.description.robot import Leg, PassiveChain
+
 _AXIS_NAMES = ("x", "y", "z")
 
 
-@dataclass(frozen=True)
-class PassiveLegStiffness:
-    """Stiffness of the passive leg in the directions it constrains.
-
-    The defaults are round numbers, 1000 times (lateral) and 10 times
-    (torsion, per radian against per metre) the paper's actuator stiffness
-    k = 1000 N/m; :meth:`from_column` derives them from a solid round column
-    instead.
-
-    Attributes:
-        lateral: Stiffness of each virtual translation [N/m].
-        torsion: Stiffness of each virtual rotation [N·m/rad].
-    """
-
-    lateral: float = DEFAULT_LATERAL
-    torsion: float = DEFAULT_TORSION
-
-    def __post_init__(self) -> None:
-        for name in ("lateral", "torsion"):
-            value = getattr(self, name)
-            if not isinstance(value, (int, float)) or not value > 0 or math.isnan(value):
-                raise ParameterError(name, value, "a stiffness > 0 (inf for rigid)")
-
-    @classmethod
-    def from_column(
-        cls, *, length: float, diameter: float, E: float = 210e9, G: float = 80.8e9
-    ) -> PassiveLegStiffness:
-        r"""A solid round cantilever column: :math:`3EI/L^3` laterally, :math:`GJ/L` in torsion.
-
-        Args:
-            length: Free length of the column [m] (for example the height z).
-            diameter: Its diameter [m].
-            E: Young's modulus [Pa] (steel: 210 GPa).
-            G: Shear modulus [Pa] (steel: 80.8 GPa).
-        """
-        for name, value in (("length", length), ("diameter", diameter), ("E", E), ("G", G)):
-            if not value > 0:
-                raise ParameterError(name, value, "a number > 0")
-        second_moment = math.pi * diameter**4 / 64
-        return cls(lateral=3 * E * second_moment / length**3, torsion=G * 2 * second_moment / length)
-
-    def as_dict(self) -> dict[str, float]:
-        """The parameters, for JSON [N/m, N·m/rad]."""
-        return {"lateral": self.lateral, "torsion": self.torsion}
-
-
-@dataclass(eq=False)
+@dataclass(frozen=True, eq=False)
 class Chain:
     """A small Pinocchio model of the passive leg, with platform and socket frames.
 
+    The model is never changed after it is built; scratch space comes from
+    :meth:`workspace`, one Pinocchio data per caller.
+
     Attributes:
-        model: The chain's Pinocchio model (1-DOF joints only, so nq = nv).
-        data: Its data.
+        model: The chain's Pinocchio model (1-DOF joints only, so nq = nv);
+            read it, never edit it.
         coordinates: Names of the coordinates ``x``, in chain order.
         units: ``"m"`` or ``"rad"`` per coordinate.
         real: Indices in ``x`` of the robot's passive coordinates (in
@@ -110,7 +69,6 @@ class Chain:
     """
 
     model: pin.Model
-    data: pin.Data
     coordinates: tuple[str, ...]
     units: tuple[str, ...]
     real: np.ndarray
@@ -119,7 +77,11 @@ class Chain:
     platform_frame: int
     socket_frames: tuple[int, ...]
     base_points: np.ndarray
-    _q: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+    _pool: WorkspacePool[pin.Data] = field(repr=False)
+
+    def workspace(self) -> AbstractContextManager[pin.Data]:
+        """Lend the calling thread a Pinocchio data of :attr:`model`: ``with chain.workspace() as data``."""
+        return self._pool.acquire()
 
     @property
     def size(self) -> int:
@@ -134,38 +96,14 @@ class Chain:
             x[self.virtual] = virtual
         return x
 
-    def spring_stiffness(self, passive: PassiveLegStiffness | None) -> np.ndarray:
-        """Diagonal stiffness per coordinate: 0 for real ones, the springs for virtual ones."""
-        k = np.zeros(self.size)
-        if passive is not None:
-            for i, kind in zip(self.virtual.tolist(), self.virtual_kinds):
-                k[i] = passive.lateral if kind == "lateral" else passive.torsion
-        return k
 
-
-def passive_chain(robot: Robot, *, compliant: bool = False) -> Chain:
-    """The robot's passive leg as a small chain (cached per robot).
-
-    Args:
-        robot: The robot.
-        compliant: Add the virtual joints of the constrained directions.
-    """
-    key = f"statics_chain_{compliant}"
-    cached = robot._cache.get(key)
-    if isinstance(cached, Chain):
-        return cached
-    chain = _build(robot, compliant)
-    robot._cache[key] = chain
-    return chain
-
-
-def _world_axes(robot: Robot) -> tuple[list[np.ndarray], list[np.ndarray]]:
+def _world_axes(model: pin.Model, passive: PassiveChain) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """World axes of the prismatic and revolute passive joints at the neutral pose."""
-    model, data = robot.model, robot.data
+    data = model.createData()
     q = pin.neutral(model)
-    J = pin.computeFrameJacobian(model, data, q, robot.passive.platform_frame, pin.ReferenceFrame.WORLD)
+    J = pin.computeFrameJacobian(model, data, q, passive.platform_frame, pin.ReferenceFrame.WORLD)
     lin, ang = [], []
-    for kind, iv in zip(robot.passive.kinds, robot.passive.idx_v):
+    for kind, iv in zip(passive.kinds, passive.idx_v):
         if kind == "prismatic":
             lin.append(J[:3, iv] / np.linalg.norm(J[:3, iv]))
         else:
@@ -193,9 +131,16 @@ def _axis_name(prefix: str, axis: np.ndarray) -> str:
     return prefix + _AXIS_NAMES[k] if abs(axis[k]) > 1 - 1e-12 else f"{prefix}{len(axis)}"
 
 
-def _build(robot: Robot, compliant: bool) -> Chain:
-    src = robot.model
-    lin, ang = _world_axes(robot)
+def build_chain(src: pin.Model, passive: PassiveChain, legs: Sequence[Leg], *, compliant: bool) -> Chain:
+    """The passive leg of a robot's model as a small chain.
+
+    Args:
+        src: The robot's Pinocchio model.
+        passive: Its passive chain.
+        legs: Its legs (for the socket frames and base points).
+        compliant: Add the virtual joints of the constrained directions.
+    """
+    lin, ang = _world_axes(src, passive)
     translations = _complement(lin) if compliant else []
     rotations = _complement(ang) if compliant else []
     model = pin.Model()
@@ -214,7 +159,7 @@ def _build(robot: Robot, compliant: bool) -> Chain:
         kinds.append("lateral")
     inserted = False
     rotation_to_world = np.eye(3)
-    for jid, kind in zip(robot.passive.joint_ids, robot.passive.kinds):
+    for jid, kind in zip(passive.joint_ids, passive.kinds):
         placement = src.jointPlacements[jid]
         if kind == "revolute" and not inserted and rotations:
             frame_rotation = rotation_to_world @ placement.rotation
@@ -235,26 +180,25 @@ def _build(robot: Robot, compliant: bool) -> Chain:
         real.append(len(names))
         names.append(src.names[jid])
         units.append("m" if kind == "prismatic" else "rad")
-    last = robot.passive.joint_ids[-1]
-    platform = src.frames[robot.passive.platform_frame]
+    last = passive.joint_ids[-1]
+    platform = src.frames[passive.platform_frame]
     if platform.parentJoint != last:
         raise ParameterError("platform frame", platform.name, "a frame on the last passive joint")
     platform_frame = model.addFrame(pin.Frame("platform", parent, platform.placement, pin.FrameType.OP_FRAME))
     sockets = []
-    for leg in robot.legs:
+    for leg in legs:
         placement = platform.placement * pin.SE3(np.eye(3), leg.socket_point)
         frame = pin.Frame(f"socket_{leg.name}", parent, placement, pin.FrameType.OP_FRAME)
         sockets.append(model.addFrame(frame))
-    data = model.createData()
     return Chain(
         model=model,
-        data=data,
         coordinates=tuple(names),
         units=tuple(units),
-        real=np.array(real, dtype=int),
-        virtual=np.array(virtual, dtype=int),
+        real=readonly(real, int),
+        virtual=readonly(virtual, int),
         virtual_kinds=tuple(kinds),
         platform_frame=platform_frame,
         socket_frames=tuple(sockets),
-        base_points=np.array([leg.base_point for leg in robot.legs]),
+        base_points=readonly([leg.base_point for leg in legs]),
+        _pool=WorkspacePool(model.createData),
     )

@@ -1,6 +1,6 @@
 r"""Leg lengths of the closed chain, with their first and second derivatives.
 
-For chain coordinates ``x`` (see :mod:`upspu_pin.statics.chain`), with the
+For chain coordinates ``x`` (see :mod:`upspu_pin.description.chains`), with the
 socket points :math:`P_i(x)`, the base points :math:`B_i`,
 :math:`d_i = P_i - B_i`, :math:`\rho_i = \lVert d_i\rVert`,
 :math:`u_i = d_i/\rho_i` and the socket Jacobians
@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from upspu_pin.statics.chain import Chain
+from upspu_pin.description.chains import Chain
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -48,6 +48,7 @@ class ChainKinematics:
         Js: (6, N) platform Jacobian, ``LOCAL_WORLD_ALIGNED`` at P, [linear; angular].
         Js_dx: (6, N, N) its derivative: ``Js_dx[:, a, b]`` = d Js[:, a] / d x_b.
         lengths: (m,) leg lengths rho_i [m].
+        vectors: (m, 3) leg vectors d_i = P_i - B_i [m], world frame.
         J: (m, N) d rho / d x.
         H: (m, N, N) second derivatives of rho_i.
     """
@@ -58,6 +59,7 @@ class ChainKinematics:
     Js: np.ndarray
     Js_dx: np.ndarray
     lengths: np.ndarray
+    vectors: np.ndarray
     J: np.ndarray
     H: np.ndarray
 
@@ -71,8 +73,13 @@ def chain_kinematics(chain: Chain, x: np.ndarray, *, hessians: bool = True) -> C
         hessians: Also compute the second derivatives (``Js_dx`` and ``H``;
             zeros otherwise).
     """
-    model, data = chain.model, chain.data
-    x = np.asarray(x, dtype=float)
+    with chain.workspace() as data:
+        return _evaluate(chain, chain.model, data, np.array(x, dtype=float), hessians)
+
+
+def _evaluate(
+    chain: Chain, model: pin.Model, data: pin.Data, x: np.ndarray, hessians: bool
+) -> ChainKinematics:
     N = chain.size
     pin.computeJointJacobians(model, data, x)
     pin.updateFramePlacements(model, data)
@@ -83,6 +90,7 @@ def chain_kinematics(chain: Chain, x: np.ndarray, *, hessians: bool = True) -> C
     Js_dx = kinematic_hessian(model, data, pf) if hessians else np.zeros((6, N, N))
     m = len(chain.socket_frames)
     lengths = np.empty(m)
+    vectors = np.empty((m, 3))
     J = np.empty((m, N))
     H = np.zeros((m, N, N))
     for i, fid in enumerate(chain.socket_frames):
@@ -91,18 +99,20 @@ def chain_kinematics(chain: Chain, x: np.ndarray, *, hessians: bool = True) -> C
         u = d / rho
         Jp = pin.getFrameJacobian(model, data, fid, _LWA)[:3]
         lengths[i] = rho
+        vectors[i] = d
         J[i] = u @ Jp
         if hessians:
             Hp = kinematic_hessian(model, data, fid)[:3]
             transverse = Jp - np.outer(u, J[i])
             H[i] = (transverse.T @ transverse) / rho + np.tensordot(u, Hp, axes=1)
     return ChainKinematics(
-        x=x.copy(),
+        x=x,
         position=data.oMf[pf].translation.copy(),
         rotation=data.oMf[pf].rotation.copy(),
         Js=Js.copy(),
         Js_dx=Js_dx,
         lengths=lengths,
+        vectors=vectors,
         J=J,
         H=H,
     )

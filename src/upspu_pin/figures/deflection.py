@@ -12,7 +12,8 @@ import numpy as np
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import LoadCapacityError, MissingDependencyError, ParameterError
 from upspu_pin.io.atomic import atomic_write_with
-from upspu_pin.statics.chain import PassiveLegStiffness
+from upspu_pin.mechanics.actuators import DEFAULT_K
+from upspu_pin.mechanics.passive_leg import PassiveLegStiffness
 from upspu_pin.statics.equilibrium import loaded_equilibrium
 from upspu_pin.stiffness.ksm import DEFAULT_PASSIVE, kinetostatic_stiffness
 from upspu_pin.stiffness.models import stiffness_models
@@ -46,7 +47,7 @@ def deflection_curve(
     *,
     direction: Sequence[float] | np.ndarray,
     magnitudes: Sequence[float] | np.ndarray,
-    k: float = 1000.0,
+    k: float = DEFAULT_K,
     passive: PassiveLegStiffness = DEFAULT_PASSIVE,
 ) -> DeflectionCurve:
     """Linear (KCM = TSM, KSM) against nonlinear (rigid and compliant leg) deflections.

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import numbers
 from collections.abc import Sequence
 
 import numpy as np
@@ -52,6 +53,15 @@ def per_leg(name: str, value: float | Sequence[float] | np.ndarray, m: int) -> n
         if lo <= value <= hi:  # False for NaN
             return _uniform(float(value), m)
         raise ParameterError(name, value, expected)
+    if isinstance(value, np.ndarray):
+        if isinstance(value, np.ma.MaskedArray) or value.dtype.kind not in "iuf":
+            raise ParameterError(name, value, expected)
+    elif isinstance(value, (str, bytes, bool, np.bool_)) or not (
+        isinstance(value, (Sequence, numbers.Real))
+        and all(isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_))
+                for v in (value if isinstance(value, Sequence) else [value]))
+    ):
+        raise ParameterError(name, value, expected)  # no booleans, strings or complex numbers
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):

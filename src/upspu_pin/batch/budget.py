@@ -1,0 +1,207 @@
+"""The size guard: refuse a batch job that would not fit, before any memory is taken.
+
+A sweep keeps a few hundred bytes per pose (its grid, outputs and masks), a
+design sweep loads one URDF per design, an animation keeps every frame in
+the scene it sends. Each has a limit here, with a clear error that gives the
+estimate (memory and time) and the limit. A user can raise a limit on
+purpose, in Python with the keyword (``max_poses=``...), on the command line
+with the option (``--max-poses``...), or for every call with the environment
+variable (``UPSPU_MAX_POSES``...).
+
+========================  ============  ==========================
+what                      default       raised with
+========================  ============  ==========================
+poses of one sweep        10,000,000    ``max_poses``, ``UPSPU_MAX_POSES``
+designs of a design sweep 10,000        ``max_designs``, ``UPSPU_MAX_DESIGNS``
+frames of an animation    2,000         ``max_frames``, ``UPSPU_MAX_FRAMES``
+========================  ============  ==========================
+
+Without a raised limit, a sweep is also refused when its estimated memory
+exceeds the memory the system has available (``MemAvailable``); a limit
+raised on purpose skips that check.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+
+from upspu_pin.errors import ParameterError
+
+#: Default limits, by the name of their keyword.
+DEFAULT_LIMITS = {"max_poses": 10_000_000, "max_designs": 10_000, "max_frames": 2_000}
+#: Environment variables that raise (or lower) each limit.
+ENV_VARS = {"max_poses": "UPSPU_MAX_POSES", "max_designs": "UPSPU_MAX_DESIGNS",
+            "max_frames": "UPSPU_MAX_FRAMES"}
+#: Rough costs per item on one core [s]: a pose of a 3-DOF sweep took 0.2 us (numba)
+#: to 1 us (numpy); loading one design 0.1-0.8 s; a frame of an animation 5 ms.
+SECONDS_PER_POSE = 1e-6
+SECONDS_PER_DESIGN = 0.3
+SECONDS_PER_FRAME = 5e-3
+#: Bytes per frame of an animation (transforms of every shape, as sent) [B].
+BYTES_PER_FRAME = 4_200
+
+
+class SizeLimitError(ParameterError):
+    """A batch job is larger than its limit: refused before any work is done.
+
+    Attributes:
+        what: What is counted, for example ``"poses"``.
+        count: How many were asked for.
+        limit: The limit in force.
+        keyword: The keyword (and option) that raises it, for example ``"max_poses"``.
+        env_var: The environment variable that raises it.
+        memory: Estimated memory [bytes].
+        seconds: Estimated time [s].
+    """
+
+    def __init__(
+        self, what: str, count: int, limit: int, *, keyword: str, memory: float, seconds: float,
+        reason: str = "",
+    ) -> None:
+        self.what = what
+        self.count = count
+        self.limit = limit
+        self.keyword = keyword
+        self.env_var = ENV_VARS[keyword]
+        self.memory = memory
+        self.seconds = seconds
+        option = "--" + keyword.replace("_", "-")
+        why = reason or f"the limit is {limit:,} {what}"
+        self.name, self.value = keyword, count
+        self.expected = f"at most {limit:,} {what}"
+        Exception.__init__(
+            self,
+            f"{count:,} {what} is too large: about {format_bytes(memory)} of memory and "
+            f"{format_seconds(seconds)}; {why} (raise it on purpose with {keyword}= in Python, "
+            f"{option} on the command line, or {self.env_var}=N)",
+        )
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """What a job is expected to take.
+
+    Attributes:
+        memory: [bytes].
+        seconds: [s].
+    """
+
+    memory: float
+    seconds: float
+
+
+def limit(keyword: str, given: int | None = None) -> tuple[int, bool]:
+    """The limit in force for ``keyword`` and whether it was set on purpose.
+
+    ``given`` (the keyword's value) wins, then the environment variable, then
+    :data:`DEFAULT_LIMITS`.
+
+    Raises:
+        ParameterError: ``given`` or the environment variable is not a whole number >= 1.
+    """
+    if given is not None:
+        if isinstance(given, bool) or not isinstance(given, int) or given < 1:
+            raise ParameterError(keyword, given, "a whole number >= 1")
+        return given, True
+    text = os.environ.get(ENV_VARS[keyword], "").strip()
+    if text:
+        if not (text.isascii() and text.isdigit()) or int(text) < 1:
+            raise ParameterError(ENV_VARS[keyword], text, "a whole number >= 1 (ASCII digits)")
+        return int(text), True
+    return DEFAULT_LIMITS[keyword], False
+
+
+def sweep_estimate(count: int, *, n: int = 6, m: int = 6, full: bool = False) -> Estimate:
+    """Memory and time of a sweep of ``count`` poses (grid, outputs, masks, temporaries)."""
+    per_pose = 8 * (5 * n + m + 14) + 8 + (8 * (4 * n * n + 36) if full else 0)
+    return Estimate(float(count) * per_pose, float(count) * SECONDS_PER_POSE)
+
+
+def check_poses(
+    count: int, *, n: int = 6, m: int = 6, full: bool = False, max_poses: int | None = None,
+    what: str = "poses",
+) -> Estimate:
+    """Refuse a sweep of ``count`` poses over the limit; return its estimate.
+
+    Call it before allocating anything that grows with ``count`` (a grid, the
+    outputs).
+
+    Args:
+        count: Poses (an exact integer; may be astronomically large).
+        n: Degrees of freedom.
+        m: Legs.
+        full: Whether full matrices are kept.
+        max_poses: The limit; None takes ``UPSPU_MAX_POSES`` or the default.
+        what: What the count is of, for the message.
+
+    Raises:
+        SizeLimitError: Over the limit, or (limit not raised) more memory than available.
+    """
+    cap, on_purpose = limit("max_poses", max_poses)
+    estimate = sweep_estimate(count, n=n, m=m, full=full)
+    if count > cap:
+        raise SizeLimitError(what, count, cap, keyword="max_poses",
+                             memory=estimate.memory, seconds=estimate.seconds)
+    available = available_memory()
+    if not on_purpose and available is not None and estimate.memory > available:
+        raise SizeLimitError(
+            what, count, cap, keyword="max_poses", memory=estimate.memory,
+            seconds=estimate.seconds,
+            reason=f"this system has {format_bytes(available)} available",
+        )
+    return estimate
+
+
+def check_designs(count: int, *, poses: int, max_designs: int | None = None) -> Estimate:
+    """Refuse a design sweep of ``count`` designs (``poses`` poses in all) over the limit."""
+    cap, _ = limit("max_designs", max_designs)
+    estimate = Estimate(float(poses) * 8 * 40, count * SECONDS_PER_DESIGN + poses * SECONDS_PER_POSE)
+    if count > cap:
+        raise SizeLimitError("designs", count, cap, keyword="max_designs",
+                             memory=estimate.memory, seconds=estimate.seconds)
+    return estimate
+
+
+def check_frames(count: int, *, max_frames: int | None = None) -> Estimate:
+    """Refuse an animation of ``count`` frames over the limit; return its estimate."""
+    cap, _ = limit("max_frames", max_frames)
+    estimate = Estimate(float(count) * BYTES_PER_FRAME, float(count) * SECONDS_PER_FRAME)
+    if count > cap:
+        raise SizeLimitError("frames", count, cap, keyword="max_frames",
+                             memory=estimate.memory, seconds=estimate.seconds)
+    return estimate
+
+
+def available_memory() -> int | None:
+    """``MemAvailable`` from ``/proc/meminfo`` [bytes], or None where unknown."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as info:
+            for line in info:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        return None
+    return None
+
+
+def format_bytes(value: float) -> str:
+    """``value`` bytes as ``"25.6 GB"`` (powers of 1000)."""
+    if not math.isfinite(value):
+        return "an unbounded amount"
+    for unit in ("B", "kB", "MB", "GB", "TB", "PB"):
+        if value < 1000 or unit == "PB":
+            return f"{value:.3g} {unit}" if unit != "B" else f"{value:.0f} B"
+        value /= 1000
+    return f"{value:.3g} PB"  # pragma: no cover
+
+
+def format_seconds(value: float) -> str:
+    """``value`` seconds as ``"3.3 min"``, ``"2.1 h"`` or ``"4.5 years"``."""
+    if not math.isfinite(value):
+        return "forever"
+    for unit, size in (("years", 365.25 * 86400), ("days", 86400), ("h", 3600), ("min", 60)):
+        if value >= size:
+            return f"{value / size:.3g} {unit}"
+    return f"{value:.2g} s"

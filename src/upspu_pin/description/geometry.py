@@ -1,0 +1,165 @@
+r"""The robot's geometry as read-only contiguous arrays, read from the Pinocchio model once.
+
+Everything the fast per-pose path, the batch kernels and the pose-validity
+rule need is here, computed once when the :class:`~upspu_pin.description.robot.Robot`
+is built and never changed (every array is read-only).
+
+The passive chain is a serial chain of 1-DOF joints from the world to the
+platform. Joint :math:`j` has a fixed placement :math:`(R^0_j, p^0_j)`
+relative to joint :math:`j-1` (``model.jointPlacements``), then its motion:
+a rotation by :math:`q_j` about the unit axis :math:`a_j` (revolute) or a
+translation :math:`q_j a_j` (prismatic), :math:`a_j` in the joint's frame.
+The platform frame has a fixed placement :math:`(R_f, p_f)` relative to the
+last joint (``model.frames[platform_frame].placement``).
+
+Each leg i has its U centre :math:`B_i` (world), its S centre :math:`r'_i`
+(platform frame), its stroke, and its U: the rotation of the first U joint's
+frame in the world, the two U axes :math:`w_1, w_2` and the leg direction
+:math:`p` at zero U angles (in that frame), and the U angle limits.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+#: Codes of the joint kinds in :attr:`RobotGeometry.kinds`.
+PRISMATIC = 0
+REVOLUTE = 1
+
+
+def readonly(values: object, dtype: type = float) -> np.ndarray:
+    """A new C-contiguous array of ``values`` that cannot be written to."""
+    arr: np.ndarray = np.array(values, dtype=dtype, order="C")
+    arr.flags.writeable = False
+    return arr
+
+
+@dataclass(frozen=True)
+class RobotGeometry:
+    r"""Joint placements and axes, attachment points and limits, as read-only arrays.
+
+    Attributes:
+        kinds: (n,) int8, :data:`PRISMATIC` or :data:`REVOLUTE` per passive joint.
+        axes: (n, 3) unit passive joint axes, each in its joint's frame.
+        rotations: (n, 3, 3) rotations of the passive joint placements,
+            relative to the previous passive joint (the world for the first).
+        translations: (n, 3) translations of those placements [m].
+        platform_rotation: (3, 3) rotation of the platform frame in the last joint's frame.
+        platform_translation: (3,) its translation [m].
+        lower: (n,) passive joint lower limits [m or rad].
+        upper: (n,) passive joint upper limits [m or rad].
+        base_points: (m, 3) U centres B_i in the world frame [m].
+        socket_points: (m, 3) S centres r'_i in the platform frame [m].
+        length_lower: (m,) shortest leg lengths, U centre to S centre [m].
+        length_upper: (m,) longest leg lengths [m].
+        length_offsets: (m,) leg length minus the prismatic joint's value [m].
+        u_frames: (m, 3, 3) rotation of each leg's first U joint frame in the world.
+        u_axes: (m, 3, 3) per leg the rows w1, w2 (U axes) and p (leg
+            direction at zero U angles), in that U frame.
+        u_lower: (m, 2) lower limits of the two U joints [rad].
+        u_upper: (m, 2) upper limits [rad].
+        u_zero_directions: (m, 3) each leg's direction at zero U angles, world frame.
+        u_cone_cos: (m,) cosine of the half-angle of a cone about that
+            direction inside which both U angles are within their limits
+            (see :func:`u_safe_cone`; 2.0 where no such cone is known).
+        forms: (7m, 256) the quadratic forms of the fast path: with
+            :math:`g = \mathrm{vec}(H)` the 16 entries of the platform's
+            homogeneous placement, row block i gives :math:`d_i = Q r'_i + P - B_i`
+            (3 rows), :math:`(Q r'_i) \times d_i` (3) and :math:`\rho_i^2` (1)
+            as ``forms @ vec(g g^T)``.
+    """
+
+    kinds: np.ndarray
+    axes: np.ndarray
+    rotations: np.ndarray
+    translations: np.ndarray
+    platform_rotation: np.ndarray
+    platform_translation: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    base_points: np.ndarray
+    socket_points: np.ndarray
+    length_lower: np.ndarray
+    length_upper: np.ndarray
+    length_offsets: np.ndarray
+    u_frames: np.ndarray
+    u_axes: np.ndarray
+    u_lower: np.ndarray
+    u_upper: np.ndarray
+    u_zero_directions: np.ndarray
+    u_cone_cos: np.ndarray
+    forms: np.ndarray
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if value.flags.writeable:
+                raise ValueError(f"RobotGeometry.{f.name} must be read-only")
+
+    @property
+    def n(self) -> int:
+        """Number of passive joints."""
+        return int(self.kinds.shape[0])
+
+    @property
+    def m(self) -> int:
+        """Number of legs."""
+        return int(self.base_points.shape[0])
+
+
+def quadratic_forms(sockets: np.ndarray, bases: np.ndarray) -> np.ndarray:
+    """The (7m, 256) forms: rows d_i (3), (Q r'_i) x d_i (3), rho_i^2 (1) per leg."""
+    m = len(sockets)
+    one = np.zeros(16)
+    one[15] = 1.0  # g[15] = H[3, 3] = 1
+    forms = np.zeros((7 * m, 256))
+    for i in range(m):
+        rotated = np.zeros((3, 16))  # Q r'_i = rotated @ g
+        placed = np.zeros((3, 16))  # d_i = placed @ g
+        for a in range(3):
+            for k in range(3):
+                rotated[a, 4 * a + k] = sockets[i, k]
+            placed[a] = rotated[a]
+            placed[a, 4 * a + 3] = 1.0  # + P_a
+            placed[a, 15] = -bases[i, a]  # - B_ia
+        rows = [np.outer(placed[a], one) for a in range(3)]
+        for a in range(3):
+            b, c = (a + 1) % 3, (a + 2) % 3
+            rows.append(np.outer(rotated[b], placed[c]) - np.outer(rotated[c], placed[b]))
+        rows.append(placed.T @ placed)
+        forms[7 * i : 7 * i + 7] = np.array([f.ravel() for f in rows])
+    return forms
+
+
+def u_safe_cone(u_axes: np.ndarray, u_lower: np.ndarray, u_upper: np.ndarray) -> np.ndarray:
+    r"""Per leg, the cosine of a cone of directions that the U reaches within its limits.
+
+    For a U whose axes :math:`w_1, w_2` are orthonormal and whose zero
+    direction is :math:`p = \pm w_1 \times w_2`, the direction
+    :math:`d = e^{\hat w_1 \theta_1} e^{\hat w_2 \theta_2} p` has
+    :math:`p \cdot d = \cos\theta_1 \cos\theta_2`; so when the angle
+    :math:`\varphi` between d and p is below :math:`\pi/2`, the solution with
+    :math:`|\theta_1|, |\theta_2| < \pi/2` has :math:`|\theta_j| \le \varphi`.
+    A direction within :math:`\varphi_{safe} = \min_j \min(-lower_j, upper_j)`
+    of p is therefore reachable within the limits. Any other U gets 2.0 (no
+    cone: every direction is solved exactly).
+
+    Args:
+        u_axes: (m, 3, 3) rows w1, w2, p per leg.
+        u_lower: (m, 2) lower U limits [rad].
+        u_upper: (m, 2) upper U limits [rad].
+    """
+    out = np.full(len(u_axes), 2.0)
+    for i, (w1, w2, p) in enumerate(u_axes):
+        orthonormal = (
+            abs(float(w1 @ w2)) < 1e-12
+            and abs(float(np.linalg.norm(np.cross(w1, w2)) - 1.0)) < 1e-12
+            and float(np.linalg.norm(np.cross(np.cross(w1, w2), p))) < 1e-12
+        )
+        half_angle = min(-float(u_lower[i, 0]), -float(u_lower[i, 1]),
+                         float(u_upper[i, 0]), float(u_upper[i, 1]))
+        if orthonormal and 0.0 <= half_angle < 1.5:  # well below pi/2
+            out[i] = float(np.cos(half_angle)) * (1 + 1e-12)  # strictly inside, against rounding
+    return out

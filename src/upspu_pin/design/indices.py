@@ -1,0 +1,191 @@
+r"""Global indices of a design over a task workspace, from one batch sweep.
+
+The task workspace is a sample of passive coordinates (a grid or random
+points, (N, n)). :func:`upspu_pin.sweep` evaluates the TSM, KCM and DSM there
+and flags every pose that the validity rule rejects (outside the joint
+limits, a stroke or a U's limits, or singular). Over the **valid** poses W
+(reachable and regular):
+
+* **worst-case, mean and percentile compliance** of a model (``tsm``,
+  ``kcm`` or ``dsm``) in one direction (a diagonal entry of C) or its trace
+  (the paper's "sum of the compliance"): :math:`\max_W c`,
+  :math:`\tfrac{1}{|W|}\sum_W c` and the p-th percentile (linear
+  interpolation between order statistics, Hyndman and Fan's type 7, numpy's
+  default). The worst case is the usual design criterion for a stiffness
+  requirement that must hold everywhere; the mean is Gosselin and Angeles'
+  global average of a local index; a high percentile (95 %) is a worst case
+  that ignores a thin boundary layer near singularities.
+* **global condition index** (GCI), after Gosselin and Angeles, "A global
+  performance index for the kinematic optimization of robotic
+  manipulators", J. Mech. Des. 113(3), 220–226 (1991):
+  :math:`\eta = \int_W \kappa^{-1}\,dW / \int_W dW`, here the mean of
+  :math:`1/\kappa` over the sample (exact for a uniform grid as the grid
+  refines), with :math:`\kappa = \sigma_{max}/\sigma_{min}` of
+  :math:`J_{rigid}` in passive coordinates. In (0, 1]; 1 is isotropic
+  everywhere. With mixed units (m and rad) :math:`\kappa` depends on them
+  (Merlet, J. Mech. Des. 128(1), 199–206, 2006): compare designs of one
+  passive code only.
+* **valid fraction**: the share of the sample that is reachable and
+  regular, :math:`|W|/N`, a discrete measure of how much of the task
+  workspace the design covers.
+
+Only the public fields of :class:`upspu_pin.SweepResult` are read (``valid``,
+``condition``, ``*_C_diag``, ``*_C_trace``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from upspu_pin.batch import SweepResult, sweep
+from upspu_pin.description.robot import Robot
+from upspu_pin.errors import ParameterError, UnknownNameError
+from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K
+
+#: Models whose compliance the indices can read from a sweep.
+COMPLIANCE_MODELS = ("tsm", "kcm", "dsm")
+#: The KCM's axes, the columns of ``kcm_C_diag`` ([linear; angular]).
+_KCM_AXES = ("x", "y", "z", "theta_x", "theta_y", "theta_z")
+
+
+@dataclass(frozen=True)
+class WorkspaceIndices:
+    """Global indices of one design over a task workspace.
+
+    Attributes:
+        model: The compliance model, ``"tsm"``, ``"kcm"`` or ``"dsm"``.
+        measure: ``"trace"`` or the axis whose compliance is taken.
+        unit: The unit of the compliance figures.
+        worst: The largest compliance over the valid poses.
+        mean: Its mean over the valid poses.
+        percentile: Its ``level``-th percentile over the valid poses.
+        level: The percentile level [%].
+        gci: Global condition index, the mean of 1/cond(J_rigid) over the valid poses [1].
+        valid_fraction: Share of the poses that are reachable and regular [1].
+        valid_count: Number of valid poses.
+        count: Number of poses in the task workspace.
+        worst_pose: (n,) the valid pose with the worst compliance [m, rad].
+    """
+
+    model: str
+    measure: str
+    unit: str
+    worst: float
+    mean: float
+    percentile: float
+    level: float
+    gci: float
+    valid_fraction: float
+    valid_count: int
+    count: int
+    worst_pose: np.ndarray
+
+    def as_dict(self) -> dict[str, object]:
+        """JSON-ready data."""
+        return {
+            "model": self.model, "measure": self.measure, "unit": self.unit, "worst": self.worst,
+            "mean": self.mean, "percentile": self.percentile, "level": self.level, "gci": self.gci,
+            "valid_fraction": self.valid_fraction, "valid_count": self.valid_count,
+            "count": self.count, "worst_pose": self.worst_pose.tolist(),
+        }
+
+
+def _column(result: SweepResult, model: str, measure: str) -> tuple[np.ndarray, str]:
+    """The compliance values of ``model`` in ``measure`` over every pose, and their unit."""
+    if model not in COMPLIANCE_MODELS:
+        raise UnknownNameError("compliance model", str(model), COMPLIANCE_MODELS)
+    axes = _KCM_AXES if model == "kcm" else result.passive_joints
+    if measure == "trace":
+        return np.asarray(getattr(result, f"{model}_C_trace")), "sum of m/N and rad/(N·m)"
+    if measure not in axes:
+        raise UnknownNameError(f"{model} compliance measure", str(measure), ("trace", *axes))
+    j = axes.index(measure)
+    linear = measure in ("x", "y", "z") if model == "kcm" else result.units[j] == "m"
+    unit = "m/N" if linear else "rad/(N·m)"
+    return np.asarray(getattr(result, f"{model}_C_diag"))[:, j], unit
+
+
+def _level(percentile: float) -> float:
+    if not (isinstance(percentile, (int, float)) and not isinstance(percentile, bool)
+            and 0.0 <= percentile <= 100.0):
+        raise ParameterError("percentile", percentile, "a level in [0, 100] [%]")
+    return float(percentile)
+
+
+def indices_from_sweep(
+    result: SweepResult,
+    *,
+    model: str = "tsm",
+    measure: str = "trace",
+    percentile: float = 95.0,
+) -> WorkspaceIndices:
+    """The global indices of a sweep's poses (see the module).
+
+    Args:
+        result: A sweep over the task workspace (with ``limits=True`` for
+            the valid fraction to mean "reachable and regular").
+        model: ``"tsm"``, ``"kcm"`` or ``"dsm"``.
+        measure: ``"trace"``, or an axis: a passive joint (TSM, DSM) or
+            one of x, y, z, theta_x, theta_y, theta_z (KCM).
+        percentile: The percentile level [%].
+
+    Raises:
+        UnknownNameError: An unknown model or measure.
+        ParameterError: ``percentile`` outside [0, 100], or no pose of the
+            workspace is valid (the indices are undefined).
+    """
+    level = _level(percentile)
+    values, unit = _column(result, model, measure)
+    valid = np.asarray(result.valid, dtype=bool)
+    count = int(valid.shape[0])
+    good = values[valid]
+    if good.size == 0:
+        raise ParameterError(
+            "q", f"{count} poses", "a task workspace with at least one reachable, regular pose "
+            "(none of these is valid for this design)",
+        )
+    worst = int(np.argmax(good))
+    inverse = 1.0 / np.asarray(result.condition)[valid]
+    return WorkspaceIndices(
+        model=model, measure=measure, unit=unit, worst=float(good[worst]), mean=float(good.mean()),
+        percentile=float(np.percentile(good, level)), level=level, gci=float(inverse.mean()),
+        valid_fraction=good.size / count, valid_count=int(good.size), count=count,
+        worst_pose=np.asarray(result.q)[valid][worst].copy(),
+    )
+
+
+def workspace_indices(
+    robot: Robot,
+    q: Sequence[Sequence[float]] | np.ndarray,
+    *,
+    model: str = "tsm",
+    measure: str = "trace",
+    percentile: float = 95.0,
+    k: float | Sequence[float] = DEFAULT_K,
+    c: float | Sequence[float] = DEFAULT_C,
+    kernel: str = "auto",
+) -> WorkspaceIndices:
+    """Sweep the task workspace ``q`` and reduce it to the global indices.
+
+    Args:
+        robot: The design.
+        q: (N, n) passive coordinates of the task workspace [m, rad].
+        model: ``"tsm"``, ``"kcm"`` or ``"dsm"``.
+        measure: ``"trace"`` or an axis (see :func:`indices_from_sweep`).
+        percentile: The percentile level [%].
+        k: Actuator stiffness for the TSM and DSM [N/m].
+        c: Actuator compliance for the KCM [m/N].
+        kernel: The sweep's kernel (``"auto"``, ``"numba"``, ``"numpy"``).
+
+    Raises:
+        UnknownNameError, ParameterError: See :func:`indices_from_sweep`
+            (checked before the sweep runs, except an empty valid set).
+    """
+    _level(percentile)
+    if model not in COMPLIANCE_MODELS:
+        raise UnknownNameError("compliance model", str(model), COMPLIANCE_MODELS)
+    result = sweep(robot, q, k=k, c=c, kernel=kernel, limits=True)
+    return indices_from_sweep(result, model=model, measure=measure, percentile=percentile)

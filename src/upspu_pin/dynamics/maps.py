@@ -1,0 +1,172 @@
+r"""The lowest natural frequency and the self-weight deflection over a workspace, pose by pose.
+
+Each pose is evaluated by the per-pose functions
+(:func:`~upspu_pin.dynamics.frequencies.natural_frequencies`,
+:func:`~upspu_pin.dynamics.gravity.self_weight_deflection`), so the values
+are theirs exactly. A pose that the validity rule rejects (outside a limit,
+a stroke or a U's limits, or singular) or whose load buckles the structure
+is not an error here: its values are NaN and ``valid`` is False, as in
+:class:`upspu_pin.SweepResult`. About 0.7 ms per pose for the frequencies
+and 1 ms for the deflection (3ups_pu, one core).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from upspu_pin.description.robot import Robot
+from upspu_pin.dynamics.frequencies import FREQUENCY_STIFFNESS, natural_frequencies
+from upspu_pin.dynamics.gravity import self_weight_deflection
+from upspu_pin.errors import (
+    ConfigurationError,
+    JointLimitError,
+    LoadCapacityError,
+    SingularConfigurationError,
+    UnknownNameError,
+    UnreachablePoseError,
+)
+from upspu_pin.mechanics.actuators import DEFAULT_K, per_leg
+from upspu_pin.stiffness.vjm import LinkStiffness
+
+#: The errors that make a pose invalid in a map (not a bad argument).
+_POSE_ERRORS = (JointLimitError, UnreachablePoseError, SingularConfigurationError, LoadCapacityError)
+
+
+@dataclass(frozen=True)
+class FrequencyMap:
+    """Natural frequencies at N poses.
+
+    Attributes:
+        q: (N, n) passive coordinates [m, rad].
+        frequencies: (N, n) natural frequencies per pose, ascending [Hz]; NaN where not valid.
+        valid: (N,) the pose is reachable and regular.
+        stiffness: ``"TSM"`` or ``"VJM"``.
+    """
+
+    q: np.ndarray
+    frequencies: np.ndarray
+    valid: np.ndarray
+    stiffness: str
+
+    @property
+    def lowest(self) -> np.ndarray:
+        """(N,) the lowest natural frequency per pose [Hz] (NaN where not valid)."""
+        out: np.ndarray = self.frequencies[:, 0]
+        return out
+
+    @property
+    def lowest_over_workspace(self) -> float:
+        """The lowest frequency over the valid poses [Hz].
+
+        Raises:
+            ConfigurationError: No pose is valid.
+        """
+        if not self.valid.any():
+            raise ConfigurationError(self.q, "a workspace with at least one reachable, regular pose")
+        return float(np.min(self.lowest[self.valid]))
+
+
+@dataclass(frozen=True)
+class SelfWeightMap:
+    """Self-weight (and payload) deflection at N poses.
+
+    Attributes:
+        q: (N, n) passive coordinates [m, rad].
+        deflection: (N, n) passive-coordinate deflection [m, rad]; NaN where not valid.
+        platform_deflection: (N, 6) platform deflection [m, rad], [linear;
+            angular], ``LOCAL_WORLD_ALIGNED`` at P; NaN where not valid.
+        valid: (N,) reachable, regular, and the weight does not buckle the structure.
+    """
+
+    q: np.ndarray
+    deflection: np.ndarray
+    platform_deflection: np.ndarray
+    valid: np.ndarray
+
+
+def _poses(robot: Robot, q: Sequence[Sequence[float]] | np.ndarray) -> np.ndarray:
+    try:
+        arr = np.asarray(q, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigurationError(q, f"(N, {robot.n}) passive coordinates") from None
+    if arr.ndim != 2 or arr.shape[1] != robot.n:
+        raise ConfigurationError(q, f"(N, {robot.n}) passive coordinates")
+    if not np.isfinite(arr).all():
+        raise ConfigurationError(q, "finite passive coordinates")
+    return arr
+
+
+def frequency_map(
+    robot: Robot,
+    q: Sequence[Sequence[float]] | np.ndarray,
+    *,
+    k: float | Sequence[float] = DEFAULT_K,
+    stiffness: str = "TSM",
+    links: LinkStiffness | None = None,
+) -> FrequencyMap:
+    """Natural frequencies at every pose of ``q`` (see the module).
+
+    Args:
+        robot: The robot.
+        q: (N, n) passive coordinates [m, rad].
+        k: Actuator stiffness [N/m], one value or one per leg.
+        stiffness: ``"TSM"`` or ``"VJM"``.
+        links: The links for the VJM.
+
+    Raises:
+        ConfigurationError: ``q`` is not (N, n) finite coordinates.
+        UnknownNameError, ParameterError: A bad ``stiffness`` or ``k`` (before any pose).
+    """
+    poses = _poses(robot, q)
+    name = stiffness.upper() if isinstance(stiffness, str) else stiffness
+    if name not in FREQUENCY_STIFFNESS:
+        raise UnknownNameError("stiffness model", str(stiffness), FREQUENCY_STIFFNESS)
+    per_leg("k", k, robot.m)
+    out = np.full(poses.shape, np.nan)
+    valid = np.zeros(len(poses), dtype=bool)
+    for i, pose in enumerate(poses):
+        try:
+            out[i] = natural_frequencies(robot, pose, k=k, stiffness=str(name), links=links).frequencies
+        except _POSE_ERRORS:
+            continue
+        valid[i] = True
+    return FrequencyMap(q=poses, frequencies=out, valid=valid, stiffness=str(name))
+
+
+def self_weight_map(
+    robot: Robot,
+    q: Sequence[Sequence[float]] | np.ndarray,
+    *,
+    payload_mass: float = 0.0,
+    payload_com: Sequence[float] | np.ndarray = (0.0, 0.0, 0.0),
+    k: float | Sequence[float] = DEFAULT_K,
+) -> SelfWeightMap:
+    """Self-weight deflection at every pose of ``q`` (see the module).
+
+    Args:
+        robot: The robot.
+        q: (N, n) unloaded passive coordinates [m, rad].
+        payload_mass: A payload's mass [kg].
+        payload_com: Its centre of mass in the platform frame [m].
+        k: Actuator stiffness [N/m], one value or one per leg.
+
+    Raises:
+        ConfigurationError: ``q`` is not (N, n) finite coordinates.
+        ParameterError: A bad payload or ``k`` (before any pose).
+    """
+    poses = _poses(robot, q)
+    per_leg("k", k, robot.m)
+    deflection = np.full(poses.shape, np.nan)
+    platform = np.full((len(poses), 6), np.nan)
+    valid = np.zeros(len(poses), dtype=bool)
+    for i, pose in enumerate(poses):
+        try:
+            result = self_weight_deflection(robot, pose, payload_mass=payload_mass,
+                                            payload_com=payload_com, k=k)
+        except _POSE_ERRORS:
+            continue
+        deflection[i], platform[i], valid[i] = result.deflection, result.platform_deflection, True
+    return SelfWeightMap(q=poses, deflection=deflection, platform_deflection=platform, valid=valid)

@@ -1,0 +1,27 @@
+"""Small dense linear algebra shared by the stiffness models and the statics."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def thin_svd(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(U, sigma, Vt)`` of a real 2-D float64 array, thin, sigma descending."""
+    u, s, vt = np.linalg.svd(a, full_matrices=False)
+    return u, s, vt
+
+
+def spd_inverse_from_factor(W: np.ndarray) -> np.ndarray:
+    r""":math:`(W^T W)^{-1}` from the SVD of W, accurate to about cond(W) * 1e-16.
+
+    Forming :math:`W^T W` and inverting it would square the condition number.
+    """
+    _, s, vt = thin_svd(W)
+    out: np.ndarray = (vt.T / (s * s)) @ vt
+    return out
+
+
+def symmetrize(a: np.ndarray) -> np.ndarray:
+    """The symmetric part (a + a^T) / 2, which removes rounding asymmetry."""
+    out: np.ndarray = (a + a.T) / 2
+    return out
