@@ -290,5 +290,5 @@ def test_maps_refuse_bad_input_before_any_pose() -> None:
     with pytest.raises(up.ParameterError, match="k"):
         self_weight_map(robot, [[0.8, 0.0, 0.0]], k=-1.0)
     empty = frequency_map(robot, [[5.0, 0.0, 0.0]])
-    with pytest.raises(up.ConfigurationError, match="at least one"):
+    with pytest.raises(up.ParameterError, match="at least one"):
         empty.lowest_over_workspace  # noqa: B018

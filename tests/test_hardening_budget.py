@@ -125,3 +125,27 @@ def test_cli_sweep_of_a_huge_grid_is_one_line(capsys: pytest.CaptureFixture[str]
                  "theta3=0", "--out", f"{tmp_path}/s.csv"])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "too large" in err[0] and "MemoryError" not in err[0]
+
+
+def test_view_sweep_frames_are_capped_before_any_frame_is_built(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from upspu_pin.cli import main
+
+    out = tmp_path / "x.html"
+    code = main(["view", "3ups_pu", "--sweep", "z=0.2:1.2:1000000000000", "--html", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1
+    assert "1,000,000,000,000 frames is too large" in err and "--max-frames" in err
+    assert not out.exists()
+    code = main(["view", "3ups_pu", "--sweep", "z=0.5:0.7:3", "--max-frames", "2", "--html", str(out)])
+    assert code == 2 and "the limit is 2 frames" in capsys.readouterr().err
+
+
+def test_the_sweep_api_refuses_more_poses_than_the_limit() -> None:
+    robot = up.load("3ups_pu")
+    q = np.tile(up.VARIANTS["3ups_pu"].home, (200, 1))
+    with pytest.raises(SizeLimitError) as info:
+        up.sweep(robot, q, max_poses=100)
+    assert (info.value.count, info.value.limit) == (200, 100)
+    assert len(up.sweep(robot, q, max_poses=200, kernel="numpy")) == 200

@@ -88,7 +88,7 @@ def test_extra_model_payload_for_the_stiffness_cli() -> None:
                               "--passive-stiffness", "lateral=2e6", "torsion=3e4",
                               "--link", "E=70e9", "d=0.02"])
     robot = up.load("4ups_pu")
-    payload = json.loads(json.dumps(extra_model_payload(robot, up.VARIANTS["4ups_pu"].home, args)))
+    payload = json.loads(json.dumps(extra_model_payload(robot, up.VARIANTS["4ups_pu"].home, args, k=args.k)))
     assert set(payload) == {"ksm", "cct", "vjm"}
     assert np.asarray(payload["ksm"]["C"]).shape == (6, 6)
     assert payload["ksm"]["passive_stiffness"] == {"lateral": 2e6, "torsion": 3e4}
@@ -99,7 +99,7 @@ def test_extra_model_payload_for_the_stiffness_cli() -> None:
         assert "axes" in entry
     bad = parser.parse_args(["--models", "ksm,fem"])
     with pytest.raises(up.UnknownNameError):
-        extra_model_payload(robot, up.VARIANTS["4ups_pu"].home, bad)
+        extra_model_payload(robot, up.VARIANTS["4ups_pu"].home, bad, k=bad.k)
 
 
 def test_ksm_with_stiffnesses_too_far_apart_for_double_precision() -> None:

@@ -385,7 +385,7 @@ def _summarize(
     grid = pose_grid(robot, axes, defaults=_home(robot.passive.joints, design.passive))
     result = sweep(robot, grid.q, k=k, c=c, kernel=kernel)
     valid = result.valid
-    workspace = ~(result.outside_joint_limits | result.outside_strokes)
+    workspace = ~(result.outside_joint_limits | result.outside_strokes | result.outside_u_limits)
 
     def over(values: np.ndarray, mask: np.ndarray, reduce: str) -> Any:
         if not mask.any():

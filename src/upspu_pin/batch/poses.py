@@ -19,6 +19,7 @@ from dataclasses import fields
 
 import numpy as np
 
+from upspu_pin.batch import budget
 from upspu_pin.batch.geometry import kernel_geometry
 from upspu_pin.batch.kernels import actuators, select_kernel
 from upspu_pin.batch.outputs import Outputs
@@ -54,6 +55,7 @@ def sweep(
     limits: bool = True,
     chunk_size: int | None = None,
     progress: Progress | None = None,
+    max_poses: int | None = None,
 ) -> SweepResult:
     r"""TSM, KCM and DSM figures at N poses.
 
@@ -97,6 +99,8 @@ def sweep(
             (True, like the per-pose route, which refuses them) or compute them too.
         chunk_size: Poses per chunk (default: by kernel).
         progress: Called as ``progress(done, total)`` after each chunk.
+        max_poses: The pose limit (None: ``UPSPU_MAX_POSES`` or 10,000,000;
+            see :mod:`upspu_pin.batch.budget`); raise it on purpose.
 
     Returns:
         The arrays, masks, axis labels and units.
@@ -106,8 +110,10 @@ def sweep(
         ParameterError: Bad ``k``, ``c`` or ``chunk_size``.
         UnknownNameError: Unknown kernel.
         MissingDependencyError: ``kernel="numba"`` without numba installed.
+        SizeLimitError: More poses than the limit, or than memory allows.
     """
     qa = check_poses(robot, q)
+    budget.check_poses(qa.shape[0], n=robot.n, m=robot.m, full=full, max_poses=max_poses)
     kq = np.array(per_leg("k", k, robot.m), dtype=float)
     cq = np.array(per_leg("c", c, robot.m), dtype=float)
     name, evaluate = select_kernel(kernel)

@@ -1,4 +1,11 @@
-"""``upspu-pin statics``: the loaded equilibrium (nonlinear statics) at one pose."""
+"""``upspu-pin statics``: the loaded equilibrium (nonlinear statics) at one pose.
+
+With ``--mount`` the machine is the parallel module with a serial arm on its
+platform (:mod:`upspu_pin.cli._mount`): the wrench acts at the tool tip, the
+arm joints are springs too, and the output is the machine and a ``tool``
+block with the equilibrium of the whole chain
+(:func:`upspu_pin.hybrid.hybrid_equilibrium`; the passive leg is rigid).
+"""
 
 from __future__ import annotations
 
@@ -6,9 +13,19 @@ import argparse
 import json
 
 from upspu_pin.cli._extra_models import add_load_options, add_passive_option, parse_passive_stiffness
+from upspu_pin.cli._mount import (
+    add_mount_options,
+    mounted,
+    parse_arm_q,
+    parse_at,
+    statics_tool_block,
+    tool_labels,
+)
 from upspu_pin.cli.options import add_actuators, add_model, add_pose, design_payload, load_model, per_leg
 from upspu_pin.cli.text import pose_labels, render
 from upspu_pin.description.axes import parse_pose
+from upspu_pin.errors import ParameterError
+from upspu_pin.hybrid.statics import hybrid_equilibrium
 from upspu_pin.statics.equilibrium import loaded_equilibrium
 
 
@@ -32,6 +49,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("--compliant-passive", action="store_true",
                    help="compliant passive leg with the default stiffness")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_mount_options(p)
     p.set_defaults(func=run)
 
 
@@ -40,6 +58,22 @@ def run(args: argparse.Namespace) -> int:
     robot = load_model(args)
     q = parse_pose(robot, args.q)
     compliant = args.compliant_passive or args.passive_stiffness is not None
+    hybrid = mounted(robot, args)
+    if hybrid is not None:
+        if compliant:
+            raise ParameterError("--mount", args.mount, "a rigid passive leg (no --compliant-passive "
+                                 "or --passive-stiffness with --mount)")
+        arm_q = parse_arm_q(hybrid, args.arm_q)
+        heq = hybrid_equilibrium(hybrid, q, arm_q, force=args.force, moment=args.moment, k=per_leg(args.k))
+        tool = statics_tool_block(hybrid, q, arm_q, heq, at=parse_at(args.at))
+        payload = design_payload(robot) | {"passive_joints": list(robot.passive_joints),
+                                           "passive_leg": "rigid", "tool": tool}
+        if args.json:
+            print(json.dumps(payload))
+        else:
+            labels = pose_labels(robot.passive_joints, robot.m) | tool_labels(hybrid)
+            print(render(payload, labels=labels), end="")
+        return 0
     passive = parse_passive_stiffness(args.passive_stiffness) if compliant else None
     eq = loaded_equilibrium(robot, q, force=args.force, moment=args.moment, k=per_leg(args.k),
                             passive=passive)

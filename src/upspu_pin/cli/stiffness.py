@@ -3,7 +3,12 @@
 The text output is the JSON payload rendered by :mod:`upspu_pin.cli.text`, so
 both show the same content: the model's name and design parameters, the
 pose, the leg lengths, J_rigid and its singular values, TSM, KCM and DSM, and
-the models asked for with ``--models`` (KSM, CCT, VJM).
+the models asked for with ``--models`` (KSM, CCT, VJM). With ``--mount`` it
+gains a ``tool`` block (:mod:`upspu_pin.cli._mount`): the arm, its placement
+and joint values, the tool pose, the compliance at the tool tip, the arm-alone
+comparison under ``--force``/``--moment`` (a load at the tool tip, carried to
+the platform centre for the parallel module's own models) and the CCT and VJM
+at the tool tip when asked for.
 """
 
 from __future__ import annotations
@@ -11,7 +16,21 @@ from __future__ import annotations
 import argparse
 import json
 
-from upspu_pin.cli._extra_models import add_extra_model_options, extra_model_payload
+from upspu_pin.cli._extra_models import (
+    add_extra_model_options,
+    extra_model_payload,
+    parse_links,
+    parse_models,
+)
+from upspu_pin.cli._mount import (
+    add_mount_options,
+    mounted,
+    parse_arm_q,
+    parse_at,
+    platform_wrench,
+    tool_block,
+    tool_labels,
+)
 from upspu_pin.cli.options import (
     DeprecatedAlias,
     add_actuators,
@@ -45,6 +64,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     add_kcm_axes(p, default="pinocchio")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     add_extra_model_options(p)
+    add_mount_options(p)
     p.set_defaults(func=run)
 
 
@@ -62,6 +82,16 @@ def run(args: argparse.Namespace) -> int:
     robot = load_model(args)
     q = parse_pose(robot, args.q)
     k, c = per_leg(args.k), per_leg(args.c)
+    hybrid = mounted(robot, args)
+    tool: dict[str, object] | None = None
+    if hybrid is not None:
+        extra = parse_models(args.models)
+        links = parse_links(args.link) if "vjm" in extra else None
+        tool, tc = tool_block(hybrid, q, parse_arm_q(hybrid, args.arm_q), at=parse_at(args.at), k=k,
+                              force=args.force, moment=args.moment, models=extra, links=links)
+        force, moment = platform_wrench(tc, args.force, args.moment)
+        tool["platform_wrench"] = force + moment
+        args = argparse.Namespace(**vars(args) | {"force": force, "moment": moment})
     models = stiffness_models(robot, q, k=k, c=c, order=args.kcm_axes)
     payload = design_payload(robot) | {
         "passive_joints": list(robot.passive_joints),
@@ -78,8 +108,12 @@ def run(args: argparse.Namespace) -> int:
                 "axes": list(models.dsm.axes), "k_prime": (models.dsm.scale * models.dsm.k).tolist()},
     }
     payload |= extra_model_payload(robot, q, args, k=k)
+    labels = pose_labels(robot.passive_joints, robot.m)
+    if hybrid is not None:
+        payload["tool"] = tool
+        labels |= tool_labels(hybrid)
     if args.json:
         print(json.dumps(payload))
     else:
-        print(render(payload, labels=pose_labels(robot.passive_joints, robot.m)), end="")
+        print(render(payload, labels=labels), end="")
     return 0

@@ -31,8 +31,8 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "with 'deg' on both bounds or after the whole range (theta2=0deg:30deg:7 or "
         "theta2=0:30:7deg; mixed units are refused). Axes not given stay at the home pose "
         "(the summary line says which). Poses that are singular or out of limits "
-        "are kept, with NaN values and the masks valid, singular, outside_joint_limits "
-        "and outside_strokes.",
+        "are kept, with NaN values and the masks valid, singular, outside_joint_limits, "
+        "outside_strokes and outside_u_limits.",
     )
     add_model(p)
     p.add_argument("--grid", nargs="+", required=True, metavar="AXIS=VALUES",
@@ -63,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
     show = not args.no_progress and grid.size >= PROGRESS_MIN_POSES
     try:
         result = sweep(robot, grid.q, k=per_leg(args.k), c=per_leg(args.c), full=args.full,
-                       kernel=args.kernel, progress=bar if show else None)
+                       kernel=args.kernel, progress=bar if show else None, max_poses=args.max_poses)
     finally:
         bar.close()
     if show:
@@ -73,6 +73,7 @@ def run(args: argparse.Namespace) -> int:
     home = ("; at the home pose: " + ", ".join(describe(j, v, axis_unit(robot, j)) for j, v in filled.items())
             if filled else "")
     print(f"{out}: {len(result)} poses ({valid} valid, {int(result.singular.sum())} singular, "
-          f"{int((result.outside_joint_limits | result.outside_strokes).sum())} out of limits), "
+          f"{int((result.outside_joint_limits | result.outside_strokes | result.outside_u_limits).sum())}"
+          " out of limits), "
           f"kernel {result.kernel}{home}", file=sys.stderr)
     return 0

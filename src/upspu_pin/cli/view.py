@@ -52,6 +52,8 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("--sweep", metavar="AXIS=START:STOP:N",
                    help="animate one passive coordinate, e.g. z=0.2:1.2:51 or theta2=-10deg:10deg:21 "
                    "(AXIS: passive_pz, pz, z, passive_rx, rx, theta_x, theta2, ...); the others stay at --q")
+    p.add_argument("--max-frames", type=int, metavar="N",
+                   help="raise the frame limit of --sweep on purpose (default 2000, or UPSPU_MAX_FRAMES)")
     p.add_argument("--fps", type=number, default=30.0,
                    help=f"animation frames per second, > 0 and <= {MAX_FPS:g} (default 30)")
     add_actuators(p)
@@ -74,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError("--fps", args.fps, f"a number of frames per second > 0 and <= {MAX_FPS:g}")
     if args.port is not None and not 1 <= args.port <= 65535:
         raise ParameterError("port", args.port, "a TCP port number in 1..65535")
-    path = parse_sweep(robot, args.sweep).path(q) if args.sweep else None
+    path = parse_sweep(robot, args.sweep, max_frames=args.max_frames).path(q) if args.sweep else None
     for pose in [q] if path is None else path:  # refuse bad poses before starting a server
         inverse_kinematics(robot, pose)
     from upspu_pin.viewer.viewer import Viewer
@@ -89,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"upspu-pin view: warning: {w.message}", file=sys.stderr)
     with viewer:
         if path is not None:
-            viewer.animate(path, models=models, scale=scale, fps=args.fps)
+            viewer.animate(path, models=models, scale=scale, fps=args.fps, max_frames=args.max_frames)
         elif models:
             viewer.show_ellipsoids(q, models, scale=scale)
         else:

@@ -64,6 +64,11 @@ class RobotGeometry:
         u_cone_cos: (m,) cosine of the half-angle of a cone about that
             direction inside which both U angles are within their limits
             (see :func:`u_safe_cone`; 2.0 where no such cone is known).
+        pose_lower: (n + 2m,) ``lower``, ``length_lower`` and ``u_cone_cos``
+            stacked: the bounds of one quick test of a pose's passive
+            coordinates, leg lengths and U-direction cosines
+            (:func:`upspu_pin.kinematics.validity.check_pose`).
+        pose_upper: (n + 2m,) ``upper``, ``length_upper`` and +inf stacked.
         forms: (7m, 256) the quadratic forms of the fast path: with
             :math:`g = \mathrm{vec}(H)` the 16 entries of the platform's
             homogeneous placement, row block i gives :math:`d_i = Q r'_i + P - B_i`
@@ -90,6 +95,8 @@ class RobotGeometry:
     u_upper: np.ndarray
     u_zero_directions: np.ndarray
     u_cone_cos: np.ndarray
+    pose_lower: np.ndarray
+    pose_upper: np.ndarray
     forms: np.ndarray
 
     def __post_init__(self) -> None:

@@ -404,6 +404,7 @@ def _geometry(
     u_upper = np.array([[lim[1] for lim in leg.u_limits] for leg in legs])
     sockets = np.array([leg.socket_point for leg in legs])
     bases = np.array([leg.base_point for leg in legs])
+    cone = u_safe_cone(u_axes, u_lower, u_upper)
     return RobotGeometry(
         kinds=readonly([REVOLUTE if k == "revolute" else PRISMATIC for k in passive.kinds], np.int8),
         axes=readonly([_joint_axis(model, data, jid) for jid in chain]),
@@ -423,7 +424,10 @@ def _geometry(
         u_lower=readonly(u_lower),
         u_upper=readonly(u_upper),
         u_zero_directions=readonly([leg.u_frame @ leg.u_axes[2] for leg in legs]),
-        u_cone_cos=readonly(u_safe_cone(u_axes, u_lower, u_upper)),
+        u_cone_cos=readonly(cone),
+        pose_lower=readonly(np.concatenate([passive.lower, [leg.length_limits[0] for leg in legs], cone])),
+        pose_upper=readonly(np.concatenate([passive.upper, [leg.length_limits[1] for leg in legs],
+                                            np.full(len(legs), np.inf)])),
         forms=readonly(quadratic_forms(sockets, bases)),
     )
 

@@ -3,25 +3,47 @@
 * :mod:`~upspu_pin.design.indices`: global stiffness and condition indices
   from one batch sweep (:func:`workspace_indices`);
 * :mod:`~upspu_pin.design.clearance`: leg–leg and leg–column clearance and
-  the installation-space radius (:func:`clearances`).
+  the installation-space radius (:func:`clearances`);
+* :mod:`~upspu_pin.design.problem`: a design problem as data
+  (:class:`DesignProblem`: parameters with bounds, objectives, constraints,
+  task workspace), checked when built;
+* :mod:`~upspu_pin.design.evaluate`: one design's figures
+  (:func:`evaluate_design`), many in-process or on Dask;
+* :mod:`~upspu_pin.design.optimize`: NSGA-II (pymoo, the ``design`` extra),
+  seeded, checkpointed and resumable (:func:`optimize`).
 
 See ``docs/design.md`` for what each index means and its source.
 """
 
 from upspu_pin.design.clearance import Clearance, clearances, segment_distance
+from upspu_pin.design.evaluate import DesignEvaluation, evaluate_design, evaluate_designs
 from upspu_pin.design.indices import (
     COMPLIANCE_MODELS,
     WorkspaceIndices,
     indices_from_sweep,
     workspace_indices,
 )
+from upspu_pin.design.optimize import OptimizationResult, optimize, pareto_front
+from upspu_pin.design.problem import CONSTRAINTS, OBJECTIVES, Constraint, DesignProblem, Objective, Parameter
 
 __all__ = [
     "COMPLIANCE_MODELS",
+    "CONSTRAINTS",
+    "OBJECTIVES",
     "Clearance",
+    "Constraint",
+    "DesignEvaluation",
+    "DesignProblem",
+    "Objective",
+    "OptimizationResult",
+    "Parameter",
     "WorkspaceIndices",
     "clearances",
+    "evaluate_design",
+    "evaluate_designs",
     "indices_from_sweep",
+    "optimize",
+    "pareto_front",
     "segment_distance",
     "workspace_indices",
 ]

@@ -92,7 +92,7 @@ def evaluate_designs(problem: DesignProblem, X: np.ndarray, *, client: Any = Non
     rows = [np.array(row, dtype=float) for row in np.asarray(X, dtype=float)]
     if client is None:
         return [evaluate_design(problem, row) for row in rows]
-    scattered = client.scatter(problem, broadcast=True)
+    scattered = client.scatter(problem, broadcast=True, hash=False)  # a fresh key per batch
     futures = client.map(evaluate_design, [scattered] * len(rows), rows, pure=False)
     return list(client.gather(futures))
 

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from upspu_pin.design.evaluate import DesignEvaluation, evaluate_designs
+from upspu_pin.design.evaluate import DesignEvaluation
 from upspu_pin.design.problem import DesignProblem
 from upspu_pin.errors import MissingDependencyError, ModelFileError, ParameterError
 from upspu_pin.io.atomic import atomic_write_bytes
@@ -63,7 +63,7 @@ class OptimizationResult:
     objective_names: tuple[str, ...]
 
     @property
-    def front_X(self) -> np.ndarray:  # noqa: N802 (X as in the attribute)
+    def front_X(self) -> np.ndarray:
         """(P, d) the Pareto-optimal designs."""
         out: np.ndarray = self.X[self.front]
         return out
@@ -84,8 +84,8 @@ def pareto_front(F: np.ndarray) -> np.ndarray:
     F = np.asarray(F, dtype=float)
     keep = []
     for i in range(len(F)):
-        no_worse = (F <= F[i]).all(axis=1)
-        better = (F < F[i]).any(axis=1)
+        no_worse = (F[i] >= F).all(axis=1)
+        better = (F[i] > F).any(axis=1)
         dominated = (no_worse & better).any()
         duplicate = bool(((F[:i] == F[i]).all(axis=1)).any())
         if not dominated and not duplicate:
@@ -94,39 +94,14 @@ def pareto_front(F: np.ndarray) -> np.ndarray:
 
 
 def _pymoo() -> tuple[Any, Any]:
+    """NSGA-II and our pymoo problem class, imported lazily (pymoo is optional)."""
     try:
-        from pymoo.algorithms.moo.nsga2 import NSGA2
-        from pymoo.core.problem import Problem
+        from pymoo.algorithms.moo.nsga2 import NSGA2  # type: ignore[import-untyped]
+
+        from upspu_pin.design.pymoo_problem import PymooProblem
     except ImportError as exc:
         raise MissingDependencyError("pymoo", "design", "the design optimiser") from exc
-    return NSGA2, Problem
-
-
-def _adapter(problem: DesignProblem) -> Any:
-    _, Problem = _pymoo()
-
-    class _Adapter(Problem):  # type: ignore[misc, valid-type]
-        """pymoo's view of the problem; evaluates through evaluate_designs."""
-
-        def __init__(self) -> None:
-            super().__init__(n_var=len(problem.parameters), n_obj=len(problem.objectives),
-                             n_ieq_constr=1 + len(problem.constraints),
-                             xl=problem.lower, xu=problem.upper)
-            self.design_problem = problem
-            self.client: Any = None
-            self.evaluated: list[DesignEvaluation] = []
-
-        def _evaluate(self, X: np.ndarray, out: dict[str, Any], *args: Any, **kwargs: Any) -> None:
-            self.evaluated = evaluate_designs(self.design_problem, X, client=self.client)
-            out["F"] = np.array([e.F for e in self.evaluated])
-            out["G"] = np.array([e.G for e in self.evaluated])
-
-        def __getstate__(self) -> dict[str, Any]:
-            state = self.__dict__.copy()
-            state["client"], state["evaluated"] = None, []
-            return state
-
-    return _Adapter()
+    return NSGA2, PymooProblem
 
 
 def _fingerprint(problem: DesignProblem, seed: int, population: int, evaluations: int) -> str:
@@ -171,14 +146,14 @@ def optimize(
             raise ParameterError(name, value, f"an integer >= {least}")
     if resume and checkpoint is None:
         raise ParameterError("resume", resume, "a checkpoint file to resume from")
-    NSGA2, _ = _pymoo()
+    NSGA2, PymooProblem = _pymoo()
     key = _fingerprint(problem, seed, population, evaluations)
     path = Path(checkpoint) if checkpoint is not None else None
     if resume and path is not None and path.exists():
         algorithm, archive, history = _load(path, key)
     else:
         algorithm = NSGA2(pop_size=population)
-        algorithm.setup(_adapter(problem), termination=("n_evals", evaluations), seed=seed)
+        algorithm.setup(PymooProblem(problem), termination=("n_evals", evaluations), seed=seed)
         archive, history = [], []
     adapter = algorithm.problem
     adapter.client = client
@@ -198,7 +173,7 @@ def optimize(
 
 def _load(path: Path, key: str) -> tuple[Any, list[DesignEvaluation], list[dict[str, object]]]:
     try:
-        state = pickle.loads(path.read_bytes())  # noqa: S301 (our own checkpoint file)
+        state = pickle.loads(path.read_bytes())  # our own checkpoint file
     except (OSError, pickle.UnpicklingError, EOFError, AttributeError) as exc:
         raise ModelFileError(str(path), f"cannot read the checkpoint: {exc}") from exc
     if not isinstance(state, dict) or state.get("format") != _FORMAT:

@@ -24,6 +24,7 @@ from upspu_pin.errors import (
     ConfigurationError,
     JointLimitError,
     LoadCapacityError,
+    ParameterError,
     SingularConfigurationError,
     UnknownNameError,
     UnreachablePoseError,
@@ -62,10 +63,11 @@ class FrequencyMap:
         """The lowest frequency over the valid poses [Hz].
 
         Raises:
-            ConfigurationError: No pose is valid.
+            ParameterError: No pose is valid (the minimum is undefined).
         """
         if not self.valid.any():
-            raise ConfigurationError(self.q, "a workspace with at least one reachable, regular pose")
+            raise ParameterError("q", f"{len(self.q)} poses",
+                                 "a workspace with at least one reachable, regular pose")
         return float(np.min(self.lowest[self.valid]))
 
 

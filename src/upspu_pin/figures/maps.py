@@ -37,7 +37,6 @@ import numpy as np
 from upspu_pin.batch import sweep
 from upspu_pin.batch.grid import axis_aliases
 from upspu_pin.description.axes import home_pose, resolve_axis
-from upspu_pin.description.registry import VARIANTS
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import (
     JointLimitError,
@@ -190,7 +189,8 @@ def stiffness_map(
     Q[:, joints.index(ax_y.joint)] = Y.ravel()
     arrays = sweep(robot, Q, k=k, c=c).as_arrays()  # or evaluate_poses(robot, Q, k=k, c=c)
     shape = X.shape
-    unreachable = (arrays["outside_joint_limits"] | arrays["outside_strokes"]).reshape(shape)
+    unreachable = (arrays["outside_joint_limits"] | arrays["outside_strokes"]
+                   | arrays["outside_u_limits"]).reshape(shape)
     singular = arrays["singular"].reshape(shape) & ~unreachable
     values = arrays[key] if column is None else arrays[key][:, column]
     values = np.where(unreachable | singular, np.nan, values.reshape(shape))
@@ -219,9 +219,10 @@ def evaluate_poses(robot: Robot, q: np.ndarray, *, k: float, c: float) -> dict[s
     ``tsm_C_diag`` (N, n), ``dsm_C_diag`` (N, n), ``kcm_C_diag`` (N, 6) in
     ``TWIST_AXES`` order, ``tsm_C_trace``, ``kcm_C_trace``, ``dsm_C_trace``,
     ``sigma_min``, ``condition`` (N,), and the masks ``valid``, ``singular``,
-    ``outside_joint_limits``, ``outside_strokes`` (N,). This is the per-pose
-    path (one :func:`stiffness_models` call per pose); a leg that cannot reach
-    a pose (stroke, U limits) counts as ``outside_strokes``.
+    ``outside_joint_limits``, ``outside_strokes``, ``outside_u_limits`` (N,).
+    This is the per-pose path (one :func:`stiffness_models` call per pose);
+    a leg that cannot reach a pose counts as ``outside_strokes`` when its
+    length leaves the stroke and as ``outside_u_limits`` when its U cannot.
     """
     N, n = q.shape
     out: dict[str, np.ndarray] = {name: np.full((N, n), np.nan) for name in ("tsm_C_diag", "dsm_C_diag")}
@@ -229,15 +230,15 @@ def evaluate_poses(robot: Robot, q: np.ndarray, *, k: float, c: float) -> dict[s
     for name in _SCALARS:
         out[name] = np.full(N, np.nan)
     masks: dict[str, np.ndarray] = {name: np.zeros(N, dtype=bool)
-             for name in ("singular", "outside_joint_limits", "outside_strokes")}
+             for name in ("singular", "outside_joint_limits", "outside_strokes", "outside_u_limits")}
     for i, qi in enumerate(q):
         try:
             m = stiffness_models(robot, qi, k=k, c=c)
         except JointLimitError:
             masks["outside_joint_limits"][i] = True
             continue
-        except UnreachablePoseError:
-            masks["outside_strokes"][i] = True
+        except UnreachablePoseError as exc:
+            masks["outside_strokes" if exc.quantity.startswith("length") else "outside_u_limits"][i] = True
             continue
         except SingularConfigurationError as exc:
             masks["singular"][i] = True
@@ -250,7 +251,8 @@ def evaluate_poses(robot: Robot, q: np.ndarray, *, k: float, c: float) -> dict[s
         out["dsm_C_trace"][i] = np.trace(m.dsm.C)
         out["sigma_min"][i], out["condition"][i] = m.sigma_min, m.condition
     out.update(masks)
-    out["valid"] = ~(masks["singular"] | masks["outside_joint_limits"] | masks["outside_strokes"])
+    out["valid"] = ~(masks["singular"] | masks["outside_joint_limits"] | masks["outside_strokes"]
+                     | masks["outside_u_limits"])
     return out
 
 

@@ -25,7 +25,7 @@ import numpy as np
 from upspu_pin.errors import ParameterError
 from upspu_pin.hybrid.kinematics import TOOL_FRAME
 from upspu_pin.hybrid.mount import HybridRobot
-from upspu_pin.hybrid.stiffness import tool_compliance
+from upspu_pin.hybrid.stiffness import ToolCompliance, tool_compliance
 from upspu_pin.kinematics.jacobians import TWIST_AXES
 from upspu_pin.mechanics.actuators import DEFAULT_K
 from upspu_pin.mechanics.loads import applied_wrench
@@ -94,7 +94,15 @@ def compare_with_arm_alone(
             along directions in which the whole machine is rigid).
     """
     wrench = applied_wrench(force, moment)
-    tc = tool_compliance(hybrid, q_passive, arm_q, k=k)
+    return compare_compliance(tool_compliance(hybrid, q_passive, arm_q, k=k), wrench)
+
+
+def compare_compliance(tc: ToolCompliance, wrench: np.ndarray) -> ArmComparison:
+    """The comparison of :func:`compare_with_arm_alone` from a tool compliance and a wrench [F; M].
+
+    Raises:
+        ParameterError: The load does no work on the hybrid.
+    """
     d_h, d_a = tc.C @ wrench, tc.C_arm @ wrench
     w_h, w_a = float(wrench @ d_h), float(wrench @ d_a)
     if not w_h > 1e-12 * float(np.abs(tc.C).max()) * float(wrench @ wrench):

@@ -87,6 +87,7 @@ class ToolKinematics:
         rotation: Tool rotation (3, 3), tool to world.
         J: (6, n) Jacobian, ``LOCAL_WORLD_ALIGNED`` at the tool tip.
         J_dx: (6, n, n) its derivative, ``J_dx[:, a, b]`` = d J[:, a] / d x_b (zeros without hessians).
+        platform_position: The platform centre [m], world frame.
     """
 
     x: np.ndarray
@@ -94,6 +95,7 @@ class ToolKinematics:
     rotation: np.ndarray
     J: np.ndarray
     J_dx: np.ndarray
+    platform_position: np.ndarray
 
 
 def check_arm(hybrid: HybridRobot, arm_q: Sequence[float] | np.ndarray) -> np.ndarray:
@@ -195,4 +197,5 @@ def tool_kinematics(hybrid: HybridRobot, x: np.ndarray, *, hessians: bool = True
         else:
             H = np.zeros((6, hybrid.n, hybrid.n))
         oMt = ws.data.oMf[hybrid.tool_frame]
-        return ToolKinematics(np.array(x, dtype=float), oMt.translation.copy(), oMt.rotation.copy(), J, H)
+        P = ws.data.oMf[hybrid.parallel.passive.platform_frame].translation.copy()
+        return ToolKinematics(np.array(x, dtype=float), oMt.translation.copy(), oMt.rotation.copy(), J, H, P)

@@ -45,16 +45,16 @@ import numpy as np
 import pinocchio as pin
 
 from upspu_pin.errors import LoadCapacityError
-from upspu_pin.hybrid.kinematics import TOOL_FRAME, hybrid_configuration, tool_jacobian, tool_kinematics
+from upspu_pin.hybrid.kinematics import TOOL_FRAME, check_arm, hybrid_configuration, tool_kinematics
 from upspu_pin.hybrid.mount import HybridRobot
 from upspu_pin.hybrid.statics import leg_kinematics, tangent_stiffness
+from upspu_pin.kinematics.coordinates import check_passive
 from upspu_pin.kinematics.jacobians import TWIST_AXES
 from upspu_pin.kinematics.validity import check_regular
 from upspu_pin.mechanics.actuators import DEFAULT_K, per_leg
 from upspu_pin.mechanics.loads import applied_wrench
 from upspu_pin.mechanics.small_linalg import symmetrize
-from upspu_pin.stiffness.kcm import kinetostatic_compliance
-from upspu_pin.stiffness.tsm import traditional_stiffness
+from upspu_pin.stiffness.models import stiffness_models
 from upspu_pin.stiffness.vjm import LinkStiffness, virtual_joint_stiffness
 
 
@@ -79,6 +79,8 @@ class ToolCompliance:
         links: The legs' link parameters, or None for rigid links.
         effective_k: Each leg's axial stiffness, actuator and links in series [N/m]
             (= ``k`` with rigid links).
+        tool_position: The tool tip T in the world [m].
+        platform_position: The platform centre P in the world [m].
     """
 
     C: np.ndarray
@@ -95,6 +97,8 @@ class ToolCompliance:
     joint_stiffness: np.ndarray
     links: LinkStiffness | None
     effective_k: np.ndarray
+    tool_position: np.ndarray
+    platform_position: np.ndarray
 
     def as_dict(self) -> dict[str, object]:
         """JSON-ready data (the CLI's ``tool`` block)."""
@@ -105,6 +109,8 @@ class ToolCompliance:
             "k": self.k.tolist(), "effective_k": self.effective_k.tolist(),
             "joint_stiffness": self.joint_stiffness.tolist(),
             "links": None if self.links is None else {"E": self.links.E, "nu": self.links.nu},
+            "tool_position": self.tool_position.tolist(),
+            "platform_position": self.platform_position.tolist(),
         }
 
     def deflection(self, wrench: Sequence[float] | np.ndarray) -> np.ndarray:
@@ -142,24 +148,29 @@ def tool_compliance(
         JointLimitError, UnreachablePoseError, ConfigurationError: A bad pose.
     """
     kq = per_leg("k", k, hybrid.parallel.m)
-    jac = tool_jacobian(hybrid, q_passive, arm_q)
+    # The parallel module's models apply its validity rule (and refuse a singular pose); the
+    # arm's values are checked by check_arm; the tool then needs no inverse kinematics.
     if links is None:
-        C_platform = kinetostatic_compliance(hybrid.parallel, q_passive, c=(1.0 / kq).tolist()).C
-        K_passive, effective = traditional_stiffness(hybrid.parallel, q_passive, k=kq.tolist()).K, kq.copy()
+        models = stiffness_models(hybrid.parallel, q_passive, k=kq.tolist(), c=(1.0 / kq).tolist())
+        C_platform, K_passive, effective, q = models.kcm.C, models.tsm.K, kq.copy(), models.q
     else:
         vjm = virtual_joint_stiffness(hybrid.parallel, q_passive, k=kq.tolist(), links=links)
         C_platform, K_passive, effective = vjm.C_cartesian, vjm.K, vjm.effective_k
-    Ad = lever_adjoint(jac.platform_position, jac.tool_position)
-    C_par = symmetrize(Ad @ C_platform @ Ad.T)
-    C_arm = symmetrize(jac.J_arm @ (jac.J_arm.T / hybrid.joint_stiffness[:, None]))
+        q = check_passive(hybrid.parallel, q_passive)
+    tool = tool_kinematics(hybrid, np.concatenate([q, check_arm(hybrid, arm_q)]), hessians=False)
     n_p = hybrid.parallel.n
+    J_arm = tool.J[:, n_p:]
+    Ad = lever_adjoint(tool.platform_position, tool.position)
+    C_par = symmetrize(Ad @ C_platform @ Ad.T)
+    C_arm = symmetrize(J_arm @ (J_arm.T / hybrid.joint_stiffness[:, None]))
     K = np.zeros((hybrid.n, hybrid.n))
     K[:n_p, :n_p] = K_passive
     K[n_p:, n_p:] = np.diag(hybrid.joint_stiffness)
     return ToolCompliance(
         C=symmetrize(C_par + C_arm), C_parallel=C_par, C_arm=C_arm, C_platform=C_platform, adjoint=Ad,
-        K=K, J=jac.J, axes=TWIST_AXES, coordinates=hybrid.coordinates, frame=TOOL_FRAME, k=kq,
+        K=K, J=tool.J, axes=TWIST_AXES, coordinates=hybrid.coordinates, frame=TOOL_FRAME, k=kq,
         joint_stiffness=hybrid.joint_stiffness.copy(), links=links, effective_k=effective,
+        tool_position=tool.position, platform_position=tool.platform_position,
     )
 
 

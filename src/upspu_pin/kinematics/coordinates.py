@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import numbers
 from collections.abc import Callable, Sequence
 
@@ -35,7 +36,7 @@ def check_passive(robot: Robot, q: Sequence[float] | np.ndarray, *, limits: bool
             if not np.isfinite(arr).all():
                 raise ConfigurationError(q, _expected(robot) + ", all finite") from None
             raise
-    elif not np.isfinite(arr).all():
+    elif not all(map(math.isfinite, arr.tolist())):
         raise ConfigurationError(q, _expected(robot) + ", all finite")
     return arr
 

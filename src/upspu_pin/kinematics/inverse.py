@@ -17,7 +17,7 @@ import pinocchio as pin
 
 from upspu_pin.description.robot import Robot
 from upspu_pin.kinematics.coordinates import check_passive
-from upspu_pin.kinematics.validity import check_legs, outside, u_joint_angles
+from upspu_pin.kinematics.validity import check_pose, outside, u_joint_angles
 
 
 @dataclass(frozen=True)
@@ -75,11 +75,11 @@ def inverse_kinematics(robot: Robot, q_passive: Sequence[float] | np.ndarray) ->
         UnreachablePoseError: A leg would leave its stroke or its U limits
             (the validity rule of :mod:`upspu_pin.kinematics.validity`).
     """
-    qp = check_passive(robot, q_passive)
+    qp = check_passive(robot, q_passive, limits=False)  # the limits: check_pose below
     _, _, sockets = socket_points(robot, qp)
     vectors = sockets - robot.geometry.base_points
     lengths = np.linalg.norm(vectors, axis=1)
-    check_legs(robot, lengths, vectors)
+    check_pose(robot, qp, lengths=lengths, leg_vectors=vectors)
     angles = u_angles_within_limits(robot, vectors)
     q = passive_configuration(robot, qp)
     for i, leg in enumerate(robot.legs):
@@ -90,7 +90,7 @@ def inverse_kinematics(robot: Robot, q_passive: Sequence[float] | np.ndarray) ->
 def u_angles_within_limits(robot: Robot, leg_vectors: np.ndarray) -> np.ndarray:
     """(m, 2) U angles [rad] of each leg: the solution within the limits nearest zero.
 
-    The legs must have passed :func:`~upspu_pin.kinematics.validity.check_legs`.
+    The pose must have passed :func:`~upspu_pin.kinematics.validity.check_pose`.
     """
     geom = robot.geometry
     angles, _ = u_joint_angles(geom, leg_vectors)  # (m, 2 solutions, 2 joints)

@@ -43,7 +43,8 @@ _BLAS_ROWS = 64
 
 def outside(values: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
     """Elementwise: ``values`` not within ``[lower, upper]`` (NaN is outside)."""
-    out: np.ndarray = np.logical_not(np.logical_and(np.less_equal(lower, values), np.less_equal(values, upper)))
+    inside = np.logical_and(np.less_equal(lower, values), np.less_equal(values, upper))
+    out: np.ndarray = np.logical_not(inside)
     return out
 
 
@@ -320,7 +321,24 @@ def check_pose(
     Raises:
         JointLimitError, UnreachablePoseError, SingularConfigurationError.
     """
-    check_passive_limits(robot, q)
-    check_legs(robot, lengths, leg_vectors)
+    geom = robot.geometry
+    if _any_near_a_bound(geom, q, lengths, leg_vectors):
+        check_passive_limits(robot, q)
+        check_legs(robot, lengths, leg_vectors)
     if sigma is not None:
         check_regular(sigma)
+
+
+def _any_near_a_bound(
+    geom: RobotGeometry, q: np.ndarray, lengths: np.ndarray, leg_vectors: np.ndarray
+) -> bool:
+    """Whether parts 1-3 need a closer look at one pose: one comparison against stacked bounds.
+
+    The passive limits and the strokes are compared exactly as in parts 1
+    and 2; the U directions against their safe cones (inside a cone, the U
+    reaches within its limits, see :func:`u_limit_violations`). False means
+    parts 1-3 hold; True means :func:`check_passive_limits` and
+    :func:`check_legs` decide (and raise), so the answer is the rule's either way.
+    """
+    cosine = (geom.u_zero_directions * leg_vectors).sum(axis=1) / lengths
+    return bool(outside(np.concatenate((q, lengths, cosine)), geom.pose_lower, geom.pose_upper).any())

@@ -1,13 +1,25 @@
-"""Small dense linear algebra shared by the stiffness models and the statics."""
+"""Small dense linear algebra shared by the stiffness models and the statics.
+
+The per-pose models take one thin SVD of a small matrix (m × n with n <= 6).
+``numpy.linalg.svd`` spends about half of its time on such a matrix in its
+Python-level wrapper; SciPy's public LAPACK binding ``dgesdd`` (the routine
+numpy calls too) skips it. A failed LAPACK call (``info != 0``) is retried
+with ``numpy.linalg.svd``, which raises ``LinAlgError``.
+"""
 
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import lapack
+
+_gesdd = lapack.dgesdd
 
 
 def thin_svd(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(U, sigma, Vt)`` of a real 2-D float64 array, thin, sigma descending."""
-    u, s, vt = np.linalg.svd(a, full_matrices=False)
+    u, s, vt, info = _gesdd(a, compute_uv=1, full_matrices=0)
+    if info != 0:
+        u, s, vt = np.linalg.svd(a, full_matrices=False)
     return u, s, vt
 
 

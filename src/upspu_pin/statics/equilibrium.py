@@ -36,7 +36,7 @@ from upspu_pin.description.robot import Robot
 from upspu_pin.errors import JointLimitError, LoadCapacityError, UnreachablePoseError
 from upspu_pin.kinematics.coordinates import check_passive
 from upspu_pin.kinematics.jacobians import CARTESIAN_FRAME, TWIST_AXES
-from upspu_pin.kinematics.validity import check_legs, check_passive_limits, check_regular
+from upspu_pin.kinematics.validity import check_legs, check_passive_limits, check_pose, check_regular
 from upspu_pin.mechanics.actuators import DEFAULT_K, per_leg
 from upspu_pin.mechanics.chain_kinematics import ChainKinematics, chain_kinematics
 from upspu_pin.mechanics.loads import applied_wrench
@@ -165,12 +165,12 @@ def elastic_system(
         UnreachablePoseError: A leg is outside its stroke at ``q``.
         ParameterError: ``force`` or ``moment`` is not 3 finite numbers.
     """
-    qp = check_passive(robot, q)
+    qp = check_passive(robot, q, limits=False)  # the limits: check_pose below
     wrench = applied_wrench(force, moment)
     chain = robot.chain(compliant=passive is not None)
     x0 = chain.coordinates_from(qp)
     kin = chain_kinematics(chain, x0, hessians=False)
-    check_legs(robot, kin.lengths, kin.vectors)
+    check_pose(robot, qp, lengths=kin.lengths, leg_vectors=kin.vectors)
     return ElasticSystem(chain, x0, kin.lengths, per_leg("k", k, robot.m),
                          spring_stiffness(chain, passive), wrench)
 

@@ -37,7 +37,7 @@ import numpy as np
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import LoadCapacityError, ParameterError
 from upspu_pin.kinematics.coordinates import check_passive
-from upspu_pin.kinematics.validity import check_legs, check_regular
+from upspu_pin.kinematics.validity import check_pose, check_regular
 from upspu_pin.mechanics.actuators import DEFAULT_K, per_leg
 from upspu_pin.mechanics.chain_kinematics import chain_kinematics
 from upspu_pin.mechanics.loads import applied_wrench
@@ -113,11 +113,11 @@ def congruence_stiffness(
         LoadCapacityError: K_CCT is not positive definite under this load
             (``reason="unstable"``; ``value`` is its smallest eigenvalue).
     """
-    qp = check_passive(robot, q)
+    qp = check_passive(robot, q, limits=False)  # the limits: check_pose below
     kq = per_leg("k", k, robot.m)
     wrench = applied_wrench(force, moment)
     kin = chain_kinematics(robot.chain(), qp)
-    check_legs(robot, kin.lengths, kin.vectors)
+    check_pose(robot, qp, lengths=kin.lengths, leg_vectors=kin.vectors)
     check_regular(np.linalg.svd(kin.J, compute_uv=False))
     K_el = kin.J.T @ (kq[:, None] * kin.J)
     generalised = kin.Js.T @ wrench

@@ -33,7 +33,7 @@ from upspu_pin.description.robot import Robot
 from upspu_pin.errors import UnknownNameError
 from upspu_pin.kinematics.coordinates import check_passive
 from upspu_pin.kinematics.jacobians import CARTESIAN_FRAME, TWIST_AXES, parallel_jacobians
-from upspu_pin.kinematics.validity import check_legs, check_regular
+from upspu_pin.kinematics.validity import check_pose, check_regular
 from upspu_pin.mechanics.actuators import DEFAULT_C, per_leg
 from upspu_pin.stiffness.results import CartesianCompliance
 
@@ -64,10 +64,10 @@ def kinetostatic_compliance(
         UnknownNameError: ``order`` is not a known order.
     """
     perm = axis_permutation(order)
-    qp = check_passive(robot, q)
+    qp = check_passive(robot, q, limits=False)  # the limits: check_pose below
     cq = per_leg("c", c, robot.m)
     jac = parallel_jacobians(robot, qp)
-    check_legs(robot, jac.B, jac.A[:, :3])
+    check_pose(robot, qp, lengths=jac.B, leg_vectors=jac.A[:, :3])
     check_regular(np.linalg.svd(jac.J_rigid, compute_uv=False))
     AJs = jac.A @ jac.Js
     BCBt = np.diag(jac.B * cq * jac.B)

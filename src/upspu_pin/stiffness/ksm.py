@@ -34,7 +34,7 @@ from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ParameterError
 from upspu_pin.kinematics.coordinates import check_passive
 from upspu_pin.kinematics.jacobians import CARTESIAN_FRAME, TWIST_AXES, parallel_jacobians
-from upspu_pin.kinematics.validity import check_legs, check_regular
+from upspu_pin.kinematics.validity import check_pose, check_regular
 from upspu_pin.mechanics.actuators import DEFAULT_K, per_leg
 from upspu_pin.mechanics.chain_kinematics import chain_kinematics
 from upspu_pin.mechanics.passive_leg import PassiveLegStiffness, spring_stiffness
@@ -102,10 +102,10 @@ def kinetostatic_stiffness(
         ParameterError: The actuator and passive-leg stiffnesses are too far
             apart for K to be resolved in double precision.
     """
-    qp = check_passive(robot, q)
+    qp = check_passive(robot, q, limits=False)  # the limits: check_pose below
     kq = per_leg("k", k, robot.m)
     jac = parallel_jacobians(robot, qp)
-    check_legs(robot, jac.B, jac.A[:, :3])
+    check_pose(robot, qp, lengths=jac.B, leg_vectors=jac.A[:, :3])
     check_regular(np.linalg.svd(jac.J_rigid, compute_uv=False))
     chain = robot.chain(compliant=True)
     kin = chain_kinematics(chain, chain.coordinates_from(qp), hessians=False)

@@ -23,7 +23,7 @@ from upspu_pin.description.robot import Robot
 from upspu_pin.kinematics.coordinates import check_passive
 from upspu_pin.kinematics.jacobians import CARTESIAN_FRAME, TWIST_AXES
 from upspu_pin.kinematics.rigid import rigid_jacobian
-from upspu_pin.kinematics.validity import check_legs, check_regular
+from upspu_pin.kinematics.validity import check_pose, check_regular
 from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K, per_leg
 from upspu_pin.mechanics.small_linalg import spd_inverse_from_factor, thin_svd
 from upspu_pin.stiffness.kcm import axis_permutation, reorder
@@ -54,11 +54,11 @@ def stiffness_models(
         SingularConfigurationError: J_rigid loses rank; carries sigma_min.
     """
     perm = axis_permutation(order)
-    qp = check_passive(robot, q)
+    qp = check_passive(robot, q, limits=False)  # the limits: check_pose below
     kq = per_leg("k", k, robot.m)
     cq = per_leg("c", c, robot.m)
     J, Js, lengths, vectors = rigid_jacobian(robot, qp)
-    check_legs(robot, lengths, vectors)
+    check_pose(robot, qp, lengths=lengths, leg_vectors=vectors)
     _, sigma, Vt = thin_svd(J)
     check_regular(sigma)
     JtJ_inv = (Vt.T / (sigma * sigma)) @ Vt  # (J^T J)^-1 = V Sigma^-2 V^T

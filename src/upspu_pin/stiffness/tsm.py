@@ -14,7 +14,7 @@ import numpy as np
 from upspu_pin.description.robot import Robot
 from upspu_pin.kinematics.coordinates import check_passive
 from upspu_pin.kinematics.jacobians import parallel_jacobians
-from upspu_pin.kinematics.validity import check_legs, check_regular
+from upspu_pin.kinematics.validity import check_pose, check_regular
 from upspu_pin.mechanics.actuators import DEFAULT_K, per_leg
 from upspu_pin.mechanics.small_linalg import spd_inverse_from_factor
 from upspu_pin.stiffness.results import JointStiffness
@@ -36,10 +36,10 @@ def traditional_stiffness(
     Raises:
         SingularConfigurationError: J_rigid loses rank; carries sigma_min.
     """
-    qp = check_passive(robot, q)
+    qp = check_passive(robot, q, limits=False)  # the limits: check_pose below
     kq = per_leg("k", k, robot.m)
     jac = parallel_jacobians(robot, qp)
-    check_legs(robot, jac.B, jac.A[:, :3])
+    check_pose(robot, qp, lengths=jac.B, leg_vectors=jac.A[:, :3])
     J = jac.J_rigid
     check_regular(np.linalg.svd(J, compute_uv=False))
     K = J.T @ (kq[:, None] * J)

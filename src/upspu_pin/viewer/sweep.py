@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from upspu_pin.batch.budget import check_frames
 from upspu_pin.description import axes
 from upspu_pin.description.robot import Robot
 
@@ -68,12 +69,20 @@ def parse_value(text: str, unit: str) -> float:
     return axes.parse_number(text, unit=unit)
 
 
-def parse_sweep(robot: Robot, spec: str) -> Sweep:
+def parse_sweep(robot: Robot, spec: str, *, max_frames: int | None = None) -> Sweep:
     """Parse ``AXIS=START:STOP:N`` (for example ``z=0.2:1.2:51`` or ``rx=-10deg:10deg:21``).
+
+    Args:
+        robot: The robot.
+        spec: The sweep.
+        max_frames: The frame limit (None: ``UPSPU_MAX_FRAMES`` or 2,000; see
+            :mod:`upspu_pin.batch.budget`).
 
     Raises:
         ParameterError: The text does not follow the grammar, or N < 2.
+        SizeLimitError: N is above the frame limit.
         UnknownNameError: No passive joint is called AXIS.
     """
     joint, values = axes.parse_assignment(robot, spec, option="sweep", min_count=2, allow_single=False)
+    check_frames(values.count, max_frames=max_frames)  # before any frame is built
     return Sweep(joint, robot.passive_joints.index(joint), values.values, values.unit)

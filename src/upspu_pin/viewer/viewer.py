@@ -43,6 +43,7 @@ from typing import Any
 
 import numpy as np
 
+from upspu_pin.batch.budget import check_frames
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ConfigurationError, ViewerError
 from upspu_pin.io.atomic import atomic_write_text
@@ -281,6 +282,7 @@ class Viewer:
         fps: float = 30.0,
         play: bool = True,
         repetitions: int = 1,
+        max_frames: int | None = None,
     ) -> tuple[ClosedChainPose, ...]:
         """Play a path of poses as a meshcat animation, pose and ellipsoids together.
 
@@ -296,18 +298,21 @@ class Viewer:
             fps: Frames per second [1/s].
             play: Start playing at once.
             repetitions: How many times to play.
+            max_frames: The frame limit (None: ``UPSPU_MAX_FRAMES`` or 2,000).
 
         Returns:
             The poses, one per frame.
 
         Raises:
             ConfigurationError: ``q_path`` is not (N, n).
+            SizeLimitError: N is above the frame limit.
             JointLimitError, UnreachablePoseError, SingularConfigurationError:
                 A frame is refused (the error notes which); nothing changes.
         """
         path = np.asarray(q_path, dtype=float)
         if path.ndim != 2 or path.shape[0] < 1 or path.shape[1] != self.robot.n:
             raise ConfigurationError(q_path, f"an (N, {self.robot.n}) array of passive coordinates")
+        check_frames(path.shape[0], max_frames=max_frames)
         names = self._models if models is None else check_models(models)
         poses, compliances = [], []
         for i, q in enumerate(path):
@@ -376,7 +381,7 @@ class Viewer:
 
         An offline viewer has no live page: it gives :meth:`render_static`.
         """
-        from IPython.display import HTML
+        from IPython.display import HTML  # type: ignore[attr-defined]
 
         if self.offline:
             return self.render_static(height)
@@ -388,7 +393,7 @@ class Viewer:
 
     def render_static(self, height: int = 400) -> Any:
         """A snapshot of the scene for a notebook cell, that needs no server (an iframe srcdoc)."""
-        from IPython.display import HTML
+        from IPython.display import HTML  # type: ignore[attr-defined]
 
         doc = self.html(legend=False).replace("&", "&amp;").replace('"', "&quot;")
         return HTML(  # type: ignore[no-untyped-call]

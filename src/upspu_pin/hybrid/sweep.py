@@ -1,0 +1,272 @@
+r"""Sweeps and maps of the hybrid machine over passive × arm coordinates.
+
+:func:`hybrid_sweep` evaluates the tool-tip compliance
+(:func:`~upspu_pin.hybrid.stiffness.tool_compliance`) and, under a load, the
+comparison with the arm alone (:func:`~upspu_pin.hybrid.comparison.compare_compliance`)
+at N poses ``(q_passive, arm_q)``, through those public per-pose functions,
+so a sweep gives at each valid pose exactly what the per-pose route gives.
+A bad pose does not stop it: it is flagged in a mask (the validity rule of
+the parallel module, :mod:`upspu_pin.kinematics.validity`, and the arm's
+joint limits) and its values are NaN. :func:`hybrid_grid` builds the poses of
+a Cartesian grid.
+
+Every per-pose function is thread-safe (each thread borrows its own scratch
+space), so ``workers > 1`` splits the poses over threads; the results are the
+serial ones bit for bit, in order. Whether threads pay depends on how much of
+the per-pose time releases the GIL (``benchmarks/bench_hybrid.py`` measures it).
+
+Tool-tip quantities are [linear; angular], ``LOCAL_WORLD_ALIGNED`` at the tool tip.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import itertools
+from collections.abc import Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from upspu_pin.errors import (
+    ConfigurationError,
+    JointLimitError,
+    ParameterError,
+    SingularConfigurationError,
+    UnknownNameError,
+    UnreachablePoseError,
+)
+from upspu_pin.hybrid.comparison import compare_compliance
+from upspu_pin.hybrid.kinematics import TOOL_FRAME
+from upspu_pin.hybrid.mount import HybridRobot
+from upspu_pin.hybrid.stiffness import tool_compliance
+from upspu_pin.kinematics.jacobians import TWIST_AXES
+from upspu_pin.kinematics.validity import outside
+from upspu_pin.mechanics.actuators import DEFAULT_K, per_leg
+from upspu_pin.mechanics.loads import applied_wrench
+
+#: The masks of a hybrid sweep, in order.
+MASK_KEYS = ("valid", "outside_joint_limits", "outside_strokes", "outside_u_limits",
+             "outside_arm_limits", "singular")
+#: The largest number of poses of one sweep unless ``max_poses`` says otherwise.
+MAX_POSES = 1_000_000
+
+
+@dataclass(frozen=True)
+class HybridSweepResult:
+    """The tool-tip compliance at N poses of a hybrid machine.
+
+    Attributes:
+        q_passive: (N, n_passive) passive coordinates [m, rad].
+        arm_q: (N, n_arm) arm joint values [rad or m].
+        tool_position: (N, 3) the tool tip in the world [m] (NaN where the pose is invalid).
+        C_diag: (N, 6) diagonal of the tool compliance C [m/N, rad/(N·m)], ``axes``.
+        C_parallel_diag: (N, 6) of its parallel module's part.
+        C_arm_diag: (N, 6) of its arm's part (= the arm alone's compliance).
+        C_trace_linear: (N,) trace of C's linear block [m/N].
+        C_trace_angular: (N,) trace of C's angular block [rad/(N·m)].
+        stiffness_ratio: (N,) the arm alone's work over the hybrid's under
+            ``wrench`` (in [0, 1]), or None without a load.
+        C: (N, 6, 6) the full tool compliance with ``full``, else None.
+        valid: (N,) no flag below is set.
+        outside_joint_limits: (N,) a passive coordinate outside its limits.
+        outside_strokes: (N,) a leg outside its stroke.
+        outside_u_limits: (N,) a leg's U cannot reach within its limits.
+        outside_arm_limits: (N,) an arm joint outside its limits.
+        singular: (N,) the parallel module is singular.
+
+    The four flags of the parallel module are the first part of its validity
+    rule that fails (in the rule's order, as the per-pose route's error
+    says), so at most one is set per pose; ``outside_arm_limits`` is set
+    wherever an arm joint is outside its limits, whatever the parallel module.
+        coordinates: Names of the columns of ``q_passive`` then ``arm_q``.
+        units: Their units.
+        axes: Labels of the Cartesian columns, [linear; angular].
+        frame: Their frame.
+        k: Actuator stiffness per leg [N/m].
+        joint_stiffness: Arm joint stiffness [N·m/rad or N/m].
+        wrench: The load [F; M] [N, N·m] of ``stiffness_ratio``, or None.
+        workers: Threads used.
+    """
+
+    q_passive: np.ndarray
+    arm_q: np.ndarray
+    tool_position: np.ndarray
+    C_diag: np.ndarray
+    C_parallel_diag: np.ndarray
+    C_arm_diag: np.ndarray
+    C_trace_linear: np.ndarray
+    C_trace_angular: np.ndarray
+    stiffness_ratio: np.ndarray | None
+    C: np.ndarray | None
+    valid: np.ndarray
+    outside_joint_limits: np.ndarray
+    outside_strokes: np.ndarray
+    outside_u_limits: np.ndarray
+    outside_arm_limits: np.ndarray
+    singular: np.ndarray
+    coordinates: tuple[str, ...]
+    units: tuple[str, ...]
+    axes: tuple[str, ...]
+    frame: str
+    k: np.ndarray
+    joint_stiffness: np.ndarray
+    wrench: np.ndarray | None
+    workers: int
+
+    def __len__(self) -> int:
+        return int(self.valid.shape[0])
+
+    def as_arrays(self) -> dict[str, np.ndarray]:
+        """Every per-pose array by name (None entries left out)."""
+        out = {}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, np.ndarray) and value.ndim >= 1 and value.shape[0] == len(self) \
+                    and f.name not in ("k", "joint_stiffness", "wrench"):
+                out[f.name] = value
+        return out
+
+
+def hybrid_grid(
+    hybrid: HybridRobot,
+    values: Mapping[str, Sequence[float] | np.ndarray],
+    *,
+    max_poses: int | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The poses of a Cartesian grid: every combination of the given coordinate values.
+
+    Args:
+        hybrid: The machine.
+        values: Values per coordinate name (``hybrid.coordinates``: passive
+            joints and arm joints), every coordinate given; the first varies slowest.
+        max_poses: The largest grid (default :data:`MAX_POSES`).
+
+    Returns:
+        ``(q_passive, arm_q)``: (N, n_passive) and (N, n_arm), rows paired.
+
+    Raises:
+        UnknownNameError: A name that is not a coordinate.
+        ParameterError: A coordinate missing, empty, not finite, or too many poses.
+    """
+    names = hybrid.coordinates
+    for name in values:
+        if name not in names:
+            raise UnknownNameError("hybrid coordinate", name, names)
+    missing = [n for n in names if n not in values]
+    if missing:
+        raise ParameterError("values", ", ".join(missing), "values for every coordinate: " + ", ".join(names))
+    axes = [np.atleast_1d(np.asarray(values[n], dtype=float)) for n in names]
+    for name, axis in zip(names, axes):
+        if axis.ndim != 1 or axis.size == 0 or not np.isfinite(axis).all():
+            raise ParameterError(name, axis.tolist(), "one or more finite values")
+    limit = MAX_POSES if max_poses is None else max_poses
+    size = int(np.prod([a.size for a in axes]))
+    if size > limit:
+        raise ParameterError("grid", size, f"at most {limit} poses (max_poses raises the limit)")
+    grid = np.array(list(itertools.product(*axes)), dtype=float).reshape(size, len(names))
+    n_p = hybrid.parallel.n
+    return grid[:, :n_p].copy(), grid[:, n_p:].copy()
+
+
+def hybrid_sweep(
+    hybrid: HybridRobot,
+    q_passive: Sequence[Sequence[float]] | np.ndarray,
+    arm_q: Sequence[Sequence[float]] | np.ndarray,
+    *,
+    k: float | Sequence[float] = DEFAULT_K,
+    force: Sequence[float] | np.ndarray | None = None,
+    moment: Sequence[float] | np.ndarray | None = None,
+    full: bool = False,
+    workers: int = 1,
+) -> HybridSweepResult:
+    """The tool-tip compliance at N poses (and the stiffness ratio under a load).
+
+    Args:
+        hybrid: The machine.
+        q_passive: (N, n_passive) passive coordinates [m, rad].
+        arm_q: (N, n_arm) arm joint values [rad or m], rows paired with ``q_passive``.
+        k: Actuator stiffness [N/m], one value or one per leg.
+        force: Force at the tool tip [N], world axes; with ``moment``, the load
+            of ``stiffness_ratio`` (None for both: no ratio).
+        moment: Moment [N·m], world axes.
+        full: Also return the full (N, 6, 6) compliance.
+        workers: Threads (1: serial).
+
+    Raises:
+        ConfigurationError: The arrays are not (N, n_passive) and (N, n_arm) finite numbers.
+        ParameterError: Bad ``k``, load or ``workers``.
+    """
+    qp = _poses(q_passive, hybrid.parallel.n, "q_passive", hybrid.parallel.passive_joints)
+    qa = _poses(arm_q, hybrid.n_arm, "arm_q", hybrid.arm_joints)
+    if qp.shape[0] != qa.shape[0]:
+        raise ConfigurationError(f"{qp.shape[0]} and {qa.shape[0]} rows",
+                                 "q_passive and arm_q with as many rows")
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ParameterError("workers", workers, "a whole number >= 1")
+    kq = per_leg("k", k, hybrid.parallel.m)
+    loaded = force is not None or moment is not None
+    wrench = applied_wrench((0.0, 0.0, 0.0) if force is None else force,
+                            (0.0, 0.0, 0.0) if moment is None else moment) if loaded else None
+    if wrench is not None and not wrench.any():
+        raise ParameterError("force/moment", wrench.tolist(), "a non-zero load (or None for no ratio)")
+    count = qp.shape[0]
+    C = np.full((count, 6, 6), np.nan)
+    C_par, C_arm = np.full((count, 6), np.nan), np.full((count, 6), np.nan)
+    tool, ratio = np.full((count, 3), np.nan), np.full(count, np.nan)
+    flags: dict[str, np.ndarray] = {key: np.zeros(count, dtype=bool) for key in MASK_KEYS[1:]}
+
+    def run(rows: range) -> None:
+        for i in rows:
+            try:
+                tc = tool_compliance(hybrid, qp[i], qa[i], k=kq.tolist())
+            except JointLimitError as exc:  # an arm joint's is flagged below, for every pose
+                if exc.joint not in hybrid.arm_joints:
+                    flags["outside_joint_limits"][i] = True
+                continue
+            except UnreachablePoseError as exc:
+                stroke = exc.quantity.startswith("length")
+                flags["outside_strokes" if stroke else "outside_u_limits"][i] = True
+                continue
+            except SingularConfigurationError:
+                flags["singular"][i] = True
+                continue
+            C[i], C_par[i], C_arm[i] = tc.C, np.diag(tc.C_parallel), np.diag(tc.C_arm)
+            tool[i] = tc.tool_position
+            if wrench is not None:
+                with contextlib.suppress(ParameterError):  # the load does no work here: no ratio
+                    ratio[i] = compare_compliance(tc, wrench).stiffness_ratio
+
+    chunks = [range(s, min(count, s + max(1, -(-count // workers)))) for s in
+              range(0, count, max(1, -(-count // workers)))]
+    if workers == 1 or count < 2:
+        run(range(count))
+    else:
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            for future in [pool.submit(run, rows) for rows in chunks]:
+                future.result()
+    arm_out: np.ndarray = np.asarray(outside(qa, hybrid.arm_lower, hybrid.arm_upper), dtype=bool)
+    flags["outside_arm_limits"] = arm_out.any(axis=1)
+    valid = ~np.any(np.stack(list(flags.values())), axis=0)
+    diag = np.diagonal(C, axis1=1, axis2=2).copy()
+    return HybridSweepResult(
+        q_passive=qp, arm_q=qa, tool_position=tool, C_diag=diag, C_parallel_diag=C_par, C_arm_diag=C_arm,
+        C_trace_linear=diag[:, :3].sum(axis=1), C_trace_angular=diag[:, 3:].sum(axis=1),
+        stiffness_ratio=ratio if wrench is not None else None, C=C if full else None, valid=valid,
+        **flags, coordinates=hybrid.coordinates, units=hybrid.units, axes=TWIST_AXES, frame=TOOL_FRAME,
+        k=kq, joint_stiffness=hybrid.joint_stiffness.copy(), wrench=wrench, workers=workers,
+    )
+
+
+def _poses(values: object, n: int, name: str, columns: Sequence[str]) -> np.ndarray:
+    expected = f"an (N, {n}) array of finite numbers, columns {', '.join(columns)}"
+    try:
+        arr = np.array(values, dtype=float, order="C")
+    except (TypeError, ValueError):
+        raise ConfigurationError(values, f"{name}: {expected}") from None
+    if arr.ndim != 2 or arr.shape[1] != n or arr.shape[0] < 1:
+        raise ConfigurationError(f"array of shape {arr.shape}", f"{name}: {expected}")
+    if not np.isfinite(arr).all():
+        row = int(np.argmin(np.isfinite(arr).all(axis=1)))
+        raise ConfigurationError(arr[row].tolist(), f"{name}: finite values (pose {row}); {expected}")
+    return arr

@@ -1,0 +1,140 @@
+"""The design problem, one design's evaluation, the Pareto filter, and seeded, resumable NSGA-II runs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import upspu_pin as up
+from upspu_pin.design import clearances, workspace_indices
+from upspu_pin.design.evaluate import evaluate_design
+from upspu_pin.design.optimize import optimize, pareto_front
+from upspu_pin.design.problem import Constraint, DesignProblem, Objective, Parameter
+
+pytest.importorskip("pymoo")
+
+
+def _workspace() -> np.ndarray:
+    z = np.linspace(0.6, 1.0, 3)
+    a = np.radians(np.linspace(-20, 20, 3))
+    return np.array(np.meshgrid(z, a, a, indexing="ij")).reshape(3, -1).T
+
+
+def _problem(**changes: object) -> DesignProblem:
+    fields: dict[str, object] = {
+        "variant": "3ups_pu",
+        "parameters": (Parameter("rb", 0.1, 0.3), Parameter("rp", 0.04, 0.15)),
+        "objectives": (Objective("worst_compliance"), Objective("installation_radius")),
+        "workspace": _workspace(),
+    }
+    return DesignProblem(**(fields | changes))  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(("changes", "error", "match"), [
+    ({"variant": "7ups"}, up.UnknownNameError, "variant"),
+    ({"parameters": (Parameter("rbb", 0.1, 0.2),)}, up.UnknownNameError, "design parameter"),
+    ({"parameters": (Parameter("m", 3, 6),)}, up.UnknownNameError, "design parameter"),
+    ({"parameters": (Parameter("rb", 0.3, 0.1),)}, up.ParameterError, "lower < upper"),
+    ({"parameters": (Parameter("rb", -0.1, 0.1),)}, up.ParameterError, "rb"),
+    ({"parameters": (Parameter("rb", 0.1, 0.2), Parameter("rb", 0.1, 0.2))}, up.ParameterError, "once"),
+    ({"parameters": ()}, up.ParameterError, "at least one"),
+    ({"objectives": (Objective("stiffest"),)}, up.UnknownNameError, "objective"),
+    ({"objectives": (Objective("gci", model="ksm"),)}, up.UnknownNameError, "compliance model"),
+    ({"constraints": (Constraint("clearance", 0.0),)}, up.UnknownNameError, "constraint"),
+    ({"constraints": (Constraint("leg_clearance", float("nan")),)}, up.ParameterError, "finite"),
+    ({"workspace": np.zeros((4, 2))}, up.ConfigurationError, "task poses"),
+    ({"k": -1.0}, up.ParameterError, "positive"),
+])
+def test_a_bad_problem_fails_when_built(changes: dict[str, object], error: type, match: str) -> None:
+    with pytest.raises(error, match=match):
+        _problem(**changes)
+
+
+def test_bad_run_options_fail_before_any_work(tmp_path: Path) -> None:
+    problem = _problem()
+    with pytest.raises(up.ParameterError, match="evaluations"):
+        optimize(problem, evaluations=0)
+    with pytest.raises(up.ParameterError, match="population"):
+        optimize(problem, population=1)
+    with pytest.raises(up.ParameterError, match="checkpoint"):
+        optimize(problem, resume=True)
+
+
+def test_one_design_matches_a_direct_computation() -> None:
+    problem = _problem(
+        objectives=(Objective("worst_compliance", model="kcm", measure="theta_x"), Objective("gci"),
+                    Objective("installation_radius")),
+        constraints=(Constraint("leg_clearance", 0.05), Constraint("installation_radius", 0.15)),
+    )
+    x = np.array([0.18, 0.09])
+    got = evaluate_design(problem, x)
+    robot = up.load("3ups_pu", rb=0.18, rp=0.09)
+    ix = workspace_indices(robot, problem.workspace, model="kcm", measure="theta_x")
+    valid = up.sweep(robot, problem.workspace).valid
+    cl = clearances(robot, problem.workspace[valid])
+    np.testing.assert_allclose(got.objectives, [ix.worst, ix.gci, cl.max_installation_radius], rtol=1e-12)
+    np.testing.assert_allclose(got.F, [ix.worst, -ix.gci, cl.max_installation_radius], rtol=1e-12)
+    np.testing.assert_allclose(got.G, [0.0, 0.05 - cl.min_leg_leg, cl.max_installation_radius - 0.15])
+    assert got.feasible == (cl.min_leg_leg >= 0.05 and cl.max_installation_radius <= 0.15)
+
+
+def test_a_design_that_cannot_be_built_is_infeasible() -> None:
+    problem = _problem(parameters=(Parameter("leg_min", 0.15, 1.4),))
+    got = evaluate_design(problem, [1.4])  # legs of at least 1.4 m: no task pose is reachable
+    assert not got.feasible and got.error
+    assert got.G[0] == 1.0 and np.isnan(got.objectives).all()
+    assert "at least one reachable" in got.error
+
+
+def test_pareto_front_against_brute_force() -> None:
+    rng = np.random.default_rng(71)
+    F = rng.integers(0, 6, size=(300, 3)).astype(float)  # coarse: ties and duplicates on the front
+    kept = set(pareto_front(F).tolist())
+    for i in range(len(F)):
+        dominated = any((F[j] <= F[i]).all() and (F[j] < F[i]).any() for j in range(len(F)))
+        duplicate = any((F[j] == F[i]).all() for j in range(i))
+        assert (i in kept) == (not dominated and not duplicate), i
+
+
+class _InterruptedError(Exception):
+    pass
+
+
+def test_a_seeded_run_repeats_and_resumes_after_an_interruption(tmp_path: Path) -> None:
+    problem = _problem()
+    options = {"evaluations": 36, "population": 12, "seed": 5}
+    whole = optimize(problem, **options)  # type: ignore[arg-type]
+    assert len(whole.X) == 36 and len(whole.history) == 3
+    again = optimize(problem, **options)  # type: ignore[arg-type]
+    np.testing.assert_array_equal(again.X, whole.X)
+
+    def interrupt(done: int, total: int) -> None:
+        if done >= 24:
+            raise _InterruptedError
+
+    checkpoint = tmp_path / "run.pkl"
+    with pytest.raises(_InterruptedError):
+        optimize(problem, checkpoint=checkpoint, progress=interrupt, **options)  # type: ignore[arg-type]
+    resumed = optimize(problem, checkpoint=checkpoint, resume=True, **options)  # type: ignore[arg-type]
+    np.testing.assert_array_equal(resumed.X, whole.X)
+    np.testing.assert_array_equal(resumed.objectives, whole.objectives)
+    np.testing.assert_array_equal(resumed.front, whole.front)
+    F = whole.objectives[whole.feasible]
+    for f in whole.front_objectives:  # nothing evaluated dominates the front
+        assert not ((f >= F).all(axis=1) & (f > F).any(axis=1)).any()
+    with pytest.raises(up.ParameterError, match="another run"):
+        optimize(problem, checkpoint=checkpoint, resume=True, evaluations=36, population=12, seed=6)
+
+
+def test_a_dask_client_gives_the_same_run() -> None:
+    distributed = pytest.importorskip("distributed")
+    problem = _problem()
+    options = {"evaluations": 24, "population": 12, "seed": 9}
+    here = optimize(problem, **options)  # type: ignore[arg-type]
+    with distributed.Client(processes=False, n_workers=2, threads_per_worker=1,
+                            dashboard_address=None) as client:
+        there = optimize(problem, client=client, **options)  # type: ignore[arg-type]
+    np.testing.assert_array_equal(there.X, here.X)
+    np.testing.assert_array_equal(there.objectives, here.objectives)
