@@ -2,10 +2,13 @@
 
 Run: ``python benchmarks/bench_sweep.py [--poses 1000000] [--numpy-poses 200000]``.
 
-Everything runs on one core: the process pins itself to one CPU, and numba
-runs without ``parallel=True``. The first-call (compile) time of the numba
+The per-variant table runs on one core: the process pins itself to one CPU
+and sweeps with ``workers=1``. The first-call (compile) time of the numba
 kernel is measured in a fresh process with an empty numba cache; the
-cached-load time in a second fresh process that reuses that cache.
+cached-load time in a second fresh process that reuses that cache. Then the
+scaling table: poses per second of 3ups_pu with 1 and 2 workers (and every
+core, if more), unpinned, in a child process so that the pinning does not
+apply to it.
 """
 
 from __future__ import annotations
@@ -46,14 +49,35 @@ def random_poses(robot: up.Robot, home: tuple[float, ...], count: int, seed: int
     return np.asarray(home) + rng.uniform(-1, 1, size=(count, robot.n)) * spread
 
 
-def best_rate(robot: up.Robot, q: np.ndarray, kernel: str, repeats: int) -> float:
+_SCALING = (
+    "import sys, time, numpy as np, upspu_pin as up; from upspu_pin.batch import sweep; "
+    "r = up.load('3ups_pu'); kernel, count, workers, repeats = sys.argv[1], int(sys.argv[2]), "
+    "int(sys.argv[3]), int(sys.argv[4]); "
+    "rng = np.random.default_rng(1); "
+    "q = np.array(up.VARIANTS['3ups_pu'].home) + rng.uniform(-1, 1, (count, 3)) * [0.2, 0.26, 0.26]; "
+    "sweep(r, q[:20000], kernel=kernel, workers=workers); best = float('inf')\n"
+    "for _ in range(repeats):\n"
+    "    t = time.perf_counter(); sweep(r, q, kernel=kernel, workers=workers); "
+    "best = min(best, time.perf_counter() - t)\n"
+    "print(count / best)"
+)
+
+
+def best_rate(robot: up.Robot, q: np.ndarray, kernel: str, repeats: int, workers: int = 1) -> float:
     """Best poses per second over ``repeats`` sweeps."""
     best = float("inf")
     for _ in range(repeats):
         start = time.perf_counter()
-        sweep(robot, q, kernel=kernel)
+        sweep(robot, q, kernel=kernel, workers=workers)
         best = min(best, time.perf_counter() - start)
     return len(q) / best
+
+
+def scaling(kernel: str, count: int, workers: int, repeats: int) -> float:
+    """Poses per second of 3ups_pu with ``workers`` threads, in an unpinned child process."""
+    env = {key: value for key, value in os.environ.items() if key != "NUMBA_NUM_THREADS"}
+    run = [sys.executable, "-c", _SCALING, kernel, str(count), str(workers), str(repeats)]
+    return float(subprocess.run(run, env=env, capture_output=True, text=True, check=True).stdout)
 
 
 def per_pose_rate(robot: up.Robot, q: np.ndarray) -> float:
@@ -80,10 +104,22 @@ def main() -> None:
     parser.add_argument("--numpy-poses", type=int, default=200_000, help="poses per numpy sweep")
     parser.add_argument("--per-pose", type=int, default=3000, help="poses for the per-pose loop")
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--only-scaling", action="store_true", help="only the scaling table")
     args = parser.parse_args()
+    kernels = ["numba", "numpy"] if numba_available() else ["numpy"]
+    cores = os.cpu_count() or 1
+    print(f"scaling, 3ups_pu, {cores} cores (shared machine: noisy); poses/s by workers")
+    counts = sorted({1, 2, cores})
+    for kernel in kernels:
+        count = args.poses if kernel == "numba" else args.numpy_poses
+        by_workers = {w: scaling(kernel, count, w, args.repeats) for w in counts}
+        cells = [f"{w} workers: {by_workers[w]:>12,.0f} ({by_workers[w] / by_workers[1]:.2f}x)"
+                 for w in counts]
+        print(f"  {kernel:<6} " + "  ".join(cells))
+    if args.only_scaling:
+        return
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
-    kernels = ["numba", "numpy"] if numba_available() else ["numpy"]
     print(f"one core; poses: {args.poses} (numba), {args.numpy_poses} (numpy), "
           f"{args.per_pose} (per-pose loop); best of {args.repeats}")
     if "numba" in kernels:
@@ -97,7 +133,7 @@ def main() -> None:
         for kernel in kernels:
             count = args.poses if kernel == "numba" else args.numpy_poses
             q = random_poses(robot, variant.home, count, seed=1)
-            sweep(robot, q[:10], kernel=kernel)  # warm up
+            sweep(robot, q[:10], kernel=kernel, workers=1)  # warm up
             rates[kernel] = best_rate(robot, q, kernel, args.repeats)
         single = per_pose_rate(robot, random_poses(robot, variant.home, args.per_pose, seed=2))
         print(f"{name:<11} {robot.n:>2} {robot.m:>2} "

@@ -68,3 +68,12 @@ def test_a_buckling_load_is_refused_not_returned_as_an_indefinite_stiffness() ->
     with pytest.raises(up.LoadCapacityError) as info:
         up.congruence_stiffness(robot, up.VARIANTS["3ups_pu"].home, force=[0.0, 0.0, -1e5])
     assert info.value.reason == "unstable" and info.value.value < 0
+
+
+def test_a_refused_load_says_no_equilibrium_was_solved_not_nan() -> None:
+    robot = up.load("3ups_pu")
+    with pytest.raises(up.LoadCapacityError) as info:
+        up.congruence_stiffness(robot, (0.66, 0.0, 0.0), force=(0.0, 0.0, 1e6))
+    message = str(info.value)
+    assert "nan" not in message.lower()
+    assert "no equilibrium was solved" in message and info.value.value < 0

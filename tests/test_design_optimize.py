@@ -35,7 +35,16 @@ def _problem(**changes: object) -> DesignProblem:
 @pytest.mark.parametrize(("changes", "error", "match"), [
     ({"variant": "7ups"}, up.UnknownNameError, "variant"),
     ({"parameters": (Parameter("rbb", 0.1, 0.2),)}, up.UnknownNameError, "design parameter"),
-    ({"parameters": (Parameter("m", 3, 6),)}, up.UnknownNameError, "design parameter"),
+    ({"parameters": (Parameter("m", 3, 6),)}, up.ParameterError, "choices"),
+    ({"parameters": (Parameter("m", choices=(3, 2)),)}, up.ParameterError, "m"),
+    ({"parameters": (Parameter("passive", choices=("PU", "PQ")),)}, up.UnknownNameError, "passive code"),
+    ({"parameters": (Parameter("m", choices=(3, 3)),)}, up.ParameterError, "distinct"),
+    ({"parameters": (Parameter("rb", 0.1, 0.2, choices=(0.1,)),)}, up.ParameterError, "not both"),
+    ({"parameters": (Parameter("passive", choices=("PU", "PS")),)}, up.ParameterError, "m"),  # 3 legs, PS
+    ({"variant": "4ups_ps", "parameters": (Parameter("passive", choices=("PU", "PS")),)},
+     up.ConfigurationError, "mapping"),
+    ({"variant": "4ups_ps", "parameters": (Parameter("passive", choices=("PU", "PS")),),
+      "workspace": {"PU": np.zeros((2, 3))}}, up.ConfigurationError, "missing PS"),
     ({"parameters": (Parameter("rb", 0.3, 0.1),)}, up.ParameterError, "lower < upper"),
     ({"parameters": (Parameter("rb", -0.1, 0.1),)}, up.ParameterError, "rb"),
     ({"parameters": (Parameter("rb", 0.1, 0.2), Parameter("rb", 0.1, 0.2))}, up.ParameterError, "once"),

@@ -107,3 +107,22 @@ def test_ksm_with_stiffnesses_too_far_apart_for_double_precision() -> None:
     with pytest.raises(up.ParameterError) as info:
         up.kinetostatic_stiffness(robot, up.VARIANTS["3ups_pu"].home, k=1e100)
     assert info.value.name == "k"
+
+
+def test_near_a_singularity_the_ksm_blames_the_pose_not_k() -> None:
+    robot = up.load("4ups_ps")
+    rng = np.random.default_rng(1)
+    for _ in range(4000):  # the first regular pose with cond(J) > 1e5 (about 2.5e5)
+        q = rng.uniform(robot.geometry.lower, robot.geometry.upper)
+        try:
+            models = up.stiffness_models(robot, q)
+        except up.UpspuError:
+            continue
+        if models.condition > 1e5:
+            break
+    else:
+        raise AssertionError("no ill-conditioned regular pose found")
+    with pytest.raises(up.PrecisionError) as info:
+        up.kinetostatic_stiffness(robot, q)
+    assert info.value.condition == pytest.approx(models.condition, rel=1e-6)
+    assert "k=" not in str(info.value) and "near a singularity" in str(info.value)

@@ -549,3 +549,132 @@ def test_auto_falls_back_to_numpy_without_numba(
     with pytest.raises(up.UpspuError, match=r"upspu-pin\[fast\]") as info:
         sweep(robot, q, kernel="numba")
     assert isinstance(info.value, ImportError)
+
+
+# ---------------------------------------------------------------- every core
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+@pytest.mark.parametrize("name", VARIANT_NAMES)
+def test_workers_give_the_same_results_bit_for_bit(name: str, kernel: str) -> None:
+    robot = up.load(name, u_limit=35.0)
+    rng = np.random.default_rng(11)
+    q = full_range_poses(robot, rng, 700)
+    k = rng.uniform(800, 1200, robot.m)  # one k per leg: the scaled SVDs too
+    one = sweep(robot, q, kernel=kernel, full=True, k=k, chunk_size=64, workers=1).as_arrays()
+    assert one["valid"].any() and not one["valid"].all()
+    for workers in (2, 3):
+        many = sweep(robot, q, kernel=kernel, full=True, k=k, chunk_size=64,
+                     workers=workers).as_arrays()
+        for key in one:
+            np.testing.assert_array_equal(one[key], many[key], err_msg=f"{key}, {workers} workers")
+
+
+def test_workers_run_chunks_on_several_threads_and_report_progress_in_order(
+    robots: dict[str, up.Robot], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import threading
+    import time
+
+    from upspu_pin.batch.pipeline import Pipeline
+
+    robot = robots["3ups_pu"]
+    q = random_poses(robot, up.VARIANTS["3ups_pu"].home, np.random.default_rng(3), 1000)
+    threads: set[int] = set()
+    fill = Pipeline.fill
+    ref = sweep(robot, q, kernel="numpy", chunk_size=100, workers=1).as_arrays()
+
+    started: list[int] = []
+
+    def slow_fill(self: Pipeline, qc: np.ndarray, *args: object) -> None:
+        threads.add(threading.get_ident())
+        started.append(1)
+        if len(started) == 1:
+            time.sleep(0.2)  # the first chunk finishes after later ones
+        fill(self, qc, *args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(Pipeline, "fill", slow_fill)
+    calls: list[tuple[int, int]] = []
+    result = sweep(robot, q, kernel="numpy", chunk_size=100, workers=3,
+                   progress=lambda d, t: calls.append((d, t)))
+    assert calls == [(stop, 1000) for stop in range(100, 1001, 100)]
+    assert len(threads) > 1 and threading.get_ident() not in threads
+    for key, value in result.as_arrays().items():
+        np.testing.assert_array_equal(value, ref[key], err_msg=key)
+
+
+def test_workers_default_to_every_core_and_are_checked(
+    robots: dict[str, up.Robot], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from upspu_pin.batch import pipeline
+
+    monkeypatch.setattr(pipeline.os, "cpu_count", lambda: 7)
+    assert pipeline.resolve_workers(None) == 7
+    assert pipeline.resolve_workers(2) == 2
+    robot = robots["3ups_pu"]
+    q = np.array([up.VARIANTS["3ups_pu"].home])
+    for bad in (0, -1, 1.5, True):
+        with pytest.raises(up.ParameterError, match="workers"):
+            sweep(robot, q, workers=bad)  # type: ignore[arg-type]
+
+
+# ---------------------------------------------------------------- no silent stall
+
+
+def test_auto_picks_numpy_below_the_crossover(monkeypatch: pytest.MonkeyPatch) -> None:
+    from upspu_pin.batch import kernels
+
+    monkeypatch.setattr(kernels, "numba_available", lambda: True)
+    for state, crossover in (("compile", kernels.CROSSOVER_COMPILE),
+                             ("cached", kernels.CROSSOVER_CACHED)):
+        monkeypatch.setattr(kernels, "numba_state", lambda state=state: state)
+        assert kernels.auto_kernel(101) == "numpy"
+        assert kernels.auto_kernel(crossover - 1) == "numpy"
+        assert kernels.auto_kernel(crossover) == "numba"
+    assert kernels.CROSSOVER_CACHED < kernels.CROSSOVER_COMPILE
+    monkeypatch.setattr(kernels, "numba_state", lambda: "loaded")
+    assert kernels.auto_kernel(1) == "numba"
+    assert kernels.auto_kernel(None) == "numba"
+    monkeypatch.setattr(kernels, "numba_available", lambda: False)
+    assert kernels.auto_kernel(10**9) == "numpy"
+
+
+@pytest.mark.skipif(_NO_NUMBA, reason="no numba")
+def test_the_compile_is_announced_once_through_notify(
+    robots: dict[str, up.Robot], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from upspu_pin.batch import kernel_numba, kernel_numpy, kernels
+
+    # No numba compile here: the "numba" kernel is the numpy one in disguise.
+    monkeypatch.setattr(kernel_numba, "evaluate", kernel_numpy.evaluate)
+    robot = robots["3ups_pu"]
+    q = np.tile(up.VARIANTS["3ups_pu"].home, (101, 1))
+    said: list[str] = []
+    monkeypatch.setattr(kernels, "numba_state", lambda: "compile")
+    assert sweep(robot, q, notify=said.append).kernel == "numpy"  # auto: below the crossover
+    assert said == []
+    assert sweep(robot, q, kernel="numba", notify=said.append).kernel == "numba"
+    assert said == [kernels.COMPILE_MESSAGE]
+    monkeypatch.setattr(kernels, "numba_state", lambda: "cached")
+    sweep(robot, q, kernel="numba", notify=said.append)
+    assert said == [kernels.COMPILE_MESSAGE]
+
+
+@pytest.mark.skipif(_NO_NUMBA, reason="no numba")
+def test_a_small_sweep_with_an_empty_cache_does_not_compile(tmp_path: object) -> None:
+    import subprocess
+    import sys
+
+    code = (
+        "import numpy as np, upspu_pin as up\n"
+        "from upspu_pin.batch import kernels, kernel_numba, sweep\n"
+        "assert kernels.numba_state() == 'compile', kernels.numba_state()\n"
+        "r = sweep(up.load('3ups_pu'), np.tile(up.VARIANTS['3ups_pu'].home, (101, 1)),\n"
+        "          notify=print)\n"
+        "print(r.kernel, len(kernel_numba._kernel.signatures))\n"
+    )
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    run = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         check=False, timeout=120)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.split() == ["numpy", "0"]

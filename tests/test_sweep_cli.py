@@ -181,3 +181,42 @@ def test_cli_max_poses(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> No
     assert not list(tmp_path.iterdir())
     assert main(["sweep", "3ups_pu", *grid, "--max-poses", "7", "--out", str(tmp_path / "a.csv")]) == 0
     assert main(["sweep", "3ups_pu", *grid, "--max-poses", "0", "--out", str(tmp_path / "b.csv")]) == 2
+
+
+def test_cli_streams_npz_and_zarr_equal_to_the_api(tmp_path: Path) -> None:
+    zarr = pytest.importorskip("zarr")
+    grid = ["--grid", "z=0.3:1.6:13", "rx=-0.2:0.2:5", "ry=0:20:3deg", "rz=0.1"]
+    robot = up.load("4ups_ps")
+    ref = sweep(robot, parse_grid(robot, grid[1:]).q, kernel="numpy", workers=1).as_arrays()
+    for out, workers in (("a.npz", "1"), ("b.npz", "2"), ("c.zarr", "2")):
+        assert main(["sweep", "4ups_ps", *grid, "--kernel", "numpy", "--workers", workers,
+                     "--out", str(tmp_path / out)]) == 0
+        data = (zarr.open(str(tmp_path / out), mode="r") if out.endswith(".zarr")
+                else np.load(tmp_path / out))
+        for key, value in ref.items():
+            np.testing.assert_array_equal(data[key][:], value, err_msg=f"{out}: {key}")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.npz", "b.npz", "c.zarr"]
+
+
+def test_cli_says_once_that_numba_compiles(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from upspu_pin.batch import kernels
+
+    if not kernels.numba_available():
+        pytest.skip("no numba")
+    from upspu_pin.batch import kernel_numba, kernel_numpy
+
+    # Nothing is compiled: the "numba" kernel is the numpy one in disguise.
+    monkeypatch.setattr(kernel_numba, "evaluate", kernel_numpy.evaluate)
+    monkeypatch.setattr(kernels, "numba_state", lambda: "compile")
+    grid = ["--grid", "z=0.4:0.9:101", "theta2=0", "theta3=0"]
+    assert main(["sweep", "3ups_pu", *grid, "--kernel", "numba", "--out", str(tmp_path / "a.csv")]) == 0
+    err = capsys.readouterr().err
+    assert err.count(kernels.COMPILE_MESSAGE) == 1 and err.startswith(kernels.COMPILE_MESSAGE)
+    assert main(["sweep", "3ups_pu", *grid, "--out", str(tmp_path / "b.csv")]) == 0  # auto: numpy
+    err = capsys.readouterr().err
+    assert "compiling" not in err and "kernel numpy" in err
+    monkeypatch.setattr(kernels, "numba_state", lambda: "cached")
+    assert main(["sweep", "3ups_pu", *grid, "--kernel", "numba", "--out", str(tmp_path / "c.csv")]) == 0
+    assert "compiling" not in capsys.readouterr().err

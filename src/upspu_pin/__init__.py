@@ -14,7 +14,9 @@ The public API:
   :func:`virtual_joint_stiffness` (VJM, link flexibility) and the nonlinear
   statics :func:`loaded_equilibrium`;
 * :func:`sweep` evaluates the models over millions of poses (numba kernel
-  with the ``fast`` extra, numpy otherwise), :func:`design_sweep` over a grid
+  with the ``fast`` extra, numpy otherwise) on every core, streaming to CSV,
+  NPZ or Zarr, :func:`sweep_reduce` reduces them without storing them,
+  :func:`design_sweep` over a grid
   of designs, in-process or on a Dask cluster (``dask`` extra);
 * design synthesis: :func:`natural_frequencies` and :func:`self_weight_deflection`
   from Pinocchio's dynamics, :func:`workspace_indices` (worst/mean compliance,
@@ -31,7 +33,7 @@ Units are SI. Cartesian 6-vectors are [linear; angular] (Pinocchio's order),
 expressed in ``LOCAL_WORLD_ALIGNED`` at the platform centre.
 """
 
-from upspu_pin.batch import DesignSweepResult, SweepResult, design_sweep, sweep
+from upspu_pin.batch import DesignSweepResult, SweepReduction, SweepResult, design_sweep, sweep, sweep_reduce
 from upspu_pin.description.generate import generate_urdf
 from upspu_pin.description.load import load
 from upspu_pin.description.parameters import PASSIVE_CODES, DesignParameters
@@ -75,6 +77,7 @@ from upspu_pin.errors import (
     OutputError,
     ParameterError,
     PortInUseError,
+    PrecisionError,
     SingularConfigurationError,
     UnderactuatedError,
     UnknownNameError,
@@ -101,6 +104,7 @@ from upspu_pin.hybrid import (
     ArmComparison,
     HybridEquilibrium,
     HybridRobot,
+    HybridSweepResult,
     SerialArm,
     ToolCompliance,
     ToolCongruenceStiffness,
@@ -108,6 +112,8 @@ from upspu_pin.hybrid import (
     compare_with_arm_alone,
     hybrid_configuration,
     hybrid_equilibrium,
+    hybrid_grid,
+    hybrid_sweep,
     load_arm,
     mount,
     tool_compliance,
@@ -137,6 +143,7 @@ from upspu_pin.stiffness.models import stiffness_models
 from upspu_pin.stiffness.results import CartesianCompliance, JointStiffness, StiffnessModels
 from upspu_pin.stiffness.tsm import traditional_stiffness
 from upspu_pin.stiffness.vjm import LinkStiffness, virtual_joint_stiffness
+from upspu_pin.viewer.hybrid_viewer import HybridViewer
 from upspu_pin.viewer.viewer import Viewer
 
 __version__ = "0.1.0"
@@ -167,6 +174,8 @@ __all__ = [
     "GravityLoad",
     "HybridEquilibrium",
     "HybridRobot",
+    "HybridSweepResult",
+    "HybridViewer",
     "JointLimitError",
     "JointStiffness",
     "Leg",
@@ -187,6 +196,7 @@ __all__ = [
     "PassiveLegStiffness",
     "PlatformJacobian",
     "PortInUseError",
+    "PrecisionError",
     "ReducedMass",
     "Robot",
     "SelfWeightDeflection",
@@ -195,6 +205,7 @@ __all__ = [
     "SingularConfigurationError",
     "StiffnessMap",
     "StiffnessModels",
+    "SweepReduction",
     "SweepResult",
     "ToolCompliance",
     "ToolCongruenceStiffness",
@@ -225,6 +236,8 @@ __all__ = [
     "gravity_load",
     "hybrid_configuration",
     "hybrid_equilibrium",
+    "hybrid_grid",
+    "hybrid_sweep",
     "indices_from_sweep",
     "inverse_kinematics",
     "kinetostatic_compliance",
@@ -249,6 +262,7 @@ __all__ = [
     "stiffness_map",
     "stiffness_models",
     "sweep",
+    "sweep_reduce",
     "tool_compliance",
     "tool_congruence_stiffness",
     "tool_jacobian",

@@ -257,9 +257,10 @@ class LoadCapacityError(UpspuError):
             (the equilibrium leaves a passive joint's limits), ``"stroke"`` (a
             leg leaves its stroke) or ``"unstable"`` (the tangent stiffness is
             not positive definite: buckling).
-        load_fraction: The fraction of the load that was carried [1].
-        residual: The norm of the final residual [N, N·m].
-        iterations: Newton iterations run.
+        load_fraction: The fraction of the load that was carried [1]; NaN
+            when no equilibrium was solved (a linear model refused the load).
+        residual: The norm of the final residual [N, N·m]; NaN likewise.
+        iterations: Newton iterations run (0 for a linear model).
         joint: The joint or leg at fault, or ``""``.
         value: Its value [m or rad], or the smallest tangent eigenvalue.
     """
@@ -281,10 +282,31 @@ class LoadCapacityError(UpspuError):
         self.joint = joint
         self.value = value
         where = f" at {joint} = {value:.6g}" if joint else ""
+        if iterations == 0 and load_fraction != load_fraction:  # NaN: no statics were solved
+            detail = "found from the tangent stiffness at the full load; no equilibrium was solved"
+        else:
+            detail = (f"equilibrium found up to {100 * load_fraction:.3g}% of the load, "
+                      f"residual {residual:.3e} after {iterations} iterations")
+        super().__init__(f"the load cannot be carried ({reason}{where}): {detail}")
+
+
+class PrecisionError(UpspuError):
+    """A model cannot be resolved in double precision at a regular but ill-conditioned pose.
+
+    Attributes:
+        model: The model, for example ``"KSM"``.
+        eigenvalues: The smallest and largest eigenvalue of its stiffness.
+        condition: The condition number of J_rigid at the pose.
+    """
+
+    def __init__(self, model: str, eigenvalues: tuple[float, float], condition: float) -> None:
+        self.model = model
+        self.eigenvalues = eigenvalues
+        self.condition = condition
         super().__init__(
-            f"the load cannot be carried ({reason}{where}): equilibrium found up to "
-            f"{100 * load_fraction:.3g}% of the load, residual {residual:.3e} after "
-            f"{iterations} iterations"
+            f"the {model} stiffness cannot be resolved in double precision here: its eigenvalues run "
+            f"from {eigenvalues[0]:.3e} to {eigenvalues[1]:.3e}, as the pose is near a singularity "
+            f"(condition number of J {condition:.3e}; the squared condition number passes 1e10)"
         )
 
 

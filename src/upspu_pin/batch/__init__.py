@@ -4,21 +4,33 @@
   (:class:`SweepResult`);
 * :func:`design_sweep` reduces a grid of designs, each over a pose grid, to
   summary figures (:class:`DesignSweepResult`), in-process or on a Dask cluster;
-* :func:`parse_grid` and :func:`pose_grid` build pose grids over named axes.
+* :func:`parse_grid` and :func:`pose_grid` build pose grids over named axes;
+* :func:`sweep_chunks` streams a sweep chunk by chunk, :func:`write_stream`
+  writes it to CSV, NPZ or Zarr as it is computed, and :func:`sweep_reduce`
+  reduces it (min, max, mean, argmin/argmax, histograms) with no storage.
 """
 
 from upspu_pin.batch.design import DesignSummary, DesignSweepResult, design_sweep
 from upspu_pin.batch.grid import PoseGrid, parse_grid, pose_grid
 from upspu_pin.batch.poses import sweep
+from upspu_pin.batch.reduce import QuantityStats, SweepReduction, sweep_reduce
 from upspu_pin.batch.result import SweepResult
+from upspu_pin.batch.stream import ChunkStream, sweep_chunks
+from upspu_pin.batch.writers import write_stream
 
 __all__ = [
+    "ChunkStream",
     "DesignSummary",
     "DesignSweepResult",
     "PoseGrid",
+    "QuantityStats",
+    "SweepReduction",
     "SweepResult",
     "design_sweep",
     "parse_grid",
     "pose_grid",
     "sweep",
+    "sweep_chunks",
+    "sweep_reduce",
+    "write_stream",
 ]

@@ -18,7 +18,10 @@ frames of an animation    2,000         ``max_frames``, ``UPSPU_MAX_FRAMES``
 
 Without a raised limit, a sweep is also refused when its estimated memory
 exceeds the memory the system has available (``MemAvailable``); a limit
-raised on purpose skips that check.
+raised on purpose skips that check. A streamed sweep (written to disk or
+reduced chunk by chunk, :mod:`upspu_pin.batch.stream`) holds no results:
+its estimate (``stored=False``) is that of :data:`STREAMED_POSES` poses
+whatever the count, while the pose limit still applies.
 """
 
 from __future__ import annotations
@@ -39,6 +42,9 @@ ENV_VARS = {"max_poses": "UPSPU_MAX_POSES", "max_designs": "UPSPU_MAX_DESIGNS",
 SECONDS_PER_POSE = 1e-6
 SECONDS_PER_DESIGN = 0.3
 SECONDS_PER_FRAME = 5e-3
+#: Poses whose results a streamed sweep (results written chunk by chunk, or reduced) holds
+#: at most at once: a few chunks in flight per worker, and the writers' buffers.
+STREAMED_POSES = 1 << 20
 #: Bytes per frame of an animation (transforms of every shape, as sent) [B].
 BYTES_PER_FRAME = 4_200
 
@@ -113,15 +119,22 @@ def limit(keyword: str, given: int | None = None) -> tuple[int, bool]:
     return DEFAULT_LIMITS[keyword], False
 
 
-def sweep_estimate(count: int, *, n: int = 6, m: int = 6, full: bool = False) -> Estimate:
-    """Memory and time of a sweep of ``count`` poses (grid, outputs, masks, temporaries)."""
+def sweep_estimate(
+    count: int, *, n: int = 6, m: int = 6, full: bool = False, stored: bool = True
+) -> Estimate:
+    """Memory and time of a sweep of ``count`` poses (grid, outputs, masks, temporaries).
+
+    ``stored=False``: the results are streamed (written or reduced chunk by
+    chunk), so at most :data:`STREAMED_POSES` poses are held at once.
+    """
     per_pose = 8 * (5 * n + m + 14) + 8 + (8 * (4 * n * n + 36) if full else 0)
-    return Estimate(float(count) * per_pose, float(count) * SECONDS_PER_POSE)
+    held = count if stored else min(count, STREAMED_POSES)
+    return Estimate(float(held) * per_pose, float(count) * SECONDS_PER_POSE)
 
 
 def check_poses(
     count: int, *, n: int = 6, m: int = 6, full: bool = False, max_poses: int | None = None,
-    what: str = "poses",
+    what: str = "poses", stored: bool = True,
 ) -> Estimate:
     """Refuse a sweep of ``count`` poses over the limit; return its estimate.
 
@@ -135,12 +148,14 @@ def check_poses(
         full: Whether full matrices are kept.
         max_poses: The limit; None takes ``UPSPU_MAX_POSES`` or the default.
         what: What the count is of, for the message.
+        stored: Whether all results are held in memory (False: streamed to
+            disk or reduced; the memory estimate does not grow with ``count``).
 
     Raises:
         SizeLimitError: Over the limit, or (limit not raised) more memory than available.
     """
     cap, on_purpose = limit("max_poses", max_poses)
-    estimate = sweep_estimate(count, n=n, m=m, full=full)
+    estimate = sweep_estimate(count, n=n, m=m, full=full, stored=stored)
     if count > cap:
         raise SizeLimitError(what, count, cap, keyword="max_poses",
                              memory=estimate.memory, seconds=estimate.seconds)

@@ -74,23 +74,43 @@ def write_csv(result: SweepResult, path: str | os.PathLike[str]) -> None:
     Raises:
         OutputError: The file cannot be written.
     """
-    cols = columns(result)
-    header = ",".join(f"{name} [{unit}]" for name, unit, _ in cols)
-    formats = ["%d" if values.dtype == np.int8 else "%.17g" for _, _, values in cols]
 
     def writer(handle: IO[bytes]) -> None:
-        handle.write((header + "\n").encode("utf-8"))
-        count = len(result)
-        for start in range(0, count, _ROWS_PER_WRITE):
-            stop = min(count, start + _ROWS_PER_WRITE)
-            block = np.empty((stop - start, len(cols)))
-            for i, (_, _, values) in enumerate(cols):
-                block[:, i] = values[start:stop]
-            text = io.StringIO()
-            np.savetxt(text, block, fmt=formats, delimiter=",")
-            handle.write(text.getvalue().encode("utf-8"))
+        handle.write(csv_header(result))
+        write_csv_rows(result, handle)
 
     atomic_write_with(path, writer)
+
+
+def csv_header(result: SweepResult) -> bytes:
+    """The CSV header line of ``result`` (any chunk of a sweep gives the same)."""
+    return (",".join(f"{name} [{unit}]" for name, unit, _ in columns(result)) + "\n").encode("utf-8")
+
+
+def write_csv_rows(result: SweepResult, handle: IO[bytes]) -> None:
+    """Append the CSV rows of ``result`` (no header) to ``handle``, a block at a time."""
+    cols = columns(result)
+    formats = ["%d" if values.dtype == np.int8 else "%.17g" for _, _, values in cols]
+    count = len(result)
+    for start in range(0, count, _ROWS_PER_WRITE):
+        stop = min(count, start + _ROWS_PER_WRITE)
+        block = np.empty((stop - start, len(cols)))
+        for i, (_, _, values) in enumerate(cols):
+            block[:, i] = values[start:stop]
+        text = io.StringIO()
+        np.savetxt(text, block, fmt=formats, delimiter=",")
+        handle.write(text.getvalue().encode("utf-8"))
+
+
+def metadata(result: SweepResult) -> dict[str, np.ndarray]:
+    """The NPZ members beside the arrays: axis labels, units, ``k`` and ``c``."""
+    return {
+        "passive_joints": np.array(result.passive_joints),
+        "units": np.array(result.units),
+        "kcm_axes": np.array(result.kcm_axes),
+        "k": result.k,
+        "c": result.c,
+    }
 
 
 def write_npz(result: SweepResult, path: str | os.PathLike[str]) -> None:
@@ -99,10 +119,5 @@ def write_npz(result: SweepResult, path: str | os.PathLike[str]) -> None:
     Raises:
         OutputError: The file cannot be written.
     """
-    arrays = dict(result.as_arrays())
-    arrays["passive_joints"] = np.array(result.passive_joints)
-    arrays["units"] = np.array(result.units)
-    arrays["kcm_axes"] = np.array(result.kcm_axes)
-    arrays["k"] = result.k
-    arrays["c"] = result.c
+    arrays = dict(result.as_arrays()) | metadata(result)
     atomic_write_with(path, lambda handle: np.savez(handle, **arrays))  # type: ignore[arg-type]

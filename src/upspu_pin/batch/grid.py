@@ -59,6 +59,15 @@ class PoseGrid:
         mesh = np.meshgrid(*self.values, indexing="ij")
         return np.stack([m.reshape(-1) for m in mesh], axis=1)
 
+    def rows(self, start: int, stop: int) -> np.ndarray:
+        """``q[start:stop]`` without materialising the grid: (stop - start, n) poses."""
+        stop = min(max(stop, start), self.size)
+        index = np.unravel_index(np.arange(start, stop), self.shape)
+        out = np.empty((stop - start, len(self.values)))
+        for j, (values, idx) in enumerate(zip(self.values, index)):
+            out[:, j] = values[idx]
+        return out
+
 
 def axis_aliases(robot: Robot) -> dict[str, str]:
     """Every accepted axis name (lower case: joint names and aliases) to its joint name.
@@ -93,6 +102,7 @@ def pose_grid(
     *,
     defaults: Mapping[str, float] | None = None,
     max_poses: int | None = None,
+    stored: bool = True,
 ) -> PoseGrid:
     """A grid from axis names (or aliases) to values.
 
@@ -106,6 +116,8 @@ def pose_grid(
             every axis.
         max_poses: The pose limit; None takes ``UPSPU_MAX_POSES`` or the
             default (:mod:`upspu_pin.batch.budget`).
+        stored: Whether the sweep will hold all its results (False: streamed
+            to disk or reduced chunk by chunk; the memory estimate is then bounded).
 
     Raises:
         UnknownNameError: An unknown axis; lists the valid names.
@@ -144,7 +156,7 @@ def pose_grid(
     # Every count is known here, before any axis is materialised.
     ordered = [chosen[j] for j in robot.passive.joints]
     check_poses(math.prod(v.count if isinstance(v, AxisValues) else len(v) for v in ordered),
-                n=robot.n, m=robot.m, max_poses=max_poses)
+                n=robot.n, m=robot.m, max_poses=max_poses, stored=stored)
     return PoseGrid(
         axes=robot.passive.joints,
         values=tuple(v.values if isinstance(v, AxisValues) else v for v in ordered),

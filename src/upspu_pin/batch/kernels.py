@@ -1,4 +1,4 @@
-"""The batch kernels' interface, and choosing one: numba when it is installed, numpy otherwise.
+"""The batch kernels' interface, and choosing one: numba or numpy, by availability and size.
 
 A kernel is called once per chunk of B poses as
 ``evaluate(geometry, q, actuators, out, leg_vectors)``: it reads the packed
@@ -22,6 +22,16 @@ from upspu_pin.errors import MissingDependencyError, UnknownNameError
 
 #: The ``kernel=`` choices.
 KERNELS = ("auto", "numba", "numpy")
+
+#: ``auto`` picks numba from this many poses on when numba's kernel is in numba's disk cache
+#: but not yet loaded in this process: loading it takes about 0.35 s, which numba's speed
+#: (0.23 us a pose against numpy's 1.1 us, 3ups_pu) wins back from about 4e5 poses (measured).
+CROSSOVER_CACHED = 400_000
+#: ... and from this many when it must be compiled first (no cached signature): about 15 s of
+#: compilation (13-22 s measured), won back from about 1.7e7 poses.
+CROSSOVER_COMPILE = 17_000_000
+#: The one line said (through a ``notify`` callback) before numba compiles.
+COMPILE_MESSAGE = "compiling the numba kernel (first use; cached afterwards) ..."
 
 
 class Actuators(NamedTuple):
@@ -70,10 +80,58 @@ def numba_available() -> bool:
     return True
 
 
-def select_kernel(name: str) -> tuple[str, Kernel]:
+def numba_state() -> str:
+    """Where the numba kernel would come from: ``"loaded"``, ``"cached"`` or ``"compile"``.
+
+    ``"loaded"``: compiled or loaded in this process already (free);
+    ``"cached"``: in numba's disk cache for the current source (a fraction of
+    a second to load); ``"compile"``: neither, the first call compiles it
+    (many seconds). Call only when numba is available.
+    """
+    from upspu_pin.batch import kernel_numba
+
+    dispatcher = kernel_numba._kernel
+    if dispatcher.signatures:
+        return "loaded"
+    try:
+        index = getattr(dispatcher, "_cache")._cache_file._load_index()  # noqa: B009
+    except Exception:  # numba's private cache API moved: assume the worst, say so
+        return "compile"
+    return "cached" if index else "compile"
+
+
+def auto_kernel(count: int | None) -> str:
+    """The kernel ``"auto"`` picks for a sweep of ``count`` poses (None: size unknown).
+
+    numpy without numba; else numba when it is loaded, numpy below
+    :data:`CROSSOVER_CACHED` poses when it would be loaded from the disk
+    cache, numpy below :data:`CROSSOVER_COMPILE` poses when it would be
+    compiled. Size unknown: numba.
+    """
+    if not numba_available():
+        return "numpy"
+    if count is None:
+        return "numba"
+    state = numba_state()
+    if state == "loaded":
+        return "numba"
+    return "numba" if count >= (CROSSOVER_CACHED if state == "cached" else CROSSOVER_COMPILE) \
+        else "numpy"
+
+
+def select_kernel(
+    name: str, *, count: int | None = None, notify: Callable[[str], None] | None = None
+) -> tuple[str, Kernel]:
     """The kernel called ``name``, and its actual name once ``"auto"`` is resolved.
 
-    ``"auto"`` is numba when numba is installed, numpy otherwise.
+    ``"auto"`` is :func:`auto_kernel` of ``count`` (the faster kernel for the
+    size at hand; numba when ``count`` is None and numba is installed).
+
+    Args:
+        name: One of :data:`KERNELS`.
+        count: Poses of the sweep, for ``"auto"``.
+        notify: Called once with :data:`COMPILE_MESSAGE` when the chosen numba
+            kernel must be compiled first (nothing is said otherwise).
 
     Raises:
         UnknownNameError: ``name`` is not one of :data:`KERNELS`.
@@ -81,7 +139,9 @@ def select_kernel(name: str) -> tuple[str, Kernel]:
     """
     if name not in KERNELS:
         raise UnknownNameError("kernel", name, KERNELS)
-    if name == "numpy" or (name == "auto" and not numba_available()):
+    if name == "auto":
+        name = auto_kernel(count)
+    if name == "numpy":
         from upspu_pin.batch import kernel_numpy
 
         return "numpy", kernel_numpy.evaluate
@@ -89,4 +149,6 @@ def select_kernel(name: str) -> tuple[str, Kernel]:
         from upspu_pin.batch import kernel_numba
     except ImportError as exc:
         raise MissingDependencyError("numba", "fast", "kernel='numba'") from exc
+    if notify is not None and numba_state() == "compile":
+        notify(COMPILE_MESSAGE)
     return "numba", kernel_numba.evaluate

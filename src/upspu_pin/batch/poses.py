@@ -15,19 +15,17 @@ kernel computed.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import fields
 
 import numpy as np
 
 from upspu_pin.batch import budget
-from upspu_pin.batch.geometry import kernel_geometry
 from upspu_pin.batch.kernels import actuators, select_kernel
 from upspu_pin.batch.outputs import Outputs
+from upspu_pin.batch.pipeline import Pipeline, chunk_bounds, ordered_map, resolve_workers
 from upspu_pin.batch.result import FULL_KEYS, SweepResult
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ConfigurationError, ParameterError
 from upspu_pin.kinematics.jacobians import CARTESIAN_FRAME, TWIST_AXES
-from upspu_pin.kinematics.validity import PoseMasks, pose_masks
 from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K, per_leg
 
 #: Poses per chunk of the numpy kernel: its temporaries take about 20 kB a
@@ -39,9 +37,7 @@ NUMPY_CHUNK = 8192
 NUMBA_CHUNK = 1 << 14
 
 Progress = Callable[[int, int], None]
-
-#: The parts of the validity rule, as :class:`~upspu_pin.kinematics.validity.PoseMasks` names them.
-_MASKS = tuple(f.name for f in fields(PoseMasks))
+Notify = Callable[[str], None]
 
 
 def sweep(
@@ -56,6 +52,8 @@ def sweep(
     chunk_size: int | None = None,
     progress: Progress | None = None,
     max_poses: int | None = None,
+    workers: int | None = None,
+    notify: Notify | None = None,
 ) -> SweepResult:
     r"""TSM, KCM and DSM figures at N poses.
 
@@ -86,6 +84,10 @@ def sweep(
     their union; with ``limits=False`` the three limit flags are reported but
     do not mask (only ``singular`` does).
 
+    The chunks run on ``workers`` threads (the kernels release the GIL); the
+    chunk boundaries do not depend on ``workers``, so neither do the results,
+    bit for bit.
+
     Args:
         robot: The robot.
         q: (N, n) passive coordinates [m, rad], columns ``robot.passive_joints``.
@@ -93,66 +95,91 @@ def sweep(
         c: Actuator compliance for KCM [m/N], one value or one per leg.
         full: Also return the full matrices tsm_K, tsm_C, dsm_K, dsm_C
             (N, n, n) and kcm_C (N, 6, 6).
-        kernel: ``"auto"`` (numba when installed, else numpy), ``"numba"``
-            or ``"numpy"``. Both give the same values to rounding.
+        kernel: ``"auto"`` (the faster for N: numpy without numba, or below a
+            crossover size, :func:`upspu_pin.batch.kernels.auto_kernel`),
+            ``"numba"`` or ``"numpy"``. Both give the same values to rounding.
         limits: Mask poses outside the joint limits, leg strokes or U limits
             (True, like the per-pose route, which refuses them) or compute them too.
         chunk_size: Poses per chunk (default: by kernel).
-        progress: Called as ``progress(done, total)`` after each chunk.
+        progress: Called as ``progress(done, total)`` after each chunk, in order.
         max_poses: The pose limit (None: ``UPSPU_MAX_POSES`` or 10,000,000;
             see :mod:`upspu_pin.batch.budget`); raise it on purpose.
+        workers: Threads; None (default) uses every core, 1 runs in the caller's thread.
+        notify: Called once with a one-line message before a slow, otherwise
+            silent step (numba compiling its kernel on first use).
 
     Returns:
         The arrays, masks, axis labels and units.
 
     Raises:
         ConfigurationError: ``q`` is not an (N, n) array of finite numbers.
-        ParameterError: Bad ``k``, ``c`` or ``chunk_size``.
+        ParameterError: Bad ``k``, ``c``, ``chunk_size`` or ``workers``.
         UnknownNameError: Unknown kernel.
         MissingDependencyError: ``kernel="numba"`` without numba installed.
         SizeLimitError: More poses than the limit, or than memory allows.
     """
     qa = check_poses(robot, q)
-    budget.check_poses(qa.shape[0], n=robot.n, m=robot.m, full=full, max_poses=max_poses)
+    count = qa.shape[0]
+    budget.check_poses(count, n=robot.n, m=robot.m, full=full, max_poses=max_poses)
+    pipe, step = prepare(robot, count, k=k, c=c, full=full, kernel=kernel, limits=limits,
+                         chunk_size=chunk_size, notify=notify)
+    bounds = chunk_bounds(count, step)
+    threads = min(resolve_workers(workers), max(1, len(bounds)))
+    out, masks, condition = pipe.allocate(count)
+
+    def run(span: tuple[int, int]) -> int:
+        start, stop = span
+        pipe.fill(qa[start:stop], out.rows(start, stop),
+                  {key: mask[start:stop] for key, mask in masks.items()}, condition[start:stop])
+        return stop
+
+    for stop in ordered_map(run, bounds, workers=threads):
+        if progress is not None:
+            progress(stop, count)
+    return assemble(robot, pipe, qa, out, masks, condition)
+
+
+def prepare(
+    robot: Robot,
+    count: int,
+    *,
+    k: float | Sequence[float] = DEFAULT_K,
+    c: float | Sequence[float] = DEFAULT_C,
+    full: bool = False,
+    kernel: str = "auto",
+    limits: bool = True,
+    chunk_size: int | None = None,
+    notify: Notify | None = None,
+) -> tuple[Pipeline, int]:
+    """The checked options of a sweep of ``count`` poses: its pipeline and chunk size.
+
+    Raises:
+        ParameterError: Bad ``k``, ``c`` or ``chunk_size``.
+        UnknownNameError: Unknown kernel.
+        MissingDependencyError: ``kernel="numba"`` without numba installed.
+    """
     kq = np.array(per_leg("k", k, robot.m), dtype=float)
     cq = np.array(per_leg("c", c, robot.m), dtype=float)
-    name, evaluate = select_kernel(kernel)
+    if chunk_size is not None and (
+        isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1
+    ):
+        raise ParameterError("chunk_size", chunk_size, "a whole number >= 1")
+    name, evaluate = select_kernel(kernel, count=count, notify=notify)
     step = chunk_size if chunk_size is not None else (
         NUMBA_CHUNK if name == "numba" else NUMPY_CHUNK
     )
-    if isinstance(step, bool) or not isinstance(step, int) or step < 1:
-        raise ParameterError("chunk_size", chunk_size, "a whole number >= 1")
-    count = qa.shape[0]
-    geom = robot.geometry
-    packed, act = kernel_geometry(geom), actuators(kq, cq)
-    out = Outputs.allocate(count, robot.n, robot.m, full=full)
-    masks = {key: np.zeros(count, dtype=bool) for key in _MASKS}
-    # One chunk's leg vectors; NaN until a kernel writes them (a vector not written is invalid).
-    leg_vectors = np.full((min(step, count), robot.m, 3), np.nan)
-    for start in range(0, count, step):
-        stop = min(count, start + step)
-        rows, qc, vectors = out.rows(start, stop), qa[start:stop], leg_vectors[: stop - start]
-        evaluate(packed, qc, act, rows, vectors)
-        chunk = pose_masks(geom, qc, rows.leg_lengths, vectors, rows.sigma_min, rows.sigma_max)
-        for key in _MASKS:
-            masks[key][start:stop] = getattr(chunk, key)
-        if progress is not None:
-            progress(stop, count)
+    pipe = Pipeline.create(robot.geometry, actuators(kq, cq), name, evaluate, full=full,
+                           limits=limits)
+    return pipe, step
 
-    with np.errstate(divide="ignore", invalid="ignore"):
-        condition = out.sigma_max / out.sigma_min
-    invalid = masks["singular"].copy()
-    if limits:
-        invalid |= masks["outside_joint_limits"] | masks["outside_strokes"] | masks["outside_u_limits"]
-    arrays = [out.tsm_C_diag, out.kcm_C_diag, out.dsm_C_diag,
-              out.tsm_C_trace, out.kcm_C_trace, out.dsm_C_trace]
-    if full:
-        arrays += [getattr(out, key) for key in FULL_KEYS]
-    if invalid.any():
-        for array in arrays:
-            array[invalid] = np.nan
+
+def assemble(
+    robot: Robot, pipe: Pipeline, q: np.ndarray, out: Outputs, masks: dict[str, np.ndarray],
+    condition: np.ndarray,
+) -> SweepResult:
+    """The :class:`SweepResult` of poses ``q`` whose chunks ``pipe`` filled in."""
     return SweepResult(
-        q=qa,
+        q=q,
         leg_lengths=out.leg_lengths,
         tsm_C_diag=out.tsm_C_diag,
         kcm_C_diag=out.kcm_C_diag,
@@ -170,11 +197,11 @@ def sweep(
         units=robot.passive.units,
         kcm_axes=TWIST_AXES,
         frame=CARTESIAN_FRAME,
-        k=kq,
-        c=cq,
-        limits=limits,
-        kernel=name,
-        full={key: getattr(out, key) for key in FULL_KEYS} if full else None,
+        k=pipe.actuators.k,
+        c=pipe.actuators.c,
+        limits=pipe.limits,
+        kernel=pipe.kernel,
+        full={key: getattr(out, key) for key in FULL_KEYS} if pipe.full else None,
     )
 
 

@@ -16,6 +16,7 @@ Each of ``--at``, ``--arm-q``, ``--joint-stiffness``, ``--tool`` and
 from __future__ import annotations
 
 import argparse
+import sys
 from collections.abc import Sequence
 from typing import Any
 
@@ -23,7 +24,14 @@ import numpy as np
 import pinocchio as pin
 
 from upspu_pin.cli.options import number, per_leg
-from upspu_pin.description.axes import parse_number
+from upspu_pin.description.axes import (
+    axis_unit,
+    describe,
+    fill_unset,
+    parse_assignments,
+    parse_number,
+    parse_values,
+)
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ConfigurationError, ParameterError
 from upspu_pin.hybrid.comparison import compare_with_arm_alone
@@ -188,3 +196,75 @@ def tool_labels(hybrid: HybridRobot) -> dict[str, Any]:
         "deflection_arm_alone": _TWIST, "tangent_C_cartesian": _TWIST, "C_arm_alone": _TWIST,
         "platform_wrench": ["fx", "fy", "fz", "mx", "my", "mz"],
     }
+
+
+def add_hybrid_sweep_options(parser: argparse.ArgumentParser) -> None:
+    """``sweep``'s ``--mount`` options, and the tool load of the stiffness ratio."""
+    add_mount_options(parser, loads=False)
+    parser.add_argument("--force", type=number, nargs=3, default=None, metavar=("FX", "FY", "FZ"),
+                        help="with --mount: a force at the tool tip [N], world axes, for the stiffness "
+                             "ratio against the arm alone")
+    parser.add_argument("--moment", type=number, nargs=3, default=None, metavar=("MX", "MY", "MZ"),
+                        help="with --mount: a moment [N m], world axes, for the stiffness ratio")
+
+
+def refuse_tool_loads(args: argparse.Namespace) -> None:
+    """``sweep`` without ``--mount``: ``--force`` and ``--moment`` are usage errors.
+
+    Raises:
+        ParameterError: One of them is given.
+    """
+    for option, value in (("--force", args.force), ("--moment", args.moment)):
+        if value is not None:
+            raise ParameterError(option, " ".join(f"{v:g}" for v in value),
+                                 "a tool to load: --mount NAME_OR_URDF")
+
+
+def run_hybrid_sweep(robot: Robot, hybrid: HybridRobot, args: argparse.Namespace, out: str) -> int:
+    """``sweep --mount``: passive and arm axes in ``--grid``, the tool-tip compliance to ``out``.
+
+    Arm joints not in ``--grid`` take their ``--arm-q`` value; passive axes
+    not given stay at the home pose. ``--workers`` threads (default 1).
+
+    Raises:
+        ParameterError: A bad grid, a kernel other than ``auto``, or ``out`` not .csv/.npz.
+    """
+    from upspu_pin.hybrid.export import write_csv, write_npz
+    from upspu_pin.hybrid.sweep import hybrid_grid, hybrid_sweep
+
+    if not out.endswith((".csv", ".npz")):
+        raise ParameterError("--out", out, "a file name ending in .csv or .npz with --mount")
+    if args.kernel != "auto":
+        raise ParameterError("--kernel", args.kernel, "auto with --mount (the hybrid sweep is per pose)")
+    arm_names = {j.lower(): j for j in hybrid.arm_joints}
+    arm_items = [item for item in args.grid if item.partition("=")[0].strip().lower() in arm_names]
+    passive = parse_assignments(robot, [i for i in args.grid if i not in arm_items], option="--grid")
+    values: dict[str, Any] = {j: v.values for j, v in passive.items()}
+    filled = fill_unset(robot, passive, option="--grid")
+    values |= {j: [v] for j, v in filled.items()}
+    for item in arm_items:
+        name, _, text = item.partition("=")
+        joint = arm_names[name.strip().lower()]
+        if joint in values:
+            raise ParameterError("--grid", item, f"each axis once ({joint} is given twice)")
+        values[joint] = parse_values(text, unit=hybrid.arm_units[hybrid.arm_joints.index(joint)],
+                                     axis=name.strip()).values
+    unset = [j for j in hybrid.arm_joints if j not in values]
+    if unset:
+        if not args.arm_q:
+            raise ParameterError("--grid", " ".join(args.grid),
+                                 f"the arm joints ({', '.join(unset)}) in --grid, or --arm-q for them")
+        arm_q = parse_arm_q(hybrid, args.arm_q)
+        values |= {j: [float(arm_q[hybrid.arm_joints.index(j)])] for j in unset}
+    qp, qa = hybrid_grid(hybrid, values, max_poses=args.max_poses)
+    loaded = args.force is not None or args.moment is not None
+    result = hybrid_sweep(hybrid, qp, qa, k=per_leg(args.k), force=args.force if loaded else None,
+                          moment=args.moment if loaded else None, full=args.full,
+                          workers=getattr(args, "workers", None) or 1)
+    (write_csv if out.endswith(".csv") else write_npz)(result, out)
+    home = ("; at the home pose: " + ", ".join(describe(j, v, axis_unit(robot, j)) for j, v in filled.items())
+            if filled else "")
+    print(f"{out}: {len(result)} poses of {hybrid.name} ({int(result.valid.sum())} valid, "
+          f"{int(result.singular.sum())} singular, {int((~result.valid & ~result.singular).sum())} out of "
+          f"limits), tool-tip compliance, {result.workers} thread(s){home}", file=sys.stderr)
+    return 0

@@ -1,16 +1,24 @@
-"""``upspu-pin sweep``: TSM, KCM and DSM figures over a pose grid, to CSV or NPZ."""
+"""``upspu-pin sweep``: TSM, KCM and DSM figures over a pose grid, streamed to CSV, NPZ or Zarr.
+
+With ``--mount`` (:mod:`upspu_pin.cli._mount`) it sweeps the hybrid machine
+instead (:func:`upspu_pin.hybrid.sweep.hybrid_sweep`): ``--grid`` takes the
+arm joints too (``J1=-0.5:0.5:11``), arm joints not in the grid stay at
+``--arm-q``, and the file holds the tool-tip compliance (and, with
+``--force``/``--moment``, the stiffness ratio against the arm alone).
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
 
-from upspu_pin.batch.export import write_csv, write_npz
 from upspu_pin.batch.grid import pose_grid
 from upspu_pin.batch.kernels import KERNELS
-from upspu_pin.batch.poses import sweep
 from upspu_pin.batch.progress import ProgressBar
-from upspu_pin.cli.options import add_actuators, add_limit, add_model, load_model, per_leg
+from upspu_pin.batch.stream import sweep_chunks
+from upspu_pin.batch.writers import write_stream
+from upspu_pin.cli._mount import add_hybrid_sweep_options, mounted, refuse_tool_loads, run_hybrid_sweep
+from upspu_pin.cli.options import add_actuators, add_limit, add_model, count, load_model, per_leg
 from upspu_pin.description.axes import axis_unit, describe, fill_unset, parse_assignments
 from upspu_pin.errors import ParameterError
 
@@ -22,7 +30,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     """Register the subcommand."""
     p = sub.add_parser(
         "sweep",
-        help="the stiffness models over a grid of poses, to CSV or NPZ",
+        help="the stiffness models over a grid of poses, to CSV, NPZ or Zarr",
         description="Evaluate TSM, KCM and DSM diagonals and traces, sigma_min and the "
         "condition number of J_rigid over a Cartesian grid of passive coordinates. "
         "Grid axes are the passive joints (passive_pz, passive_rx, ...) or their aliases "
@@ -32,7 +40,8 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "theta2=0:30:7deg; mixed units are refused). Axes not given stay at the home pose "
         "(the summary line says which). Poses that are singular or out of limits "
         "are kept, with NaN values and the masks valid, singular, outside_joint_limits, "
-        "outside_strokes and outside_u_limits.",
+        "outside_strokes and outside_u_limits. Results are computed and written chunk by "
+        "chunk on every core, so memory does not grow with the number of poses.",
     )
     add_model(p)
     p.add_argument("--grid", nargs="+", required=True, metavar="AXIS=VALUES",
@@ -40,40 +49,51 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
                    "(axes not given stay at the home pose)")
     add_actuators(p)
     p.add_argument("--out", required=True, metavar="FILE",
-                   help="output file, .csv (header with units) or .npz")
+                   help="output file, .csv (header with units) or .npz, or a Zarr store "
+                   "DIR.zarr (the zarr extra)")
     p.add_argument("--full", action="store_true",
                    help="also write the full matrices tsm_K, tsm_C, kcm_C, dsm_K, dsm_C")
     p.add_argument("--kernel", choices=KERNELS, default="auto",
-                   help="batch kernel (auto: numba when installed)")
+                   help="batch kernel (auto: the faster for the grid's size)")
+    p.add_argument("--workers", type=count, default=None, metavar="N",
+                   help="threads (default: every core; with --mount: 1)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_limit(p, "--max-poses", "poses")
+    add_hybrid_sweep_options(p)  # --mount and its options (cli/_mount.py)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Sweep and write the file."""
+    """Sweep, writing the file chunk by chunk."""
     out = str(args.out)
-    if not out.endswith((".csv", ".npz")):
-        raise ParameterError("--out", out, "a file name ending in .csv or .npz")
+    if not out.rstrip("/").endswith((".csv", ".npz", ".zarr")):
+        raise ParameterError("--out", out, "a file name ending in .csv or .npz, or a folder DIR.zarr")
     robot = load_model(args)
+    hybrid = mounted(robot, args)
+    if hybrid is not None:  # the hybrid machine's sweep (cli/_mount.py)
+        return run_hybrid_sweep(robot, hybrid, args, out)
+    refuse_tool_loads(args)
     given = parse_assignments(robot, args.grid, option="--grid")
     filled = fill_unset(robot, given, option="--grid")
-    grid = pose_grid(robot, given, max_poses=args.max_poses)
+    grid = pose_grid(robot, given, max_poses=args.max_poses, stored=False)
     bar = ProgressBar(f"sweep {robot.name}")
     show = not args.no_progress and grid.size >= PROGRESS_MIN_POSES
+    stream = sweep_chunks(robot, grid, k=per_leg(args.k), c=per_leg(args.c), full=args.full,
+                          kernel=args.kernel, progress=bar if show else None,
+                          max_poses=args.max_poses, workers=args.workers, notify=_say)
+    if show:
+        print(f"writing {grid.size} poses to {out} ...", file=sys.stderr, flush=True)
     try:
-        result = sweep(robot, grid.q, k=per_leg(args.k), c=per_leg(args.c), full=args.full,
-                       kernel=args.kernel, progress=bar if show else None, max_poses=args.max_poses)
+        summary = write_stream(stream, out)
     finally:
         bar.close()
-    if show:
-        print(f"writing {len(result)} poses to {out} ...", file=sys.stderr, flush=True)
-    (write_csv if out.endswith(".csv") else write_npz)(result, out)
-    valid = int(result.valid.sum())
     home = ("; at the home pose: " + ", ".join(describe(j, v, axis_unit(robot, j)) for j, v in filled.items())
             if filled else "")
-    print(f"{out}: {len(result)} poses ({valid} valid, {int(result.singular.sum())} singular, "
-          f"{int((result.outside_joint_limits | result.outside_strokes | result.outside_u_limits).sum())}"
-          " out of limits), "
-          f"kernel {result.kernel}{home}", file=sys.stderr)
+    print(f"{out}: {summary.poses} poses ({summary.valid} valid, {summary.singular} singular, "
+          f"{summary.out_of_limits} out of limits), kernel {stream.kernel}{home}", file=sys.stderr)
     return 0
+
+
+def _say(message: str) -> None:
+    """One line on stderr (numba is about to compile)."""
+    print(message, file=sys.stderr, flush=True)

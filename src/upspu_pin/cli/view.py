@@ -3,6 +3,11 @@
 Without ``--html`` it prints the viewer's URL and serves until Ctrl-C (or
 SIGTERM), then stops the server. With ``--html FILE`` it writes a
 self-contained page (animation included) and exits.
+
+With ``--mount`` (:mod:`upspu_pin.cli._mount`) it draws the hybrid machine
+(:class:`upspu_pin.viewer.hybrid_viewer.HybridViewer`): the parallel module,
+the arm's meshes and the tool-tip compliance ellipsoids (``--ellipsoids``
+and ``--sweep`` are for the parallel module alone).
 """
 
 from __future__ import annotations
@@ -15,6 +20,7 @@ import warnings
 from types import FrameType
 from typing import TYPE_CHECKING
 
+from upspu_pin.cli._mount import add_mount_options, mounted, parse_arm_q
 from upspu_pin.cli.options import add_actuators, add_model, add_pose, load_model, number, parse_list, per_leg
 from upspu_pin.description.axes import home_pose, parse_pose
 from upspu_pin.description.robot import Robot
@@ -28,6 +34,7 @@ from upspu_pin.viewer.sweep import parse_sweep
 MAX_FPS = 1000.0
 
 if TYPE_CHECKING:
+    from upspu_pin.hybrid.mount import HybridRobot
     from upspu_pin.viewer.viewer import Viewer
 
 
@@ -63,6 +70,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("--port", type=int,
                    help="web port (default: first free from 7000; a busy one is an error)")
     p.add_argument("--open", action="store_true", help="open the viewer in a web browser")
+    add_mount_options(p, loads=False)
     p.set_defaults(func=run)
 
 
@@ -76,6 +84,9 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError("--fps", args.fps, f"a number of frames per second > 0 and <= {MAX_FPS:g}")
     if args.port is not None and not 1 <= args.port <= 65535:
         raise ParameterError("port", args.port, "a TCP port number in 1..65535")
+    hybrid = mounted(robot, args)
+    if hybrid is not None:
+        return _run_hybrid(hybrid, args, q, scale)
     path = parse_sweep(robot, args.sweep, max_frames=args.max_frames).path(q) if args.sweep else None
     for pose in [q] if path is None else path:  # refuse bad poses before starting a server
         inverse_kinematics(robot, pose)
@@ -102,6 +113,37 @@ def run(args: argparse.Namespace) -> int:
             return 0
         print(viewer.legend)
         _serve(viewer)
+    print("viewer stopped", file=sys.stderr)
+    return 0
+
+
+def _run_hybrid(hybrid: HybridRobot, args: argparse.Namespace, q: list[float],
+                scale: float | tuple[float, float] | None) -> int:
+    """``--mount``: the hybrid machine and its tool-tip ellipsoids, served or written as HTML."""
+    for option, value in (("--ellipsoids", args.ellipsoids), ("--sweep", args.sweep)):
+        if value:
+            raise ParameterError(option, value, "not with --mount (the hybrid view draws its tool-tip "
+                                 "ellipsoids; ellipsoid models and sweeps are for the parallel module alone)")
+    arm_q = parse_arm_q(hybrid, args.arm_q)
+    k = per_leg(args.k)
+    from upspu_pin.hybrid.stiffness import tool_compliance
+    from upspu_pin.viewer.hybrid_viewer import HybridViewer
+
+    tool_compliance(hybrid, q, arm_q, k=k)  # refuse a bad pose before starting a server
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", NonLocalHostWarning)
+        viewer = HybridViewer(hybrid, k=k, host=args.host, port=args.port,
+                              open_browser=args.open and not args.html, offline=bool(args.html))
+    for w in caught:
+        if issubclass(w.category, NonLocalHostWarning):
+            print(f"upspu-pin view: warning: {w.message}", file=sys.stderr)
+    with viewer:
+        viewer.show(q, arm_q, scale=scale)
+        if args.html:
+            print(f"wrote {viewer.static_html(args.html)}")
+            return 0
+        print(viewer.legend)
+        _serve(viewer.viewer)
     print("viewer stopped", file=sys.stderr)
     return 0
 

@@ -64,6 +64,8 @@ class RobotGeometry:
         u_cone_cos: (m,) cosine of the half-angle of a cone about that
             direction inside which both U angles are within their limits
             (see :func:`u_safe_cone`; 2.0 where no such cone is known).
+        u_common_axis: () int, the coordinate axis (0, 1, 2) that is every
+            leg's zero direction when they all share one (+x, +y or +z), else -1.
         pose_lower: (n + 2m,) ``lower``, ``length_lower`` and ``u_cone_cos``
             stacked: the bounds of one quick test of a pose's passive
             coordinates, leg lengths and U-direction cosines
@@ -95,6 +97,7 @@ class RobotGeometry:
     u_upper: np.ndarray
     u_zero_directions: np.ndarray
     u_cone_cos: np.ndarray
+    u_common_axis: np.ndarray
     pose_lower: np.ndarray
     pose_upper: np.ndarray
     forms: np.ndarray

@@ -356,6 +356,14 @@ def assemble(
     )
 
 
+def _common_axis(directions: np.ndarray) -> int:
+    """The axis index when every direction is exactly the same coordinate axis (+x, +y, +z), else -1."""
+    for axis in range(3):
+        if all(d[axis] == 1.0 and d[(axis + 1) % 3] == 0.0 and d[(axis + 2) % 3] == 0.0 for d in directions):
+            return axis
+    return -1
+
+
 def _point_anchor(model: pin.Model, leg: Leg, name: str) -> pin.PointAnchorConstraintModel:
     tip, socket = model.frames[leg.tip_frame], model.frames[leg.socket_frame]
     cm = pin.PointAnchorConstraintModel(
@@ -405,6 +413,7 @@ def _geometry(
     sockets = np.array([leg.socket_point for leg in legs])
     bases = np.array([leg.base_point for leg in legs])
     cone = u_safe_cone(u_axes, u_lower, u_upper)
+    zero = np.array([leg.u_frame @ leg.u_axes[2] for leg in legs])
     return RobotGeometry(
         kinds=readonly([REVOLUTE if k == "revolute" else PRISMATIC for k in passive.kinds], np.int8),
         axes=readonly([_joint_axis(model, data, jid) for jid in chain]),
@@ -423,8 +432,9 @@ def _geometry(
         u_axes=readonly(u_axes),
         u_lower=readonly(u_lower),
         u_upper=readonly(u_upper),
-        u_zero_directions=readonly([leg.u_frame @ leg.u_axes[2] for leg in legs]),
+        u_zero_directions=readonly(zero),
         u_cone_cos=readonly(cone),
+        u_common_axis=readonly(_common_axis(zero), int),
         pose_lower=readonly(np.concatenate([passive.lower, [leg.length_limits[0] for leg in legs], cone])),
         pose_upper=readonly(np.concatenate([passive.upper, [leg.length_limits[1] for leg in legs],
                                             np.full(len(legs), np.inf)])),

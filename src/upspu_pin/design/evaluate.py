@@ -1,7 +1,9 @@
 """One design's figures over the task workspace: objectives and constraints of a :class:`DesignProblem`.
 
-A design is loaded from the family xacro (:func:`upspu_pin.load` with the
-variant's parameters and the design's), swept once over the task workspace
+A design is built from the family xacro (:func:`upspu_pin.load` with the
+variant's parameters and the design's), or fast by moving a template's
+attachment points when the problem allows it
+(:func:`upspu_pin.design.builder.design_robot`), swept once over the task workspace
 (:func:`upspu_pin.sweep`, the batch kernels), and reduced to the figures the
 problem asks for: the compliance indices and the GCI from that sweep
 (:mod:`upspu_pin.design.indices`), the clearances and the installation radius
@@ -20,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from upspu_pin.batch import sweep
-from upspu_pin.description.load import load
+from upspu_pin.design.builder import design_robot
 from upspu_pin.design.clearance import clearances
 from upspu_pin.design.indices import indices_from_sweep
 from upspu_pin.design.problem import CONSTRAINTS, DesignProblem
@@ -36,7 +38,8 @@ class DesignEvaluation:
     """The figures of one design.
 
     Attributes:
-        x: (d,) the parameter values, in the problem's ``parameters`` order.
+        x: (d,) the parameter values, in the problem's ``parameters`` order (a
+            categorical parameter's choice index).
         objectives: (k,) objective values in their own sense and unit (NaN if failed).
         constraints: (c,) constraint values in their own unit (NaN if failed).
         F: (k,) objectives in minimisation form (negated for ``"max"``; FAILED if failed).
@@ -62,9 +65,10 @@ def evaluate_design(problem: DesignProblem, x: Sequence[float] | np.ndarray) -> 
 
     Args:
         problem: The problem.
-        x: (d,) parameter values, in ``problem.parameters`` order.
+        x: (d,) search values, in ``problem.parameters`` order (see
+            :meth:`~upspu_pin.design.problem.Parameter.decode` for categorical ones).
     """
-    x = np.array(x, dtype=float)
+    x = problem.canonical(np.array(x, dtype=float))
     try:
         values, limits = _figures(problem, x)
     except UpspuError as exc:
@@ -98,8 +102,10 @@ def evaluate_designs(problem: DesignProblem, X: np.ndarray, *, client: Any = Non
 
 
 def _figures(problem: DesignProblem, x: np.ndarray) -> tuple[list[float], list[float]]:
-    robot = load(problem.variant, **problem.design(x))
-    result = sweep(robot, problem.workspace, k=problem.k, c=problem.c, limits=True)
+    design = problem.design(x)
+    robot = design_robot(problem.variant, design, fast=problem.fast_build)
+    leg_radius = problem.base.replace(**design).leg_radius
+    result = sweep(robot, problem.workspace_of(design), k=problem.k, c=problem.c, limits=True)
     cache: dict[str, Any] = {}
 
     def valid_poses() -> np.ndarray:
@@ -111,7 +117,7 @@ def _figures(problem: DesignProblem, x: np.ndarray) -> tuple[list[float], list[f
 
     def geometry() -> Any:
         if "clearance" not in cache:
-            cache["clearance"] = clearances(robot, valid_poses())
+            cache["clearance"] = clearances(robot, valid_poses(), leg_radius=leg_radius)
         return cache["clearance"]
 
     values = []

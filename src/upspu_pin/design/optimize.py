@@ -105,8 +105,10 @@ def _pymoo() -> tuple[Any, Any]:
 
 
 def _fingerprint(problem: DesignProblem, seed: int, population: int, evaluations: int) -> str:
+    spaces = problem.workspace if isinstance(problem.workspace, dict) else {"": problem.workspace}
     text = repr((problem.variant, problem.parameters, problem.objectives, problem.constraints,
-                 problem.k, problem.c, problem.workspace.tobytes(), seed, population, evaluations))
+                 problem.k, problem.c, sorted((c, w.tobytes()) for c, w in spaces.items()), seed,
+                 population, evaluations))
     return hashlib.sha256(text.encode()).hexdigest()
 
 

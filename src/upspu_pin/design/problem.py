@@ -7,11 +7,13 @@ so that a bad problem fails with one clear error before any design is evaluated.
 from __future__ import annotations
 
 import dataclasses
+import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from upspu_pin.description.parameters import DesignParameters
+from upspu_pin.description.parameters import PASSIVE_CODES, DesignParameters
 from upspu_pin.description.registry import VARIANTS
 from upspu_pin.design.indices import COMPLIANCE_MODELS
 from upspu_pin.errors import ConfigurationError, ParameterError, UnknownNameError
@@ -34,23 +36,53 @@ CONSTRAINTS: dict[str, tuple[str, str]] = {
     "column_clearance": ("min", "smallest leg-column clearance over the valid poses [m]"),
     "installation_radius": ("max", "installation-space radius over the valid poses [m]"),
 }
-#: Generator parameters that are not continuous (categorical choices are not optimised here).
-_CATEGORICAL = ("m", "passive")
+#: Generator parameters that can only be categorical (given by their ``choices``).
+CATEGORICAL_ONLY = ("m", "passive")
+#: Objectives that need the bodies' inertias (no fast build, see :mod:`upspu_pin.design.builder`).
+INERTIAL_OBJECTIVES = ("lowest_frequency",)
 
 
 @dataclass(frozen=True)
 class Parameter:
-    """A continuous generator parameter and its bounds.
+    """A generator parameter: continuous with bounds, or categorical with its choices.
 
     Attributes:
-        name: A :class:`~upspu_pin.DesignParameters` field (``rb``, ``rp``, ``base_angle``, ...).
-        lower: Lower bound, in the field's unit [m or deg].
+        name: A :class:`~upspu_pin.DesignParameters` field (``rb``, ``rp``, ``base_angle``, ...,
+            and ``m`` or ``passive``, which must be categorical).
+        lower: Lower bound of a continuous parameter, in the field's unit [m or deg].
         upper: Upper bound.
+        choices: The values of a categorical parameter (for example ``m``: ``(3, 4, 6)``,
+            ``passive``: ``("PU", "PS")``); empty for a continuous one.
+
+    A categorical parameter is searched as a continuous variable in
+    [0, len(choices)) whose integer part is the index of the choice
+    (:meth:`decode`); evaluations and results carry that index.
     """
 
     name: str
-    lower: float
-    upper: float
+    lower: float | None = None
+    upper: float | None = None
+    choices: tuple[object, ...] = ()
+
+    @property
+    def categorical(self) -> bool:
+        """Whether the parameter is categorical."""
+        return bool(self.choices)
+
+    @property
+    def bounds(self) -> tuple[float, float]:
+        """The search interval: (lower, upper), or (0, len(choices)) for a categorical parameter."""
+        if self.categorical:
+            return 0.0, float(len(self.choices))
+        return float(self.lower), float(self.upper)  # type: ignore[arg-type]
+
+    def index(self, value: float) -> int:
+        """The choice index of a search value of a categorical parameter (its integer part, clipped)."""
+        return min(max(int(math.floor(value)), 0), len(self.choices) - 1)
+
+    def decode(self, value: float) -> object:
+        """The generator value of a search value: the value itself, or the chosen choice."""
+        return self.choices[self.index(value)] if self.categorical else float(value)
 
 
 @dataclass(frozen=True)
@@ -96,7 +128,9 @@ class DesignProblem:
         variant: The registered variant whose other parameters are kept (fixes m and the passive code).
         parameters: The parameters that vary, with their bounds.
         objectives: One or more objectives.
-        workspace: (N, n) task poses in the variant's passive coordinates [m, rad].
+        workspace: (N, n) task poses in the variant's passive coordinates [m, rad]; when
+            ``passive`` is a categorical parameter whose codes differ in n, a mapping
+            from each passive code to its (N, n) poses.
         constraints: Constraints (may be empty).
         k: Actuator stiffness [N/m].
         c: Actuator compliance [m/N] (KCM).
@@ -111,7 +145,7 @@ class DesignProblem:
     variant: str
     parameters: tuple[Parameter, ...]
     objectives: tuple[Objective, ...]
-    workspace: np.ndarray
+    workspace: np.ndarray | Mapping[str, np.ndarray]
     constraints: tuple[Constraint, ...] = ()
     k: float = DEFAULT_K
     c: float = DEFAULT_C
@@ -122,20 +156,29 @@ class DesignProblem:
             raise UnknownNameError("variant", str(self.variant), tuple(VARIANTS))
         base = VARIANTS[self.variant].params
         object.__setattr__(self, "_base", base)
-        names = [f.name for f in dataclasses.fields(DesignParameters) if f.name not in _CATEGORICAL]
+        names = [f.name for f in dataclasses.fields(DesignParameters)]
         if not self.parameters:
             raise ParameterError("parameters", (), "at least one parameter with bounds")
         seen = set()
         for p in self.parameters:
-            if p.name not in names:
-                raise UnknownNameError("design parameter", str(p.name), names)
+            if not isinstance(p, Parameter) or p.name not in names:
+                raise UnknownNameError("design parameter", str(getattr(p, "name", p)), names)
             if p.name in seen:
                 raise ParameterError("parameters", p.name, "each parameter once")
             seen.add(p.name)
-            if not (_real(p.lower) and _real(p.upper) and p.lower < p.upper):
-                raise ParameterError(p.name, (p.lower, p.upper), "finite bounds with lower < upper")
-            base.replace(**{p.name: float(p.lower)})  # the parameter's own checks, at both ends
-            base.replace(**{p.name: float(p.upper)})
+            if p.categorical:
+                _check_choices(p, base)
+            elif p.name in CATEGORICAL_ONLY:
+                raise ParameterError(p.name, (p.lower, p.upper), "choices (a categorical parameter), "
+                                     "for example choices=(3, 4, 6)")
+            else:
+                if not (_real(p.lower) and _real(p.upper) and p.lower < p.upper):  # type: ignore[operator]
+                    raise ParameterError(p.name, (p.lower, p.upper), "finite bounds with lower < upper")
+                base.replace(**{p.name: float(p.lower)})  # type: ignore[arg-type]  # own checks, both ends
+                base.replace(**{p.name: float(p.upper)})  # type: ignore[arg-type]
+        categorical = [p for p in self.parameters if p.categorical]
+        for combo in _product([p.choices for p in categorical]):
+            base.replace(**{p.name: v for p, v in zip(categorical, combo)})  # m with passive, ...
         if not self.objectives:
             raise ParameterError("objectives", (), "at least one objective")
         for o in self.objectives:
@@ -154,29 +197,98 @@ class DesignProblem:
             value = getattr(self, name)
             if not (_real(value) and value > 0):
                 raise ParameterError(name, value, "a positive number (one value for every leg)")
-        try:
-            workspace = np.array(self.workspace, dtype=float)
-        except (TypeError, ValueError):
-            raise ConfigurationError(self.workspace, f"(N, {base.n}) task poses") from None
-        if workspace.ndim != 2 or workspace.shape[1] != base.n or not len(workspace) \
-                or not np.isfinite(workspace).all():
-            raise ConfigurationError(self.workspace, f"(N, {base.n}) finite task poses")
-        workspace.flags.writeable = False
-        object.__setattr__(self, "workspace", workspace)
+        codes = self._passive_codes()
+        if isinstance(self.workspace, Mapping):
+            missing = [c for c in codes if c not in self.workspace]
+            if missing:
+                raise ConfigurationError(dict(self.workspace), "task poses for every passive code of the "
+                                         f"problem ({', '.join(codes)}; missing {', '.join(missing)})")
+            spaces = {c: _poses(self.workspace[c], len(PASSIVE_CODES[c])) for c in codes}
+            object.__setattr__(self, "workspace", spaces)
+        else:
+            widths = {len(PASSIVE_CODES[c]) for c in codes}
+            if len(widths) > 1:
+                raise ConfigurationError(self.workspace, "a mapping passive code -> (N, n) task poses "
+                                         f"(the passive codes {', '.join(codes)} differ in n)")
+            object.__setattr__(self, "workspace", _poses(self.workspace, widths.pop()))
+
+    def _passive_codes(self) -> tuple[str, ...]:
+        for p in self.parameters:
+            if p.name == "passive":
+                return tuple(str(c) for c in p.choices)
+        return (self._base.passive,)
+
+    def workspace_of(self, design: Mapping[str, object]) -> np.ndarray:
+        """The (N, n) task poses of a design (its passive code's, when that is a parameter)."""
+        if isinstance(self.workspace, Mapping):
+            out: np.ndarray = self.workspace[str(design.get("passive", self._base.passive))]
+            return out
+        return self.workspace
+
+    @property
+    def fast_build(self) -> bool:
+        """Whether designs are built by moving a template's attachment points.
+
+        True when every continuous parameter is an attachment parameter and no
+        objective needs the inertias (:mod:`upspu_pin.design.builder`).
+        """
+        from upspu_pin.design.builder import fast_route
+
+        continuous = tuple(p.name for p in self.parameters if not p.categorical)
+        return fast_route(continuous, needs_inertia=any(o.name in INERTIAL_OBJECTIVES
+                                                        for o in self.objectives))
+
+    @property
+    def base(self) -> DesignParameters:
+        """The variant's generator parameters (those not varied)."""
+        return self._base
 
     @property
     def lower(self) -> np.ndarray:
-        """(d,) lower bounds, in ``parameters`` order."""
-        return np.array([p.lower for p in self.parameters], dtype=float)
+        """(d,) lower bounds of the search space, in ``parameters`` order (0 for categorical ones)."""
+        return np.array([p.bounds[0] for p in self.parameters], dtype=float)
 
     @property
     def upper(self) -> np.ndarray:
-        """(d,) upper bounds."""
-        return np.array([p.upper for p in self.parameters], dtype=float)
+        """(d,) upper bounds (the number of choices for categorical ones)."""
+        return np.array([p.bounds[1] for p in self.parameters], dtype=float)
 
-    def design(self, x: np.ndarray) -> dict[str, float]:
-        """The generator parameters of the design ``x`` (values in ``parameters`` order)."""
-        return {p.name: float(v) for p, v in zip(self.parameters, x)}
+    def canonical(self, x: np.ndarray) -> np.ndarray:
+        """``x`` with each categorical value replaced by its choice index."""
+        return np.array([float(p.index(v)) if p.categorical else float(v)
+                         for p, v in zip(self.parameters, x)])
+
+    def design(self, x: np.ndarray) -> dict[str, object]:
+        """The generator parameters of the design ``x`` (search values in ``parameters`` order)."""
+        return {p.name: p.decode(float(v)) for p, v in zip(self.parameters, x)}
+
+
+def _check_choices(p: Parameter, base: DesignParameters) -> None:
+    if p.lower is not None or p.upper is not None:
+        raise ParameterError(p.name, (p.lower, p.upper), "either bounds or choices, not both")
+    if not isinstance(p.choices, tuple) or len(set(map(repr, p.choices))) != len(p.choices):
+        raise ParameterError(p.name, p.choices, "a tuple of distinct choices")
+    for value in p.choices:
+        base.replace(**{p.name: value})  # each choice's own checks
+
+
+def _product(lists: list[tuple[object, ...]]) -> list[tuple[object, ...]]:
+    out: list[tuple[object, ...]] = [()]
+    for values in lists:
+        out = [combo + (v,) for combo in out for v in values]
+    return out
+
+
+def _poses(value: object, n: int) -> np.ndarray:
+    try:
+        workspace = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigurationError(value, f"(N, {n}) task poses") from None
+    if workspace.ndim != 2 or workspace.shape[1] != n or not len(workspace) \
+            or not np.isfinite(workspace).all():
+        raise ConfigurationError(value, f"(N, {n}) finite task poses")
+    workspace.flags.writeable = False
+    return workspace
 
 
 def _real(value: object) -> bool:

@@ -8,7 +8,8 @@
 * :func:`tool_compliance`: the linear compliance at the tool tip;
   :func:`tool_congruence_stiffness`: the CCT under a tool load;
 * :func:`compare_with_arm_alone`: the same arm on a fixed base, the stiffness ratio;
-* :func:`hybrid_equilibrium`: the nonlinear statics of the whole chain.
+* :func:`hybrid_equilibrium`: the nonlinear statics of the whole chain;
+* :func:`hybrid_sweep` over many (passive, arm) poses, :func:`hybrid_grid` for a grid of them.
 
 Tool-tip quantities are [linear; angular], ``LOCAL_WORLD_ALIGNED`` at the tool tip.
 """
@@ -31,6 +32,7 @@ from upspu_pin.hybrid.stiffness import (
     tool_compliance,
     tool_congruence_stiffness,
 )
+from upspu_pin.hybrid.sweep import HybridSweepResult, hybrid_grid, hybrid_sweep
 
 __all__ = [
     "ARMS",
@@ -40,6 +42,7 @@ __all__ = [
     "HybridEquilibrium",
     "HybridPose",
     "HybridRobot",
+    "HybridSweepResult",
     "SerialArm",
     "ToolCompliance",
     "ToolCongruenceStiffness",
@@ -48,6 +51,8 @@ __all__ = [
     "compare_with_arm_alone",
     "hybrid_configuration",
     "hybrid_equilibrium",
+    "hybrid_grid",
+    "hybrid_sweep",
     "load_arm",
     "mount",
     "tool_compliance",

@@ -246,7 +246,7 @@ def hybrid_sweep(
             for future in [pool.submit(run, rows) for rows in chunks]:
                 future.result()
     arm_out: np.ndarray = np.asarray(outside(qa, hybrid.arm_lower, hybrid.arm_upper), dtype=bool)
-    flags["outside_arm_limits"] = arm_out.any(axis=1)
+    flags["outside_arm_limits"] = np.any(arm_out, axis=1, keepdims=False).astype(bool)
     valid = ~np.any(np.stack(list(flags.values())), axis=0)
     diag = np.diagonal(C, axis1=1, axis2=2).copy()
     return HybridSweepResult(

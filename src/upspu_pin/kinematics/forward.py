@@ -17,10 +17,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from upspu_pin.description.robot import Robot
-from upspu_pin.errors import ConfigurationError, ConvergenceError, ParameterError, UnreachablePoseError
+from upspu_pin.errors import ConfigurationError, ConvergenceError, ParameterError
 from upspu_pin.kinematics.coordinates import check_passive, real_vector
 from upspu_pin.kinematics.rigid import rigid_jacobian
-from upspu_pin.kinematics.validity import outside
+from upspu_pin.kinematics.validity import check_strokes
 
 
 @dataclass(frozen=True)
@@ -70,14 +70,8 @@ def forward_kinematics(
     target = real_vector(leg_lengths, robot.m, expected)
     if not np.isfinite(target).all():
         raise ConfigurationError(leg_lengths, expected)
+    check_strokes(robot, target)
     geom = robot.geometry
-    bad = outside(target, geom.length_lower, geom.length_upper)
-    if bad.any():
-        i = int(np.argmax(bad))
-        raise UnreachablePoseError(
-            robot.legs[i].name, "length [m]", float(target[i]),
-            float(geom.length_lower[i]), float(geom.length_upper[i]),
-        )
     if isinstance(tol, bool) or not isinstance(tol, numbers.Real) or not 0 < tol < math.inf:
         raise ParameterError("tol", tol, "a leg-length tolerance [m] > 0, for example 1e-13")
     if (isinstance(max_iterations, bool) or not isinstance(max_iterations, numbers.Integral)

@@ -257,6 +257,19 @@ def check_legs(robot: Robot, lengths: np.ndarray, leg_vectors: np.ndarray) -> No
             whose U cannot reach; it carries the length or the U angle.
     """
     geom = robot.geometry
+    check_strokes(robot, lengths)
+    bad = u_limit_violations(geom, leg_vectors, lengths)
+    if bad.any():
+        raise u_limit_error(robot, int(np.argmax(bad)), leg_vectors)
+
+
+def check_strokes(robot: Robot, lengths: np.ndarray) -> None:
+    """Part 2 alone: every leg length within its stroke (also the check of forward kinematics' input).
+
+    Raises:
+        UnreachablePoseError: The first leg out of its stroke; it carries the length.
+    """
+    geom = robot.geometry
     bad = outside(lengths, geom.length_lower, geom.length_upper)
     if bad.any():
         i = int(np.argmax(bad))
@@ -264,9 +277,6 @@ def check_legs(robot: Robot, lengths: np.ndarray, leg_vectors: np.ndarray) -> No
             robot.legs[i].name, "length [m]", float(lengths[i]),
             float(geom.length_lower[i]), float(geom.length_upper[i]),
         )
-    bad = u_limit_violations(geom, leg_vectors, lengths)
-    if bad.any():
-        raise u_limit_error(robot, int(np.argmax(bad)), leg_vectors)
 
 
 def u_limit_error(robot: Robot, leg: int, leg_vectors: np.ndarray) -> UnreachablePoseError:
@@ -340,5 +350,7 @@ def _any_near_a_bound(
     parts 1-3 hold; True means :func:`check_passive_limits` and
     :func:`check_legs` decide (and raise), so the answer is the rule's either way.
     """
-    cosine = (geom.u_zero_directions * leg_vectors).sum(axis=1) / lengths
+    axis = int(geom.u_common_axis)
+    dots = leg_vectors[:, axis] if axis >= 0 else (geom.u_zero_directions * leg_vectors).sum(axis=1)
+    cosine = dots / lengths  # the dots are exact either way for a coordinate axis
     return bool(outside(np.concatenate((q, lengths, cosine)), geom.pose_lower, geom.pose_upper).any())

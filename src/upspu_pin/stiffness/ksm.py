@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from upspu_pin.description.robot import Robot
-from upspu_pin.errors import ParameterError
+from upspu_pin.errors import ParameterError, PrecisionError
 from upspu_pin.kinematics.coordinates import check_passive
 from upspu_pin.kinematics.jacobians import CARTESIAN_FRAME, TWIST_AXES, parallel_jacobians
 from upspu_pin.kinematics.validity import check_pose, check_regular
@@ -101,12 +101,15 @@ def kinetostatic_stiffness(
         SingularConfigurationError: J_rigid loses rank; carries sigma_min.
         ParameterError: The actuator and passive-leg stiffnesses are too far
             apart for K to be resolved in double precision.
+        PrecisionError: The pose is regular but so near a singularity that K
+            cannot be resolved (it carries the condition number of J).
     """
     qp = check_passive(robot, q, limits=False)  # the limits: check_pose below
     kq = per_leg("k", k, robot.m)
     jac = parallel_jacobians(robot, qp)
     check_pose(robot, qp, lengths=jac.B, leg_vectors=jac.A[:, :3])
-    check_regular(np.linalg.svd(jac.J_rigid, compute_uv=False))
+    sigma = np.linalg.svd(jac.J_rigid, compute_uv=False)
+    check_regular(sigma)
     chain = robot.chain(compliant=True)
     kin = chain_kinematics(chain, chain.coordinates_from(qp), hessians=False)
     Jx_inv = np.linalg.inv(kin.Js)
@@ -116,8 +119,12 @@ def kinetostatic_stiffness(
     eig = np.linalg.eigvalsh(K)
     if not eig[0] > 1e-12 * eig[-1]:
         # K_act + K_pas is positive definite in exact arithmetic once J is
-        # regular; numerically it fails only when the two scales differ by
-        # more than double precision resolves.
+        # regular; numerically it fails when the pose is near a singularity
+        # (K_act's spread is cond(J)^2) or when the two stiffness scales differ
+        # by more than double precision resolves.
+        condition = float(sigma[0] / sigma[-1])
+        if condition**2 > 1e10:
+            raise PrecisionError("KSM", (float(eig[0]), float(eig[-1])), condition)
         raise ParameterError(
             "k", k, f"actuator and passive-leg stiffnesses within about 1e12 of each other "
             f"(the 6 x 6 KSM stiffness has eigenvalues from {eig[0]:.3e} to {eig[-1]:.3e})",

@@ -13,6 +13,7 @@ from upspu_pin.viewer.ellipsoids import (
     cartesian_compliances,
     compliance_ellipsoids,
 )
+from upspu_pin.viewer.hybrid_viewer import HybridViewer
 from upspu_pin.viewer.server import MeshcatServer, NonLocalHostWarning
 from upspu_pin.viewer.sweep import Sweep, parse_sweep, parse_value, resolve_axis
 from upspu_pin.viewer.viewer import Viewer
@@ -21,6 +22,7 @@ __all__ = [
     "AUTO_SIZE",
     "COLORS",
     "ComplianceEllipsoid",
+    "HybridViewer",
     "MeshcatServer",
     "NonLocalHostWarning",
     "Sweep",

@@ -1,0 +1,146 @@
+"""Sweeps at scale: peak memory of a streamed 10⁷-pose file, and a 10⁸-pose reduction.
+
+Run: ``python benchmarks/bench_scale.py [--out-dir DIR] [--zarr] [--reduce-poses 100000000]``.
+
+Each job runs in a child process, which reports its own peak resident set
+size (``resource.getrusage(RUSAGE_SELF).ru_maxrss``, and ``VmHWM`` of
+``/proc/self/status``) and wall time. The read-back runs in a child of its
+own too: Linux carries ``ru_maxrss`` across ``fork`` + ``exec``, so a child
+started by a parent that had read 2 GB back reported the parent's peak
+(715 MB instead of 265 MB, seen). The jobs:
+
+1. the 10⁷-pose file of issue 12, ``upspu-pin sweep 3ups_pu --grid
+   z=0.2:1.2:1000 theta2=-0.3:0.3:100 theta3=-0.3:0.3:100 --out big.npz
+   --max-poses 10000000``; the file is then read back whole, array by array,
+   and checked against its shape (and ``--zarr``: the same to a Zarr store);
+2. a reduction (:func:`upspu_pin.batch.reduce.sweep_reduce`) over a grid of
+   ``--reduce-poses`` poses of 3ups_pu (z × theta2 × theta3), no storage.
+
+Figures are printed, not asserted: the machine may be shared and noisy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from typing import Any
+
+import numpy as np
+
+GRID = ["z=0.2:1.2:1000", "theta2=-0.3:0.3:100", "theta3=-0.3:0.3:100"]
+
+_HWM = (
+    "def hwm():\n"
+    "    for line in open('/proc/self/status'):\n"
+    "        if line.startswith('VmHWM:'):\n"
+    "            return int(line.split()[1])\n"
+    "    return -1\n"
+)
+
+_CLI = (
+    "import json, resource, sys, time\n" + _HWM
+    + "from upspu_pin.cli import main\n"
+    "t = time.perf_counter(); code = main(json.loads(sys.argv[1]))\n"
+    "print(json.dumps({'code': code, 'seconds': time.perf_counter() - t, 'hwm_kb': hwm(),\n"
+    "                  'rss_kb': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}))\n"
+)
+
+_READ = (
+    "import json, sys\n"
+    "sys.path.insert(0, sys.argv[3])\n"
+    "from bench_scale import read_back\n"
+    "print(json.dumps(read_back(sys.argv[1], sys.argv[2] == 'zarr')))\n"
+)
+
+_REDUCE = (
+    "import json, resource, sys, time\n" + _HWM
+    + "import numpy as np, upspu_pin as up\n"
+    "from upspu_pin.batch import pose_grid\n"
+    "from upspu_pin.batch.reduce import sweep_reduce\n"
+    "count = int(sys.argv[1]); a = 1000; b = max(1, count // (a * 100))\n"
+    "r = up.load('3ups_pu')\n"
+    "g = pose_grid(r, {'z': f'0.2:1.2:{a}', 'theta2': f'-0.3:0.3:{b}', 'theta3': '-0.3:0.3:100'},\n"
+    "              max_poses=a * b * 100, stored=False)\n"
+    "t = time.perf_counter()\n"
+    "red = sweep_reduce(r, g, quantities=['kcm_C_trace', 'sigma_min', 'condition'],\n"
+    "                   bins={'kcm_C_trace': np.linspace(0, 2, 41)}, max_poses=g.size)\n"
+    "s = red['kcm_C_trace']\n"
+    "print(json.dumps({'poses': red.poses, 'valid': red.valid, 'kernel': red.kernel,\n"
+    "                  'seconds': time.perf_counter() - t, 'hwm_kb': hwm(),\n"
+    "                  'rss_kb': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss,\n"
+    "                  'kcm_C_trace': [s.min, s.max, s.mean], 'argmin_q': s.q_argmin.tolist()}))\n"
+)
+
+
+def child(code: str, *args: str) -> Any:
+    """Run ``code`` in a fresh Python; its last stdout line, as JSON."""
+    run = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
+                         check=True)
+    return json.loads(run.stdout.strip().splitlines()[-1])
+
+
+def read_back(path: str, zarr_store: bool) -> tuple[int, float]:
+    """Read every array of ``path`` whole, one at a time; (arrays, seconds)."""
+    start = time.perf_counter()
+    if zarr_store:
+        import zarr
+
+        group = zarr.open_group(path, mode="r")
+        keys = list(group.array_keys())
+        for key in keys:
+            array = np.asarray(group[key][:])  # type: ignore[index]
+            assert array.shape[0] == 10**7, key
+    else:
+        with np.load(path) as data:
+            keys = list(data.keys())
+            for key in keys:
+                array = data[key]
+                assert array.shape[0] == 10**7 or array.ndim == 1, key
+    return len(keys), time.perf_counter() - start
+
+
+def mb(kb: object) -> str:
+    """Kilobytes as ``"251 MB"``."""
+    return f"{int(str(kb)) / 1024:.0f} MB"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--out-dir", default=None, help="where the big files go (default: a temp dir)")
+    parser.add_argument("--zarr", action="store_true", help="also the Zarr store")
+    parser.add_argument("--reduce-poses", type=int, default=10**8, help="poses of the reduction (0: skip)")
+    parser.add_argument("--skip-file", action="store_true", help="skip the 10^7-pose file")
+    args = parser.parse_args()
+    print(f"{os.cpu_count()} cores; shared machine, so timings are noisy")
+    with tempfile.TemporaryDirectory(dir=args.out_dir) as folder:
+        outs = [] if args.skip_file else ["big.npz"] + (["big.zarr"] if args.zarr else [])
+        for name in outs:
+            out = os.path.join(folder, name)
+            command = ["sweep", "3ups_pu", "--grid", *GRID, "--out", out, "--max-poses", "10000000",
+                       "--no-progress"]
+            report = child(_CLI, json.dumps(command))
+            size = (os.path.getsize(out) if os.path.isfile(out) else
+                    sum(os.path.getsize(os.path.join(d, f)) for d, _, fs in os.walk(out) for f in fs))
+            arrays, seconds = child(_READ, out, "zarr" if name.endswith(".zarr") else "npz",
+                                    os.path.dirname(os.path.abspath(__file__)))
+            print(f"10^7 poses -> {name}: exit {report['code']}, {report['seconds']:.1f} s, "
+                  f"peak RSS {mb(report['rss_kb'])} (VmHWM {mb(report['hwm_kb'])}), "
+                  f"{size / 1e9:.2f} GB on disk; read back {arrays} arrays in {seconds:.1f} s "
+                  "(in a child of its own)")
+            if os.path.isfile(out):
+                os.unlink(out)
+    if args.reduce_poses:
+        report = child(_REDUCE, str(args.reduce_poses))
+        rate = int(report["poses"]) / float(report["seconds"])
+        print(f"reduction over {report['poses']:,} poses ({report['valid']:,} valid, kernel "
+              f"{report['kernel']}): {report['seconds']:.1f} s ({rate / 1e6:.2f} M poses/s), "
+              f"peak RSS {mb(report['rss_kb'])} (VmHWM {mb(report['hwm_kb'])}); "
+              f"kcm_C_trace min/max/mean {report['kcm_C_trace']}")
+
+if __name__ == "__main__":
+    main()

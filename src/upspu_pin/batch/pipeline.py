@@ -1,0 +1,159 @@
+r"""The chunk pipeline of a sweep: kernel, validity masks and NaN masking of one chunk of poses.
+
+A sweep is a sequence of chunks of poses; each chunk is independent of the
+others (its own leg-vector buffer, its own slice of the outputs), so chunks
+can run in threads: the numba kernel releases the GIL (``nogil=True``) and
+numpy's ufuncs release it on big arrays. :func:`ordered_map` runs them on a
+:class:`concurrent.futures.ThreadPoolExecutor` and hands the results back in
+chunk order, with a bounded number of chunks in flight, so that progress is
+reported in order and a streamed sweep holds only a few chunks at a time.
+
+The chunk boundaries depend on the chunk size only, never on the number of
+workers, and every chunk is computed by the same code on the same inputs: the
+results are the same bit for bit whatever ``workers`` is.
+"""
+
+from __future__ import annotations
+
+import os
+from collections import deque
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass, fields
+from typing import TypeVar
+
+import numpy as np
+
+from upspu_pin.batch.geometry import KernelGeometry, kernel_geometry
+from upspu_pin.batch.kernels import Actuators, Kernel
+from upspu_pin.batch.outputs import Outputs
+from upspu_pin.batch.result import FULL_KEYS
+from upspu_pin.description.geometry import RobotGeometry
+from upspu_pin.errors import ParameterError
+from upspu_pin.kinematics.validity import PoseMasks, pose_masks
+
+#: The parts of the validity rule, as :class:`~upspu_pin.kinematics.validity.PoseMasks` names them.
+MASK_NAMES = tuple(f.name for f in fields(PoseMasks))
+#: The model arrays that are NaN at an invalid pose (besides the full matrices).
+_MODEL_KEYS = ("tsm_C_diag", "kcm_C_diag", "dsm_C_diag", "tsm_C_trace", "kcm_C_trace",
+               "dsm_C_trace")
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+
+def resolve_workers(workers: int | None) -> int:
+    """The number of threads: ``None`` is every core (:func:`os.cpu_count`).
+
+    Raises:
+        ParameterError: ``workers`` is not None or a whole number >= 1.
+    """
+    if workers is None:
+        return max(1, os.cpu_count() or 1)
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ParameterError("workers", workers, "None (every core) or a whole number >= 1")
+    return workers
+
+
+def chunk_bounds(count: int, step: int) -> list[tuple[int, int]]:
+    """``(start, stop)`` of every chunk of ``step`` poses (the last may be shorter)."""
+    return [(start, min(count, start + step)) for start in range(0, count, step)]
+
+
+def ordered_map(
+    fn: Callable[[T], R], items: Iterable[T], *, workers: int, ahead: int | None = None
+) -> Iterator[R]:
+    """``map(fn, items)`` on ``workers`` threads, results in order, at most ``ahead`` in flight.
+
+    With one worker it is the plain serial ``map`` (no thread). ``ahead``
+    (default ``2 * workers``) bounds the results computed but not yet
+    consumed, hence the memory of a streamed sweep.
+    """
+    if workers <= 1:
+        yield from map(fn, items)
+        return
+    limit = ahead if ahead is not None else 2 * workers
+    with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="upspu-sweep") as pool:
+        pending: deque[Future[R]] = deque()
+        try:
+            for item in items:
+                pending.append(pool.submit(fn, item))
+                if len(pending) >= limit:
+                    yield pending.popleft().result()
+            while pending:
+                yield pending.popleft().result()
+        finally:
+            for future in pending:
+                future.cancel()
+
+
+@dataclass(frozen=True)
+class Pipeline:
+    """What every chunk of one sweep shares (read only): geometry, kernel, actuators, options.
+
+    Attributes:
+        geometry: The robot's geometry (for the validity rule).
+        packed: The same, packed for the kernels.
+        actuators: The legs' actuators.
+        evaluate: The kernel.
+        kernel: Its name, ``"numba"`` or ``"numpy"``.
+        full: Whether the full matrices are computed.
+        limits: Whether the limit masks make a pose invalid (else only ``singular`` does).
+    """
+
+    geometry: RobotGeometry
+    packed: KernelGeometry
+    actuators: Actuators
+    evaluate: Kernel
+    kernel: str
+    full: bool
+    limits: bool
+
+    @classmethod
+    def create(cls, geometry: RobotGeometry, actuators: Actuators, kernel: str, evaluate: Kernel,
+               *, full: bool, limits: bool) -> Pipeline:
+        """The pipeline of a sweep of the robot of ``geometry``."""
+        return cls(geometry, kernel_geometry(geometry), actuators, evaluate, kernel, full, limits)
+
+    @property
+    def n(self) -> int:
+        """Passive joints."""
+        return self.packed.n
+
+    @property
+    def m(self) -> int:
+        """Legs."""
+        return self.packed.m
+
+    def allocate(self, count: int) -> tuple[Outputs, dict[str, np.ndarray], np.ndarray]:
+        """Empty outputs, masks and condition numbers for ``count`` poses."""
+        return (Outputs.allocate(count, self.n, self.m, full=self.full),
+                {key: np.zeros(count, dtype=bool) for key in MASK_NAMES},
+                np.empty(count))
+
+    def fill(self, q: np.ndarray, out: Outputs, masks: dict[str, np.ndarray],
+             condition: np.ndarray) -> None:
+        """Compute one chunk of poses ``q`` (B, n) into ``out``, ``masks`` and ``condition`` (B rows).
+
+        The kernel, then the validity rule on what it computed, then NaN at the
+        invalid poses. The leg vectors live in a buffer of this call only: no
+        scratch is shared between chunks (or threads).
+        """
+        count = q.shape[0]
+        # NaN until a kernel writes them (a vector not written is invalid).
+        vectors = np.full((count, self.m, 3), np.nan)
+        self.evaluate(self.packed, q, self.actuators, out, vectors)
+        chunk = pose_masks(self.geometry, q, out.leg_lengths, vectors, out.sigma_min,
+                           out.sigma_max)
+        for key in MASK_NAMES:
+            masks[key][:] = getattr(chunk, key)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            np.divide(out.sigma_max, out.sigma_min, out=condition)
+        invalid = masks["singular"].copy()
+        if self.limits:
+            invalid |= (masks["outside_joint_limits"] | masks["outside_strokes"]
+                        | masks["outside_u_limits"])
+        if invalid.any():
+            keys = _MODEL_KEYS + (FULL_KEYS if self.full else ())
+            for key in keys:
+                getattr(out, key)[invalid] = np.nan

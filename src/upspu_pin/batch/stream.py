@@ -1,0 +1,136 @@
+"""A sweep as a stream of chunks: results computed, handed over and dropped one chunk at a time.
+
+:func:`sweep_chunks` is :func:`upspu_pin.batch.poses.sweep` without the
+result arrays of all N poses: it yields one :class:`SweepResult` per chunk, in
+pose order, and holds only the chunks in flight (a few per worker). The poses
+come from an (N, n) array or, without ever materialising it, from a
+:class:`~upspu_pin.batch.grid.PoseGrid`. Writers
+(:mod:`upspu_pin.batch.writers`) and reductions
+(:mod:`upspu_pin.batch.reduce`) consume it, so their peak memory does not
+grow with N. The chunks are those of the in-memory sweep, computed by the same
+pipeline: concatenated, they are its arrays bit for bit.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from upspu_pin.batch import budget
+from upspu_pin.batch.grid import PoseGrid
+from upspu_pin.batch.pipeline import Pipeline, chunk_bounds, ordered_map, resolve_workers
+from upspu_pin.batch.poses import Notify, Progress, assemble, check_poses, prepare
+from upspu_pin.batch.result import SweepResult
+from upspu_pin.description.robot import Robot
+from upspu_pin.errors import ConfigurationError
+from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K
+
+Poses = PoseGrid | Sequence[Sequence[float]] | np.ndarray
+
+
+@dataclass(frozen=True)
+class ChunkStream:
+    """The chunks of one sweep, to iterate once.
+
+    Attributes:
+        robot: The robot.
+        count: Poses in all.
+        pipeline: The chunk pipeline (kernel, actuators, options).
+        chunk_size: Poses per chunk.
+        workers: Threads.
+    """
+
+    robot: Robot
+    count: int
+    pipeline: Pipeline
+    chunk_size: int
+    workers: int
+    _rows: PoseGrid | np.ndarray
+    _progress: Progress | None
+
+    @property
+    def kernel(self) -> str:
+        """The kernel, ``"numba"`` or ``"numpy"``."""
+        return self.pipeline.kernel
+
+    def poses(self, start: int, stop: int) -> np.ndarray:
+        """The poses ``start:stop``."""
+        if isinstance(self._rows, PoseGrid):
+            return self._rows.rows(start, stop)
+        return self._rows[start:stop]
+
+    def _chunk(self, span: tuple[int, int]) -> SweepResult:
+        start, stop = span
+        q = self.poses(start, stop)
+        out, masks, condition = self.pipeline.allocate(stop - start)
+        self.pipeline.fill(q, out, masks, condition)
+        return assemble(self.robot, self.pipeline, q, out, masks, condition)
+
+    def __iter__(self) -> Iterator[SweepResult]:
+        """The chunks in pose order; progress is reported after each."""
+        bounds = chunk_bounds(self.count, self.chunk_size)
+        for (_, stop), chunk in zip(bounds, ordered_map(self._chunk, bounds, workers=self.workers)):
+            yield chunk
+            if self._progress is not None:
+                self._progress(stop, self.count)
+
+
+def sweep_chunks(
+    robot: Robot,
+    poses: Poses,
+    *,
+    k: float | Sequence[float] = DEFAULT_K,
+    c: float | Sequence[float] = DEFAULT_C,
+    full: bool = False,
+    kernel: str = "auto",
+    limits: bool = True,
+    chunk_size: int | None = None,
+    progress: Progress | None = None,
+    max_poses: int | None = None,
+    workers: int | None = None,
+    notify: Notify | None = None,
+) -> ChunkStream:
+    """The sweep of ``poses`` as a stream of chunks (see :func:`upspu_pin.batch.poses.sweep`).
+
+    Everything is checked here, before any chunk is computed; the size guard
+    (:func:`upspu_pin.batch.budget.check_poses`) counts the results as not
+    held (``stored=False``).
+
+    Args:
+        robot: The robot.
+        poses: (N, n) passive coordinates, or a :class:`PoseGrid` (never materialised).
+        k: As for :func:`~upspu_pin.batch.poses.sweep`.
+        c: Likewise.
+        full: Likewise.
+        kernel: Likewise.
+        limits: Likewise.
+        chunk_size: Likewise.
+        progress: Likewise, called after each chunk is handed over.
+        max_poses: Likewise.
+        workers: Likewise.
+        notify: Likewise.
+
+    Raises:
+        ConfigurationError: ``poses`` is not an (N, n) array of finite numbers
+            (or a grid of another robot's axes).
+        ParameterError: Bad ``k``, ``c``, ``chunk_size`` or ``workers``.
+        UnknownNameError: Unknown kernel.
+        MissingDependencyError: ``kernel="numba"`` without numba installed.
+        SizeLimitError: More poses than the limit.
+    """
+    rows: PoseGrid | np.ndarray
+    if isinstance(poses, PoseGrid):
+        if poses.axes != robot.passive_joints:
+            raise ConfigurationError(f"a grid over {', '.join(poses.axes)}",
+                                     f"a grid over {', '.join(robot.passive_joints)}")
+        rows, count = poses, poses.size
+    else:
+        rows = check_poses(robot, poses)
+        count = rows.shape[0]
+    budget.check_poses(count, n=robot.n, m=robot.m, full=full, max_poses=max_poses, stored=False)
+    pipe, step = prepare(robot, count, k=k, c=c, full=full, kernel=kernel, limits=limits,
+                         chunk_size=chunk_size, notify=notify)
+    threads = min(resolve_workers(workers), max(1, -(-count // step)))
+    return ChunkStream(robot, count, pipe, step, threads, rows, progress)

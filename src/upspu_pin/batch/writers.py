@@ -1,0 +1,219 @@
+"""Writing a streamed sweep to disk chunk by chunk: CSV, NPZ or a Zarr store, in bounded memory.
+
+Each writer consumes a :class:`~upspu_pin.batch.stream.ChunkStream` and keeps
+nothing of a chunk once it is written, so peak memory does not grow with the
+number of poses. What is written equals what the in-memory writers of
+:mod:`upspu_pin.batch.export` write for the whole :class:`SweepResult`:
+
+* CSV (``.csv``): the header, then each chunk's rows appended, through one
+  atomic file (:mod:`upspu_pin.io.atomic`);
+* NPZ (``.npz``): every array is spooled to its own ``.npy`` file (a
+  :mod:`numpy.lib.format` header for the final shape, then each chunk's bytes
+  appended) in a hidden folder beside the destination; the zip (stored, ZIP64)
+  is then assembled from them by streaming copies, atomically, and the spool
+  removed. ``numpy.load`` reads it like the output of ``numpy.savez``;
+* Zarr (a folder ending in ``.zarr``, the ``zarr`` extra): a group with one
+  chunked array per key (chunks of the sweep's chunk size along the poses)
+  and the labels in its attributes; written to a hidden folder beside the
+  destination and renamed onto it at the end, so a reader sees the old store
+  or the new one. ``zarr.open`` (and Dask, xarray) read it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+import shutil
+import tempfile
+import zipfile
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+
+from upspu_pin.batch.export import csv_header, metadata, write_csv_rows
+from upspu_pin.batch.result import SweepResult
+from upspu_pin.batch.stream import ChunkStream
+from upspu_pin.errors import MissingDependencyError, OutputError
+from upspu_pin.io.atomic import atomic_write_with
+
+#: File name endings of the streamed outputs.
+SUFFIXES = (".csv", ".npz", ".zarr")
+_COPY_BLOCK = 1 << 22
+
+
+class Summary:
+    """Counts over the poses written (the CLI's summary line), gathered chunk by chunk.
+
+    Attributes:
+        poses: Poses.
+        valid: Valid poses.
+        singular: Singular poses.
+        out_of_limits: Poses outside a joint limit, a stroke or the U limits.
+    """
+
+    def __init__(self) -> None:
+        self.poses = self.valid = self.singular = self.out_of_limits = 0
+
+    def add(self, chunk: SweepResult) -> None:
+        """Count one chunk."""
+        self.poses += len(chunk)
+        self.valid += int(chunk.valid.sum())
+        self.singular += int(chunk.singular.sum())
+        self.out_of_limits += int((chunk.outside_joint_limits | chunk.outside_strokes
+                                   | chunk.outside_u_limits).sum())
+
+
+def write_stream(stream: ChunkStream, path: str | os.PathLike[str]) -> Summary:
+    """Compute ``stream`` and write it to ``path`` (by its ending: ``.csv``, ``.npz`` or ``.zarr``).
+
+    Raises:
+        OutputError: ``path`` cannot be written, or has another ending.
+        MissingDependencyError: A ``.zarr`` store without zarr installed.
+    """
+    name = os.fspath(path)
+    if name.endswith(".csv"):
+        return write_csv_stream(stream, name)
+    if name.endswith(".npz"):
+        return write_npz_stream(stream, name)
+    if name.rstrip("/").endswith(".zarr"):
+        return write_zarr_stream(stream, name.rstrip("/"))
+    raise OutputError(name, "the name must end in " + ", ".join(SUFFIXES))
+
+
+def write_csv_stream(stream: ChunkStream, path: str | os.PathLike[str]) -> Summary:
+    """The CSV of :func:`upspu_pin.batch.export.write_csv`, chunk by chunk."""
+    summary = Summary()
+
+    def writer(handle: IO[bytes]) -> None:
+        for i, chunk in enumerate(stream):
+            if i == 0:
+                handle.write(csv_header(chunk))
+            write_csv_rows(chunk, handle)
+            summary.add(chunk)
+        if stream.count == 0:
+            handle.write(csv_header(_empty(stream)))
+
+    atomic_write_with(path, writer)
+    return summary
+
+
+def write_npz_stream(stream: ChunkStream, path: str | os.PathLike[str]) -> Summary:
+    """The NPZ of :func:`upspu_pin.batch.export.write_npz`, chunk by chunk (see the module)."""
+    summary = Summary()
+    dest = Path(os.fspath(path))
+    try:
+        spool = Path(tempfile.mkdtemp(prefix=f".{dest.name}.spool-", dir=dest.parent or "."))
+    except OSError as exc:
+        raise OutputError(os.fspath(path), exc.strerror or str(exc)) from exc
+    try:
+        files: dict[str, IO[bytes]] = {}
+        last: SweepResult | None = None
+        try:
+            for chunk in stream:
+                for key, array in chunk.as_arrays().items():
+                    if key not in files:
+                        files[key] = _npy_start(spool / f"{len(files)}.npy", array, stream.count)
+                    files[key].write(np.ascontiguousarray(array).tobytes())
+                summary.add(chunk)
+                last = chunk
+            if last is None:
+                last = _empty(stream)
+                for key, array in last.as_arrays().items():
+                    files[key] = _npy_start(spool / f"{len(files)}.npy", array, 0)
+        finally:
+            for handle in files.values():
+                handle.close()
+        keys = list(files)
+        extra = metadata(last)
+
+        def writer(handle: IO[bytes]) -> None:
+            with zipfile.ZipFile(handle, "w", zipfile.ZIP_STORED, allowZip64=True) as archive:
+                for i, key in enumerate(keys):
+                    with archive.open(f"{key}.npy", "w", force_zip64=True) as member, \
+                            open(spool / f"{i}.npy", "rb") as source:
+                        shutil.copyfileobj(source, member, _COPY_BLOCK)
+                for key, value in extra.items():
+                    buffer = io.BytesIO()
+                    np.save(buffer, value)
+                    archive.writestr(f"{key}.npy", buffer.getvalue())
+
+        atomic_write_with(path, writer)
+    except OSError as exc:
+        raise OutputError(os.fspath(path), exc.strerror or str(exc)) from exc
+    finally:
+        shutil.rmtree(spool, ignore_errors=True)
+    return summary
+
+
+def write_zarr_stream(stream: ChunkStream, path: str | os.PathLike[str]) -> Summary:
+    """A Zarr store (a folder) of the arrays of ``as_arrays()``, chunk by chunk (see the module).
+
+    Raises:
+        MissingDependencyError: zarr is not installed (the ``zarr`` extra).
+        OutputError: The store cannot be written.
+    """
+    try:
+        import zarr
+    except ImportError as exc:
+        raise MissingDependencyError("zarr", "zarr", "a .zarr output") from exc
+    summary = Summary()
+    dest = Path(os.fspath(path))
+    try:
+        tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.tmp-", dir=dest.parent or "."))
+    except OSError as exc:
+        raise OutputError(os.fspath(path), exc.strerror or str(exc)) from exc
+    try:
+        group = zarr.open_group(str(tmp), mode="w")
+        arrays: dict[str, Any] = {}
+        start = 0
+        last: SweepResult | None = None
+        for chunk in stream:
+            for key, array in chunk.as_arrays().items():
+                if key not in arrays:
+                    arrays[key] = group.create_array(
+                        key, shape=(stream.count, *array.shape[1:]), dtype=array.dtype,
+                        chunks=(stream.chunk_size, *array.shape[1:]), fill_value=None)
+                arrays[key][start:start + len(chunk)] = array
+            start += len(chunk)
+            summary.add(chunk)
+            last = chunk
+        if last is None:
+            last = _empty(stream)
+            for key, array in last.as_arrays().items():
+                group.create_array(key, shape=array.shape, dtype=array.dtype,
+                                   chunks=(1, *array.shape[1:]))
+        group.attrs.update({key: value.tolist() for key, value in metadata(last).items()})
+        old = None
+        if dest.exists():
+            old = dest.with_name(f".{dest.name}.old-{os.getpid()}")
+            os.replace(dest, old)
+        os.replace(tmp, dest)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+    except OSError as exc:
+        raise OutputError(os.fspath(path), exc.strerror or str(exc)) from exc
+    finally:
+        with contextlib.suppress(OSError):
+            if tmp.exists():
+                shutil.rmtree(tmp)
+    return summary
+
+
+def _npy_start(path: Path, array: np.ndarray, count: int) -> IO[bytes]:
+    """Open ``path`` and write the ``.npy`` header of ``count`` rows like ``array``; return the file."""
+    header = np.lib.format.header_data_from_array_1_0(np.ascontiguousarray(array))
+    header["shape"] = (count, *array.shape[1:])
+    handle = open(path, "wb")  # noqa: SIM115  (closed by the caller)
+    np.lib.format.write_array_header_1_0(handle, header)
+    return handle
+
+
+def _empty(stream: ChunkStream) -> SweepResult:
+    """A sweep of no pose, for the labels and shapes of an empty stream."""
+    from upspu_pin.batch.poses import assemble
+
+    out, masks, condition = stream.pipeline.allocate(0)
+    return assemble(stream.robot, stream.pipeline, np.empty((0, stream.robot.n)), out, masks,
+                    condition)

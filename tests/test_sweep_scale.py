@@ -1,0 +1,188 @@
+"""Sweeps at scale: streamed NPZ, CSV and Zarr output, streaming reductions, the size guard."""
+
+from __future__ import annotations
+
+import tracemalloc
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import upspu_pin as up
+from upspu_pin.batch import PoseGrid, budget, pose_grid, sweep
+from upspu_pin.batch.export import write_csv, write_npz
+from upspu_pin.batch.pipeline import Pipeline
+from upspu_pin.batch.reduce import sweep_reduce
+from upspu_pin.batch.stream import sweep_chunks
+from upspu_pin.batch.writers import write_stream
+
+
+@pytest.fixture(scope="module")
+def robot() -> up.Robot:
+    return up.load("4ups_ps", u_limit=35.0)
+
+
+def grid_of(robot: up.Robot, z: int = 9) -> PoseGrid:
+    # z runs past the upper limit (masked poses), rz over a range with ties in every column.
+    return pose_grid(robot, {"z": f"0.3:1.7:{z}", "rx": "-0.2:0.2:5", "ry": "-0.3:0.3:7",
+                             "rz": "-0.4:0.4:3"})
+
+
+def test_grid_rows_are_the_grid_without_materialising_it(robot: up.Robot) -> None:
+    grid = grid_of(robot)
+    # The reference, written out by hand: last axis fastest.
+    ref = np.array([(z, a, b, c) for z in grid.values[0] for a in grid.values[1]
+                    for b in grid.values[2] for c in grid.values[3]])
+    np.testing.assert_array_equal(grid.rows(0, grid.size), ref)
+    np.testing.assert_array_equal(grid.rows(37, 212), ref[37:212])
+    assert grid.rows(grid.size - 2, grid.size + 5).shape == (2, 4)
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_streamed_npz_reads_back_as_the_in_memory_sweep(
+    robot: up.Robot, tmp_path: Path, workers: int
+) -> None:
+    grid = grid_of(robot)
+    ref = sweep(robot, grid.q, kernel="numpy", full=True, workers=1)
+    assert ref.valid.any() and not ref.valid.all()
+    write_npz(ref, tmp_path / "ref.npz")
+    stream = sweep_chunks(robot, grid, kernel="numpy", full=True, chunk_size=100, workers=workers)
+    summary = write_stream(stream, tmp_path / "out.npz")
+    assert (summary.poses, summary.valid) == (len(ref), int(ref.valid.sum()))
+    ours, theirs = np.load(tmp_path / "out.npz"), np.load(tmp_path / "ref.npz")
+    assert list(ours.keys()) == list(theirs.keys())
+    for key in theirs:
+        assert ours[key].dtype == theirs[key].dtype, key
+        np.testing.assert_array_equal(ours[key], theirs[key], err_msg=key)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.npz", "ref.npz"]  # no spool left
+
+
+def test_streamed_csv_is_the_in_memory_csv(robot: up.Robot, tmp_path: Path) -> None:
+    grid = grid_of(robot)
+    write_csv(sweep(robot, grid.q, kernel="numpy", workers=1), tmp_path / "ref.csv")
+    write_stream(sweep_chunks(robot, grid, kernel="numpy", chunk_size=77, workers=2),
+                 tmp_path / "out.csv")
+    assert (tmp_path / "out.csv").read_bytes() == (tmp_path / "ref.csv").read_bytes()
+
+
+def test_a_failed_stream_leaves_the_old_file_and_no_spool(
+    robot: up.Robot, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    out = tmp_path / "out.npz"
+    out.write_bytes(b"old")
+    fill = Pipeline.fill
+    calls: list[int] = []
+
+    def failing(self: Pipeline, *args: object) -> None:
+        calls.append(1)
+        if len(calls) == 3:
+            raise RuntimeError("boom")
+        fill(self, *args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(Pipeline, "fill", failing)
+    for name in ("out.npz", "out.csv"):
+        with pytest.raises(RuntimeError, match="boom"):
+            write_stream(sweep_chunks(robot, grid_of(robot), kernel="numpy", chunk_size=50,
+                                      workers=1), tmp_path / name)
+        calls.clear()
+    assert [p.name for p in tmp_path.iterdir()] == ["out.npz"] and out.read_bytes() == b"old"
+
+
+def test_zarr_store_is_chunked_and_equal_to_the_in_memory_sweep(
+    robot: up.Robot, tmp_path: Path
+) -> None:
+    zarr = pytest.importorskip("zarr")
+    grid = grid_of(robot)
+    ref = sweep(robot, grid.q, kernel="numpy", full=True, workers=1)
+    store = tmp_path / "out.zarr"
+    store.mkdir()
+    (store / "stale").write_text("replaced")
+    write_stream(sweep_chunks(robot, grid, kernel="numpy", full=True, chunk_size=128, workers=2),
+                 store)
+    opened = zarr.open(str(store), mode="r")
+    for key, value in ref.as_arrays().items():
+        array = opened[key]
+        assert array.chunks[0] == 128 and array.shape == value.shape, key
+        np.testing.assert_array_equal(array[:], value, err_msg=key)
+    assert opened.attrs["passive_joints"] == list(robot.passive_joints)
+    assert opened.attrs["k"] == ref.k.tolist()
+    assert not (store / "stale").exists()
+    assert [p.name for p in tmp_path.iterdir()] == ["out.zarr"]
+
+
+def test_streamed_memory_does_not_grow_with_the_poses(tmp_path: Path) -> None:
+    robot = up.load("3ups_pu")
+    excess = []
+    for z in (100, 400):
+        grid = pose_grid(robot, {"z": f"0.3:1.0:{z}", "theta2": "-0.3:0.3:25",
+                                 "theta3": "-0.3:0.3:25"})
+        stream = sweep_chunks(robot, grid, kernel="numpy", chunk_size=4096, workers=2)
+        tracemalloc.start()
+        write_stream(stream, tmp_path / "big.npz")
+        _, peak = tracemalloc.get_traced_memory()
+        tracemalloc.stop()
+        excess.append(peak)
+    # 62 500 and 250 000 poses: held in memory, 250 000 take about 60 MB.
+    assert excess[1] < 1.3 * excess[0] + 2e6, excess
+    assert excess[1] < 40e6, excess
+
+
+def test_reductions_equal_those_of_the_in_memory_sweep(robot: up.Robot) -> None:
+    grid = grid_of(robot, z=15)
+    ref = sweep(robot, grid.q, kernel="numpy", workers=1)
+    quantities = ["kcm_C_trace", "tsm_C_diag_passive_rz", "sigma_min", "condition",
+                  "passive_pz", "leg_length_2"]
+    bins = {"kcm_C_trace": np.linspace(0.0, 2.0, 17), "passive_pz": [0.0, 0.5, 0.8, 2.0]}
+    red = sweep_reduce(robot, grid, quantities=quantities, bins=bins, kernel="numpy",
+                       chunk_size=101, workers=2)
+    index = np.flatnonzero(ref.valid)
+    assert (red.poses, red.valid) == (len(ref), len(index)) and 0 < len(index) < len(ref)
+    columns = {"kcm_C_trace": ref.kcm_C_trace, "tsm_C_diag_passive_rz": ref.tsm_C_diag[:, 3],
+               "sigma_min": ref.sigma_min, "condition": ref.condition,
+               "passive_pz": ref.q[:, 0], "leg_length_2": ref.leg_lengths[:, 1]}
+    for name, values in columns.items():
+        figure, valid = red[name], values[index]
+        assert figure.min == valid.min() and figure.max == valid.max(), name
+        assert figure.argmin == index[np.argmin(valid)], name  # the first of ties
+        assert figure.argmax == index[np.argmax(valid)], name
+        np.testing.assert_array_equal(figure.q_argmin, ref.q[figure.argmin])
+        np.testing.assert_array_equal(figure.q_argmax, ref.q[figure.argmax])
+        np.testing.assert_allclose(figure.mean, valid.mean(), rtol=1e-13, err_msg=name)
+        if name in bins:
+            assert figure.histogram is not None
+            np.testing.assert_array_equal(figure.histogram, np.histogram(valid, bins[name])[0])
+            assert figure.histogram.sum() > 0
+        else:
+            assert figure.histogram is None
+    assert red["kcm_C_trace"].unit == "mixed" and red["passive_pz"].unit == "m"
+
+
+def test_reductions_of_an_array_and_bad_names(robot: up.Robot) -> None:
+    q = grid_of(robot).q[::7]
+    ref = sweep(robot, q, kernel="numpy", workers=1)
+    red = sweep_reduce(robot, q, kernel="numpy", workers=1)
+    assert red["dsm_C_trace"].max == np.nanmax(ref.dsm_C_trace)
+    with pytest.raises(up.UnknownNameError, match="kcm_C_diag_z"):
+        sweep_reduce(robot, q, quantities=["kcm_trace"])
+    with pytest.raises(up.ParameterError, match="bins"):
+        sweep_reduce(robot, q, quantities=["sigma_min"], bins={"condition": [0, 1]})
+    with pytest.raises(up.ParameterError, match="increasing"):
+        sweep_reduce(robot, q, quantities=["sigma_min"], bins={"sigma_min": [1, 0]})
+    none = sweep_reduce(robot, q[:0], quantities=["sigma_min"])
+    assert none.valid == 0 and np.isnan(none["sigma_min"].mean) and none["sigma_min"].argmin == -1
+
+
+def test_the_size_guard_counts_streamed_results_as_not_held() -> None:
+    held = budget.sweep_estimate(10**9, n=3, m=3)
+    streamed = budget.sweep_estimate(10**9, n=3, m=3, stored=False)
+    assert streamed.seconds == held.seconds
+    assert streamed.memory == budget.sweep_estimate(budget.STREAMED_POSES, n=3, m=3).memory
+    assert streamed.memory < 1e9 < held.memory
+    assert budget.check_poses(10**9, n=3, m=3, max_poses=10**9, stored=False).memory < 1e9
+    with pytest.raises(budget.SizeLimitError, match="max_poses"):
+        budget.check_poses(10**9, n=3, m=3, stored=False)  # the pose limit still holds
+    robot = up.load("3ups_pu")
+    with pytest.raises(budget.SizeLimitError):
+        sweep_chunks(robot, pose_grid(robot, {"z": "0.3:1.0:20"}), max_poses=10)
+    with pytest.raises(up.ConfigurationError):
+        sweep_chunks(robot, grid_of(up.load("4ups_ps")))
