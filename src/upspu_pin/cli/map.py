@@ -4,11 +4,20 @@ from __future__ import annotations
 
 import argparse
 
+from upspu_pin.cli._mount import add_hybrid_sweep_options, mounted, parse_arm_q, refuse_tool_loads
 from upspu_pin.cli.options import add_actuators, add_model, load_model, number, single
-from upspu_pin.description.axes import fill_unset, parse_assignment, parse_assignments
+from upspu_pin.description.axes import (
+    describe,
+    fill_unset,
+    parse_assignment,
+    parse_assignments,
+    parse_number,
+    parse_values,
+)
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ParameterError
 from upspu_pin.figures.maps import MAX_SAMPLES_PER_AXIS, AxisSpec, stiffness_map
+from upspu_pin.hybrid.mount import HybridRobot
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -26,26 +35,35 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "degrees (the one pose grammar of every subcommand; mixed units are refused). Other "
         "coordinates not given with --fixed stay at the home pose. Example: upspu-pin map 3ups_pu "
         "--x theta2=-30deg:30deg:121 --y theta3=-30deg:30deg:121 --fixed z=0.66 "
-        "--quantity sigma_min --out map.png",
+        "--quantity sigma_min --out map.png. With --mount, a tool-tip quantity of the hybrid machine "
+        "over any two of its coordinates (passive joints and arm joints), LOCAL_WORLD_ALIGNED at the "
+        "tool tip; arm joints not on an axis take --fixed or --arm-q (no default); no contours. "
+        "Example: upspu-pin map 3ups_pu --mount asr_twodof --at 0 -0.18 0 -90deg 90deg 0 "
+        "--joint-stiffness 30 --x J1=-90deg:90deg:61 --y theta3=-30deg:30deg:41 --fixed J2=0.6 "
+        "--quantity C_diag:x --out tool.png",
     )
     add_model(p)
     p.add_argument("--x", required=True, metavar="JOINT=LO:HI:N", help="the x axis")
     p.add_argument("--y", required=True, metavar="JOINT=LO:HI:N", help="the y axis")
     p.add_argument("--fixed", action="append", default=[], metavar="JOINT=VALUE",
                    help="another passive coordinate's value (default: the home pose)")
-    p.add_argument("--quantity", default="sigma_min",
+    p.add_argument("--quantity", default=None,
                    help="sigma_min, condition, {tsm,kcm,dsm}_C_trace, tsm_C_diag:JOINT, "
                    "dsm_C_diag:JOINT, kcm_C_diag:AXIS (x, y, z, theta_x, theta_y, theta_z; "
-                   "world-aligned) (default: sigma_min)")
+                   "world-aligned) (default: sigma_min); with --mount C_diag:AXIS, "
+                   "C_parallel_diag:AXIS, C_arm_diag:AXIS, C_trace_linear, C_trace_angular, C_trace, "
+                   "stiffness_ratio (with --force/--moment) (default: C_trace_linear)")
     add_actuators(p, legs=False)
     scale = p.add_mutually_exclusive_group()
     scale.add_argument("--log", dest="log", action="store_const", const=True, default=None,
                        help="logarithmic colour scale (default: when the values span > 2 decades)")
     scale.add_argument("--linear", dest="log", action="store_const", const=False,
                        help="linear colour scale")
-    p.add_argument("--levels", default="100,1000", metavar="K1,K2,...",
-                   help="condition numbers (finite, >= 1) at which to draw contour lines ('' for none)")
+    p.add_argument("--levels", default=None, metavar="K1,K2,...",
+                   help="condition numbers (finite, >= 1) at which to draw contour lines ('' for none; "
+                        "default 100,1000; not with --mount)")
     p.add_argument("--out", required=True, metavar="FILE.png", help="the PNG to write (.png only)")
+    add_hybrid_sweep_options(p)
     p.set_defaults(func=run)
 
 
@@ -98,8 +116,13 @@ def run(args: argparse.Namespace) -> int:
     """Compute, draw and write the map; print the path."""
     if not str(args.out).lower().endswith(".png"):
         raise ParameterError("--out", args.out, "a file name ending in .png (the map is drawn as a PNG)")
-    levels = parse_levels(args.levels)
     robot = load_model(args)
+    hybrid = mounted(robot, args)
+    if hybrid is not None:
+        return run_mounted(hybrid, args)
+    refuse_tool_loads(args)
+    levels = parse_levels("100,1000" if args.levels is None else args.levels)
+    quantity = "sigma_min" if args.quantity is None else args.quantity
     x, y = parse_axis(robot, args.x, option="--x"), parse_axis(robot, args.y, option="--y")
     if x[0] == y[0]:
         raise ParameterError("--y", args.y, f"a joint other than the x axis's {x[0]}")
@@ -110,11 +133,83 @@ def run(args: argparse.Namespace) -> int:
     fixed |= fill_unset(robot, {**fixed, x[0]: x, y[0]: y}, option="--fixed")
     from upspu_pin.figures.map_plot import save_stiffness_map
 
-    result = stiffness_map(robot, x=x, y=y, fixed=fixed, quantity=args.quantity,
+    result = stiffness_map(robot, x=x, y=y, fixed=fixed, quantity=quantity,
                            k=single(args.k, "--k"), c=single(args.c, "--c"))
     save_stiffness_map(result, args.out, log=args.log, condition_levels=levels)
     bad = int(result.unreachable.sum() + result.singular.sum())
     print(f"{args.out}: {result.quantity} on {result.values.size} poses "
           f"({int(result.unreachable.sum())} unreachable, {int(result.singular.sum())} singular)"
           if bad else f"{args.out}: {result.quantity} on {result.values.size} poses")
+    return 0
+
+
+def run_mounted(hybrid: HybridRobot, args: argparse.Namespace) -> int:
+    """``map --mount``: a tool-tip quantity over two coordinates (passive or arm joints), as a PNG.
+
+    Passive coordinates not in ``--fixed`` stay at the home pose; arm joints
+    not on an axis take ``--fixed``, else ``--arm-q`` (required then).
+
+    Raises:
+        ParameterError: ``--levels``, a bad axis or value, a coordinate given twice, a missing arm value.
+        UnknownNameError: An unknown coordinate or quantity.
+    """
+    from upspu_pin.figures.hybrid_maps import hybrid_stiffness_map, resolve_coordinate, save_hybrid_map
+
+    if args.levels is not None:
+        raise ParameterError("--levels", args.levels, "no --levels with --mount (the hybrid map draws no "
+                             "condition-number contours)")
+
+    def unit(name: str) -> str:
+        return hybrid.units[hybrid.coordinates.index(name)]
+
+    axes: list[AxisSpec] = []
+    for option, text in (("--x", args.x), ("--y", args.y)):
+        name, sep, rest = text.partition("=")
+        if not sep or not name.strip():
+            raise ParameterError(option, text, "NAME=LO:HI:N, for example J1=-90deg:90deg:61")
+        joint = resolve_coordinate(hybrid, name)
+        values = parse_values(rest, unit=unit(joint), axis=name.strip(), min_count=2, allow_single=False)
+        if values.count > MAX_SAMPLES_PER_AXIS:
+            raise ParameterError(option, text, f"at most {MAX_SAMPLES_PER_AXIS} samples per axis "
+                                 f"({values.count} asked)")
+        if not values.start < values.stop:
+            raise ParameterError(option, text, "LO < HI (an increasing range)")
+        axes.append((joint, values.start, values.stop, values.count))
+    if axes[0][0] == axes[1][0]:
+        raise ParameterError("--y", args.y, f"a coordinate other than the x axis's {axes[0][0]}")
+    fixed: dict[str, float] = {}
+    for item in args.fixed:
+        name, sep, rest = item.partition("=")
+        if not sep or not name.strip():
+            raise ParameterError("--fixed", item, "NAME=VALUE, for example J2=0.6")
+        joint = resolve_coordinate(hybrid, name)
+        if joint in fixed:
+            raise ParameterError("--fixed", item, f"each coordinate once ({joint} is given twice)")
+        if joint in (axes[0][0], axes[1][0]):
+            raise ParameterError("--fixed", item, "a coordinate that is not a map axis")
+        fixed[joint] = parse_number(rest, unit=unit(joint), axis=name.strip())
+    unset = [j for j in hybrid.arm_joints if j not in fixed and j not in (axes[0][0], axes[1][0])]
+    if unset and not args.arm_q:
+        raise ParameterError("--fixed", " ".join(args.fixed) or "(none)",
+                             f"values for the arm joints {', '.join(unset)} (--fixed {unset[0]}=VALUE or "
+                             "--arm-q; the arm has no default pose)")
+    if unset:
+        arm_q = parse_arm_q(hybrid, args.arm_q)
+        fixed |= {j: float(arm_q[hybrid.arm_joints.index(j)]) for j in unset}
+    loaded = args.force is not None or args.moment is not None
+    try:
+        result = hybrid_stiffness_map(hybrid, x=axes[0], y=axes[1], fixed=fixed,
+                                      quantity="C_trace_linear" if args.quantity is None else args.quantity,
+                                      k=single(args.k, "--k"), force=args.force if loaded else None,
+                                      moment=args.moment if loaded else None)
+    except ParameterError as exc:  # name the option, not the API's argument
+        renamed = {"quantity": "--quantity", "force/moment": "--force/--moment"}.get(exc.name)
+        if renamed is None:
+            raise
+        raise ParameterError(renamed, exc.value, exc.expected) from exc
+    save_hybrid_map(result, args.out, log=args.log)
+    home = "; at the home pose: " + ", ".join(describe(j, result.fixed[j], unit(j)) for j in result.from_home)
+    print(f"{args.out}: {result.quantity} on {result.values.size} poses of {result.machine} "
+          f"({int(result.unreachable.sum())} unreachable, {int(result.singular.sum())} singular)"
+          + (home if result.from_home else ""))
     return 0

@@ -48,6 +48,11 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "sweep, then serve on http://127.0.0.1 until Ctrl-C, or write a self-contained HTML file.",
     )
     add_model(p)
+    p.add_argument("--front", metavar="FRONT.json",
+                   help="draw a design of a Pareto front written by `upspu-pin optimize` "
+                   "(its front.json; MODEL must be the front's variant), chosen with --index")
+    p.add_argument("--index", type=int, metavar="I",
+                   help="with --front: the design's index in the front (0 is the first row of front.csv)")
     add_pose(p, required=False, what="passive coordinates (default: the home pose)")
     p.add_argument("--ellipsoids", "--ellipsoid", dest="ellipsoids", action="append", default=[],
                    metavar="MODEL[,MODEL...]",
@@ -76,7 +81,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
 def run(args: argparse.Namespace) -> int:
     """Draw, then serve or export."""
-    robot = load_model(args)
+    robot = _front_robot(args) if args.front is not None or args.index is not None else load_model(args)
     q = _pose(robot, args.q)
     models = parse_list(args.ellipsoids, MODELS, kind="ellipsoid model")
     scale = _scale(args.scale)
@@ -186,3 +191,20 @@ def _scale(text: str | None) -> float | tuple[float, float] | None:
     if len(values) not in (1, 2) or not all(0 < v < float("inf") for v in values):
         raise ParameterError("scale", text, "S or S_TRANSLATIONAL,S_ROTATIONAL, positive finite numbers")
     return values[0] if len(values) == 1 else (values[0], values[1])
+
+
+def _front_robot(args: argparse.Namespace) -> Robot:
+    """The design ``--index`` of the front ``--front``, loaded from its variant and parameters."""
+    from upspu_pin.cli.optimize import front_design
+    from upspu_pin.description.load import load
+
+    if args.front is None or args.index is None:
+        raise ParameterError("--front/--index", args.front or args.index,
+                             "both --front FRONT.json and --index I")
+    if args.param:
+        raise ParameterError("--param", " ".join(args.param),
+                             "no --param with --front: the front's design sets every parameter")
+    variant, params = front_design(args.front, args.index)
+    if args.model != variant:
+        raise ParameterError("MODEL", args.model, f"the front's variant, {variant}")
+    return load(variant, **params)

@@ -9,12 +9,17 @@
   task workspace), checked when built;
 * :mod:`~upspu_pin.design.evaluate`: one design's figures
   (:func:`evaluate_design`), many in-process or on Dask;
-* :mod:`~upspu_pin.design.optimize`: NSGA-II (pymoo, the ``design`` extra),
-  seeded, checkpointed and resumable (:func:`optimize`).
+* :mod:`~upspu_pin.design.builder`: a design's robot, fast (moved attachment
+  points) when the problem allows it (:func:`design_robot`);
+* :mod:`~upspu_pin.design.optimize`: NSGA-II, SMS-EMOA, differential evolution
+  or a GA (pymoo, the ``design`` extra), seeded, checkpointed and resumable
+  (:func:`optimize`);
+* :mod:`~upspu_pin.design.problem_file`: a problem from a TOML file (:func:`read_problem`).
 
 See ``docs/design.md`` for what each index means and its source.
 """
 
+from upspu_pin.design.builder import PLACEMENT_PARAMETERS, design_robot
 from upspu_pin.design.clearance import Clearance, clearances, segment_distance
 from upspu_pin.design.evaluate import DesignEvaluation, evaluate_design, evaluate_designs
 from upspu_pin.design.indices import (
@@ -23,13 +28,16 @@ from upspu_pin.design.indices import (
     indices_from_sweep,
     workspace_indices,
 )
-from upspu_pin.design.optimize import OptimizationResult, optimize, pareto_front
+from upspu_pin.design.optimize import ALGORITHMS, OptimizationResult, optimize, pareto_front
 from upspu_pin.design.problem import CONSTRAINTS, OBJECTIVES, Constraint, DesignProblem, Objective, Parameter
+from upspu_pin.design.problem_file import RunOptions, read_problem
 
 __all__ = [
+    "ALGORITHMS",
     "COMPLIANCE_MODELS",
     "CONSTRAINTS",
     "OBJECTIVES",
+    "PLACEMENT_PARAMETERS",
     "Clearance",
     "Constraint",
     "DesignEvaluation",
@@ -37,13 +45,16 @@ __all__ = [
     "Objective",
     "OptimizationResult",
     "Parameter",
+    "RunOptions",
     "WorkspaceIndices",
     "clearances",
+    "design_robot",
     "evaluate_design",
     "evaluate_designs",
     "indices_from_sweep",
     "optimize",
     "pareto_front",
+    "read_problem",
     "segment_distance",
     "workspace_indices",
 ]

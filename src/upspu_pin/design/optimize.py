@@ -1,8 +1,19 @@
-"""Multi-objective design optimisation with pymoo's NSGA-II: seeded, checkpointed, resumable.
+"""Design optimisation with pymoo: NSGA-II for Pareto fronts, DE or a GA for one objective.
 
-:func:`optimize` runs NSGA-II (Deb et al., IEEE Trans. Evol. Comput. 6(2),
-182–197, 2002, as implemented by pymoo) over a :class:`DesignProblem`, one
-generation at a time (pymoo's ask and tell). Each generation's designs are
+:func:`optimize` runs one of pymoo's algorithms over a :class:`DesignProblem`,
+one generation at a time (pymoo's ask and tell):
+
+* ``"nsga2"``, NSGA-II (Deb et al., IEEE Trans. Evol. Comput. 6(2),
+  182–197, 2002), the reference for Pareto fronts, the default for two
+  objectives or more;
+* ``"smsemoa"``, SMS-EMOA (Beume et al., Eur. J. Oper. Res. 181(3),
+  1653–1669, 2007), steady-state and hypervolume-driven;
+* ``"de"``, differential evolution (Storn & Price, J. Global Optim. 11,
+  341–359, 1997; DE/rand/1/bin), the default for one objective;
+* ``"ga"``, pymoo's single-objective genetic algorithm.
+
+Whatever the algorithm, the result's front is the non-dominated set of
+*every* design evaluated (an archive), not only the last population's. Each generation's designs are
 evaluated by :func:`~upspu_pin.design.evaluate.evaluate_designs`, in-process
 or on a Dask client. After every generation the whole state (the algorithm
 with its random generator, every evaluated design, the history) is pickled
@@ -25,10 +36,23 @@ import numpy as np
 
 from upspu_pin.design.evaluate import DesignEvaluation
 from upspu_pin.design.problem import DesignProblem
-from upspu_pin.errors import MissingDependencyError, ModelFileError, ParameterError
+from upspu_pin.errors import (
+    ConfigurationError,
+    MissingDependencyError,
+    ModelFileError,
+    ParameterError,
+    UnknownNameError,
+)
 from upspu_pin.io.atomic import atomic_write_bytes
 
-_FORMAT = "upspu-pin design checkpoint 1"
+_FORMAT = "upspu-pin design checkpoint 2"
+#: Algorithms: name -> (objectives it takes: "multi", "single" or "any", what it is).
+ALGORITHMS: dict[str, tuple[str, str]] = {
+    "nsga2": ("any", "NSGA-II (Deb et al. 2002)"),
+    "smsemoa": ("multi", "SMS-EMOA (Beume et al. 2007)"),
+    "de": ("single", "differential evolution, DE/rand/1/bin (Storn & Price 1997)"),
+    "ga": ("single", "pymoo's genetic algorithm"),
+}
 
 
 @dataclass(frozen=True, eq=False)
@@ -48,6 +72,7 @@ class OptimizationResult:
         seed: The seed.
         parameter_names: Names of the columns of X.
         objective_names: Names of the columns of ``objectives``.
+        algorithm: The algorithm that ran (a name of :data:`ALGORITHMS`).
     """
 
     problem: DesignProblem
@@ -61,6 +86,7 @@ class OptimizationResult:
     seed: int
     parameter_names: tuple[str, ...]
     objective_names: tuple[str, ...]
+    algorithm: str = "nsga2"
 
     @property
     def front_X(self) -> np.ndarray:
@@ -73,6 +99,21 @@ class OptimizationResult:
         """(P, k) their objective values."""
         out: np.ndarray = self.objectives[self.front]
         return out
+
+    @property
+    def best(self) -> int:
+        """Index (into X) of the best feasible design by the first objective.
+
+        Raises:
+            ConfigurationError: No design is feasible.
+        """
+        if not len(self.front):
+            raise ConfigurationError(self.objective_names, "at least one feasible design (none was)")
+        return int(self.front[0] if self.problem.objectives[0].sense == "min" else self.front[-1])
+
+    def design(self, index: int) -> dict[str, object]:
+        """The generator parameters of design ``index`` (into X), categorical values decoded."""
+        return self.problem.design(self.X[index])
 
 
 def pareto_front(F: np.ndarray) -> np.ndarray:
@@ -93,22 +134,35 @@ def pareto_front(F: np.ndarray) -> np.ndarray:
     return np.array(keep, dtype=int)
 
 
-def _pymoo() -> tuple[Any, Any]:
-    """NSGA-II and our pymoo problem class, imported lazily (pymoo is optional)."""
+def _pymoo(name: str, population: int, offspring: int | None) -> tuple[Any, Any]:
+    """The algorithm and our pymoo problem class, imported lazily (pymoo is optional)."""
     try:
-        from pymoo.algorithms.moo.nsga2 import NSGA2  # type: ignore[import-untyped]
-
         from upspu_pin.design.pymoo_problem import PymooProblem
+
+        if name == "nsga2":
+            from pymoo.algorithms.moo.nsga2 import NSGA2  # type: ignore[import-untyped]
+
+            return NSGA2(pop_size=population, n_offsprings=offspring), PymooProblem
+        if name == "smsemoa":
+            from pymoo.algorithms.moo.sms import SMSEMOA  # type: ignore[import-untyped]
+
+            return SMSEMOA(pop_size=population, n_offsprings=offspring), PymooProblem
+        if name == "de":
+            from pymoo.algorithms.soo.nonconvex.de import DE  # type: ignore[import-untyped]
+
+            return DE(pop_size=population, n_offsprings=offspring), PymooProblem
+        from pymoo.algorithms.soo.nonconvex.ga import GA  # type: ignore[import-untyped]
+
+        return GA(pop_size=population, n_offsprings=offspring), PymooProblem
     except ImportError as exc:
         raise MissingDependencyError("pymoo", "design", "the design optimiser") from exc
-    return NSGA2, PymooProblem
 
 
-def _fingerprint(problem: DesignProblem, seed: int, population: int, evaluations: int) -> str:
-    spaces = problem.workspace if isinstance(problem.workspace, dict) else {"": problem.workspace}
+def _fingerprint(problem: DesignProblem, seed: int, population: int, evaluations: int, *extra: object) -> str:
+    spaces = problem.workspaces
     text = repr((problem.variant, problem.parameters, problem.objectives, problem.constraints,
                  problem.k, problem.c, sorted((c, w.tobytes()) for c, w in spaces.items()), seed,
-                 population, evaluations))
+                 population, evaluations, extra))
     return hashlib.sha256(text.encode()).hexdigest()
 
 
@@ -116,19 +170,26 @@ def optimize(
     problem: DesignProblem,
     *,
     evaluations: int = 1000,
-    population: int = 40,
+    population: int = 16,
+    offspring: int | None = None,
+    algorithm: str = "auto",
     seed: int = 0,
     checkpoint: str | os.PathLike[str] | None = None,
     resume: bool = False,
     client: Any = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> OptimizationResult:
-    """Run NSGA-II on ``problem`` (see the module).
+    """Optimise ``problem`` (see the module).
 
     Args:
         problem: The problem.
-        evaluations: Design evaluations in all (the last generation may pass it by less than a population).
-        population: NSGA-II's population size.
+        evaluations: Design evaluations in all (the last generation is cut to fit).
+        population: The population size. 16 is a good size for 2 parameters
+            and budgets of some 1000 evaluations (``tests/test_design_front.py``).
+        offspring: Designs per generation (default: pymoo's, the population
+            size; SMS-EMOA's is 1, a steady state).
+        algorithm: One of :data:`ALGORITHMS`, or ``"auto"``: ``"nsga2"`` for two
+            objectives or more, ``"de"`` for one.
         seed: The random seed; the same seed gives the same run.
         checkpoint: A file for the state after each generation, or None.
         resume: Continue from ``checkpoint`` if it exists (it must be of this
@@ -138,39 +199,77 @@ def optimize(
 
     Raises:
         MissingDependencyError: pymoo is not installed.
-        ParameterError: Bad ``evaluations``, ``population`` or ``seed``, or
+        UnknownNameError: An unknown ``algorithm``.
+        ParameterError: Bad ``evaluations``, ``population``, ``offspring`` or
+            ``seed``, an algorithm for another number of objectives, or
             ``resume`` without ``checkpoint``, or a checkpoint of another run.
         ModelFileError: The checkpoint cannot be read.
+    """
+    if resume and checkpoint is None:
+        raise ParameterError("resume", resume, "a checkpoint file to resume from")
+    name = check_options(problem, evaluations=evaluations, population=population, offspring=offspring,
+                         seed=seed, algorithm=algorithm)
+    key = _fingerprint(problem, seed, population, evaluations, offspring, name)
+    path = Path(checkpoint) if checkpoint is not None else None
+    if resume and path is not None and path.exists():
+        solver, archive, history = _load(path, key)
+    else:
+        solver, PymooProblem = _pymoo(name, population, offspring)
+        solver.setup(PymooProblem(problem), termination=("n_evals", evaluations), seed=seed)
+        archive, history = [], []
+    adapter = solver.problem
+    adapter.client = client
+    while solver.has_next():
+        pop = solver.ask()
+        pop = pop[: evaluations - len(archive)]  # never more than ``evaluations`` in all
+        solver.evaluator.eval(adapter, pop)
+        solver.tell(infills=pop)
+        archive.extend(adapter.evaluated)
+        history.append(_summary(problem, archive))
+        if path is not None:
+            atomic_write_bytes(path, pickle.dumps({"format": _FORMAT, "key": key, "algorithm": solver,
+                                                   "archive": archive, "history": history}))
+        if progress is not None:
+            progress(len(archive), evaluations)
+    return _result(problem, archive, history, seed, name)
+
+
+def check_options(problem: DesignProblem, *, evaluations: object, population: object, offspring: object,
+                  seed: object, algorithm: object) -> str:
+    """Check :func:`optimize`'s options before any work; return the algorithm's name.
+
+    Raises:
+        ParameterError: A bad count or seed, or an algorithm for another number of objectives.
+        UnknownNameError: An unknown algorithm.
     """
     for name, value, least in (("evaluations", evaluations, 1), ("population", population, 2),
                                ("seed", seed, 0)):
         if not (isinstance(value, int) and not isinstance(value, bool) and value >= least):
             raise ParameterError(name, value, f"an integer >= {least}")
-    if resume and checkpoint is None:
-        raise ParameterError("resume", resume, "a checkpoint file to resume from")
-    NSGA2, PymooProblem = _pymoo()
-    key = _fingerprint(problem, seed, population, evaluations)
-    path = Path(checkpoint) if checkpoint is not None else None
-    if resume and path is not None and path.exists():
-        algorithm, archive, history = _load(path, key)
-    else:
-        algorithm = NSGA2(pop_size=population)
-        algorithm.setup(PymooProblem(problem), termination=("n_evals", evaluations), seed=seed)
-        archive, history = [], []
-    adapter = algorithm.problem
-    adapter.client = client
-    while algorithm.has_next():
-        pop = algorithm.ask()
-        algorithm.evaluator.eval(adapter, pop)
-        algorithm.tell(infills=pop)
-        archive.extend(adapter.evaluated)
-        history.append(_summary(problem, archive))
-        if path is not None:
-            atomic_write_bytes(path, pickle.dumps({"format": _FORMAT, "key": key, "algorithm": algorithm,
-                                                   "archive": archive, "history": history}))
-        if progress is not None:
-            progress(len(archive), evaluations)
-    return _result(problem, archive, history, seed)
+    if offspring is not None and not (isinstance(offspring, int) and not isinstance(offspring, bool)
+                                      and offspring >= 1):
+        raise ParameterError("offspring", offspring, "an integer >= 1, or None")
+    return check_algorithm(algorithm, len(problem.objectives))
+
+
+def check_algorithm(algorithm: object, objectives: int) -> str:
+    """The algorithm's name (``"auto"`` resolved) for a problem with ``objectives`` objectives.
+
+    Raises:
+        UnknownNameError: Not one of :data:`ALGORITHMS` or ``"auto"``.
+        ParameterError: An algorithm for another number of objectives.
+    """
+    if algorithm == "auto":
+        return "nsga2" if objectives > 1 else "de"
+    if algorithm not in ALGORITHMS:
+        raise UnknownNameError("algorithm", str(algorithm), ("auto", *ALGORITHMS))
+    kind = ALGORITHMS[algorithm][0]
+    if (kind == "single" and objectives > 1) or (kind == "multi" and objectives == 1):
+        fits = "nsga2, smsemoa" if objectives > 1 else "de, ga, nsga2"
+        plural = "s" if objectives > 1 else ""
+        raise ParameterError("algorithm", algorithm,
+                             f"an algorithm for {objectives} objective{plural} ({fits})")
+    return algorithm
 
 
 def _load(path: Path, key: str) -> tuple[Any, list[DesignEvaluation], list[dict[str, object]]]:
@@ -203,7 +302,7 @@ def _summary(problem: DesignProblem, archive: list[DesignEvaluation]) -> dict[st
 
 
 def _result(problem: DesignProblem, archive: list[DesignEvaluation], history: list[dict[str, object]],
-            seed: int) -> OptimizationResult:
+            seed: int, algorithm: str) -> OptimizationResult:
     X = np.array([e.x for e in archive])
     objectives = np.array([e.objectives for e in archive])
     feasible = np.array([e.feasible for e in archive], dtype=bool)
@@ -217,5 +316,5 @@ def _result(problem: DesignProblem, archive: list[DesignEvaluation], history: li
         feasible=feasible, errors=tuple(e.error for e in archive), front=front,
         history=tuple(history), seed=seed,
         parameter_names=tuple(p.name for p in problem.parameters),
-        objective_names=tuple(o.name for o in problem.objectives),
+        objective_names=tuple(o.name for o in problem.objectives), algorithm=algorithm,
     )

@@ -78,7 +78,7 @@ class Parameter:
 
     def index(self, value: float) -> int:
         """The choice index of a search value of a categorical parameter (its integer part, clipped)."""
-        return min(max(int(math.floor(value)), 0), len(self.choices) - 1)
+        return min(max(math.floor(value), 0), len(self.choices) - 1)
 
     def decode(self, value: float) -> object:
         """The generator value of a search value: the value itself, or the chosen choice."""
@@ -226,6 +226,13 @@ class DesignProblem:
         return self.workspace
 
     @property
+    def workspaces(self) -> dict[str, np.ndarray]:
+        """The task poses of each passive code of the problem."""
+        if isinstance(self.workspace, Mapping):
+            return dict(self.workspace)
+        return {code: self.workspace for code in self._passive_codes()}
+
+    @property
     def fast_build(self) -> bool:
         """Whether designs are built by moving a template's attachment points.
 
@@ -275,7 +282,7 @@ def _check_choices(p: Parameter, base: DesignParameters) -> None:
 def _product(lists: list[tuple[object, ...]]) -> list[tuple[object, ...]]:
     out: list[tuple[object, ...]] = [()]
     for values in lists:
-        out = [combo + (v,) for combo in out for v in values]
+        out = [(*combo, v) for combo in out for v in values]
     return out
 
 

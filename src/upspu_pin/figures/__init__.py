@@ -6,6 +6,14 @@ imported lazily by the plotting functions with an install hint when missing.
 """
 
 from upspu_pin.figures.curves import PaperCurves, paper_curves
+from upspu_pin.figures.design_plots import plot_parameter_traces, plot_pareto_front, save_design_plots
+from upspu_pin.figures.hybrid_maps import (
+    HYBRID_MAP_QUANTITIES,
+    HybridStiffnessMap,
+    hybrid_stiffness_map,
+    plot_hybrid_map,
+    save_hybrid_map,
+)
 from upspu_pin.figures.map_plot import plot_stiffness_map, save_stiffness_map
 from upspu_pin.figures.maps import MAP_QUANTITIES, MapAxis, StiffnessMap, stiffness_map
 from upspu_pin.figures.paper_figures import (
@@ -17,16 +25,24 @@ from upspu_pin.figures.paper_figures import (
 )
 
 __all__ = [
+    "HYBRID_MAP_QUANTITIES",
     "MAP_QUANTITIES",
     "PAPER_FIGURES",
+    "HybridStiffnessMap",
     "MapAxis",
     "PaperCurves",
     "PaperFigure",
     "StiffnessMap",
     "figure_curves",
+    "hybrid_stiffness_map",
     "paper_curves",
+    "plot_hybrid_map",
     "plot_paper_figure",
+    "plot_parameter_traces",
+    "plot_pareto_front",
     "plot_stiffness_map",
+    "save_design_plots",
+    "save_hybrid_map",
     "save_stiffness_map",
     "stiffness_map",
     "write_paper_figures",

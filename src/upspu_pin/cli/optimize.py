@@ -1,0 +1,223 @@
+"""``upspu-pin optimize PROBLEM.toml --out DIR``: design optimisation from a problem file.
+
+The problem file (:mod:`upspu_pin.design.problem_file`) is read and checked
+whole, and DIR made, before any design is evaluated. The run
+(:func:`upspu_pin.design.optimize`) shows a progress bar on standard error,
+checkpoints to ``DIR/checkpoint.pkl`` after every generation (``--resume``
+continues from it) and writes, each file atomically:
+
+* ``front.csv`` and ``front.json``: the Pareto-optimal designs, with their
+  index into the evaluations, generator parameters, objectives and
+  constraints (front.json also the problem's names and, per design, the
+  ``upspu-pin view`` command that shows it);
+* ``evaluations.csv``: every evaluated design, feasible or not, and why not;
+* ``history.json``: per generation, evaluations, front size and best values;
+* ``front.png`` and ``traces.png``: the Pareto front and the parameter traces
+  (unless ``--no-plots``; matplotlib needed).
+
+:func:`front_design` reads a design of a written front back by its index.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from upspu_pin.batch.progress import ProgressBar
+from upspu_pin.cli.options import make_folder
+from upspu_pin.design.optimize import OptimizationResult, check_options, optimize
+from upspu_pin.design.problem_file import read_problem
+from upspu_pin.errors import ModelFileError, ParameterError
+from upspu_pin.io.atomic import atomic_write_text
+
+#: The checkpoint's file name in DIR.
+CHECKPOINT = "checkpoint.pkl"
+
+
+def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Register the subcommand."""
+    p = sub.add_parser(
+        "optimize",
+        help="optimise a design (NSGA-II, DE, ...) from a TOML problem file; write the front and plots",
+        description="Read the problem (variant, parameters with bounds or choices, objectives, "
+        "constraints, task workspace, [run] options) from PROBLEM.toml, optimise it and write "
+        "front.csv, front.json, evaluations.csv, history.json, front.png and traces.png into "
+        "DIR. See docs/design.md for the file's format.",
+    )
+    p.add_argument("problem", metavar="PROBLEM.toml", help="the problem file")
+    p.add_argument("--out", required=True, metavar="DIR", help="folder for the results (created)")
+    p.add_argument("--resume", action="store_true",
+                   help=f"continue from DIR/{CHECKPOINT} (written after every generation)")
+    p.add_argument("--evaluations", type=int, metavar="N", help="override [run] evaluations")
+    p.add_argument("--seed", type=int, metavar="S", help="override [run] seed")
+    p.add_argument("--no-plots", action="store_true", help="do not draw front.png and traces.png")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Check everything, optimise with a progress bar, write the results."""
+    problem, options = read_problem(args.problem)
+    evaluations = options.evaluations if args.evaluations is None else args.evaluations
+    seed = options.seed if args.seed is None else args.seed
+    check_options(problem, evaluations=evaluations, population=options.population,
+                  offspring=options.offspring, seed=seed, algorithm=options.algorithm)
+    out = Path(args.out)
+    checkpoint = out / CHECKPOINT
+    if args.resume and not checkpoint.exists():
+        raise ParameterError("--resume", str(out), f"a folder holding {CHECKPOINT} from an earlier run")
+    if not args.no_plots:
+        from upspu_pin.figures.style import pyplot
+
+        pyplot()  # matplotlib missing: say so now, not after the run
+    make_folder(out)
+    bar = ProgressBar(f"optimize {problem.variant}")
+    try:
+        result = optimize(problem, evaluations=evaluations, population=options.population,
+                          offspring=options.offspring, algorithm=options.algorithm, seed=seed,
+                          checkpoint=checkpoint, resume=args.resume,
+                          progress=None if args.no_progress else bar)
+    finally:
+        bar.close()
+    write_results(result, out, plots=not args.no_plots)
+    print(f"{out}: {len(result.X)} designs evaluated, {int(result.feasible.sum())} feasible, "
+          f"{len(result.front)} on the front", file=sys.stderr)
+    return 0 if len(result.front) else 1
+
+
+def write_results(result: OptimizationResult, out: Path, *, plots: bool = True) -> None:
+    """Write the files of the module's list into ``out`` (which exists), each atomically."""
+    rows = [_row(result, int(i)) for i in range(len(result.X))]
+    front = [rows[int(i)] for i in result.front]
+    atomic_write_text(out / "front.csv", _csv(front))
+    atomic_write_text(out / "evaluations.csv", _csv(rows))
+    payload = {
+        "variant": result.problem.variant,
+        "algorithm": result.algorithm,
+        "seed": result.seed,
+        "evaluations": len(result.X),
+        "parameters": list(result.parameter_names),
+        "objectives": [{"name": o.name, "sense": o.sense, "model": o.model, "measure": o.measure}
+                       for o in result.problem.objectives],
+        "constraints": [{"name": c.name, "bound": c.bound} for c in result.problem.constraints],
+        "front": [dict(row, view=_view_command(result, row["params"])) for row in front],
+    }
+    atomic_write_text(out / "front.json", json.dumps(_finite(payload), indent=1) + "\n")
+    atomic_write_text(out / "history.json", json.dumps(_finite(list(result.history)), indent=1) + "\n")
+    if plots:
+        from upspu_pin.figures.design_plots import save_design_plots
+
+        save_design_plots(out, X=result.X, objectives=result.objectives, feasible=result.feasible,
+                          front=result.front, parameter_names=result.parameter_names,
+                          objective_names=result.objective_names)
+        if len(result.front):
+            save_chosen_map(result, out / "chosen_map.png")
+
+
+def chosen_design(result: OptimizationResult) -> int:
+    """The front design nearest the ideal point, each objective scaled to its range on the front.
+
+    Returns an index into ``result.X`` (the knee of the front; with one
+    objective, the best design).
+    """
+    signs = np.array([-1.0 if o.sense == "max" else 1.0 for o in result.problem.objectives])
+    F = result.objectives[result.front] * signs
+    span = F.max(axis=0) - F.min(axis=0)
+    scaled = (F - F.min(axis=0)) / np.where(span > 0, span, 1.0)
+    return int(result.front[int(np.argmin(np.linalg.norm(scaled, axis=1)))])
+
+
+def save_chosen_map(result: OptimizationResult, path: Path) -> None:
+    """The chosen design's TSM compliance-trace map over the two widest axes of its task workspace.
+
+    The other passive coordinates are fixed at their median over the workspace.
+    """
+    from upspu_pin.description.load import load
+    from upspu_pin.figures.map_plot import save_stiffness_map
+    from upspu_pin.figures.maps import stiffness_map
+
+    robot = load(result.problem.variant, **result.design(chosen_design(result)))
+    workspace = result.problem.workspace
+    if not isinstance(workspace, np.ndarray):
+        workspace = np.asarray(workspace[robot.params.passive if robot.params else next(iter(workspace))])
+    lo, hi = workspace.min(axis=0), workspace.max(axis=0)
+    width = (hi - lo) / np.maximum(robot.geometry.upper - robot.geometry.lower, 1e-12)
+    order = [int(i) for i in np.argsort(-width, kind="stable")]
+    if width[order[1]] <= 0:  # a task workspace of fewer than two varying axes: nothing to map
+        return
+    joints = robot.passive_joints
+    x, y = order[0], order[1]
+    fixed = {joints[i]: float(np.median(workspace[:, i])) for i in range(robot.n) if i not in (x, y)}
+    result_map = stiffness_map(robot, x=(joints[x], float(lo[x]), float(hi[x]), 41),
+                               y=(joints[y], float(lo[y]), float(hi[y]), 41), fixed=fixed,
+                               quantity="tsm_C_trace")
+    save_stiffness_map(result_map, path)
+
+
+def front_design(path: str | Path, index: int) -> tuple[str, dict[str, object]]:
+    """The variant and generator parameters of design ``index`` of a written front (``front.json``).
+
+    ``index`` counts the front's designs (0 is the first row of front.csv).
+
+    Raises:
+        ModelFileError: The file cannot be read or is not a front.
+        ParameterError: No such index.
+    """
+    try:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+        front, variant = data["front"], data["variant"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise ModelFileError(str(path), f"not a front.json of upspu-pin optimize ({exc})") from exc
+    if not (isinstance(index, int) and 0 <= index < len(front)):
+        raise ParameterError("index", index, f"a design of the front, 0 to {len(front) - 1}")
+    return str(variant), dict(front[index]["params"])
+
+
+def _row(result: OptimizationResult, i: int) -> dict[str, Any]:
+    problem = result.problem
+    return {
+        "index": i,
+        "params": result.design(i),
+        "objectives": {o: float(v) for o, v in zip(result.objective_names, result.objectives[i])},
+        "constraints": {c.name: float(v) for c, v in zip(problem.constraints, result.constraints[i])},
+        "feasible": bool(result.feasible[i]),
+        "error": result.errors[i],
+    }
+
+
+def _csv(rows: list[dict[str, Any]]) -> str:
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    if rows:
+        first = rows[0]
+        writer.writerow(["index", *first["params"], *first["objectives"],
+                         *(f"constraint_{c}" for c in first["constraints"]), "feasible", "error"])
+    for r in rows:
+        writer.writerow([r["index"], *r["params"].values(), *(repr(v) for v in r["objectives"].values()),
+                         *(repr(v) for v in r["constraints"].values()), int(r["feasible"]), r["error"]])
+    return buffer.getvalue()
+
+
+def _view_command(result: OptimizationResult, params: dict[str, object]) -> str:
+    items = " ".join(f"--param {k}={v!r}" if isinstance(v, float) else f"--param {k}={v}"
+                     for k, v in params.items())
+    return f"upspu-pin view {result.problem.variant} {items}"
+
+
+def _finite(value: Any) -> Any:
+    """NaN and infinities to None (JSON has neither)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    return value

@@ -1,0 +1,140 @@
+"""Drawing a design optimisation: the Pareto front and the parameter traces.
+
+The functions take plain arrays (what :class:`upspu_pin.design.OptimizationResult`
+holds: ``objectives``, ``feasible``, ``front``, ``X`` and the names), so that
+figures need nothing of the design package:
+
+* :func:`plot_pareto_front`: every evaluated design in objective space (grey:
+  infeasible; light: feasible; dark line and points: the Pareto front), with
+  the front's indices, for two objectives or more (the first two drawn);
+* :func:`plot_parameter_traces`: each parameter against the evaluation number,
+  the front's designs marked: how the search narrowed.
+
+matplotlib is imported lazily (the ``plots`` extra).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from upspu_pin.figures.style import pyplot, save_png
+
+
+def plot_pareto_front(
+    objectives: np.ndarray,
+    feasible: np.ndarray,
+    front: np.ndarray,
+    names: Sequence[str],
+    *,
+    reference: dict[str, Sequence[float]] | None = None,
+    ax: Any = None,
+) -> Any:
+    """Draw the evaluated designs and the front in the plane of the first two objectives.
+
+    Args:
+        objectives: (E, k) objective values, k >= 1 (one objective: against the evaluation number).
+        feasible: (E,) feasible designs.
+        front: Indices of the front's designs (into ``objectives``).
+        names: The objectives' names (axis labels).
+        reference: Labelled points to mark (for example a known design's objectives).
+        ax: Axes to draw into; default a new figure.
+
+    Returns:
+        The matplotlib figure.
+
+    Raises:
+        OutputError: matplotlib is not installed.
+    """
+    plt = pyplot()
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(5.5, 4.2))
+    else:
+        fig = ax.figure
+    F = np.asarray(objectives, dtype=float)
+    ok = np.asarray(feasible, dtype=bool)
+    front = np.asarray(front, dtype=int)
+    if F.ndim != 2 or F.shape[1] < 1:
+        raise ValueError("objectives must be (E, k)")
+    if F.shape[1] == 1:
+        x_all, y_all = np.arange(len(F)), F[:, 0]
+        ax.set_xlabel("evaluation")
+        ax.set_ylabel(names[0])
+    else:
+        x_all, y_all = F[:, 0], F[:, 1]
+        ax.set_xlabel(names[0])
+        ax.set_ylabel(names[1])
+    ax.scatter(x_all[~ok], y_all[~ok], s=6, color="0.75", label="infeasible")
+    ax.scatter(x_all[ok], y_all[ok], s=6, color="#9ecae1", label="evaluated")
+    order = front[np.argsort(x_all[front], kind="stable")]
+    ax.plot(x_all[order], y_all[order], "o-", color="#08519c", markersize=3.5, linewidth=1,
+            label=f"Pareto front ({len(front)})")
+    for rank, i in enumerate(order):
+        if len(order) <= 12 or rank % max(1, len(order) // 8) == 0:
+            ax.annotate(str(int(i)), (x_all[i], y_all[i]), fontsize=6, xytext=(3, 3),
+                        textcoords="offset points")
+    for label, point in (reference or {}).items():
+        ax.plot(*point[:2], "*", color="#d62728", markersize=10, label=label)
+    ax.legend(fontsize=7, frameon=False)
+    ax.set_title(f"{len(F)} designs evaluated", fontsize=9)
+    return fig
+
+
+def plot_parameter_traces(
+    X: np.ndarray,
+    feasible: np.ndarray,
+    front: np.ndarray,
+    names: Sequence[str],
+) -> Any:
+    """Draw each parameter against the evaluation number, one panel per parameter.
+
+    Args:
+        X: (E, d) evaluated designs (a categorical parameter's choice index).
+        feasible: (E,) feasible designs.
+        front: Indices of the front's designs.
+        names: The parameters' names.
+
+    Returns:
+        The matplotlib figure.
+
+    Raises:
+        OutputError: matplotlib is not installed.
+    """
+    plt = pyplot()
+    X = np.asarray(X, dtype=float)
+    ok = np.asarray(feasible, dtype=bool)
+    d = X.shape[1]
+    fig, axes = plt.subplots(d, 1, figsize=(6, 1.6 * d + 0.6), sharex=True, squeeze=False)
+    n = np.arange(len(X))
+    for j, ax in enumerate(axes[:, 0]):
+        ax.scatter(n[~ok], X[~ok, j], s=4, color="0.75")
+        ax.scatter(n[ok], X[ok, j], s=4, color="#9ecae1")
+        ax.scatter(n[front], X[front, j], s=9, color="#08519c")
+        ax.set_ylabel(names[j], fontsize=8)
+    axes[-1, 0].set_xlabel("evaluation")
+    axes[0, 0].set_title("parameters by evaluation (dark: the Pareto front; grey: infeasible)", fontsize=9)
+    return fig
+
+
+def save_design_plots(
+    folder: str | os.PathLike[str],
+    *,
+    X: np.ndarray,
+    objectives: np.ndarray,
+    feasible: np.ndarray,
+    front: np.ndarray,
+    parameter_names: Sequence[str],
+    objective_names: Sequence[str],
+) -> list[str]:
+    """Write ``front.png`` and ``traces.png`` into ``folder`` atomically; return their paths.
+
+    Raises:
+        OutputError: The folder cannot be written, or matplotlib is missing.
+    """
+    paths = [os.path.join(folder, "front.png"), os.path.join(folder, "traces.png")]
+    save_png(plot_pareto_front(objectives, feasible, front, objective_names), paths[0])
+    save_png(plot_parameter_traces(X, feasible, front, parameter_names), paths[1])
+    return paths

@@ -1,0 +1,184 @@
+"""``upspu-pin optimize PROBLEM.toml --out DIR``: files written, bad problem files, resume."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from upspu_pin.cli import main
+from upspu_pin.cli.optimize import front_design
+from upspu_pin.design.evaluate import evaluate_design
+from upspu_pin.design.optimize import optimize
+from upspu_pin.design.problem_file import read_problem
+
+pytest.importorskip("pymoo")
+
+PROBLEM = """\
+variant = "3ups_pu"
+[run]
+evaluations = 48
+population = 16
+seed = 2
+[[parameters]]
+name = "rb"
+lower = 0.1
+upper = 0.3
+[[parameters]]
+name = "rp"
+lower = 0.04
+upper = 0.15
+[[objectives]]
+name = "worst_compliance"
+[[objectives]]
+name = "installation_radius"
+[[constraints]]
+name = "leg_clearance"
+bound = 0.09
+[workspace]
+grid = ["z=0.6:1.0:3", "theta2=-20:20:3deg", "theta3=-20:20:3deg"]
+"""
+
+
+def _file(tmp_path: Path, text: str = PROBLEM) -> Path:
+    path = tmp_path / "problem.toml"
+    path.write_text(text)
+    return path
+
+
+def _rows(path: Path) -> list[dict[str, str]]:
+    with path.open() as handle:
+        return list(csv.DictReader(handle))
+
+
+def test_a_run_writes_the_front_every_evaluation_and_the_plots(tmp_path: Path,
+                                                               capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "out"
+    assert main(["optimize", str(_file(tmp_path)), "--out", str(out)]) == 0
+    assert "on the front" in capsys.readouterr().err
+    for name in ("front.csv", "front.json", "evaluations.csv", "history.json", "front.png", "traces.png",
+                 "checkpoint.pkl"):
+        assert (out / name).stat().st_size > 0, name
+    assert (out / "front.png").read_bytes()[:4] == b"\x89PNG"
+    assert (out / "chosen_map.png").read_bytes()[:4] == b"\x89PNG"  # the chosen design's stiffness map
+    every = _rows(out / "evaluations.csv")
+    front = _rows(out / "front.csv")
+    assert len(every) == 48 and 0 < len(front) < 48
+    # The front, checked from the written evaluations alone: feasible and non-dominated, and
+    # every feasible non-dominated row is in it.
+    F = np.array([[float(r["worst_compliance"]), float(r["installation_radius"])] for r in every])
+    ok = np.array([r["feasible"] == "1" for r in every])
+    assert 0 < ok.sum() < 48  # the clearance bound cuts some designs
+    dominated = [bool(((F[ok] <= f).all(axis=1) & (F[ok] < f).any(axis=1)).any()) for f in F]
+    expected = {i for i in range(48) if ok[i] and not dominated[i]}
+    assert {int(r["index"]) for r in front} <= expected
+    assert {tuple(F[i]) for i in expected} == {tuple(F[int(r["index"])]) for r in front}
+    # front.json agrees with front.csv, and a design re-evaluated from its parameters has its objectives.
+    data = json.loads((out / "front.json").read_text())
+    assert data["parameters"] == ["rb", "rp"] and len(data["front"]) == len(front)
+    problem, _ = read_problem(_file(tmp_path))
+    for i, row in enumerate(front):
+        assert data["front"][i]["index"] == int(row["index"])
+        assert float(row["rb"]) == data["front"][i]["params"]["rb"]
+    variant, params = front_design(out / "front.json", 0)
+    assert variant == "3ups_pu" and data["front"][0]["view"].startswith("upspu-pin view 3ups_pu --param rb=")
+    again = evaluate_design(problem, [params["rb"], params["rp"]])
+    np.testing.assert_allclose(again.objectives, [float(front[0]["worst_compliance"]),
+                                                  float(front[0]["installation_radius"])], rtol=1e-12)
+    history = json.loads((out / "history.json").read_text())
+    assert [h["evaluations"] for h in history] == [16, 32, 48]
+
+
+@pytest.mark.parametrize(("change", "match"), [
+    (("[[objectives]]\nname = \"worst_compliance\"", "[[objectives]]\nname = \"stiffest\""), "objective"),
+    (("variant = \"3ups_pu\"", "variant = \"3ups_pu\"\nvarient = 1"), "varient"),
+    (("upper = 0.3", "upper = 0.05"), "lower < upper"),
+    (("seed = 2", "seed = 2\nalgorithm = \"de\""), "algorithm"),
+    (("evaluations = 48", "evaluations = 0"), "evaluations"),
+    (("grid = [\"z=0.6:1.0:3\"", "grid = [\"zz=0.6:1.0:3\""), "zz"),
+    (("[workspace]", "[workspace]\nposes = [[0.8, 0.0]]"), "either grid"),
+    (("bound = 0.09", "bound = \"far\""), "bound"),
+    (("[[parameters]]", "[[parameters]]\nname = \"m\"\nchoices = [2, 3]\n[[parameters]]"), "m"),
+    (("variant = \"3ups_pu\"", "variant = [3ups_pu"), "TOML"),
+])
+def test_a_bad_problem_file_is_one_error_line_before_any_work(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], change: tuple[str, str], match: str) -> None:
+    assert change[0] in PROBLEM
+    out = tmp_path / "out"
+    path = _file(tmp_path, PROBLEM.replace(change[0], change[1], 1))
+    code = main(["optimize", str(path), "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert err.count("\n") == 1 and err.startswith("upspu-pin optimize: error: ") and match in err, err
+    assert not out.exists()
+
+
+def test_a_missing_file_and_resume_without_a_checkpoint(tmp_path: Path,
+                                                        capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["optimize", str(tmp_path / "none.toml"), "--out", str(tmp_path / "out")]) == 1
+    assert capsys.readouterr().err.startswith("upspu-pin optimize: error: ")
+    assert main(["optimize", str(_file(tmp_path)), "--out", str(tmp_path / "out"), "--resume"]) == 2
+    assert "checkpoint.pkl" in capsys.readouterr().err
+
+
+class _StopError(Exception):
+    pass
+
+
+def test_resume_continues_an_interrupted_run_to_the_same_front(tmp_path: Path) -> None:
+    whole, part = tmp_path / "whole", tmp_path / "part"
+    path = _file(tmp_path)
+    assert main(["optimize", str(path), "--out", str(whole), "--no-plots", "--no-progress"]) == 0
+    problem, run = read_problem(path)
+
+    def stop(done: int, total: int) -> None:
+        if done >= 32:
+            raise _StopError
+
+    part.mkdir()
+    with pytest.raises(_StopError):
+        optimize(problem, evaluations=run.evaluations, population=run.population, seed=run.seed,
+                 checkpoint=part / "checkpoint.pkl", progress=stop)
+    assert main(["optimize", str(path), "--out", str(part), "--resume", "--no-plots", "--no-progress"]) == 0
+    assert (part / "front.csv").read_text() == (whole / "front.csv").read_text()
+    assert (part / "evaluations.csv").read_text() == (whole / "evaluations.csv").read_text()
+
+
+def test_view_opens_a_design_of_the_front_by_its_index(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    front = tmp_path / "front.json"
+    front.write_text(json.dumps({"variant": "3ups_pu", "front": [
+        {"params": {"rb": 0.2, "rp": 0.08}}, {"params": {"rb": 0.14, "rp": 0.06}}]}))
+    page = tmp_path / "design1.html"
+    code = main(["view", "3ups_pu", "--front", str(front), "--index", "1", "--html", str(page)])
+    assert code == 0, capsys.readouterr().err
+    assert "3ups_pu+rb0.14+rp0.06" in page.read_text()
+    for argv, words in (
+        (["view", "3ups_pu", "--front", str(front), "--index", "2"], "0 to 1"),
+        (["view", "4ups_pu", "--front", str(front), "--index", "0"], "the front's variant, 3ups_pu"),
+        (["view", "3ups_pu", "--front", str(front)], "both --front"),
+        (["view", "3ups_pu", "--front", str(front), "--index", "0", "--param", "rb=0.3"], "no --param"),
+    ):
+        code = main([*argv, "--html", str(tmp_path / "x.html")])
+        err = capsys.readouterr().err
+        assert code == 2 and len(err.strip().splitlines()) == 1 and words in err, err
+    assert not (tmp_path / "x.html").exists()
+
+
+def test_the_chosen_design_is_the_front_point_nearest_the_ideal() -> None:
+    from types import SimpleNamespace
+
+    from upspu_pin.cli.optimize import chosen_design
+
+    objectives = (SimpleNamespace(sense="min"), SimpleNamespace(sense="max"))
+    F = np.array([[0.0, 1.0], [1.0, 10.0], [0.5, 9.0], [0.1, 2.0], [9.0, 0.0]])
+    result = SimpleNamespace(problem=SimpleNamespace(objectives=objectives), objectives=F,
+                             front=np.array([0, 1, 2, 3]))
+    # scaled to the front's ranges (0..1 and 1..10, maximised): (0.5, 9) is at (0.5, 1/9), the nearest.
+    assert chosen_design(result) == 2  # type: ignore[arg-type]
+    result.front = np.array([0, 1])
+    assert chosen_design(result) in (0, 1)  # type: ignore[arg-type]
