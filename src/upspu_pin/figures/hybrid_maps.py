@@ -47,7 +47,7 @@ import numpy as np
 
 from upspu_pin.description.axes import axis_names, home_pose, resolve_axis
 from upspu_pin.errors import ParameterError, UnknownNameError
-from upspu_pin.figures.maps import MAX_SAMPLES_PER_AXIS, AxisSpec, MapAxis, StiffnessMap
+from upspu_pin.figures.maps import MAX_SAMPLES_PER_AXIS, AxisSpec, GridMap, MapAxis, StiffnessMap
 from upspu_pin.hybrid.kinematics import TOOL_FRAME
 from upspu_pin.hybrid.mount import HybridRobot
 from upspu_pin.hybrid.sweep import HybridSweepResult, hybrid_sweep
@@ -67,7 +67,7 @@ _DIAGONALS = {"C_diag": "tool compliance", "C_parallel_diag": "parallel module's
 
 
 @dataclass(frozen=True)
-class HybridStiffnessMap:
+class HybridStiffnessMap(GridMap):
     """A tool-tip quantity over a 2-D slice of a hybrid machine's coordinates; arrays ``[iy, ix]``.
 
     Attributes:
@@ -113,16 +113,6 @@ class HybridStiffnessMap:
     paper_names: Mapping[str, str] = field(default_factory=dict)
     sweep: HybridSweepResult | None = field(default=None, repr=False)
 
-    @property
-    def regular(self) -> np.ndarray:
-        """(ny, nx) poses where the tool compliance was evaluated."""
-        regular: np.ndarray = np.logical_not(self.unreachable | self.singular)
-        return regular
-
-    def grid(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(X, Y)``: (ny, nx) coordinate arrays [m or rad], as ``numpy.meshgrid``."""
-        X, Y = np.meshgrid(self.x.values, self.y.values)
-        return X, Y
 
 
 def resolve_coordinate(hybrid: HybridRobot, name: str) -> str:

@@ -76,8 +76,28 @@ class MapAxis:
     unit: str
 
 
+class GridMap:
+    """What every map over two coordinates shares: its axes, its masks and the grid they span."""
+
+    x: MapAxis
+    y: MapAxis
+    unreachable: np.ndarray
+    singular: np.ndarray
+
+    @property
+    def regular(self) -> np.ndarray:
+        """(ny, nx) poses that are neither unreachable nor singular (where the quantity was evaluated)."""
+        regular: np.ndarray = np.logical_not(self.unreachable | self.singular)
+        return regular
+
+    def grid(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(X, Y)``: (ny, nx) coordinate arrays [m or rad], as ``numpy.meshgrid``."""
+        X, Y = np.meshgrid(self.x.values, self.y.values)
+        return X, Y
+
+
 @dataclass(frozen=True)
-class StiffnessMap:
+class StiffnessMap(GridMap):
     """A quantity over a 2-D slice of the workspace; arrays indexed ``[iy, ix]``.
 
     Attributes:
@@ -119,16 +139,6 @@ class StiffnessMap:
     units: Mapping[str, str] = field(default_factory=dict)
     paper_names: Mapping[str, str] = field(default_factory=dict)
 
-    @property
-    def regular(self) -> np.ndarray:
-        """(ny, nx) poses where every model was evaluated."""
-        regular: np.ndarray = np.logical_not(self.unreachable | self.singular)
-        return regular
-
-    def grid(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(X, Y)``: (ny, nx) coordinate arrays [m or rad], as ``numpy.meshgrid``."""
-        X, Y = np.meshgrid(self.x.values, self.y.values)
-        return X, Y
 
 
 def resolve_joint(robot: Robot, name: str) -> str:
