@@ -1,6 +1,7 @@
-"""Sweeps at scale: peak memory of a streamed 10⁷-pose file, and a 10⁸-pose reduction.
+"""Sweeps at scale: a streamed 10⁷-pose file, a 10⁸-pose reduction, the 6-D workspace.
 
-Run: ``python benchmarks/bench_scale.py [--out-dir DIR] [--zarr] [--reduce-poses 100000000]``.
+Run: ``python benchmarks/bench_scale.py [--out-dir DIR] [--zarr] [--reduce-poses 100000000]
+[--workspace 20]``.
 
 Each job runs in a child process, which reports its own peak resident set
 size (``resource.getrusage(RUSAGE_SELF).ru_maxrss``, and ``VmHWM`` of
@@ -14,7 +15,10 @@ started by a parent that had read 2 GB back reported the parent's peak
    --max-poses 10000000``; the file is then read back whole, array by array,
    and checked against its shape (and ``--zarr``: the same to a Zarr store);
 2. a reduction (:func:`upspu_pin.batch.reduce.sweep_reduce`) over a grid of
-   ``--reduce-poses`` poses of 3ups_pu (z × theta2 × theta3), no storage.
+   ``--reduce-poses`` poses of 3ups_pu (z × theta2 × theta3), no storage;
+3. the 6-D workspace of issue 12: a ``sweep_reduce`` over the full grid of
+   6ups_ppps at ``--workspace`` samples per axis (20: 6.4×10⁷ poses; x, y in
+   ±0.1 m, z in 0.4..0.9 m, rx, ry, rz in ±0.3 rad).
 
 Figures are printed, not asserted: the machine may be shared and noisy.
 """
@@ -77,6 +81,28 @@ _REDUCE = (
 )
 
 
+_WORKSPACE = (
+    "import json, resource, sys, time\n" + _HWM
+    + "import numpy as np, upspu_pin as up\n"
+    "from upspu_pin.batch import pose_grid\n"
+    "from upspu_pin.batch.reduce import sweep_reduce\n"
+    "s = int(sys.argv[1]); r = up.load('6ups_ppps')\n"
+    "axes = {'passive_px': f'-0.1:0.1:{s}', 'passive_py': f'-0.1:0.1:{s}',\n"
+    "        'passive_pz': f'0.4:0.9:{s}', 'passive_rx': f'-0.3:0.3:{s}',\n"
+    "        'passive_ry': f'-0.3:0.3:{s}', 'passive_rz': f'-0.3:0.3:{s}'}\n"
+    "g = pose_grid(r, axes, max_poses=s ** 6, stored=False)\n"
+    "t = time.perf_counter()\n"
+    "red = sweep_reduce(r, g, quantities=['kcm_C_trace', 'sigma_min', 'condition'],\n"
+    "                   bins={'condition': np.geomspace(1, 1e4, 41)}, max_poses=g.size)\n"
+    "s = red['kcm_C_trace']\n"
+    "print(json.dumps({'poses': red.poses, 'valid': red.valid, 'kernel': red.kernel,\n"
+    "                  'seconds': time.perf_counter() - t, 'hwm_kb': hwm(),\n"
+    "                  'rss_kb': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss,\n"
+    "                  'kcm_C_trace': [s.min, s.max, s.mean],\n"
+    "                  'condition_max': red['condition'].max}))\n"
+)
+
+
 def child(code: str, *args: str) -> Any:
     """Run ``code`` in a fresh Python; its last stdout line, as JSON."""
     run = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
@@ -114,6 +140,8 @@ def main() -> None:
     parser.add_argument("--out-dir", default=None, help="where the big files go (default: a temp dir)")
     parser.add_argument("--zarr", action="store_true", help="also the Zarr store")
     parser.add_argument("--reduce-poses", type=int, default=10**8, help="poses of the reduction (0: skip)")
+    parser.add_argument("--workspace", type=int, default=20,
+                        help="samples per axis of the 6-D workspace of 6ups_ppps (0: skip)")
     parser.add_argument("--skip-file", action="store_true", help="skip the 10^7-pose file")
     args = parser.parse_args()
     print(f"{os.cpu_count()} cores; shared machine, so timings are noisy")
@@ -141,6 +169,14 @@ def main() -> None:
               f"{report['kernel']}): {report['seconds']:.1f} s ({rate / 1e6:.2f} M poses/s), "
               f"peak RSS {mb(report['rss_kb'])} (VmHWM {mb(report['hwm_kb'])}); "
               f"kcm_C_trace min/max/mean {report['kcm_C_trace']}")
+    if args.workspace:
+        report = child(_WORKSPACE, str(args.workspace))
+        rate = int(report["poses"]) / float(report["seconds"])
+        print(f"6-D workspace of 6ups_ppps, {args.workspace}^6 = {report['poses']:,} poses "
+              f"({report['valid']:,} valid, kernel {report['kernel']}): "
+              f"{report['seconds']:.1f} s ({rate / 1e6:.2f} M poses/s), peak RSS "
+              f"{mb(report['rss_kb'])} (VmHWM {mb(report['hwm_kb'])}); kcm_C_trace "
+              f"min/max/mean {report['kcm_C_trace']}, condition max {report['condition_max']}")
 
 if __name__ == "__main__":
     main()

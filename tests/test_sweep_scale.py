@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import tracemalloc
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -132,7 +134,8 @@ def test_reductions_equal_those_of_the_in_memory_sweep(robot: up.Robot) -> None:
     ref = sweep(robot, grid.q, kernel="numpy", workers=1)
     quantities = ["kcm_C_trace", "tsm_C_diag_passive_rz", "sigma_min", "condition",
                   "passive_pz", "leg_length_2"]
-    bins = {"kcm_C_trace": np.linspace(0.0, 2.0, 17), "passive_pz": [0.0, 0.5, 0.8, 2.0]}
+    bins: dict[str, Any] = {"kcm_C_trace": np.linspace(0.0, 2.0, 17),
+                            "passive_pz": [0.0, 0.5, 0.8, 2.0]}
     red = sweep_reduce(robot, grid, quantities=quantities, bins=bins, kernel="numpy",
                        chunk_size=101, workers=2)
     index = np.flatnonzero(ref.valid)
@@ -186,3 +189,49 @@ def test_the_size_guard_counts_streamed_results_as_not_held() -> None:
         sweep_chunks(robot, pose_grid(robot, {"z": "0.3:1.0:20"}), max_poses=10)
     with pytest.raises(up.ConfigurationError):
         sweep_chunks(robot, grid_of(up.load("4ups_ps")))
+
+
+@pytest.mark.parametrize(("limit", "bins"), [(1 << 20, 4096), (7, 3)])
+def test_percentiles_are_exact(
+    robot: up.Robot, monkeypatch: pytest.MonkeyPatch, limit: int, bins: int
+) -> None:
+    # (7, 3): the selection narrows over several counting passes before it collects.
+    monkeypatch.setattr("upspu_pin.batch.reduce.SELECT_LIMIT", limit)
+    monkeypatch.setattr("upspu_pin.batch.reduce.SELECT_BINS", bins)
+    grid = grid_of(robot, z=15)
+    ref = sweep(robot, grid.q, kernel="numpy", workers=1)
+    levels = [0.0, 0.1, 12.5, 50.0, 73.3, 99.9, 100.0]
+    wanted = {"kcm_C_trace": levels, "passive_pz": levels, "condition": [50.0, 90.0]}
+    red = sweep_reduce(robot, grid, quantities=list(wanted), percentiles=wanted,
+                       kernel="numpy", chunk_size=97, workers=2)
+    columns = {"kcm_C_trace": ref.kcm_C_trace, "passive_pz": ref.q[:, 0],
+               "condition": ref.condition}
+    for name, values in columns.items():
+        valid = values[ref.valid]
+        expected = np.percentile(valid, wanted[name])
+        got = [red[name].percentiles[p] for p in wanted[name]]
+        np.testing.assert_array_equal(got, expected, err_msg=name)
+    with pytest.raises(up.ParameterError, match="percentiles"):
+        sweep_reduce(robot, grid.q[:5], quantities=["sigma_min"], percentiles={"condition": [5]})
+    with pytest.raises(up.ParameterError, match=r"\[0, 100\]"):
+        sweep_reduce(robot, grid.q[:5], quantities=["sigma_min"], percentiles={"sigma_min": [101]})
+    none = sweep_reduce(robot, grid.q[:0], quantities=["sigma_min"],
+                        percentiles={"sigma_min": [50]})
+    assert np.isnan(none["sigma_min"].percentiles[50.0])
+
+
+def test_rank_selection_with_values_on_the_bin_edges(monkeypatch: pytest.MonkeyPatch) -> None:
+    from upspu_pin.batch.reduce import select_ranks
+
+    # Integers with ties fall on the edges of the bins (0, 2, 4, 6, 8 for 4 bins).
+    monkeypatch.setattr("upspu_pin.batch.reduce.SELECT_LIMIT", 1)
+    monkeypatch.setattr("upspu_pin.batch.reduce.SELECT_BINS", 4)
+    values = np.random.default_rng(5).integers(0, 9, size=200).astype(float)
+    ordered = np.sort(values)
+
+    def passes() -> Iterator[np.ndarray]:
+        return iter(np.array_split(values, 7))
+
+    ranks = list(range(200))
+    found = select_ranks(passes, ranks, 200, float(ordered[0]), float(ordered[-1]))
+    np.testing.assert_array_equal([found[r] for r in ranks], ordered)

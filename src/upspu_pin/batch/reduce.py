@@ -1,4 +1,4 @@
-"""Streaming reductions of a sweep: min, max, mean, argmin/argmax and histograms, with no storage.
+"""Streaming reductions of a sweep: min, max, mean, argmin/argmax, histograms, percentiles.
 
 :func:`sweep_reduce` runs a sweep chunk by chunk
 (:func:`upspu_pin.batch.stream.sweep_chunks`) and folds every chunk into
@@ -9,11 +9,21 @@ are named as the CSV columns of :func:`upspu_pin.batch.export.columns`
 ``passive_pz``, ...). The figures equal the same reductions of the in-memory
 sweep: min, max, argmin, argmax and the histogram counts exactly (the first
 pose wins a tie, like :func:`numpy.argmin`), the mean to rounding.
+
+Percentiles are exact (those of :func:`numpy.percentile`, linear method), by
+selection over extra passes of the stream (:func:`select_ranks`): the first
+pass gives the count, min and max; a pass then counts the values in
+:data:`SELECT_BINS` bins of the interval holding a wanted rank and narrows it
+to the bin holding that rank, until at most :data:`SELECT_LIMIT` values lie in
+it; a last pass collects those and sorts them. Each extra pass recomputes the
+sweep (typically one for up to :data:`SELECT_LIMIT` valid poses, two beyond,
+a few more if values cluster), and memory stays bounded by
+:data:`SELECT_LIMIT` values per wanted rank.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -24,6 +34,13 @@ from upspu_pin.batch.stream import Poses, sweep_chunks
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ParameterError, UnknownNameError
 from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K
+
+#: Values of one narrowed interval that a selection pass collects and sorts (8 MB).
+SELECT_LIMIT = 1 << 20
+#: Bins of an interval that a counting pass of the selection splits it into.
+SELECT_BINS = 4096
+#: Counting passes after which the selection collects whatever the interval holds.
+SELECT_MAX_PASSES = 12
 
 #: The quantities reduced when none are named.
 DEFAULT_QUANTITIES = ("tsm_C_trace", "kcm_C_trace", "dsm_C_trace", "sigma_min", "condition")
@@ -45,6 +62,8 @@ class QuantityStats:
         q_argmax: (n,) that pose, or NaN.
         edges: Histogram bin edges (as :func:`numpy.histogram`), or None.
         histogram: Counts per bin (values outside the edges are not counted), or None.
+        percentiles: Exact percentiles asked for, ``{p: value}`` with p in [0, 100]
+            (:func:`numpy.percentile`, linear method; NaN when no pose is valid).
     """
 
     name: str
@@ -58,6 +77,7 @@ class QuantityStats:
     q_argmax: np.ndarray = field(default_factory=lambda: np.full(0, np.nan))
     edges: np.ndarray | None = None
     histogram: np.ndarray | None = None
+    percentiles: dict[float, float] = field(default_factory=dict)
     _sum: float = 0.0
 
 
@@ -89,6 +109,7 @@ def sweep_reduce(
     *,
     quantities: Sequence[str] = DEFAULT_QUANTITIES,
     bins: Mapping[str, Sequence[float] | np.ndarray] | None = None,
+    percentiles: Mapping[str, Sequence[float]] | None = None,
     k: float | Sequence[float] = DEFAULT_K,
     c: float | Sequence[float] = DEFAULT_C,
     kernel: str = "auto",
@@ -108,6 +129,8 @@ def sweep_reduce(
         quantities: CSV column names (:func:`upspu_pin.batch.export.columns`).
         bins: Histogram bin edges (increasing, at least 2) per quantity; the
             others get no histogram.
+        percentiles: Percentiles (in [0, 100]) per quantity, exact; each
+            quantity with some costs extra passes of the sweep (see above).
         k: As for :func:`upspu_pin.batch.poses.sweep`.
         c: Likewise.
         kernel: Likewise.
@@ -120,8 +143,8 @@ def sweep_reduce(
 
     Raises:
         UnknownNameError: An unknown quantity (lists the valid names).
-        ParameterError: Bad bin edges, or a histogram of a quantity not reduced;
-            and as :func:`upspu_pin.batch.poses.sweep`.
+        ParameterError: Bad bin edges or percentiles, or a histogram or
+            percentiles of a quantity not reduced; and as :func:`upspu_pin.batch.poses.sweep`.
     """
     stream = sweep_chunks(robot, poses, k=k, c=c, kernel=kernel, limits=limits,
                           chunk_size=chunk_size, progress=progress, max_poses=max_poses,
@@ -132,6 +155,11 @@ def sweep_reduce(
     if set(edges) - set(wanted):
         extra = sorted(set(edges) - set(wanted))
         raise ParameterError("bins", ", ".join(extra), "histograms of quantities that are reduced")
+    levels = {name: _levels(name, value) for name, value in (percentiles or {}).items()}
+    if set(levels) - set(wanted):
+        extra = sorted(set(levels) - set(wanted))
+        raise ParameterError("percentiles", ", ".join(extra),
+                             "percentiles of quantities that are reduced")
     stats = {name: QuantityStats(name, units[name], edges=edges.get(name),
                                  histogram=np.zeros(len(edges[name]) - 1, dtype=np.int64)
                                  if name in edges else None)
@@ -150,7 +178,100 @@ def sweep_reduce(
             figure.mean = figure._sum / valid_count
         else:
             figure.q_argmin = figure.q_argmax = np.full(robot.n, np.nan)
+    for name, wanted_levels in levels.items():
+        figure = stats[name]
+        if not valid_count:
+            figure.percentiles = dict.fromkeys(wanted_levels, float("nan"))
+            continue
+
+        def passes(name: str = name) -> Iterator[np.ndarray]:
+            again = sweep_chunks(robot, poses, k=k, c=c, kernel=kernel, limits=limits,
+                                 chunk_size=chunk_size, max_poses=max_poses, workers=workers)
+            for chunk in again:
+                table = {key: values for key, _, values in columns(chunk) if key == name}
+                yield np.asarray(table[name], dtype=float)[chunk.valid]
+
+        figure.percentiles = exact_percentiles(passes, wanted_levels, valid_count,
+                                               figure.min, figure.max)
     return SweepReduction(stream.count, valid_count, stream.kernel, robot.passive_joints, stats)
+
+
+def exact_percentiles(passes: Callable[[], Iterator[np.ndarray]], levels: Sequence[float],
+                      count: int, low: float, high: float) -> dict[float, float]:
+    """:func:`numpy.percentile` (linear method) of values streamed by ``passes()``, exactly.
+
+    Args:
+        passes: Each call streams all ``count`` values again, in chunks.
+        levels: Percentiles in [0, 100].
+        count: Number of values (> 0).
+        low: Their minimum.
+        high: Their maximum.
+    """
+    positions = {p: (count - 1) * (p / 100.0) for p in levels}
+    ranks = sorted({r for h in positions.values()
+                    for r in (int(np.floor(h)), min(count - 1, int(np.floor(h)) + 1))})
+    value = select_ranks(passes, ranks, count, low, high)
+    result = {}
+    for p, h in positions.items():
+        below = int(np.floor(h))
+        a, b, t = value[below], value[min(count - 1, below + 1)], h - below
+        # numpy's _lerp, for the same rounding.
+        result[p] = float(b - (b - a) * (1.0 - t) if t >= 0.5 else a + (b - a) * t)
+    return result
+
+
+def select_ranks(passes: Callable[[], Iterator[np.ndarray]], ranks: Sequence[int], count: int,
+                 low: float, high: float) -> dict[int, float]:
+    """The values of 0-based ``ranks`` in the sorted stream of ``passes()``, exactly.
+
+    An interval is ``(lo, hi, closed)``: the values v with ``lo <= v < hi``
+    (``<= hi`` if closed). Each pass either counts the values of every open
+    interval in :data:`SELECT_BINS` bins (edges by :func:`numpy.linspace`,
+    membership by :func:`numpy.searchsorted` against the same edges, so that a
+    bin and the interval it becomes hold the same values), or, once an
+    interval holds at most :data:`SELECT_LIMIT` values, collects and sorts them.
+    """
+    # Per interval: (below, size, ranks); below = values under lo.
+    intervals: dict[tuple[float, float, bool], tuple[int, int, list[int]]] = {
+        (low, high, True): (0, count, list(ranks))}
+    found: dict[int, float] = {}
+    for round_ in range(SELECT_MAX_PASSES + 1):
+        if not intervals:
+            break
+        collect = {key for key, (_, size, _) in intervals.items()
+                   if size <= SELECT_LIMIT or round_ == SELECT_MAX_PASSES or key[0] == key[1]}
+        edges = {key: np.unique(np.linspace(key[0], key[1], SELECT_BINS + 1))
+                 for key in intervals if key not in collect}
+        counts = {key: np.zeros(len(e) - 1, dtype=np.int64) for key, e in edges.items()}
+        kept: dict[tuple[float, float, bool], list[np.ndarray]] = {key: [] for key in collect}
+        for values in passes():
+            for key in intervals:
+                lo, hi, closed = key
+                inside = values[(values >= lo) & ((values <= hi) if closed else (values < hi))]
+                if key in collect:
+                    kept[key].append(inside)
+                else:
+                    index = np.searchsorted(edges[key], inside, side="right") - 1
+                    np.minimum(index, len(edges[key]) - 2, out=index)  # hi itself: last bin
+                    counts[key] += np.bincount(index, minlength=len(counts[key]))
+        narrowed: dict[tuple[float, float, bool], tuple[int, int, list[int]]] = {}
+        for key, (below, _, wanted) in intervals.items():
+            if key in collect:
+                ordered = np.sort(np.concatenate(kept[key]))
+                for rank in wanted:
+                    found[rank] = float(ordered[rank - below])
+                continue
+            cumulative = np.cumsum(counts[key])
+            for rank in wanted:
+                j = int(np.searchsorted(cumulative, rank - below, side="right"))
+                e = edges[key]
+                last = j == len(e) - 2
+                sub = (float(e[j]), float(e[j + 1]), key[2] and last)
+                start = below + (int(cumulative[j - 1]) if j else 0)
+                entry = narrowed.setdefault(sub, (start, int(counts[key][j]), []))
+                entry[2].append(rank)
+        intervals = narrowed
+    return found
 
 
 def _fold(figure: QuantityStats, values: np.ndarray, index: np.ndarray, start: int,
@@ -173,6 +294,13 @@ def _edges(name: str, value: Sequence[float] | np.ndarray) -> np.ndarray:
     if len(edges) < 2 or not np.isfinite(edges).all() or not (np.diff(edges) > 0).all():
         raise ParameterError(f"bins[{name!r}]", value, "at least 2 finite, increasing edges")
     return edges
+
+
+def _levels(name: str, value: Sequence[float]) -> list[float]:
+    levels = [float(p) for p in np.asarray(value, dtype=float).reshape(-1)]
+    if not levels or not all(0.0 <= p <= 100.0 for p in levels):
+        raise ParameterError(f"percentiles[{name!r}]", value, "numbers in [0, 100]")
+    return levels
 
 
 def _units(robot: Robot, wanted: list[str]) -> dict[str, str]:
