@@ -14,7 +14,8 @@ import pytest
 import upspu_pin as up
 import upspu_pin.hybrid as hy
 from upspu_pin.cli import main
-from upspu_pin.figures.hybrid_maps import hybrid_stiffness_map, resolve_coordinate
+from upspu_pin.figures.hybrid_maps import hybrid_stiffness_map
+from upspu_pin.hybrid.kinematics import resolve_coordinate
 from upspu_pin.hybrid.sweep import hybrid_sweep
 
 AT = (0.0, -0.18, 0.0, -math.pi / 2, math.pi / 2, 0.0)

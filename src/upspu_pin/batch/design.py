@@ -59,10 +59,10 @@ from upspu_pin.batch.budget import check_designs, check_poses
 from upspu_pin.batch.grid import axis_aliases, pose_grid
 from upspu_pin.batch.kernels import select_kernel
 from upspu_pin.batch.poses import sweep
-from upspu_pin.description.axes import code_aliases, parse_values
+from upspu_pin.description.axes import code_aliases, home_pose, parse_values
 from upspu_pin.description.load import load
 from upspu_pin.description.parameters import PASSIVE_CODES, DesignParameters, parse_parameters
-from upspu_pin.description.registry import VARIANTS, get_variant
+from upspu_pin.description.registry import get_variant
 from upspu_pin.errors import MissingDependencyError, ParameterError, UnknownNameError, UpspuError
 from upspu_pin.kinematics.jacobians import TWIST_AXES
 from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K, per_leg
@@ -382,7 +382,7 @@ def _summarize(
     design = robot.params if robot.params is not None else get_variant(variant).params
     aliases = axis_aliases(robot)
     axes = {name: values for name, values in q_grid.items() if name.lower() in aliases}
-    grid = pose_grid(robot, axes, defaults=_home(robot.passive.joints, design.passive))
+    grid = pose_grid(robot, axes, defaults=home_pose(robot) or {})  # the one rule for unset axes
     result = sweep(robot, grid.q, k=k, c=c, kernel=kernel)
     valid = result.valid
     workspace = ~(result.outside_joint_limits | result.outside_strokes | result.outside_u_limits)
@@ -445,11 +445,3 @@ def _check_axes(designs: list[DesignParameters], q_grid: QGrid) -> None:
 def _aliases_of(code: str) -> set[str]:
     """Every spelling of joint code ``code`` (the pose grammar's, :mod:`upspu_pin.description.axes`)."""
     return {*code_aliases(code), f"passive_{code}"}
-
-
-def _home(joints: tuple[str, ...], passive: str) -> dict[str, float]:
-    """The home values by joint name, from a registered variant with this passive code."""
-    for v in VARIANTS.values():
-        if v.params.passive == passive and len(v.home) == len(joints):
-            return dict(zip(joints, v.home))
-    return {}

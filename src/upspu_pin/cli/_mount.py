@@ -230,21 +230,22 @@ def run_hybrid_sweep(robot: Robot, hybrid: HybridRobot, args: argparse.Namespace
         ParameterError: A bad grid, a kernel other than ``auto``, or ``out`` not .csv/.npz.
     """
     from upspu_pin.hybrid.export import write_csv, write_npz
+    from upspu_pin.hybrid.kinematics import resolve_coordinate
     from upspu_pin.hybrid.sweep import hybrid_grid, hybrid_sweep
 
     if not out.endswith((".csv", ".npz")):
         raise ParameterError("--out", out, "a file name ending in .csv or .npz with --mount")
     if args.kernel != "auto":
         raise ParameterError("--kernel", args.kernel, "auto with --mount (the hybrid sweep is per pose)")
-    arm_names = {j.lower(): j for j in hybrid.arm_joints}
-    arm_items = [item for item in args.grid if item.partition("=")[0].strip().lower() in arm_names]
+    coordinate = {item: resolve_coordinate(hybrid, item.partition("=")[0]) for item in args.grid}
+    arm_items = [item for item in args.grid if coordinate[item] in hybrid.arm_joints]
     passive = parse_assignments(robot, [i for i in args.grid if i not in arm_items], option="--grid")
     values: dict[str, Any] = {j: v.values for j, v in passive.items()}
     filled = fill_unset(robot, passive, option="--grid")
     values |= {j: [v] for j, v in filled.items()}
     for item in arm_items:
         name, _, text = item.partition("=")
-        joint = arm_names[name.strip().lower()]
+        joint = coordinate[item]
         if joint in values:
             raise ParameterError("--grid", item, f"each axis once ({joint} is given twice)")
         values[joint] = parse_values(text, unit=hybrid.arm_units[hybrid.arm_joints.index(joint)],

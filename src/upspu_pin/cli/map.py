@@ -153,7 +153,8 @@ def run_mounted(hybrid: HybridRobot, args: argparse.Namespace) -> int:
         ParameterError: ``--levels``, a bad axis or value, a coordinate given twice, a missing arm value.
         UnknownNameError: An unknown coordinate or quantity.
     """
-    from upspu_pin.figures.hybrid_maps import hybrid_stiffness_map, resolve_coordinate, save_hybrid_map
+    from upspu_pin.figures.hybrid_maps import hybrid_stiffness_map, save_hybrid_map
+    from upspu_pin.hybrid.kinematics import resolve_coordinate
 
     if args.levels is not None:
         raise ParameterError("--levels", args.levels, "no --levels with --mount (the hybrid map draws no "

@@ -45,10 +45,10 @@ from typing import Any
 
 import numpy as np
 
-from upspu_pin.description.axes import axis_names, home_pose, resolve_axis
+from upspu_pin.description.axes import axis_names, home_pose
 from upspu_pin.errors import ParameterError, UnknownNameError
 from upspu_pin.figures.maps import MAX_SAMPLES_PER_AXIS, AxisSpec, GridMap, MapAxis, StiffnessMap
-from upspu_pin.hybrid.kinematics import TOOL_FRAME
+from upspu_pin.hybrid.kinematics import TOOL_FRAME, resolve_coordinate
 from upspu_pin.hybrid.mount import HybridRobot
 from upspu_pin.hybrid.sweep import HybridSweepResult, hybrid_sweep
 from upspu_pin.kinematics.jacobians import TWIST_AXES
@@ -113,27 +113,6 @@ class HybridStiffnessMap(GridMap):
     paper_names: Mapping[str, str] = field(default_factory=dict)
     sweep: HybridSweepResult | None = field(default=None, repr=False)
 
-
-
-def resolve_coordinate(hybrid: HybridRobot, name: str) -> str:
-    """The coordinate of ``hybrid.coordinates`` that ``name`` means.
-
-    Raises:
-        UnknownNameError: Neither a passive joint or alias nor an arm joint (lists the names).
-        ParameterError: A name that both a passive alias and an arm joint answer
-            to, or an alias of several passive joints.
-    """
-    arm = {j.lower(): j for j in hybrid.arm_joints}.get(name.strip().lower())
-    try:
-        passive = resolve_axis(hybrid.parallel, name)
-    except UnknownNameError as exc:
-        if arm is None:
-            raise UnknownNameError("hybrid coordinate", name, (*exc.choices, *hybrid.arm_joints)) from None
-        return arm
-    if arm is not None:
-        raise ParameterError("axis", name, f"one of {passive}, {arm} ({name} names a passive "
-                             "coordinate and an arm joint; use the joint name)")
-    return passive
 
 
 def hybrid_stiffness_map(

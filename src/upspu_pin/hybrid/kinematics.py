@@ -20,7 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from upspu_pin.errors import ConfigurationError, JointLimitError
+from upspu_pin.description.axes import resolve_axis
+from upspu_pin.errors import ConfigurationError, JointLimitError, ParameterError, UnknownNameError
 from upspu_pin.hybrid.mount import HybridRobot
 from upspu_pin.kinematics.coordinates import real_vector
 from upspu_pin.kinematics.inverse import inverse_kinematics
@@ -199,3 +200,24 @@ def tool_kinematics(hybrid: HybridRobot, x: np.ndarray, *, hessians: bool = True
         oMt = ws.data.oMf[hybrid.tool_frame]
         P = ws.data.oMf[hybrid.parallel.passive.platform_frame].translation.copy()
         return ToolKinematics(np.array(x, dtype=float), oMt.translation.copy(), oMt.rotation.copy(), J, H, P)
+
+
+def resolve_coordinate(hybrid: HybridRobot, name: str) -> str:
+    """The coordinate of ``hybrid.coordinates`` that ``name`` means.
+
+    Raises:
+        UnknownNameError: Neither a passive joint or alias nor an arm joint (lists the names).
+        ParameterError: A name that both a passive alias and an arm joint answer
+            to, or an alias of several passive joints.
+    """
+    arm = {j.lower(): j for j in hybrid.arm_joints}.get(name.strip().lower())
+    try:
+        passive = resolve_axis(hybrid.parallel, name)
+    except UnknownNameError as exc:
+        if arm is None:
+            raise UnknownNameError("hybrid coordinate", name, (*exc.choices, *hybrid.arm_joints)) from None
+        return arm
+    if arm is not None:
+        raise ParameterError("axis", name, f"one of {passive}, {arm} ({name} names a passive "
+                             "coordinate and an arm joint; use the joint name)")
+    return passive
