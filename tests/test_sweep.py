@@ -627,12 +627,12 @@ def test_auto_picks_numpy_below_the_crossover(monkeypatch: pytest.MonkeyPatch) -
     monkeypatch.setattr(kernels, "numba_available", lambda: True)
     for state, crossover in (("compile", kernels.CROSSOVER_COMPILE),
                              ("cached", kernels.CROSSOVER_CACHED)):
-        monkeypatch.setattr(kernels, "numba_state", lambda state=state: state)
+        monkeypatch.setattr(kernels, "numba_state", lambda geom=None, state=state: state)
         assert kernels.auto_kernel(101) == "numpy"
         assert kernels.auto_kernel(crossover - 1) == "numpy"
         assert kernels.auto_kernel(crossover) == "numba"
     assert kernels.CROSSOVER_CACHED < kernels.CROSSOVER_COMPILE
-    monkeypatch.setattr(kernels, "numba_state", lambda: "loaded")
+    monkeypatch.setattr(kernels, "numba_state", lambda geom=None: "loaded")
     assert kernels.auto_kernel(1) == "numba"
     assert kernels.auto_kernel(None) == "numba"
     monkeypatch.setattr(kernels, "numba_available", lambda: False)
@@ -650,12 +650,12 @@ def test_the_compile_is_announced_once_through_notify(
     robot = robots["3ups_pu"]
     q = np.tile(up.VARIANTS["3ups_pu"].home, (101, 1))
     said: list[str] = []
-    monkeypatch.setattr(kernels, "numba_state", lambda: "compile")
+    monkeypatch.setattr(kernels, "numba_state", lambda geom=None: "compile")
     assert sweep(robot, q, notify=said.append).kernel == "numpy"  # auto: below the crossover
     assert said == []
     assert sweep(robot, q, kernel="numba", notify=said.append).kernel == "numba"
     assert said == [kernels.COMPILE_MESSAGE]
-    monkeypatch.setattr(kernels, "numba_state", lambda: "cached")
+    monkeypatch.setattr(kernels, "numba_state", lambda geom=None: "cached")
     sweep(robot, q, kernel="numba", notify=said.append)
     assert said == [kernels.COMPILE_MESSAGE]
 
@@ -668,10 +668,12 @@ def test_a_small_sweep_with_an_empty_cache_does_not_compile(tmp_path: object) ->
     code = (
         "import numpy as np, upspu_pin as up\n"
         "from upspu_pin.batch import kernels, kernel_numba, sweep\n"
-        "assert kernels.numba_state() == 'compile', kernels.numba_state()\n"
+        "from upspu_pin.batch.geometry import kernel_geometry\n"
+        "g = kernel_geometry(up.load('3ups_pu').geometry)\n"
+        "assert kernels.numba_state(g) == 'compile', kernels.numba_state(g)\n"
         "r = sweep(up.load('3ups_pu'), np.tile(up.VARIANTS['3ups_pu'].home, (101, 1)),\n"
         "          notify=print)\n"
-        "print(r.kernel, len(kernel_numba._kernel.signatures))\n"
+        "print(r.kernel, len(kernel_numba.module_for(g).kernel.signatures))\n"
     )
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
     run = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,

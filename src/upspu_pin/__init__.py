@@ -16,7 +16,8 @@ The public API:
 * :func:`sweep` evaluates the models over millions of poses (numba kernel
   with the ``fast`` extra, numpy otherwise) on every core, streaming to CSV,
   NPZ or Zarr, :func:`sweep_reduce` reduces them without storing them,
-  :func:`design_sweep` over a grid
+  :func:`sweep_to_zarr` writes them to a Zarr store here or chunk by chunk on
+  a Dask cluster, :func:`design_sweep` over a grid
   of designs, in-process or on a Dask cluster (``dask`` extra);
 * design synthesis: :func:`natural_frequencies` and :func:`self_weight_deflection`
   from Pinocchio's dynamics, :func:`workspace_indices` (worst/mean compliance,
@@ -33,7 +34,15 @@ Units are SI. Cartesian 6-vectors are [linear; angular] (Pinocchio's order),
 expressed in ``LOCAL_WORLD_ALIGNED`` at the platform centre.
 """
 
-from upspu_pin.batch import DesignSweepResult, SweepReduction, SweepResult, design_sweep, sweep, sweep_reduce
+from upspu_pin.batch import (
+    DesignSweepResult,
+    SweepReduction,
+    SweepResult,
+    design_sweep,
+    sweep,
+    sweep_reduce,
+    sweep_to_zarr,
+)
 from upspu_pin.description.generate import generate_urdf
 from upspu_pin.description.load import load
 from upspu_pin.description.parameters import PASSIVE_CODES, DesignParameters
@@ -277,6 +286,7 @@ __all__ = [
     "stiffness_models",
     "sweep",
     "sweep_reduce",
+    "sweep_to_zarr",
     "tool_compliance",
     "tool_congruence_stiffness",
     "tool_jacobian",

@@ -7,9 +7,12 @@
 * :func:`parse_grid` and :func:`pose_grid` build pose grids over named axes;
 * :func:`sweep_chunks` streams a sweep chunk by chunk, :func:`write_stream`
   writes it to CSV, NPZ or Zarr as it is computed, and :func:`sweep_reduce`
-  reduces it (min, max, mean, argmin/argmax, histograms) with no storage.
+  reduces it (min, max, mean, argmin/argmax, histograms) with no storage;
+* :func:`sweep_to_zarr` sweeps into a Zarr store, in-process or chunk by
+  chunk on a Dask cluster (the same store).
 """
 
+from upspu_pin.batch.cluster import sweep_to_zarr
 from upspu_pin.batch.design import DesignSummary, DesignSweepResult, design_sweep
 from upspu_pin.batch.grid import PoseGrid, parse_grid, pose_grid
 from upspu_pin.batch.poses import sweep
@@ -32,5 +35,6 @@ __all__ = [
     "sweep",
     "sweep_chunks",
     "sweep_reduce",
+    "sweep_to_zarr",
     "write_stream",
 ]

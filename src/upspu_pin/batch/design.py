@@ -25,7 +25,9 @@ that a design with a singularity inside its workspace shows
 
 **Where it runs.** In-process by default. With ``client=`` a Dask
 ``distributed.Client``, the designs are sent in chunks of ``chunk_designs``
-to the cluster's workers (each worker needs upspu_pin installed); a design's
+to the cluster's workers (each worker needs upspu_pin installed), one task
+each, through :func:`upspu_pin.batch.cluster.map_ordered` (the submission
+path of the workspace sweeps on a cluster too); a design's
 figures are computed by the same function on the same data either way, so
 the results are identical.
 
@@ -56,6 +58,7 @@ from typing import Any
 import numpy as np
 
 from upspu_pin.batch.budget import check_designs, check_poses
+from upspu_pin.batch.cluster import Outcome, check_client, map_ordered
 from upspu_pin.batch.grid import axis_aliases, pose_grid
 from upspu_pin.batch.kernels import select_kernel
 from upspu_pin.batch.poses import sweep
@@ -63,7 +66,7 @@ from upspu_pin.description.axes import code_aliases, home_pose, parse_values
 from upspu_pin.description.load import load
 from upspu_pin.description.parameters import PASSIVE_CODES, DesignParameters, parse_parameters
 from upspu_pin.description.registry import get_variant
-from upspu_pin.errors import MissingDependencyError, ParameterError, UnknownNameError, UpspuError
+from upspu_pin.errors import ParameterError, UnknownNameError, UpspuError
 from upspu_pin.kinematics.jacobians import TWIST_AXES
 from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K, per_leg
 
@@ -228,7 +231,7 @@ def design_sweep(
         raise ParameterError("chunk_designs", chunk_designs, "a whole number >= 1")
     select_kernel(kernel)
     if client is not None:
-        _check_client(client)
+        check_client(client, feature="design_sweep(client=...)")
     check_designs(_design_count(params_grid), poses=0, max_designs=max_designs)
     designs = _designs(params_grid)
     parsed = [_parse_design(i, params, base.params) for i, params in enumerate(designs)]
@@ -247,9 +250,9 @@ def design_sweep(
     if client is None:
         parts = [evaluate_designs([d for _, d in chunk], **options) for chunk in chunks]
     else:
-        futures = client.map(evaluate_designs, [[d for _, d in chunk] for chunk in chunks],
-                             pure=False, **options)
-        parts = [_gathered(client, future, chunk, parsed) for future, chunk in zip(futures, chunks)]
+        outcomes = map_ordered(client, evaluate_designs, [[d for _, d in chunk] for chunk in chunks],
+                               **options)
+        parts = [_gathered(outcome, chunk, parsed) for outcome, chunk in zip(outcomes, chunks)]
     summaries = tuple(s for part in parts for s in part)
     return DesignSweepResult(variant, summaries, TWIST_AXES, _scalar(k), _scalar(c))
 
@@ -258,15 +261,6 @@ def _scalar(value: float | Sequence[float]) -> float:
     """``value`` as one float when it is one (the result's ``k``/``c``); NaN for per-leg values."""
     array = np.asarray(value, dtype=float)
     return float(array) if array.ndim == 0 else math.nan
-
-
-def _check_client(client: Any) -> None:
-    try:
-        import distributed  # noqa: F401
-    except ImportError as exc:
-        raise MissingDependencyError("distributed", "dask", "design_sweep(client=...)") from exc
-    if not (callable(getattr(client, "map", None)) and callable(getattr(client, "gather", None))):
-        raise ParameterError("client", client, "a dask.distributed.Client (with map and gather), or None")
 
 
 def _noted(index: int, check: Any, *args: Any, **kwargs: Any) -> Any:
@@ -318,14 +312,15 @@ def _code_of(name: str) -> str:
 
 
 def _gathered(
-    client: Any, future: Any, chunk: list[tuple[int, dict[str, object]]], parsed: list[DesignParameters]
+    outcome: Outcome[list[DesignSummary]], chunk: list[tuple[int, dict[str, object]]],
+    parsed: list[DesignParameters],
 ) -> list[DesignSummary]:
     """A chunk's summaries from the cluster, or failed summaries if its task failed."""
-    try:
-        return list(client.gather(future))
-    except Exception as exc:  # a lost worker, a pickling error...: keep the other chunks
-        why = f"the task failed: {type(exc).__name__}: {exc}"
-        return [_failed(params, parsed[i], why) for i, params in chunk]
+    if outcome.error is None and outcome.value is not None:
+        return list(outcome.value)
+    exc = outcome.error  # a lost worker, a pickling error...: the other chunks are kept
+    why = f"the task failed: {type(exc).__name__}: {exc}"
+    return [_failed(params, parsed[i], why) for i, params in chunk]
 
 
 def _design_count(params_grid: ParamsGrid) -> int:

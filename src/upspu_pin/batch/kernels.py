@@ -23,13 +23,14 @@ from upspu_pin.errors import MissingDependencyError, UnknownNameError
 #: The ``kernel=`` choices.
 KERNELS = ("auto", "numba", "numpy")
 
-#: ``auto`` picks numba from this many poses on when numba's kernel is in numba's disk cache
-#: but not yet loaded in this process: loading it takes about 0.35 s, which numba's speed
-#: (0.23 us a pose against numpy's 1.1 us, 3ups_pu) wins back from about 4e5 poses (measured).
-CROSSOVER_CACHED = 400_000
-#: ... and from this many when it must be compiled first (no cached signature): about 15 s of
-#: compilation (13-22 s measured), won back from about 1.7e7 poses.
-CROSSOVER_COMPILE = 17_000_000
+#: ``auto`` picks numba from this many poses on when numba's kernel for the robot's structure is
+#: in numba's disk cache but not yet loaded in this process: loading it takes about 0.2 s, which
+#: numba's speed (0.15 us a pose against numpy's 1.1 us, 3ups_pu, one core) wins back from about
+#: 2e5 poses (measured).
+CROSSOVER_CACHED = 200_000
+#: ... and from this many when it must be compiled first: 8 s (3ups_pu) to 23 s (6ups_ppps) of
+#: compilation, won back from about 1e7 poses.
+CROSSOVER_COMPILE = 10_000_000
 #: The one line said (through a ``notify`` callback) before numba compiles.
 COMPILE_MESSAGE = "compiling the numba kernel (first use; cached afterwards) ..."
 
@@ -80,39 +81,36 @@ def numba_available() -> bool:
     return True
 
 
-def numba_state() -> str:
-    """Where the numba kernel would come from: ``"loaded"``, ``"cached"`` or ``"compile"``.
+def numba_state(geom: KernelGeometry | None = None) -> str:
+    """Where the numba kernel of ``geom`` would come from: ``"loaded"``, ``"cached"`` or ``"compile"``.
 
     ``"loaded"``: compiled or loaded in this process already (free);
-    ``"cached"``: in numba's disk cache for the current source (a fraction of
-    a second to load); ``"compile"``: neither, the first call compiles it
-    (many seconds). Call only when numba is available.
+    ``"cached"``: in numba's disk cache (a fraction of a second to load);
+    ``"compile"``: neither, the first call compiles it (seconds). There is
+    one compiled kernel per robot structure
+    (:mod:`upspu_pin.batch.codegen`); without ``geom``, the answer is
+    ``"compile"``. Call only when numba is available.
     """
+    if geom is None:
+        return "compile"
     from upspu_pin.batch import kernel_numba
 
-    dispatcher = kernel_numba._kernel
-    if dispatcher.signatures:
-        return "loaded"
-    try:
-        index = getattr(dispatcher, "_cache")._cache_file._load_index()  # noqa: B009
-    except Exception:  # numba's private cache API moved: assume the worst, say so
-        return "compile"
-    return "cached" if index else "compile"
+    return kernel_numba.state(geom)
 
 
-def auto_kernel(count: int | None) -> str:
-    """The kernel ``"auto"`` picks for a sweep of ``count`` poses (None: size unknown).
+def auto_kernel(count: int | None, geom: KernelGeometry | None = None) -> str:
+    """The kernel ``"auto"`` picks for a sweep of ``count`` poses of ``geom`` (None: size unknown).
 
-    numpy without numba; else numba when it is loaded, numpy below
-    :data:`CROSSOVER_CACHED` poses when it would be loaded from the disk
-    cache, numpy below :data:`CROSSOVER_COMPILE` poses when it would be
-    compiled. Size unknown: numba.
+    numpy without numba; else numba when its kernel for ``geom``'s structure
+    is loaded, numpy below :data:`CROSSOVER_CACHED` poses when it would be
+    loaded from the disk cache, numpy below :data:`CROSSOVER_COMPILE` poses
+    when it would be compiled. Size unknown: numba.
     """
     if not numba_available():
         return "numpy"
     if count is None:
         return "numba"
-    state = numba_state()
+    state = numba_state(geom)
     if state == "loaded":
         return "numba"
     return "numba" if count >= (CROSSOVER_CACHED if state == "cached" else CROSSOVER_COMPILE) \
@@ -120,16 +118,19 @@ def auto_kernel(count: int | None) -> str:
 
 
 def select_kernel(
-    name: str, *, count: int | None = None, notify: Callable[[str], None] | None = None
+    name: str, *, count: int | None = None, geom: KernelGeometry | None = None,
+    notify: Callable[[str], None] | None = None,
 ) -> tuple[str, Kernel]:
     """The kernel called ``name``, and its actual name once ``"auto"`` is resolved.
 
-    ``"auto"`` is :func:`auto_kernel` of ``count`` (the faster kernel for the
-    size at hand; numba when ``count`` is None and numba is installed).
+    ``"auto"`` is :func:`auto_kernel` of ``count`` and ``geom`` (the faster
+    kernel for the size at hand; numba when ``count`` is None and numba is
+    installed).
 
     Args:
         name: One of :data:`KERNELS`.
         count: Poses of the sweep, for ``"auto"``.
+        geom: The packed geometry (its structure names the compiled kernel).
         notify: Called once with :data:`COMPILE_MESSAGE` when the chosen numba
             kernel must be compiled first (nothing is said otherwise).
 
@@ -140,7 +141,7 @@ def select_kernel(
     if name not in KERNELS:
         raise UnknownNameError("kernel", name, KERNELS)
     if name == "auto":
-        name = auto_kernel(count)
+        name = auto_kernel(count, geom)
     if name == "numpy":
         from upspu_pin.batch import kernel_numpy
 
@@ -149,6 +150,6 @@ def select_kernel(
         from upspu_pin.batch import kernel_numba
     except ImportError as exc:
         raise MissingDependencyError("numba", "fast", "kernel='numba'") from exc
-    if notify is not None and numba_state() == "compile":
+    if notify is not None and numba_state(geom) == "compile":
         notify(COMPILE_MESSAGE)
     return "numba", kernel_numba.evaluate

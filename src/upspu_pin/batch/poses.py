@@ -19,6 +19,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from upspu_pin.batch import budget
+from upspu_pin.batch.geometry import kernel_geometry
 from upspu_pin.batch.kernels import actuators, select_kernel
 from upspu_pin.batch.outputs import Outputs
 from upspu_pin.batch.pipeline import Pipeline, chunk_bounds, ordered_map, resolve_workers
@@ -164,7 +165,8 @@ def prepare(
         isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1
     ):
         raise ParameterError("chunk_size", chunk_size, "a whole number >= 1")
-    name, evaluate = select_kernel(kernel, count=count, notify=notify)
+    name, evaluate = select_kernel(kernel, count=count, geom=kernel_geometry(robot.geometry),
+                                   notify=notify)
     step = chunk_size if chunk_size is not None else (
         NUMBA_CHUNK if name == "numba" else NUMPY_CHUNK
     )

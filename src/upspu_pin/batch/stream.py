@@ -55,14 +55,29 @@ class ChunkStream:
         """The kernel, ``"numba"`` or ``"numpy"``."""
         return self.pipeline.kernel
 
+    @property
+    def grid(self) -> PoseGrid | None:
+        """The pose grid the poses come from, or None (an array of poses)."""
+        return self._rows if isinstance(self._rows, PoseGrid) else None
+
+    @property
+    def progress(self) -> Progress | None:
+        """The progress callback, ``progress(done, total)``, or None."""
+        return self._progress
+
     def poses(self, start: int, stop: int) -> np.ndarray:
         """The poses ``start:stop``."""
         if isinstance(self._rows, PoseGrid):
             return self._rows.rows(start, stop)
         return self._rows[start:stop]
 
-    def _chunk(self, span: tuple[int, int]) -> SweepResult:
-        start, stop = span
+    def chunk(self, start: int, stop: int) -> SweepResult:
+        """The results at the poses ``start:stop``, computed now (in the calling thread).
+
+        With ``start:stop`` one of the stream's chunks
+        (``chunk_bounds(count, chunk_size)``), it is that chunk bit for bit:
+        this is how :meth:`__iter__` computes each one.
+        """
         q = self.poses(start, stop)
         out, masks, condition = self.pipeline.allocate(stop - start)
         self.pipeline.fill(q, out, masks, condition)
@@ -71,7 +86,8 @@ class ChunkStream:
     def __iter__(self) -> Iterator[SweepResult]:
         """The chunks in pose order; progress is reported after each."""
         bounds = chunk_bounds(self.count, self.chunk_size)
-        for (_, stop), chunk in zip(bounds, ordered_map(self._chunk, bounds, workers=self.workers)):
+        chunks = ordered_map(lambda span: self.chunk(*span), bounds, workers=self.workers)
+        for (_, stop), chunk in zip(bounds, chunks):
             yield chunk
             if self._progress is not None:
                 self._progress(stop, self.count)

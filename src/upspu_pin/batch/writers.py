@@ -17,6 +17,12 @@ number of poses. What is written equals what the in-memory writers of
   and the labels in its attributes; written to a hidden folder beside the
   destination and renamed onto it at the end, so a reader sees the old store
   or the new one. ``zarr.open`` (and Dask, xarray) read it.
+
+The Zarr layout (:func:`zarr_layout`: array names, dtypes, shapes, chunks,
+attributes), the writing of one chunk's region (:func:`write_zarr_chunk`) and
+the staging folder (:func:`staged_folder`) are defined here once; the same
+store written by the tasks of a Dask cluster (:mod:`upspu_pin.batch.cluster`)
+uses them.
 """
 
 from __future__ import annotations
@@ -27,7 +33,9 @@ import os
 import shutil
 import tempfile
 import zipfile
+from collections.abc import Iterator, Mapping
 from pathlib import Path
+from types import ModuleType
 from typing import IO, Any
 
 import numpy as np
@@ -40,6 +48,8 @@ from upspu_pin.io.atomic import atomic_write_with
 
 #: File name endings of the streamed outputs.
 SUFFIXES = (".csv", ".npz", ".zarr")
+#: The root metadata document of a Zarr (v3) store.
+ZARR_METADATA = "zarr.json"
 _COPY_BLOCK = 1 << 22
 
 
@@ -63,6 +73,13 @@ class Summary:
         self.singular += int(chunk.singular.sum())
         self.out_of_limits += int((chunk.outside_joint_limits | chunk.outside_strokes
                                    | chunk.outside_u_limits).sum())
+
+    def merge(self, other: Summary) -> None:
+        """Add the counts of ``other`` (the summary of other chunks)."""
+        self.poses += other.poses
+        self.valid += other.valid
+        self.singular += other.singular
+        self.out_of_limits += other.out_of_limits
 
 
 def write_stream(stream: ChunkStream, path: str | os.PathLike[str]) -> Summary:
@@ -154,37 +171,81 @@ def write_zarr_stream(stream: ChunkStream, path: str | os.PathLike[str]) -> Summ
         MissingDependencyError: zarr is not installed (the ``zarr`` extra).
         OutputError: The store cannot be written.
     """
+    zarr = zarr_module()
+    summary = Summary()
+    with staged_folder(path) as tmp:
+        arrays = zarr_layout(zarr.open_group(str(tmp), mode="w"), stream)
+        start = 0
+        for chunk in stream:
+            write_zarr_chunk(arrays, start, chunk)
+            start += len(chunk)
+            summary.add(chunk)
+    return summary
+
+
+def zarr_module() -> ModuleType:
+    """The ``zarr`` module.
+
+    Raises:
+        MissingDependencyError: zarr is not installed (the ``zarr`` extra).
+    """
     try:
         import zarr
     except ImportError as exc:
         raise MissingDependencyError("zarr", "zarr", "a .zarr output") from exc
-    summary = Summary()
+    return zarr
+
+
+def zarr_layout(group: Any, stream: ChunkStream) -> dict[str, Any]:
+    """Create, empty, the arrays and attributes of the store of ``stream`` in the Zarr ``group``.
+
+    One array per key of ``as_arrays()``, of the shape of all the stream's
+    poses, chunked by the sweep's chunk size along the poses (so the writer of
+    a chunk of the sweep writes whole Zarr chunks, and no two writers share
+    one); the axis labels, units, ``k`` and ``c`` in the group's attributes.
+
+    Returns:
+        The arrays, by key.
+    """
+    template = _empty(stream)
+    arrays = {
+        key: group.create_array(key, shape=(stream.count, *array.shape[1:]), dtype=array.dtype,
+                                chunks=(stream.chunk_size, *array.shape[1:]), fill_value=None)
+        for key, array in template.as_arrays().items()
+    }
+    group.attrs.update({key: value.tolist() for key, value in metadata(template).items()})
+    return arrays
+
+
+def open_zarr_arrays(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """The arrays, by key, of the store at ``path`` laid out by :func:`zarr_layout`, to write."""
+    return dict(zarr_module().open_group(os.fspath(path), mode="r+").arrays())
+
+
+def write_zarr_chunk(arrays: Mapping[str, Any], start: int, chunk: SweepResult) -> None:
+    """Write ``chunk``, the results of the poses ``start:start + len(chunk)``, into ``arrays``."""
+    stop = start + len(chunk)
+    for key, array in chunk.as_arrays().items():
+        arrays[key][start:stop] = array
+
+
+@contextlib.contextmanager
+def staged_folder(path: str | os.PathLike[str]) -> Iterator[Path]:
+    """A new hidden folder beside ``path``, renamed onto ``path`` when the block ends well.
+
+    A reader sees the old ``path`` or the new one, never a part. The folder is
+    removed in any case; when the block raises, ``path`` is left as it was.
+
+    Raises:
+        OutputError: The folder cannot be made or renamed (or the block raised an OSError).
+    """
     dest = Path(os.fspath(path))
     try:
         tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.tmp-", dir=dest.parent or "."))
     except OSError as exc:
         raise OutputError(os.fspath(path), exc.strerror or str(exc)) from exc
     try:
-        group = zarr.open_group(str(tmp), mode="w")
-        arrays: dict[str, Any] = {}
-        start = 0
-        last: SweepResult | None = None
-        for chunk in stream:
-            for key, array in chunk.as_arrays().items():
-                if key not in arrays:
-                    arrays[key] = group.create_array(
-                        key, shape=(stream.count, *array.shape[1:]), dtype=array.dtype,
-                        chunks=(stream.chunk_size, *array.shape[1:]), fill_value=None)
-                arrays[key][start:start + len(chunk)] = array
-            start += len(chunk)
-            summary.add(chunk)
-            last = chunk
-        if last is None:
-            last = _empty(stream)
-            for key, array in last.as_arrays().items():
-                group.create_array(key, shape=array.shape, dtype=array.dtype,
-                                   chunks=(1, *array.shape[1:]))
-        group.attrs.update({key: value.tolist() for key, value in metadata(last).items()})
+        yield tmp
         old = None
         if dest.exists():
             old = dest.with_name(f".{dest.name}.old-{os.getpid()}")
@@ -198,7 +259,6 @@ def write_zarr_stream(stream: ChunkStream, path: str | os.PathLike[str]) -> Summ
         with contextlib.suppress(OSError):
             if tmp.exists():
                 shutil.rmtree(tmp)
-    return summary
 
 
 def _npy_start(path: Path, array: np.ndarray, count: int) -> IO[bytes]:

@@ -5,6 +5,10 @@ instead (:func:`upspu_pin.hybrid.sweep.hybrid_sweep`): ``--grid`` takes the
 arm joints too (``J1=-0.5:0.5:11``), arm joints not in the grid stay at
 ``--arm-q``, and the file holds the tool-tip compliance (and, with
 ``--force``/``--moment``, the stiffness ratio against the arm alone).
+
+With ``--scheduler`` (a Dask scheduler's address, or ``local``) a Zarr store
+is computed and written chunk by chunk by the cluster's workers
+(:func:`upspu_pin.batch.cluster.write_zarr_on`): the same store.
 """
 
 from __future__ import annotations
@@ -12,6 +16,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from upspu_pin.batch.cluster import connect, write_zarr_on
 from upspu_pin.batch.grid import pose_grid
 from upspu_pin.batch.kernels import KERNELS
 from upspu_pin.batch.progress import ProgressBar
@@ -56,7 +61,12 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("--kernel", choices=KERNELS, default="auto",
                    help="batch kernel (auto: the faster for the grid's size)")
     p.add_argument("--workers", type=count, default=None, metavar="N",
-                   help="threads (default: every core; with --mount: 1)")
+                   help="threads (default: every core; with --mount: 1; with --scheduler local: "
+                   "worker processes)")
+    p.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                   help="compute and write a DIR.zarr store on a Dask cluster: the scheduler's "
+                   "address (tcp://host:8786), or 'local' for a local cluster (the dask extra; "
+                   "the store's folder must be visible to the workers)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_limit(p, "--max-poses", "poses")
     add_hybrid_sweep_options(p)  # --mount and its options (cli/_mount.py)
@@ -68,8 +78,12 @@ def run(args: argparse.Namespace) -> int:
     out = str(args.out)
     if not out.rstrip("/").endswith((".csv", ".npz", ".zarr")):
         raise ParameterError("--out", out, "a file name ending in .csv or .npz, or a folder DIR.zarr")
+    if args.scheduler is not None and not out.rstrip("/").endswith(".zarr"):
+        raise ParameterError("--scheduler", args.scheduler, "a Zarr output (--out DIR.zarr)")
     robot = load_model(args)
     hybrid = mounted(robot, args)
+    if hybrid is not None and args.scheduler is not None:
+        raise ParameterError("--scheduler", args.scheduler, "a sweep without --mount")
     if hybrid is not None:  # the hybrid machine's sweep (cli/_mount.py)
         return run_hybrid_sweep(robot, hybrid, args, out)
     refuse_tool_loads(args)
@@ -84,7 +98,11 @@ def run(args: argparse.Namespace) -> int:
     if show:
         print(f"writing {grid.size} poses to {out} ...", file=sys.stderr, flush=True)
     try:
-        summary = write_stream(stream, out)
+        if args.scheduler is None:
+            summary = write_stream(stream, out)
+        else:
+            with connect(args.scheduler, workers=args.workers) as client:
+                summary = write_zarr_on(client, stream, out.rstrip("/"))
     finally:
         bar.close()
     home = ("; at the home pose: " + ", ".join(describe(j, v, axis_unit(robot, j)) for j, v in filled.items())

@@ -21,6 +21,7 @@ frame in the world, the two U axes :math:`w_1, w_2` and the leg direction
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
+from functools import cached_property
 
 import numpy as np
 
@@ -112,6 +113,19 @@ class RobotGeometry:
     def n(self) -> int:
         """Number of passive joints."""
         return int(self.kinds.shape[0])
+
+    @cached_property
+    def scalar_bounds(self) -> tuple[list[float], list[float], list[float], list[float], int]:
+        """``pose_lower`` and ``pose_upper`` as Python floats, for the one-pose check.
+
+        Split into the first n + m bounds (passive limits, strokes) and the
+        last m (the U cones), with ``u_common_axis`` as an int. Computed from
+        this geometry's read-only arrays on first use and kept with it (a
+        geometry never changes, so neither do they).
+        """
+        split = self.n + self.m
+        lower, upper = self.pose_lower.tolist(), self.pose_upper.tolist()
+        return lower[:split], upper[:split], lower[split:], upper[split:], int(self.u_common_axis)
 
     @property
     def m(self) -> int:

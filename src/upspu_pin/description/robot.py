@@ -213,6 +213,16 @@ class Robot:
         """
         return self._pool.acquire()
 
+    def __reduce__(self) -> tuple[object, ...]:
+        """Pickle as what :func:`assemble` needs (Pinocchio's constraint models do not pickle).
+
+        The copy is rebuilt by :func:`assemble` from a copy of the model: the
+        same geometry, bit for bit, with its own scratch space (a Dask worker's
+        robot, say).
+        """
+        return (_rebuild, (pin.Model(self._model), self.convention, self.source, self.urdf,
+                           self.name, self.params))
+
     def chain(self, *, compliant: bool = False) -> Chain:
         """The passive leg as a small chain (rigid, or with the virtual compliant joints)."""
         return self._chains[1 if compliant else 0]
@@ -266,6 +276,12 @@ def build_robot(
         model, convention, source=source, urdf=urdf,
         name=name or convention.robot_name or model.name, params=params,
     )
+
+
+def _rebuild(model: pin.Model, convention: UrdfConvention, source: str, urdf: str, name: str,
+             params: DesignParameters | None) -> Robot:
+    """The robot that :meth:`Robot.__reduce__` pickled."""
+    return assemble(model, convention, source=source, urdf=urdf, name=name, params=params)
 
 
 def assemble(

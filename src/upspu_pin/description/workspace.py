@@ -22,9 +22,11 @@ T = TypeVar("T")
 class WorkspacePool(Generic[T]):
     """Per-thread free lists of workspaces made by ``factory``.
 
-    Use as ``with pool.acquire() as ws: ...``. A workspace is created the
-    first time a thread needs one (about 30 µs for a Pinocchio ``Data``) and
-    reused by that thread afterwards.
+    Use as ``with pool.acquire() as ws: ...``, one ``with`` per
+    ``acquire()``. A workspace is created the first time a thread needs one
+    (about 30 µs for a Pinocchio ``Data``) and reused by that thread
+    afterwards. The free list holds leases (a workspace and the list it
+    returns to), so lending one costs a pop and an append, with no allocation.
     """
 
     def __init__(self, factory: Callable[[], T]) -> None:
@@ -32,12 +34,18 @@ class WorkspacePool(Generic[T]):
         self._local = threading.local()
 
     def acquire(self) -> _Lease[T]:
-        """A context manager that lends one workspace to the calling thread."""
-        free: list[T] | None = getattr(self._local, "free", None)
-        if free is None:
-            free = []
-            self._local.free = free
-        return _Lease(free, self._factory)
+        """A context manager that lends one workspace to the calling thread.
+
+        The workspace is this lease's alone from here until its ``with``
+        block exits (then the thread's next ``acquire`` may lend it again).
+        """
+        try:
+            free: list[_Lease[T]] = self._local.free
+        except AttributeError:
+            free = self._local.free = []
+        lease = free.pop() if free else _Lease(self._factory(), free)
+        lease._ready = True
+        return lease
 
     def __reduce__(self) -> tuple[object, ...]:
         # Scratch space is never shipped: a copy (pickle, Dask) gets a fresh pool.
@@ -45,16 +53,19 @@ class WorkspacePool(Generic[T]):
 
 
 class _Lease(Generic[T]):
-    """Takes a workspace from a thread's free list and gives it back on exit."""
+    """One workspace and the free list of the thread it belongs to; back on that list on exit."""
 
-    __slots__ = ("_factory", "_free", "_item")
+    __slots__ = ("_free", "_item", "_ready")  # _ready: acquired and not yet entered
 
-    def __init__(self, free: list[T], factory: Callable[[], T]) -> None:
+    def __init__(self, item: T, free: list[_Lease[T]]) -> None:
+        self._item = item
         self._free = free
-        self._factory = factory
+        self._ready = False
 
     def __enter__(self) -> T:
-        self._item = self._free.pop() if self._free else self._factory()
+        if not self._ready:
+            raise RuntimeError("a workspace lease is entered once, right after pool.acquire()")
+        self._ready = False  # the with block owns it now; entering again is refused
         return self._item
 
     def __exit__(
@@ -63,4 +74,4 @@ class _Lease(Generic[T]):
         exc: BaseException | None,
         tb: TracebackType | None,
     ) -> None:
-        self._free.append(self._item)
+        self._free.append(self)

@@ -80,6 +80,22 @@ class ParallelJacobians:
     legs: tuple[str, ...]
 
 
+def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross products of (k, 3) arrays: ``np.cross(a, b)``, the same numbers, in fewer numpy calls.
+
+    Each component is ``a_j b_k - a_k b_j`` with both products rounded, as
+    ``np.cross`` computes it; ``np.cross`` itself costs about 12 µs on a few
+    rows, most of it argument handling.
+    """
+    out: np.ndarray = a[:, _NEXT] * b[:, _AFTER] - a[:, _AFTER] * b[:, _NEXT]
+    return out
+
+
+#: Column j of a cross product uses components (j + 1) % 3 and (j + 2) % 3.
+_NEXT = np.array([1, 2, 0])
+_AFTER = np.array([2, 0, 1])
+
+
 def platform_jacobian(robot: Robot, q_passive: Sequence[float] | np.ndarray) -> PlatformJacobian:
     """The platform's frame Jacobian with respect to the passive joints.
 
@@ -113,12 +129,12 @@ def parallel_jacobians(robot: Robot, q_passive: Sequence[float] | np.ndarray) ->
         pin.computeJointJacobians(ws.model, ws.data, q)
         pin.updateFramePlacements(ws.model, ws.data)
         J = pin.getFrameJacobian(ws.model, ws.data, frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-        Js = J[:, list(robot.passive.idx_v)].copy()
-        P = ws.data.oMf[frame].translation.copy()
-        sockets = np.array([ws.data.oMf[leg.socket_frame].translation for leg in robot.legs])
-    bases = np.array([leg.base_point for leg in robot.legs])
-    d = sockets - bases
-    A = np.hstack([d, np.cross(sockets - P, d)])
+        Js = J[:, robot.passive.v_index].copy()
+        oMf = ws.data.oMf
+        P = oMf[frame].translation.copy()
+        sockets = np.array([oMf[leg.socket_frame].translation for leg in robot.legs])
+    d = sockets - robot.geometry.base_points  # the legs' B_i, stacked
+    A = np.concatenate((d, cross_rows(sockets - P, d)), axis=1)
     B = np.linalg.norm(d, axis=1)
     J_parallel = A / B[:, None]
     return ParallelJacobians(

@@ -41,7 +41,8 @@ def rigid_jacobian(
         J6 = pin.computeFrameJacobian(ws.model, ws.data, q, passive.platform_frame, _LWA)
         Js = J6[:, passive.v_index]
         g = pin.updateFramePlacement(ws.model, ws.data, passive.platform_frame).homogeneous.ravel()
-    values = (geom.forms @ np.multiply.outer(g, g).ravel()).reshape(robot.m, 7)
+    values = (geom.forms @ (g[:, None] * g).ravel()).reshape(-1, 7)  # vec(g g^T): the same products
     lengths = np.sqrt(values[:, 6])
-    J = (values[:, :6] @ Js) / lengths[:, None]  # B^-1 A Js, eqs. 5 and 7
+    J = values[:, :6] @ Js
+    J /= lengths[:, None]  # B^-1 A Js, eqs. 5 and 7 (in place: the numbers of (A Js) / rho)
     return J, Js, lengths, values[:, :3]

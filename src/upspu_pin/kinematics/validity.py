@@ -20,6 +20,7 @@ through :func:`pose_masks`.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import overload
 
 import numpy as np
 
@@ -48,9 +49,22 @@ def outside(values: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndar
     return out
 
 
-def singular(sigma_min: np.ndarray | float, sigma_max: np.ndarray | float) -> np.ndarray:
-    """Elementwise: the rank rule fails (``sigma_min <= SINGULAR_RTOL * sigma_max``, or NaN)."""
-    out: np.ndarray = np.logical_not(np.greater(sigma_min, np.multiply(SINGULAR_RTOL, sigma_max)))
+@overload
+def singular(sigma_min: float, sigma_max: float) -> bool: ...
+
+
+@overload
+def singular(sigma_min: np.ndarray, sigma_max: np.ndarray | float) -> np.ndarray: ...
+
+
+def singular(sigma_min: np.ndarray | float, sigma_max: np.ndarray | float) -> np.ndarray | bool:
+    """Elementwise: the rank rule fails (``sigma_min <= SINGULAR_RTOL * sigma_max``, or NaN).
+
+    One expression for arrays (the batch kernels: a bool array) and for
+    Python floats (one pose: a bool, with no numpy call): ``x ^ True`` is
+    ``not x`` for a bool and ``logical_not`` for a bool array.
+    """
+    out: np.ndarray | bool = (sigma_min > SINGULAR_RTOL * sigma_max) ^ True
     return out
 
 
@@ -305,7 +319,7 @@ def check_regular(sigma: np.ndarray) -> None:
         SingularConfigurationError: sigma_min <= SINGULAR_RTOL * sigma_max;
             the error carries sigma_min.
     """
-    smax, smin = float(sigma[0]), float(sigma[-1])
+    smax, smin = float(sigma[0]), float(sigma[-1])  # Python floats: singular() makes no numpy call
     if singular(smin, smax):
         raise SingularConfigurationError(smin, smax, SINGULAR_RTOL * smax)
 
@@ -342,15 +356,31 @@ def check_pose(
 def _any_near_a_bound(
     geom: RobotGeometry, q: np.ndarray, lengths: np.ndarray, leg_vectors: np.ndarray
 ) -> bool:
-    """Whether parts 1-3 need a closer look at one pose: one comparison against stacked bounds.
+    """Whether parts 1-3 need a closer look at one pose: one test against the stacked bounds.
 
-    The passive limits and the strokes are compared exactly as in parts 1
-    and 2; the U directions against their safe cones (inside a cone, the U
-    reaches within its limits, see :func:`u_limit_violations`). False means
-    parts 1-3 hold; True means :func:`check_passive_limits` and
+    The values ``(q, lengths, cosines)`` are compared with
+    ``[pose_lower, pose_upper]`` as :func:`outside` compares them (inclusive,
+    NaN outside), in Python floats: for one pose, 10 to 20 comparisons cost
+    less than one numpy call each. The passive limits and the strokes are
+    thus compared exactly as in parts 1 and 2; the U directions against their
+    safe cones (inside a cone, the U reaches within its limits, see
+    :func:`u_limit_violations`), with the cosine ``(d . z) / |d|``
+    (exact dot products for a common coordinate axis; else to rounding, which
+    the cones' margin absorbs). A leg of zero length (possible only with a
+    stroke that reaches zero) is looked at closer rather than divided by.
+    False means parts 1-3 hold; True means :func:`check_passive_limits` and
     :func:`check_legs` decide (and raise), so the answer is the rule's either way.
     """
-    axis = int(geom.u_common_axis)
-    dots = leg_vectors[:, axis] if axis >= 0 else (geom.u_zero_directions * leg_vectors).sum(axis=1)
-    cosine = dots / lengths  # the dots are exact either way for a coordinate axis
-    return bool(outside(np.concatenate((q, lengths, cosine)), geom.pose_lower, geom.pose_upper).any())
+    lower, upper, cone_lower, cone_upper, axis = geom.scalar_bounds
+    rho = lengths.tolist()
+    for value, lo, hi in zip(q.tolist() + rho, lower, upper):
+        if not lo <= value <= hi:  # False for NaN too
+            return True
+    if axis >= 0:
+        dots = leg_vectors[:, axis].tolist()  # exact dot products with a coordinate axis
+    else:
+        dots = (geom.u_zero_directions * leg_vectors).sum(axis=1).tolist()
+    for dot, r, lo, hi in zip(dots, rho, cone_lower, cone_upper):
+        if not (r > 0.0 and lo <= dot / r <= hi):  # IEEE division, as numpy's: the same cosines
+            return True
+    return False

@@ -17,7 +17,7 @@ _gesdd = lapack.dgesdd
 
 def thin_svd(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(U, sigma, Vt)`` of a real 2-D float64 array, thin, sigma descending."""
-    u, s, vt, info = _gesdd(a, compute_uv=1, full_matrices=0)
+    u, s, vt, info = _gesdd(a, 1, 0)  # compute_uv=1, full_matrices=0 (positional: cheaper)
     if info != 0:
         u, s, vt = np.linalg.svd(a, full_matrices=False)
     return u, s, vt

@@ -55,33 +55,37 @@ def stiffness_models(
     """
     perm = axis_permutation(order)
     qp = check_passive(robot, q, limits=False)  # the limits: check_pose below
-    kq = per_leg("k", k, robot.m)
-    cq = per_leg("c", c, robot.m)
+    m = robot.m
+    kq = per_leg("k", k, m)
+    cq = per_leg("c", c, m)
     J, Js, lengths, vectors = rigid_jacobian(robot, qp)
     check_pose(robot, qp, lengths=lengths, leg_vectors=vectors)
     _, sigma, Vt = thin_svd(J)
     check_regular(sigma)
+    # In-place products below are the numbers of the plain expressions, without their temporaries.
     JtJ_inv = (Vt.T / (sigma * sigma)) @ Vt  # (J^T J)^-1 = V Sigma^-2 V^T
     if isinstance(k, (int, float)):
-        K = (J.T @ J) * float(k)
+        K = J.T @ J
+        K *= float(k)
         C = JtJ_inv / float(k)
     else:
         K = J.T @ (kq[:, None] * J)
         C = spd_inverse_from_factor(np.sqrt(kq)[:, None] * J)
     if isinstance(c, (int, float)):
-        C_joint = JtJ_inv * float(c)
+        C_joint = JtJ_inv
+        C_joint *= float(c)  # JtJ_inv is not used after this
     else:
         C_joint = spd_inverse_from_factor(J / np.sqrt(cq)[:, None])
     Cc = Js @ C_joint @ Js.T
     total = float(sigma @ sigma)
     kcm = CartesianCompliance(Cc, TWIST_AXES, CARTESIAN_FRAME, "pinocchio", cq)
-    axes, units = robot.passive_joints, robot.passive.units
+    axes, units = robot.passive.joints, robot.passive.units
     return StiffnessModels(
-        q=qp,
-        leg_lengths=lengths,
-        J=J,
-        sigma=sigma,
-        tsm=JointStiffness("TSM", K, C, axes, units, kq),
-        kcm=kcm if order == "pinocchio" else reorder(kcm, order, perm),
-        dsm=JointStiffness("DSM", K / total, C * total, axes, units, kq, 1.0 / total),
+        qp,
+        lengths,
+        J,
+        sigma,
+        JointStiffness("TSM", K, C, axes, units, kq),
+        kcm if order == "pinocchio" else reorder(kcm, order, perm),
+        JointStiffness("DSM", K / total, C * total, axes, units, kq, 1.0 / total),
     )

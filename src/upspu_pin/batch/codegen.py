@@ -1,0 +1,689 @@
+r"""The source of the compiled kernel of one robot structure: straight-line code, one lane a pose.
+
+:mod:`upspu_pin.batch.kernel_numba` compiles, with numba, a module that this
+file writes for each *structure* (:class:`Structure`): the number of legs and
+of passive joints, each joint's kind, whether its axis is a coordinate axis,
+and whether its placement (and the platform's) moves or turns. The numbers
+(axes, placements, attachment points, k, c) stay data: one compiled kernel
+serves every geometry of a structure, for example every design of a design
+sweep.
+
+Why generate code: a kernel written for any n and m must keep every
+intermediate (the 3 × 3 rotations, J_s, J_rigid, the Jacobi SVD's A and V) in
+arrays and loop over their entries, loading and storing each value for every
+operation. Here every step of a block of :data:`LANES` poses is one loop over
+the lanes whose body is straight-line code on scalar locals, so the
+intermediates live in registers and LLVM runs the loop on SIMD lanes. The
+scratch of a block is one 1-D array whose rows sit at constant offsets (row r
+of lane l at ``r * LANES + l``), which lets LLVM prove that the rows do not
+overlap. Products with the constants 0 and 1 of coordinate axes and identity
+placements are simplified away while the code is written.
+
+The algorithm is the numpy kernel's (:mod:`upspu_pin.batch.kernel_numpy`),
+step by step: forward kinematics, J_s, J_rigid, the one-sided Jacobi SVD
+(the same rotation, the same tolerance, at most the same number of sweeps),
+then the models from V and the singular values. The tests compare both
+kernels with the Pinocchio definition at random geometries.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from upspu_pin.batch.geometry import REVOLUTE, KernelGeometry
+
+#: Poses per block (SIMD lanes of the loops).
+LANES = 64
+#: Version of the generated code; part of every module's name.
+VERSION = 1
+
+#: Axis codes: a coordinate axis exactly, or a general unit vector (data).
+_AXIS_CODES: dict[tuple[float, ...], str] = {(1.0, 0.0, 0.0): "x", (0.0, 1.0, 0.0): "y",
+                                            (0.0, 0.0, 1.0): "z"}
+
+
+@dataclass(frozen=True)
+class Structure:
+    """What the generated code depends on; everything else is data.
+
+    Attributes:
+        m: Legs.
+        joints: One code per passive joint: ``"P"`` or ``"R"`` then the axis
+            (``x``, ``y``, ``z``, or ``g`` for a general axis), then ``s`` if the
+            placement has a translation and ``t`` if it has a rotation.
+        platform: ``s`` / ``t`` likewise for the platform frame in the last joint's frame.
+    """
+
+    m: int
+    joints: tuple[str, ...]
+    platform: str
+
+    @property
+    def n(self) -> int:
+        """Passive joints."""
+        return len(self.joints)
+
+    @property
+    def key(self) -> str:
+        """A file-name-safe name of the structure."""
+        return f"m{self.m}_{'-'.join(self.joints)}_p{self.platform or '0'}"
+
+
+def structure_of(geom: KernelGeometry) -> Structure:
+    """The structure of the packed geometry ``geom``."""
+    codes = []
+    for j in range(geom.n):
+        kind = "R" if int(geom.kinds[j]) == REVOLUTE else "P"
+        axis = _AXIS_CODES.get(tuple(float(v) for v in geom.axes[j]), "g")
+        codes.append(kind + axis + ("s" if geom.shifted[j] else "") + ("t" if geom.turned[j] else ""))
+    platform = ("s" if np.any(geom.platform_translation != 0.0) else "") + (
+        "t" if np.any(geom.platform_rotation != np.eye(3)) else "")
+    return Structure(m=geom.m, joints=tuple(codes), platform=platform)
+
+
+# ----------------------------------------------------------------------------- expressions
+# A value is a float (a constant known while writing) or a str (a variable of the code).
+
+Value = float | str
+
+
+def _fmt(v: Value) -> str:
+    return repr(float(v)) if isinstance(v, float) else v
+
+
+class _Writer:
+    """Lines of one function body, with constant folding of 0 and 1 and fresh temporaries."""
+
+    def __init__(self, indent: str) -> None:
+        self.lines: list[str] = []
+        self.indent = indent
+        self._count = 0
+
+    def line(self, text: str) -> None:
+        self.lines.append(self.indent + text)
+
+    def let(self, expr: str, name: str | None = None) -> str:
+        if name is None:
+            self._count += 1
+            name = f"t{self._count}"
+        self.line(f"{name} = {expr}")
+        return name
+
+    def mul(self, a: Value, b: Value) -> Value:
+        if isinstance(a, float) and isinstance(b, float):
+            return a * b
+        if a == 0.0 or b == 0.0:
+            return 0.0
+        if a == 1.0:
+            return b
+        if b == 1.0:
+            return a
+        if a == -1.0:
+            return self.neg(b)
+        if b == -1.0:
+            return self.neg(a)
+        return f"({_fmt(a)} * {_fmt(b)})"
+
+    def neg(self, a: Value) -> Value:
+        return -a if isinstance(a, float) else f"(-{a})"
+
+    def add(self, *terms: Value) -> Value:
+        const = sum(t for t in terms if isinstance(t, float))
+        names = [t for t in terms if isinstance(t, str)]
+        if not names:
+            return float(const)
+        if const != 0.0:
+            names.append(_fmt(float(const)))
+        return "(" + " + ".join(names) + ")" if len(names) > 1 else names[0]
+
+    def dot(self, a: Sequence[Value], b: Sequence[Value]) -> Value:
+        return self.add(*(self.mul(x, y) for x, y in zip(a, b)))
+
+    def bind(self, v: Value, name: str | None = None) -> Value:
+        """``v`` as a variable (constants stay constants)."""
+        if isinstance(v, float):
+            return v
+        if name is None and v.isidentifier():
+            return v
+        return self.let(v, name)
+
+
+def _row(r: int) -> str:
+    return f"W[{r * LANES} + lane]"
+
+
+class _Layout:
+    """Row offsets of a block's scratch ``W`` (rows of LANES values)."""
+
+    def __init__(self, n: int, m: int) -> None:
+        self.n, self.m = n, m
+        self.size = 0
+        self.TH = self._take(n)
+        self.SN = self._take(n)
+        self.CS = self._take(n)
+        self.P = self._take(3)
+        self.Q = self._take(9)
+        self.JS = self._take(6 * n)
+        self.J = self._take(m * n)
+        self.D = self._take(3 * m)
+        self.RHO = self._take(m)
+        self.A = self._take(m * n)
+        self.V = self._take(n * n)
+        self.NRM = self._take(n)
+        self.TOT = self._take(1)
+        self.SMIN = self._take(1)
+        self.SMAX = self._take(1)
+        self.TSM = self._take(n)
+        self.DSM = self._take(n)
+        self.KCM = self._take(6)
+        self.TR = self._take(3)  # tsm, kcm, dsm traces
+        self.TSM_C = self._take(n * n)
+        self.DSM_C = self._take(n * n)
+        self.TSM_K = self._take(n * n)
+        self.DSM_K = self._take(n * n)
+        self.KCM_C = self._take(36)
+
+    def _take(self, rows: int) -> int:
+        start = self.size
+        self.size += rows
+        return start
+
+
+_DECORATOR = '@numba.njit(cache=True, error_model="numpy", nogil=True, fastmath={"contract"})'
+
+_SINCOS = """\
+{k} = math.floor({x} * _TWO_OVER_PI + 0.5)
+{y} = (({x} - {k} * _PIO2_1) - {k} * _PIO2_2) - {k} * _PIO2_3
+{z} = {y} * {y}
+{sp} = {y} + {z} * {y} * (_S1 + {z} * (_S2 + {z} * (_S3 + {z} * (_S4 + {z} * (_S5 + {z} * _S6)))))
+{hz} = 0.5 * {z}
+{w} = 1.0 - {hz}
+{r} = {z} * {z} * (_C1 + {z} * (_C2 + {z} * (_C3 + {z} * (_C4 + {z} * (_C5 + {z} * _C6)))))
+{cp} = {w} + (((1.0 - {w}) - {hz}) + {r})
+{qd} = {k} - 4.0 * math.floor(0.25 * {k})
+{odd} = ({qd} == 1.0) | ({qd} == 3.0)
+{s0} = {cp} if {odd} else {sp}
+{c0} = {sp} if {odd} else {cp}
+{s} = -{s0} if {qd} >= 2.0 else {s0}
+{c} = -{c0} if ({qd} == 1.0) | ({qd} == 2.0) else {c0}"""
+
+_HEADER = '''\
+"""Generated by upspu_pin.batch.codegen (version {version}) for the structure {key}. Do not edit."""
+
+import math
+
+import numba
+import numpy as np
+
+L = {lanes}
+N = {n}
+M = {m}
+SIZE = {size}
+_TOL2 = {tol2!r}
+_MAX_SWEEPS = {max_sweeps}
+_REDUCTION_LIMIT = 1e5
+_S1, _S2, _S3 = -1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04
+_S4, _S5, _S6 = 2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10
+_C1, _C2, _C3 = 4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05
+_C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11
+_PIO2_1, _PIO2_2, _PIO2_3 = 1.57079632673412561417e00, 6.07710050630396597660e-11, 2.02226624871116645580e-21
+_TWO_OVER_PI = 6.36619772367581382433e-01
+'''
+
+
+def _geometry_scalars(w: _Writer, s: Structure) -> tuple[list[list[Value]], list[list[Value]],
+                                                         list[list[list[Value]]]]:
+    """Load the joint axes, translations and rotations that are data (before the lane loop)."""
+    axes: list[list[Value]] = []
+    shifts: list[list[Value]] = []
+    turns: list[list[list[Value]]] = []
+    for j, code in enumerate(s.joints):
+        axis = code[1]
+        if axis == "g":
+            axes.append([w.let(f"geom.axes[{j}, {i}]", f"ax{j}_{i}") for i in range(3)])
+        else:
+            axes.append([1.0 if "xyz"[i] == axis else 0.0 for i in range(3)])
+        shifts.append([w.let(f"geom.translations[{j}, {i}]", f"tr{j}_{i}") for i in range(3)]
+                      if "s" in code[2:] else [0.0, 0.0, 0.0])
+        turns.append([[w.let(f"geom.rotations[{j}, {a}, {b}]", f"ro{j}_{a}{b}") for b in range(3)]
+                      for a in range(3)] if "t" in code[2:] else
+                     [[1.0 if a == b else 0.0 for b in range(3)] for a in range(3)])
+    return axes, shifts, turns
+
+
+def _matmul(w: _Writer, A: list[list[Value]], B: list[list[Value]], name: str) -> list[list[Value]]:
+    return [[w.bind(w.add(*(w.mul(A[i][k], B[k][j]) for k in range(3))), f"{name}{i}{j}")
+             for j in range(3)] for i in range(3)]
+
+
+def _kinematics_function(s: Structure, lay: _Layout) -> list[str]:
+    """Steps 1 to 3 for one block: TH, SN, CS rows -> P, Q, J_s, J_rigid, leg vectors, lengths."""
+    n, m = s.n, s.m
+    out = [_DECORATOR, "def _kinematics(W, geom):"]
+    w = _Writer("    ")
+    axes, shifts, turns = _geometry_scalars(w, s)
+    ptr: list[Value] = ([w.let(f"geom.platform_translation[{i}]", f"pt{i}") for i in range(3)]
+                        if "s" in s.platform else [0.0, 0.0, 0.0])
+    prot: list[list[Value]] = ([[w.let(f"geom.platform_rotation[{a}, {b}]", f"pr{a}{b}")
+                                 for b in range(3)] for a in range(3)] if "t" in s.platform else
+                               [[1.0 if a == b else 0.0 for b in range(3)] for a in range(3)])
+    bases = [[w.let(f"geom.base_points[{i}, {a}]", f"bs{i}_{a}") for a in range(3)] for i in range(m)]
+    socks = [[w.let(f"geom.socket_points[{i}, {a}]", f"sk{i}_{a}") for a in range(3)] for i in range(m)]
+    out += w.lines
+    w = _Writer("        ")
+    w._count = 1000
+    R: list[list[Value]] = [[1.0 if a == b else 0.0 for b in range(3)] for a in range(3)]
+    p: list[Value] = [0.0, 0.0, 0.0]
+    origins: list[list[Value]] = []
+    waxes: list[list[Value]] = []
+    kinds = []
+    for j, code in enumerate(s.joints):
+        th = w.let(_row(lay.TH + j), f"th{j}")
+        p = [w.bind(w.add(p[i], w.dot(R[i], shifts[j])), f"p{j}_{i}") for i in range(3)]
+        if "t" in code[2:]:
+            R = _matmul(w, R, turns[j], f"rt{j}_")
+        ax = axes[j]
+        wa = [w.bind(w.dot(R[i], ax), f"w{j}_{i}") for i in range(3)]
+        waxes.append(wa)
+        origins.append(list(p))
+        kinds.append(code[0])
+        if code[0] == "R":
+            sn = w.let(_row(lay.SN + j), f"sn{j}")
+            cs = w.let(_row(lay.CS + j), f"cs{j}")
+            ve = w.let(f"1.0 - {cs}", f"ve{j}")
+            # Rodrigues: Rot = cos I + sin [a]x + (1 - cos) a a^T
+            rot: list[list[Value]] = [[0.0] * 3 for _ in range(3)]
+            cross = {(0, 1): w.neg(ax[2]), (0, 2): ax[1], (1, 0): ax[2], (1, 2): w.neg(ax[0]),
+                     (2, 0): w.neg(ax[1]), (2, 1): ax[0]}
+            for a in range(3):
+                for b in range(3):
+                    term = w.add(cs if a == b else 0.0, w.mul(sn, cross.get((a, b), 0.0)),
+                                 w.mul(w.mul(ax[a], ax[b]), ve))
+                    rot[a][b] = w.bind(term, f"rr{j}_{a}{b}")
+            R = _matmul(w, R, rot, f"r{j}_")
+        else:
+            p = [w.bind(w.add(p[i], w.mul(wa[i], th)), f"q{j}_{i}") for i in range(3)]
+    P = [w.bind(w.add(p[i], w.dot(R[i], ptr)), f"P{i}") for i in range(3)]
+    Q = _matmul(w, R, prot, "Q")
+    for i in range(3):
+        w.line(f"{_row(lay.P + i)} = {_fmt(P[i])}")
+        for j in range(3):
+            w.line(f"{_row(lay.Q + 3 * i + j)} = {_fmt(Q[i][j])}")
+    # J_s columns: [w x (P - o); w] (revolute) or [w; 0] (prismatic)
+    Js: list[list[Value]] = [[0.0] * n for _ in range(6)]
+    for j in range(n):
+        wa = waxes[j]
+        if kinds[j] == "R":
+            dP = [w.bind(w.add(P[i], w.neg(origins[j][i])), f"dp{j}_{i}") for i in range(3)]
+            lin = [w.add(w.mul(wa[1], dP[2]), w.neg(w.mul(wa[2], dP[1]))),
+                   w.add(w.mul(wa[2], dP[0]), w.neg(w.mul(wa[0], dP[2]))),
+                   w.add(w.mul(wa[0], dP[1]), w.neg(w.mul(wa[1], dP[0])))]
+            col = [w.bind(v, f"js{i}_{j}") for i, v in enumerate(lin)] + list(wa)
+        else:
+            col = [*wa, 0.0, 0.0, 0.0]
+        for i in range(6):
+            Js[i][j] = col[i]
+            w.line(f"{_row(lay.JS + i * n + j)} = {_fmt(col[i])}")
+    # Legs: d = P + Q r' - B, rho = |d|, u = d / rho, row [u; (Q r') x u] J_s
+    for i in range(m):
+        r = [w.bind(w.dot(Q[a], socks[i]), f"rq{i}_{a}") for a in range(3)]
+        d = [w.let(f"{_fmt(P[a])} + {_fmt(r[a])} - {bases[i][a]}", f"d{i}_{a}") for a in range(3)]
+        rho = w.let(f"math.sqrt({d[0]} * {d[0]} + {d[1]} * {d[1]} + {d[2]} * {d[2]})", f"rho{i}")
+        inv = w.let(f"1.0 / {rho}", f"inv{i}")
+        u = [w.let(f"{d[a]} * {inv}", f"u{i}_{a}") for a in range(3)]
+        c = [w.bind(w.add(w.mul(r[1], u[2]), w.neg(w.mul(r[2], u[1]))), f"cx{i}_0"),
+             w.bind(w.add(w.mul(r[2], u[0]), w.neg(w.mul(r[0], u[2]))), f"cx{i}_1"),
+             w.bind(w.add(w.mul(r[0], u[1]), w.neg(w.mul(r[1], u[0]))), f"cx{i}_2")]
+        rowv = u + c
+        for a in range(3):
+            w.line(f"{_row(lay.D + 3 * i + a)} = {d[a]}")
+        w.line(f"{_row(lay.RHO + i)} = {rho}")
+        for j in range(n):
+            w.line(f"{_row(lay.J + i * n + j)} = {_fmt(w.dot(rowv, [Js[a][j] for a in range(6)]))}")
+    out.append("    for lane in range(L):")
+    out += w.lines
+    return out
+
+
+def _load_function(s: Structure, lay: _Layout) -> list[str]:
+    """``_load``: TH <- the block's poses; ``_trig``: SN, CS <- sines and cosines of TH.
+
+    fdlibm's polynomial kernels with a three-part (Cody-Waite) reduction, to
+    about 1 ulp, inline so that the lane loop vectorizes; beyond
+    ``_REDUCTION_LIMIT`` rad, where that reduction is not exact, libm.
+    """
+    revolute = [j for j, code in enumerate(s.joints) if code[0] == "R"]
+    out = [_DECORATOR, "def _load(q, start, width, W):",
+           "    for lane in range(L):",
+           "        b = start + min(lane, width - 1)"]
+    out += [f"        {_row(lay.TH + j)} = q[b, {j}]" for j in range(s.n)]
+    out += ["", "", _DECORATOR, "def _trig(W):", "    large = 0", "    for lane in range(L):"]
+    for j in revolute:
+        names = {key: f"{key}_{j}" for key in
+                 ("k", "y", "z", "sp", "hz", "w", "r", "cp", "qd", "odd", "s0", "c0", "s", "c")}
+        out.append(f"        x{j} = {_row(lay.TH + j)}")
+        out += ["        " + text for text in _SINCOS.format(x=f"x{j}", **names).splitlines()]
+        out.append(f"        {_row(lay.SN + j)} = s_{j}")
+        out.append(f"        {_row(lay.CS + j)} = c_{j}")
+        out.append(f"        large += 0 if abs(x{j}) < _REDUCTION_LIMIT else 1")
+    out += ["    if large:", "        for lane in range(L):"]
+    for j in revolute:
+        out += [f"            x = {_row(lay.TH + j)}",
+                "            if not abs(x) < _REDUCTION_LIMIT:",
+                f"                {_row(lay.SN + j)} = math.sin(x)",
+                f"                {_row(lay.CS + j)} = math.cos(x)"]
+    if not revolute:
+        out.append("        pass")
+    return out
+
+
+def _init_function(s: Structure, lay: _Layout) -> list[str]:
+    """A <- diag(scale) J, V <- I; TOT <- |J|_F^2 when ``plain``."""
+    n, m = s.n, s.m
+    out = [_DECORATOR, "def _init(W, scale, plain):"]
+    out += [f"    f{i} = scale[{i}]" for i in range(m)]
+    out.append("    for lane in range(L):")
+    out.append("        tot = 0.0")
+    for i in range(m):
+        for j in range(n):
+            out.append(f"        x = {_row(lay.J + i * n + j)}")
+            out.append("        tot += x * x")
+            out.append(f"        {_row(lay.A + i * n + j)} = x * f{i}")
+    for a in range(n):
+        for b in range(n):
+            out.append(f"        {_row(lay.V + a * n + b)} = {1.0 if a == b else 0.0!r}")
+    out.append(f"        {_row(lay.TOT)} = tot if plain else {_row(lay.TOT)}")
+    return out
+
+
+def _jacobi_functions(s: Structure, lay: _Layout) -> list[str]:
+    """``_check`` (pairs still off-diagonal) and ``_sweep`` (one cyclic sweep of rotations)."""
+    n, m = s.n, s.m
+    a_ = [[f"a{i}_{j}" for j in range(n)] for i in range(m)]
+    v_ = [[f"v{i}_{j}" for j in range(n)] for i in range(n)]
+    out = [_DECORATOR, "def _check(W):", "    count = 0", "    for lane in range(L):"]
+    for i in range(m):
+        for j in range(n):
+            out.append(f"        {a_[i][j]} = {_row(lay.A + i * n + j)}")
+    for j in range(n):
+        out.append(f"        n{j} = " + " + ".join(f"{a_[i][j]} * {a_[i][j]}" for i in range(m)))
+    for a in range(n - 1):
+        for b in range(a + 1, n):
+            out.append("        g = " + " + ".join(f"{a_[i][a]} * {a_[i][b]}" for i in range(m)))
+            out.append(f"        count += 1 if g * g > _TOL2 * (n{a} * n{b}) else 0")
+    out.append("    return count")
+    out += ["", "", _DECORATOR, "def _sweep(W):", "    for lane in range(L):"]
+    for i in range(m):
+        for j in range(n):
+            out.append(f"        {a_[i][j]} = {_row(lay.A + i * n + j)}")
+    for i in range(n):
+        for j in range(n):
+            out.append(f"        {v_[i][j]} = {_row(lay.V + i * n + j)}")
+    for j in range(n):
+        out.append(f"        n{j} = " + " + ".join(f"{a_[i][j]} * {a_[i][j]}" for i in range(m)))
+    for a in range(n - 1):
+        for b in range(a + 1, n):
+            out += [
+                "        g = " + " + ".join(f"{a_[i][a]} * {a_[i][b]}" for i in range(m)),
+                f"        off = g * g > _TOL2 * (n{a} * n{b})",
+                # t = tan(theta) = sign(d) g2 / w, d = beta - alpha, g2 = 2 gamma, h = sqrt(d^2 + g2^2),
+                # w = |d| + h; 1 + t^2 = 2h / w, so with r = 1 / sqrt(2 h w): cos = w r,
+                # sin = sign(d) g2 r, t gamma = sign(d) 4 h gamma^2 r^2.
+                f"        d = n{b} - n{a}",
+                "        g2 = 2.0 * g",
+                "        h = math.sqrt(d * d + g2 * g2)",
+                "        w = abs(d) + h",
+                "        r = 1.0 / math.sqrt(2.0 * h * w)",
+                "        sg = math.copysign(1.0, d)",
+                "        tg0 = sg * 4.0 * h * g * g * r * r",
+                "        co0 = w * r",
+                "        si0 = sg * g2 * r",
+                "        tg = tg0 if off else 0.0",
+                "        co = co0 if off else 1.0",
+                "        si = si0 if off else 0.0",
+                f"        n{a} = n{a} - tg",
+                f"        n{b} = n{b} + tg",
+            ]
+            for rows in (a_, v_):
+                for i in range(len(rows)):
+                    xa, xb = rows[i][a], rows[i][b]
+                    out.append(f"        x = {xa}")
+                    out.append(f"        {xa} = co * x - si * {xb}")
+                    out.append(f"        {xb} = si * x + co * {xb}")
+    for i in range(m):
+        for j in range(n):
+            out.append(f"        {_row(lay.A + i * n + j)} = {a_[i][j]}")
+    for i in range(n):
+        for j in range(n):
+            out.append(f"        {_row(lay.V + i * n + j)} = {v_[i][j]}")
+    for j in range(n):
+        out.append(f"        {_row(lay.NRM + j)} = n{j}")
+    return out
+
+
+def _sigma_function(s: Structure, lay: _Layout) -> list[str]:
+    """NRM (sigma^2 of the plain SVD) -> SMIN, SMAX."""
+    n = s.n
+    out = [_DECORATOR, "def _extremes(W):", "    for lane in range(L):"]
+    out += [f"        s{j} = math.sqrt({_row(lay.NRM + j)})" for j in range(n)]
+    out.append("        hi = s0")
+    out.append("        lo = s0")
+    for j in range(1, n):
+        out.append(f"        hi = max(hi, s{j})")
+        out.append(f"        lo = min(lo, s{j})")
+    out.append(f"        {_row(lay.SMAX)} = hi")
+    out.append(f"        {_row(lay.SMIN)} = lo")
+    return out
+
+
+def _joint_function(s: Structure, lay: _Layout, full: bool) -> list[str]:
+    """TSM and DSM from C = V diag(scale / sigma^2) V^T (sigma^2: NRM of the last SVD)."""
+    n, m = s.n, s.m
+    name = "_joint_full" if full else "_joint"
+    out = [_DECORATOR, f"def {name}(W, scale, k):"]
+    if full:
+        out += [f"    k{i} = k[{i}]" for i in range(m)]
+    out.append("    for lane in range(L):")
+    out += [f"        w{a} = scale / {_row(lay.NRM + a)}" for a in range(n)]
+    out += [f"        v{i}_{a} = {_row(lay.V + i * n + a)}" for i in range(n) for a in range(n)]
+    out.append(f"        tot = {_row(lay.TOT)}")
+    if not full:
+        out.append("        tr = 0.0")
+        for i in range(n):
+            out.append("        e = " + " + ".join(f"v{i}_{a} * v{i}_{a} * w{a}" for a in range(n)))
+            out.append(f"        {_row(lay.TSM + i)} = e")
+            out.append(f"        {_row(lay.DSM + i)} = e * tot")
+            out.append("        tr += e")
+        out.append(f"        {_row(lay.TR + 0)} = tr")
+        out.append(f"        {_row(lay.TR + 2)} = tr * tot")
+        return out
+    out += [f"        j{r}_{i} = {_row(lay.J + r * n + i)}" for r in range(m) for i in range(n)]
+    for i in range(n):
+        for j in range(n):
+            out.append("        e = " + " + ".join(f"v{i}_{a} * v{j}_{a} * w{a}" for a in range(n)))
+            out.append(f"        {_row(lay.TSM_C + i * n + j)} = e")
+            out.append(f"        {_row(lay.DSM_C + i * n + j)} = e * tot")
+            out.append("        e = " + " + ".join(f"j{r}_{i} * k{r} * j{r}_{j}" for r in range(m)))
+            out.append(f"        {_row(lay.TSM_K + i * n + j)} = e")
+            out.append(f"        {_row(lay.DSM_K + i * n + j)} = e / tot")
+    return out
+
+
+def _cartesian_function(s: Structure, lay: _Layout, full: bool) -> list[str]:
+    """KCM from C_c = M diag(scale / sigma^2) M^T, M = J_s V."""
+    n = s.n
+    name = "_cartesian_full" if full else "_cartesian"
+    out = [_DECORATOR, f"def {name}(W, scale):", "    for lane in range(L):"]
+    out += [f"        w{a} = scale / {_row(lay.NRM + a)}" for a in range(n)]
+    out += [f"        v{i}_{a} = {_row(lay.V + i * n + a)}" for i in range(n) for a in range(n)]
+    out += [f"        js{i}_{j} = {_row(lay.JS + i * n + j)}" for i in range(6) for j in range(n)]
+    for i in range(6):
+        for a in range(n):
+            out.append(f"        m{i}_{a} = " + " + ".join(f"js{i}_{j} * v{j}_{a}" for j in range(n)))
+    if not full:
+        out.append("        tr = 0.0")
+        for i in range(6):
+            out.append("        e = " + " + ".join(f"m{i}_{a} * m{i}_{a} * w{a}" for a in range(n)))
+            out.append(f"        {_row(lay.KCM + i)} = e")
+            out.append("        tr += e")
+        out.append(f"        {_row(lay.TR + 1)} = tr")
+        return out
+    for i in range(6):
+        for j in range(6):
+            out.append("        e = " + " + ".join(f"m{i}_{a} * m{j}_{a} * w{a}" for a in range(n)))
+            out.append(f"        {_row(lay.KCM_C + 6 * i + j)} = e")
+    return out
+
+
+def _store_function(s: Structure, lay: _Layout) -> list[str]:
+    """The block's results -> the output arrays (lanes below ``width``)."""
+    n, m = s.n, s.m
+    out = [_DECORATOR, "def _store(W, start, width, out, leg_vectors, full):",
+           "    for lane in range(width):", "        b = start + lane"]
+    for i in range(m):
+        out.append(f"        out.leg_lengths[b, {i}] = {_row(lay.RHO + i)}")
+        for a in range(3):
+            out.append(f"        leg_vectors[b, {i}, {a}] = {_row(lay.D + 3 * i + a)}")
+    for i in range(n):
+        out.append(f"        out.tsm_C_diag[b, {i}] = {_row(lay.TSM + i)}")
+        out.append(f"        out.dsm_C_diag[b, {i}] = {_row(lay.DSM + i)}")
+    for i in range(6):
+        out.append(f"        out.kcm_C_diag[b, {i}] = {_row(lay.KCM + i)}")
+    out += [f"        out.tsm_C_trace[b] = {_row(lay.TR)}",
+            f"        out.kcm_C_trace[b] = {_row(lay.TR + 1)}",
+            f"        out.dsm_C_trace[b] = {_row(lay.TR + 2)}",
+            f"        out.sigma_min[b] = {_row(lay.SMIN)}",
+            f"        out.sigma_max[b] = {_row(lay.SMAX)}"]
+    out.append("    if full:")
+    out.append("        for lane in range(width):")
+    out.append("            b = start + lane")
+    for i in range(n):
+        for j in range(n):
+            for key, row in (("tsm_C", lay.TSM_C), ("dsm_C", lay.DSM_C), ("tsm_K", lay.TSM_K),
+                             ("dsm_K", lay.DSM_K)):
+                out.append(f"            out.{key}[b, {i}, {j}] = {_row(row + i * n + j)}")
+    for i in range(6):
+        for j in range(6):
+            out.append(f"            out.kcm_C[b, {i}, {j}] = {_row(lay.KCM_C + 6 * i + j)}")
+    return out
+
+
+def _store_kinematics_function(s: Structure, lay: _Layout) -> list[str]:
+    n, m = s.n, s.m
+    out = [_DECORATOR, "def _store_kinematics(W, start, width, P, Q, Js, J, lengths, leg_vectors):",
+           "    for lane in range(width):", "        b = start + lane"]
+    for i in range(3):
+        out.append(f"        P[b, {i}] = {_row(lay.P + i)}")
+        for j in range(3):
+            out.append(f"        Q[b, {i}, {j}] = {_row(lay.Q + 3 * i + j)}")
+    for i in range(6):
+        for j in range(n):
+            out.append(f"        Js[b, {i}, {j}] = {_row(lay.JS + i * n + j)}")
+    for i in range(m):
+        out.append(f"        lengths[b, {i}] = {_row(lay.RHO + i)}")
+        for a in range(3):
+            out.append(f"        leg_vectors[b, {i}, {a}] = {_row(lay.D + 3 * i + a)}")
+        for j in range(n):
+            out.append(f"        J[b, {i}, {j}] = {_row(lay.J + i * n + j)}")
+    return out
+
+
+_DRIVERS = '''\
+@numba.njit(cache=True, error_model="numpy", nogil=True)
+def _svd(W):
+    for _ in range(_MAX_SWEEPS):
+        if _check(W) == 0:
+            return
+        _sweep(W)
+
+
+@numba.njit(cache=True, error_model="numpy", nogil=True)
+def _block_kinematics(q, start, width, W, geom):
+    _load(q, start, width, W)
+    _trig(W)
+    _kinematics(W, geom)
+
+
+@numba.njit(cache=True, error_model="numpy", nogil=True)
+def kernel(q, geom, act, out, leg_vectors):
+    """Fill ``out`` and ``leg_vectors`` from passive coordinates q (B, n), block by block."""
+    count = q.shape[0]
+    full = out.tsm_K.shape[0] > 0
+    W = np.empty(SIZE * L)
+    ones = np.ones(M)
+    for start in range(0, count, L):
+        width = min(L, count - start)
+        _block_kinematics(q, start, width, W, geom)
+        _init(W, ones, True)
+        _svd(W)
+        _extremes(W)
+        # TSM: V diag(1 / (k sigma^2)) V^T with one k, else the SVD of K^1/2 J.
+        if act.uniform_k:
+            scale_k = 1.0 / act.k[0]
+        else:
+            scale_k = 1.0
+        if act.uniform_c:
+            scale_c = act.c[0]
+        else:
+            scale_c = 1.0
+        if act.uniform_c:
+            if full:
+                _cartesian_full(W, scale_c)
+            _cartesian(W, scale_c)
+        if not act.uniform_k:
+            _init(W, act.sqrt_k, False)
+            _svd(W)
+        if full:
+            _joint_full(W, scale_k, act.k)
+        _joint(W, scale_k, act.k)
+        if not act.uniform_c:
+            _init(W, act.inv_sqrt_c, False)
+            _svd(W)
+            if full:
+                _cartesian_full(W, scale_c)
+            _cartesian(W, scale_c)
+        _store(W, start, width, out, leg_vectors, full)
+
+
+@numba.njit(cache=True, error_model="numpy", nogil=True)
+def kinematics(q, geom, P, Q, Js, J, lengths, leg_vectors):
+    """Steps 1 to 3 at every pose of q, pose index first."""
+    count = q.shape[0]
+    W = np.empty(SIZE * L)
+    for start in range(0, count, L):
+        width = min(L, count - start)
+        _block_kinematics(q, start, width, W, geom)
+        _store_kinematics(W, start, width, P, Q, Js, J, lengths, leg_vectors)
+'''
+
+
+def module_source(s: Structure, *, tol: float, max_sweeps: int) -> str:
+    """The Python source of the compiled kernel of structure ``s``."""
+    lay = _Layout(s.n, s.m)
+    parts = [
+        _load_function(s, lay),
+        _kinematics_function(s, lay),
+        _init_function(s, lay),
+        _jacobi_functions(s, lay),
+        _sigma_function(s, lay),
+        _joint_function(s, lay, full=False),
+        _joint_function(s, lay, full=True),
+        _cartesian_function(s, lay, full=False),
+        _cartesian_function(s, lay, full=True),
+        _store_function(s, lay),
+        _store_kinematics_function(s, lay),
+    ]
+    head = _HEADER.format(version=VERSION, key=s.key, lanes=LANES, n=s.n, m=s.m, size=lay.size,
+                          tol2=tol * tol, max_sweeps=max_sweeps)
+    body = "\n\n\n".join("\n".join(part) for part in parts)
+    return head + "\n\n" + body + "\n\n\n" + _DRIVERS
+
+
+def module_name(s: Structure, source: str) -> str:
+    """The module's name: the structure and a hash of its source (a new source, a new name)."""
+    digest = hashlib.sha256(source.encode()).hexdigest()[:12]
+    return f"upspu_kernel_v{VERSION}_{s.key.replace('-', '_')}_{digest}"
