@@ -8,6 +8,7 @@ kernels' packed geometry.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import tracemalloc
 from collections import Counter
@@ -403,7 +404,8 @@ def test_editing_robot_model_changes_nothing(kernel: str) -> None:
     q = random_poses(robot, up.VARIANTS["4ups_ps"].home, np.random.default_rng(9), 20)
     before = sweep(robot, q, kernel=kernel, full=True).as_arrays()
     per_pose = [up.stiffness_models(robot, qi).kcm.C for qi in q[:5]]
-    geometry = {key: np.array(value) for key, value in vars(robot.geometry).items()}
+    geometry = {f.name: np.array(getattr(robot.geometry, f.name))
+                for f in dataclasses.fields(robot.geometry)}
     model = robot.model
     _move_placements(model, robot, np.random.default_rng(9))
     for j in robot.legs[-1].idx_q:

@@ -595,7 +595,11 @@ def _store_kinematics_function(s: Structure, lay: _Layout) -> list[str]:
 _DRIVERS = '''\
 @numba.njit(cache=True, error_model="numpy", nogil=True)
 def _svd(W):
-    for _ in range(_MAX_SWEEPS):
+    # Two sweeps before the first check: almost every block needs them, and a sweep of a lane
+    # whose columns are already orthogonal rotates by the identity (its A and V stay as they are).
+    _sweep(W)
+    _sweep(W)
+    for _ in range(_MAX_SWEEPS - 2):
         if _check(W) == 0:
             return
         _sweep(W)

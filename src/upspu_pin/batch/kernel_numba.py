@@ -28,6 +28,7 @@ Importing this module raises ImportError when numba is not installed.
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
 import os
 import sys
@@ -42,7 +43,7 @@ import numpy as np
 from upspu_pin.batch import codegen
 from upspu_pin.batch.geometry import KernelGeometry
 from upspu_pin.batch.kernel_numpy import JACOBI_MAX_SWEEPS, JACOBI_TOL, Kinematics
-from upspu_pin.batch.kernels import Actuators
+from upspu_pin.batch.kernels import Actuators, Kernel
 from upspu_pin.batch.outputs import Outputs
 from upspu_pin.io.atomic import atomic_write_text
 
@@ -51,6 +52,7 @@ LANES = codegen.LANES
 
 _LOCK = threading.Lock()
 _MODULES: dict[codegen.Structure, ModuleType] = {}
+_LOADING: set[codegen.Structure] = set()
 
 
 def kernel_dir() -> Path:
@@ -119,6 +121,34 @@ def state(geom: KernelGeometry) -> str:
     return "cached" if index else "compile"
 
 
+def load(geom: KernelGeometry) -> None:
+    """Compile or load ``geom``'s kernel now (by running it on one pose of zeros)."""
+    from upspu_pin.batch.kernels import actuators
+
+    q = np.zeros((1, geom.n))
+    evaluate(geom, q, actuators(np.ones(geom.m), np.ones(geom.m)),
+             Outputs.allocate(1, geom.n, geom.m, full=False), np.empty((1, geom.m, 3)))
+
+
+def load_in_background(geom: KernelGeometry) -> None:
+    """:func:`load` on a daemon thread, once per structure.
+
+    An error there is dropped: a failed warm-up costs nothing, and the next
+    foreground call of the kernel meets (and reports) it again.
+    """
+    structure = codegen.structure_of(geom)
+    with _LOCK:
+        if structure in _LOADING:
+            return
+        _LOADING.add(structure)
+
+    def run() -> None:
+        with contextlib.suppress(Exception):
+            load(geom)
+
+    threading.Thread(target=run, name="upspu-kernel-load", daemon=True).start()
+
+
 def evaluate(
     geom: KernelGeometry, q: np.ndarray, act: Actuators, out: Outputs, leg_vectors: np.ndarray
 ) -> None:
@@ -129,6 +159,18 @@ def evaluate(
     if q.shape[0] == 0:
         return
     module_for(geom).kernel(np.ascontiguousarray(q, dtype=float), geom, act, out, leg_vectors)
+
+
+def compiled(geom: KernelGeometry) -> Kernel:
+    """:func:`evaluate` bound to ``geom``'s module once (a sweep's chunks skip the look-up)."""
+    kernel = module_for(geom).kernel
+
+    def run(geom: KernelGeometry, q: np.ndarray, act: Actuators, out: Outputs,
+            leg_vectors: np.ndarray) -> None:
+        if q.shape[0]:
+            kernel(np.ascontiguousarray(q, dtype=float), geom, act, out, leg_vectors)
+
+    return run
 
 
 def jacobians(geom: KernelGeometry, q: np.ndarray) -> Kinematics:

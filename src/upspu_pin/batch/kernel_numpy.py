@@ -27,8 +27,9 @@ The masks are not a kernel's business: the sweep applies the one validity
 rule (:func:`upspu_pin.kinematics.validity.pose_masks`) to the leg lengths,
 leg vectors and singular values that the kernel wrote.
 
-:mod:`upspu_pin.batch.kernel_numba` runs the same algorithm, compiled, in
-blocks of 128 poses (one SIMD lane per pose).
+:mod:`upspu_pin.batch.kernel_numba` runs the same algorithm, compiled from
+code generated per robot structure (:mod:`upspu_pin.batch.codegen`), in
+blocks of 64 poses (one SIMD lane per pose).
 """
 
 from __future__ import annotations

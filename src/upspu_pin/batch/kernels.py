@@ -125,7 +125,9 @@ def select_kernel(
 
     ``"auto"`` is :func:`auto_kernel` of ``count`` and ``geom`` (the faster
     kernel for the size at hand; numba when ``count`` is None and numba is
-    installed).
+    installed). When it picks numpy only because numba's kernel would first
+    have to be loaded from numba's disk cache, that kernel is loaded on a
+    background thread, so that later sweeps of the same structure use it.
 
     Args:
         name: One of :data:`KERNELS`.
@@ -142,6 +144,13 @@ def select_kernel(
         raise UnknownNameError("kernel", name, KERNELS)
     if name == "auto":
         name = auto_kernel(count, geom)
+        if name == "numpy" and geom is not None and numba_available() \
+                and numba_state(geom) == "cached":
+            # Small now, but numba's kernel is on disk: load it on another thread (about
+            # 0.2 s), so that the next sweeps of this structure find it loaded.
+            from upspu_pin.batch import kernel_numba
+
+            kernel_numba.load_in_background(geom)
     if name == "numpy":
         from upspu_pin.batch import kernel_numpy
 

@@ -8,7 +8,8 @@ numpy's ufuncs release it on big arrays. :func:`ordered_map` runs them on a
 chunk order, with a bounded number of chunks in flight, so that progress is
 reported in order and a streamed sweep holds only a few chunks at a time.
 
-The chunk boundaries depend on the chunk size only, never on the number of
+The chunk boundaries depend on the number of poses and the chunk size only
+(:func:`upspu_pin.batch.poses.default_chunk`), never on the number of
 workers, and every chunk is computed by the same code on the same inputs: the
 results are the same bit for bit whatever ``workers`` is.
 """
@@ -112,8 +113,18 @@ class Pipeline:
     @classmethod
     def create(cls, geometry: RobotGeometry, actuators: Actuators, kernel: str, evaluate: Kernel,
                *, full: bool, limits: bool) -> Pipeline:
-        """The pipeline of a sweep of the robot of ``geometry``."""
-        return cls(geometry, kernel_geometry(geometry), actuators, evaluate, kernel, full, limits)
+        """The pipeline of a sweep of the robot of ``geometry``.
+
+        The numba kernel is bound to the compiled module of the robot's
+        structure here, once (:func:`upspu_pin.batch.kernel_numba.compiled`).
+        """
+        packed = kernel_geometry(geometry)
+        if kernel == "numba":
+            from upspu_pin.batch import kernel_numba
+
+            if evaluate is kernel_numba.evaluate:  # not a stand-in (the tests swap kernels)
+                evaluate = kernel_numba.compiled(packed)
+        return cls(geometry, packed, actuators, evaluate, kernel, full, limits)
 
     @property
     def n(self) -> int:
@@ -140,8 +151,7 @@ class Pipeline:
         scratch is shared between chunks (or threads).
         """
         count = q.shape[0]
-        # NaN until a kernel writes them (a vector not written is invalid).
-        vectors = np.full((count, self.m, 3), np.nan)
+        vectors = np.empty((count, self.m, 3))  # both kernels write every pose's vectors
         self.evaluate(self.packed, q, self.actuators, out, vectors)
         chunk = pose_masks(self.geometry, q, out.leg_lengths, vectors, out.sigma_min,
                            out.sigma_max)

@@ -36,6 +36,24 @@ NUMPY_CHUNK = 8192
 #: leg-vector buffer and keeps it and the mask temporaries in cache (16384: 3-4 % faster
 #: than 65536, measured), and sets how often progress is reported.
 NUMBA_CHUNK = 1 << 14
+#: A smaller sweep is cut into this many chunks (of at least :data:`MIN_CHUNK` poses), so that
+#: every core gets work: the chunk size depends on the number of poses, never on ``workers``.
+SMALL_SWEEP_CHUNKS = 4
+#: The smallest default chunk: a chunk costs about 0.1 ms of Python and numpy calls besides its
+#: poses (the kernel call, the validity masks).
+MIN_CHUNK = 4096
+
+
+def default_chunk(count: int, kernel: str) -> int:
+    """The default poses per chunk of a sweep of ``count`` poses with ``kernel``.
+
+    :data:`NUMBA_CHUNK` or :data:`NUMPY_CHUNK`; for a sweep of fewer than
+    :data:`SMALL_SWEEP_CHUNKS` such chunks, ``count / SMALL_SWEEP_CHUNKS``
+    rounded up to a multiple of 64 (and at least :data:`MIN_CHUNK`).
+    """
+    largest = NUMBA_CHUNK if kernel == "numba" else NUMPY_CHUNK
+    share = -(-count // SMALL_SWEEP_CHUNKS)
+    return max(MIN_CHUNK, min(largest, -(-share // 64) * 64))
 
 Progress = Callable[[int, int], None]
 Notify = Callable[[str], None]
@@ -86,7 +104,7 @@ def sweep(
     do not mask (only ``singular`` does).
 
     The chunks run on ``workers`` threads (the kernels release the GIL); the
-    chunk boundaries do not depend on ``workers``, so neither do the results,
+    chunk boundaries depend on N and ``chunk_size`` only, never on ``workers``, so neither do the results,
     bit for bit.
 
     Args:
@@ -167,9 +185,7 @@ def prepare(
         raise ParameterError("chunk_size", chunk_size, "a whole number >= 1")
     name, evaluate = select_kernel(kernel, count=count, geom=kernel_geometry(robot.geometry),
                                    notify=notify)
-    step = chunk_size if chunk_size is not None else (
-        NUMBA_CHUNK if name == "numba" else NUMPY_CHUNK
-    )
+    step = chunk_size if chunk_size is not None else default_chunk(count, name)
     pipe = Pipeline.create(robot.geometry, actuators(kq, cq), name, evaluate, full=full,
                            limits=limits)
     return pipe, step
