@@ -16,7 +16,9 @@ results are the same bit for bit whatever ``workers`` is.
 
 from __future__ import annotations
 
+import contextlib
 import os
+import threading
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -61,31 +63,81 @@ def chunk_bounds(count: int, step: int) -> list[tuple[int, int]]:
     return [(start, min(count, start + step)) for start in range(0, count, step)]
 
 
+class _SharedPool:
+    """The sweeps' worker threads, started once and shared by every sweep of the process.
+
+    Starting threads costs about 0.5 ms each, which a small sweep notices. A
+    task that itself maps (a sweep run from a sweep's worker) runs its map
+    serially, so the pool never waits on itself. After a fork the child starts
+    a pool of its own.
+    """
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._pool: ThreadPoolExecutor | None = None
+        self._size = 0
+        self._local = threading.local()
+
+    def _mark(self) -> None:
+        self._local.worker = True
+
+    def inside(self) -> bool:
+        """Whether the calling thread is one of the pool's."""
+        return bool(getattr(self._local, "worker", False))
+
+    def get(self, workers: int) -> ThreadPoolExecutor:
+        """The pool, with at least ``workers`` threads."""
+        with self._lock:
+            if self._pool is None or self._size < workers:
+                old = self._pool
+                self._pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="upspu-sweep",
+                                                initializer=self._mark)
+                self._size = workers
+                if old is not None:
+                    old.shutdown(wait=False)
+            return self._pool
+
+    def reset(self) -> None:
+        """Forget the pool (in a forked child, whose copy has no threads)."""
+        self._lock = threading.Lock()
+        self._pool, self._size = None, 0
+
+
+_POOL = _SharedPool()
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_POOL.reset)
+
+
 def ordered_map(
     fn: Callable[[T], R], items: Iterable[T], *, workers: int, ahead: int | None = None
 ) -> Iterator[R]:
     """``map(fn, items)`` on ``workers`` threads, results in order, at most ``ahead`` in flight.
 
-    With one worker it is the plain serial ``map`` (no thread). ``ahead``
-    (default ``2 * workers``) bounds the results computed but not yet
-    consumed, hence the memory of a streamed sweep.
+    With one worker, or when called from one of the sweeps' own worker
+    threads, it is the plain serial ``map`` (no thread). ``ahead`` (default
+    ``2 * workers``) bounds the results computed but not yet consumed, hence
+    the memory of a streamed sweep.
     """
-    if workers <= 1:
+    if workers <= 1 or _POOL.inside():
         yield from map(fn, items)
         return
     limit = ahead if ahead is not None else 2 * workers
-    with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="upspu-sweep") as pool:
-        pending: deque[Future[R]] = deque()
-        try:
-            for item in items:
-                pending.append(pool.submit(fn, item))
-                if len(pending) >= limit:
-                    yield pending.popleft().result()
-            while pending:
+    pool = _POOL.get(workers)
+    pending: deque[Future[R]] = deque()
+    try:
+        for item in items:
+            pending.append(pool.submit(fn, item))
+            if len(pending) >= limit:
                 yield pending.popleft().result()
-        finally:
-            for future in pending:
-                future.cancel()
+        while pending:
+            yield pending.popleft().result()
+    finally:
+        for future in pending:
+            future.cancel()
+        for future in pending:  # those already running: wait, so no chunk outlives the map
+            if not future.cancelled():
+                with contextlib.suppress(Exception):
+                    future.result()
 
 
 @dataclass(frozen=True)
