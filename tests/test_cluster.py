@@ -110,15 +110,15 @@ def test_array_sweep_on_the_cluster_equals_the_local_store(
 
 
 def test_cli_scheduler_writes_the_local_store(process_client: Any, tmp_path: Path) -> None:
-    # 20 x 21 x 50 = 21000 poses: four default chunks of 5312 (numpy), the last of 5064.
+    # 20 x 21 x 50 = 21000 poses: chunks of 8192 (numpy), the last of 4616.
     grid = ["--grid", "z=0.1:2.0:20", "theta2=-1.2:1.2:21", "theta3=-1.1:1.1:50"]
     common = ["sweep", "3ups_pu", *grid, "--kernel", "numpy", "--no-progress"]
     assert main([*common, "--out", str(tmp_path / "local.zarr")]) == 0
     assert main([*common, "--out", str(tmp_path / "remote.zarr"),
                  "--scheduler", process_client.scheduler.address]) == 0
     assert_same_store(tmp_path / "remote.zarr", tmp_path / "local.zarr")
-    assert zarr.open_group(str(tmp_path / "remote.zarr"), mode="r")["q"].chunks == (5312, 3)
-    assert default_chunk(21000, "numpy") == 5312
+    assert zarr.open_group(str(tmp_path / "remote.zarr"), mode="r")["q"].chunks == (8192, 3)
+    assert default_chunk("numpy") == 8192
 
 
 @pytest.mark.parametrize("bad_chunk", ["first", "last"])

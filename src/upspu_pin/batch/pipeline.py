@@ -8,7 +8,7 @@ numpy's ufuncs release it on big arrays. :func:`ordered_map` runs them on a
 chunk order, with a bounded number of chunks in flight, so that progress is
 reported in order and a streamed sweep holds only a few chunks at a time.
 
-The chunk boundaries depend on the number of poses and the chunk size only
+The chunk boundaries depend on the chunk size only
 (:func:`upspu_pin.batch.poses.default_chunk`), never on the number of
 workers, and every chunk is computed by the same code on the same inputs: the
 results are the same bit for bit whatever ``workers`` is.

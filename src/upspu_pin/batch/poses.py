@@ -36,24 +36,16 @@ NUMPY_CHUNK = 8192
 #: leg-vector buffer and keeps it and the mask temporaries in cache (16384: 3-4 % faster
 #: than 65536, measured), and sets how often progress is reported.
 NUMBA_CHUNK = 1 << 14
-#: A smaller sweep is cut into this many chunks (of at least :data:`MIN_CHUNK` poses), so that
-#: every core gets work: the chunk size depends on the number of poses, never on ``workers``.
-SMALL_SWEEP_CHUNKS = 4
-#: The smallest default chunk: a chunk costs about 0.1 ms of Python and numpy calls besides its
-#: poses (the kernel call, the validity masks).
-MIN_CHUNK = 4096
 
 
-def default_chunk(count: int, kernel: str) -> int:
-    """The default poses per chunk of a sweep of ``count`` poses with ``kernel``.
+def default_chunk(kernel: str) -> int:
+    """The default poses per chunk with ``kernel``: :data:`NUMBA_CHUNK` or :data:`NUMPY_CHUNK`.
 
-    :data:`NUMBA_CHUNK` or :data:`NUMPY_CHUNK`; for a sweep of fewer than
-    :data:`SMALL_SWEEP_CHUNKS` such chunks, ``count / SMALL_SWEEP_CHUNKS``
-    rounded up to a multiple of 64 (and at least :data:`MIN_CHUNK`).
+    A sweep smaller than two chunks runs in one thread: splitting it further
+    was measured slower (each chunk costs about 0.1 ms of Python and numpy
+    calls, and the masks' numpy calls hold the GIL).
     """
-    largest = NUMBA_CHUNK if kernel == "numba" else NUMPY_CHUNK
-    share = -(-count // SMALL_SWEEP_CHUNKS)
-    return max(MIN_CHUNK, min(largest, -(-share // 64) * 64))
+    return NUMBA_CHUNK if kernel == "numba" else NUMPY_CHUNK
 
 Progress = Callable[[int, int], None]
 Notify = Callable[[str], None]
@@ -104,7 +96,7 @@ def sweep(
     do not mask (only ``singular`` does).
 
     The chunks run on ``workers`` threads (the kernels release the GIL); the
-    chunk boundaries depend on N and ``chunk_size`` only, never on ``workers``, so neither do the results,
+    chunk boundaries depend on ``chunk_size`` only, never on ``workers``, so neither do the results,
     bit for bit.
 
     Args:
@@ -185,7 +177,7 @@ def prepare(
         raise ParameterError("chunk_size", chunk_size, "a whole number >= 1")
     name, evaluate = select_kernel(kernel, count=count, geom=kernel_geometry(robot.geometry),
                                    notify=notify)
-    step = chunk_size if chunk_size is not None else default_chunk(count, name)
+    step = chunk_size if chunk_size is not None else default_chunk(name)
     pipe = Pipeline.create(robot.geometry, actuators(kq, cq), name, evaluate, full=full,
                            limits=limits)
     return pipe, step
