@@ -1,6 +1,8 @@
 """Poses per second of the batch sweep, per variant and kernel, against the per-pose route.
 
-Run: ``python benchmarks/bench_sweep.py [--poses 1000000] [--numpy-poses 200000]``.
+Run: ``python benchmarks/bench_sweep.py [--poses 1000000] [--numpy-poses 200000]``, or
+``python benchmarks/bench_sweep.py --compare OLD_SRC [--rounds 5]`` to time another tree's code
+(for example an unpacked older commit's ``src``) against this one, alternately.
 
 The per-variant table runs on one core: the process pins itself to one CPU
 and sweeps with ``workers=1``. The first-call (compile) time of the numba
@@ -80,6 +82,51 @@ def scaling(kernel: str, count: int, workers: int, repeats: int) -> float:
     return float(subprocess.run(run, env=env, capture_output=True, text=True, check=True).stdout)
 
 
+_ONE_CORE = (
+    "import inspect, sys, time, numpy as np, upspu_pin as up; from upspu_pin.batch import sweep; "
+    "name, count, repeats = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]); r = up.load(name); "
+    "home = np.array(up.VARIANTS[name].home); rng = np.random.default_rng(1); "
+    "spread = np.array([{'passive_pz': 0.2, 'passive_px': 0.04, 'passive_py': 0.04}.get(j, "
+    "np.radians(15)) for j in r.passive_joints]); "
+    "q = home + rng.uniform(-1, 1, (count, r.n)) * spread; kw = {'kernel': 'numba'}; "
+    "kw.update({'workers': 1} if 'workers' in inspect.signature(sweep).parameters else {}); "
+    "sweep(r, q[:20000], **kw); best = float('inf')\n"
+    "for _ in range(repeats):\n"
+    "    t = time.perf_counter(); sweep(r, q, **kw); best = min(best, time.perf_counter() - t)\n"
+    "print(count / best)"
+)
+
+
+def compare(old_src: str, rounds: int, repeats: int) -> None:
+    """One-core numba poses/s of ``old_src``'s code and this tree's, alternately, in child processes.
+
+    Each child is pinned to one CPU, gets its own numba cache folder (so the
+    two trees' kernels never share one), and sweeps random poses around home
+    (the same seed for both); the order of the two trees alternates per round.
+    """
+    here = os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "src")
+    trees = {"old": os.path.abspath(old_src), "new": os.path.abspath(here)}
+    cpu = [str(min(os.sched_getaffinity(0)))] if hasattr(os, "sched_getaffinity") else []
+    with tempfile.TemporaryDirectory() as caches:
+        for name, count in (("3ups_pu", 1_000_000), ("6ups_ppps", 200_000)):
+            rates: dict[str, list[float]] = {key: [] for key in trees}
+            for index in range(rounds + 1):  # round 0 compiles both trees' kernels: not counted
+                order = list(trees) if index % 2 else list(reversed(trees))
+                for key in order:
+                    env = dict(os.environ, PYTHONPATH=trees[key],
+                               NUMBA_CACHE_DIR=os.path.join(caches, key),
+                               UPSPU_KERNEL_DIR=os.path.join(caches, key, "kernels"))
+                    run = (["taskset", "-c", cpu[0]] if cpu else []) + [
+                        sys.executable, "-c", _ONE_CORE, name, str(count), str(repeats)]
+                    rate = float(subprocess.run(run, env=env, capture_output=True, text=True,
+                                                check=True).stdout)
+                    if index:
+                        rates[key].append(rate)
+            print(f"{name:<10} " + "  ".join(
+                f"{key} {min(v) / 1e6:.2f}-{max(v) / 1e6:.2f} M poses/s (median {np.median(v) / 1e6:.2f})"
+                for key, v in rates.items()))
+
+
 def per_pose_rate(robot: up.Robot, q: np.ndarray) -> float:
     """Poses per second of ``up.stiffness_models`` in a Python loop."""
     start = time.perf_counter()
@@ -105,7 +152,14 @@ def main() -> None:
     parser.add_argument("--per-pose", type=int, default=3000, help="poses for the per-pose loop")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--only-scaling", action="store_true", help="only the scaling table")
+    parser.add_argument("--compare", metavar="OLD_SRC", help="time OLD_SRC's code against this tree's")
+    parser.add_argument("--rounds", type=int, default=5, help="rounds of --compare")
     args = parser.parse_args()
+    if args.compare:
+        print(f"one core, numba, random poses around home; {args.rounds} rounds, old and new "
+              f"alternately, best of {args.repeats} sweeps each")
+        compare(args.compare, args.rounds, args.repeats)
+        return
     kernels = ["numba", "numpy"] if numba_available() else ["numpy"]
     cores = os.cpu_count() or 1
     print(f"scaling, 3ups_pu, {cores} cores (shared machine: noisy); poses/s by workers")
