@@ -98,9 +98,10 @@ def _fmt(v: Value) -> str:
 class _Writer:
     """Lines of one function body, with constant folding of 0 and 1 and fresh temporaries."""
 
-    def __init__(self, indent: str) -> None:
+    def __init__(self, indent: str, prefix: str = "t") -> None:
         self.lines: list[str] = []
         self.indent = indent
+        self._prefix = prefix  # of the temporaries: two writers of one function use two
         self._count = 0
 
     def line(self, text: str) -> None:
@@ -109,7 +110,7 @@ class _Writer:
     def let(self, expr: str, name: str | None = None) -> str:
         if name is None:
             self._count += 1
-            name = f"t{self._count}"
+            name = f"{self._prefix}{self._count}"
         self.line(f"{name} = {expr}")
         return name
 
@@ -274,8 +275,7 @@ def _kinematics_function(s: Structure, lay: _Layout) -> list[str]:
     bases = [[w.let(f"geom.base_points[{i}, {a}]", f"bs{i}_{a}") for a in range(3)] for i in range(m)]
     socks = [[w.let(f"geom.socket_points[{i}, {a}]", f"sk{i}_{a}") for a in range(3)] for i in range(m)]
     out += w.lines
-    w = _Writer("        ")
-    w._count = 1000
+    w = _Writer("        ", prefix="tl")
     R: list[list[Value]] = [[1.0 if a == b else 0.0 for b in range(3)] for a in range(3)]
     p: list[Value] = [0.0, 0.0, 0.0]
     origins: list[list[Value]] = []

@@ -43,7 +43,7 @@ import numpy as np
 from upspu_pin.batch import codegen
 from upspu_pin.batch.geometry import KernelGeometry
 from upspu_pin.batch.kernel_numpy import JACOBI_MAX_SWEEPS, JACOBI_TOL, Kinematics
-from upspu_pin.batch.kernels import Actuators, Kernel
+from upspu_pin.batch.kernels import Actuators, actuators
 from upspu_pin.batch.outputs import Outputs
 from upspu_pin.io.atomic import atomic_write_text
 
@@ -123,8 +123,6 @@ def state(geom: KernelGeometry) -> str:
 
 def load(geom: KernelGeometry) -> None:
     """Compile or load ``geom``'s kernel now (by running it on one pose of zeros)."""
-    from upspu_pin.batch.kernels import actuators
-
     q = np.zeros((1, geom.n))
     evaluate(geom, q, actuators(np.ones(geom.m), np.ones(geom.m)),
              Outputs.allocate(1, geom.n, geom.m, full=False), np.empty((1, geom.m, 3)))
@@ -159,18 +157,6 @@ def evaluate(
     if q.shape[0] == 0:
         return
     module_for(geom).kernel(np.ascontiguousarray(q, dtype=float), geom, act, out, leg_vectors)
-
-
-def compiled(geom: KernelGeometry) -> Kernel:
-    """:func:`evaluate` bound to ``geom``'s module once (a sweep's chunks skip the look-up)."""
-    kernel = module_for(geom).kernel
-
-    def run(geom: KernelGeometry, q: np.ndarray, act: Actuators, out: Outputs,
-            leg_vectors: np.ndarray) -> None:
-        if q.shape[0]:
-            kernel(np.ascontiguousarray(q, dtype=float), geom, act, out, leg_vectors)
-
-    return run
 
 
 def jacobians(geom: KernelGeometry, q: np.ndarray) -> Kinematics:

@@ -106,12 +106,14 @@ def auto_kernel(count: int | None, geom: KernelGeometry | None = None) -> str:
     loaded from the disk cache, numpy below :data:`CROSSOVER_COMPILE` poses
     when it would be compiled. Size unknown: numba.
     """
-    if not numba_available():
+    return _choose(count, numba_state(geom) if numba_available() else None)
+
+
+def _choose(count: int | None, state: str | None) -> str:
+    """:func:`auto_kernel` given numba's state (None: no numba)."""
+    if state is None:
         return "numpy"
-    if count is None:
-        return "numba"
-    state = numba_state(geom)
-    if state == "loaded":
+    if count is None or state == "loaded":
         return "numba"
     return "numba" if count >= (CROSSOVER_CACHED if state == "cached" else CROSSOVER_COMPILE) \
         else "numpy"
@@ -142,10 +144,10 @@ def select_kernel(
     """
     if name not in KERNELS:
         raise UnknownNameError("kernel", name, KERNELS)
+    state = numba_state(geom) if name != "numpy" and numba_available() else None
     if name == "auto":
-        name = auto_kernel(count, geom)
-        if name == "numpy" and geom is not None and numba_available() \
-                and numba_state(geom) == "cached":
+        name = _choose(count, state)
+        if name == "numpy" and state == "cached" and geom is not None:
             # Small now, but numba's kernel is on disk: load it on another thread (about
             # 0.2 s), so that the next sweeps of this structure find it loaded.
             from upspu_pin.batch import kernel_numba
@@ -159,6 +161,6 @@ def select_kernel(
         from upspu_pin.batch import kernel_numba
     except ImportError as exc:
         raise MissingDependencyError("numba", "fast", "kernel='numba'") from exc
-    if notify is not None and numba_state(geom) == "compile":
+    if notify is not None and state == "compile":
         notify(COMPILE_MESSAGE)
     return "numba", kernel_numba.evaluate

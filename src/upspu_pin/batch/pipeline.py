@@ -165,17 +165,8 @@ class Pipeline:
     @classmethod
     def create(cls, geometry: RobotGeometry, actuators: Actuators, kernel: str, evaluate: Kernel,
                *, full: bool, limits: bool) -> Pipeline:
-        """The pipeline of a sweep of the robot of ``geometry``.
-
-        The numba kernel is bound to the compiled module of the robot's
-        structure here, once (:func:`upspu_pin.batch.kernel_numba.compiled`).
-        """
+        """The pipeline of a sweep of the robot of ``geometry``."""
         packed = kernel_geometry(geometry)
-        if kernel == "numba":
-            from upspu_pin.batch import kernel_numba
-
-            if evaluate is kernel_numba.evaluate:  # not a stand-in (the tests swap kernels)
-                evaluate = kernel_numba.compiled(packed)
         return cls(geometry, packed, actuators, evaluate, kernel, full, limits)
 
     @property
