@@ -133,23 +133,25 @@ def budget_per_pose() -> dict[str, float]:
 
     * forward kinematics: 2 sin/cos pairs (80) + Q (6) + 3 legs x (Q r' 15, d 3,
       |d| 6, u 3, r x u 9, the J row 10) = 235;
-    * Jacobi SVD of the 3 x 3 J: 3 pairs per sweep, about 4 sweeps; a pair is
-      3 dots (15), the rotation (about 15), 2 columns of A and V (24): 54, so
-      about 650;
-    * models from V and sigma: TSM/DSM diagonals (3 x 3 x 3 = 27) + DSM (6) +
-      KCM M = J_s V (6 x 3 x 3 x 2 = 108, most of it zeros the general kernel
-      still does) + its diagonal (54) + traces and sigma min/max/condition (20)
-      = about 215;
-    * validity rule (limits, strokes, U reach, singular): about 100.
+    * |J|_F^2 and the Householder QR of the 3 x 3 J (2 reflections): about 80;
+    * one-sided Jacobi on R^T (no V to accumulate): 3 pairs per sweep, 2 sweeps
+      (every block of the family needs 2, measured) and one check; a pair is
+      a dot (5), the rotation (about 17 with 2 sqrt and 1 div) and 2 columns
+      (18): 40, so 2 x (120 + 15 norms) + the check (40) = about 310;
+    * models from A = V Sigma: weights (12), TSM/DSM diagonals and traces (30),
+      KCM M = J_s A (6 x 3 x 3 x 2 = 108, most of it zeros the general kernel
+      still does) + its diagonal (54), sigma min/max (7) = about 210;
+    * the validity rule's screen (limits, strokes, the U cones, singular) and
+      the condition number: about 40.
 
-    Total about 1200 flops a pose. Bytes moved through memory: q read (24),
+    Total about 880 flops a pose. Bytes moved through memory: q read (24),
     outputs written (leg lengths 3, diagonals 3 + 6 + 3, traces 3, sigma min
-    and max, condition = 20 doubles, 160 B), the leg-vector buffer written and
-    read (2 x 72), 4 masks (4) and the valid mask (1): about 330 B a pose.
-    The peer's minimal count (the issue's "physical limit") is about 200
-    flops and 120 B.
+    and max, condition = 21 doubles, 168 B), the leg-vector buffer written
+    (72; read back only at the poses near a U limit), 4 masks and the U-near
+    flag (5), the invalid mask (1): about 270 B a pose. The peer's minimal
+    count (the issue's "physical limit") is about 200 flops and 120 B.
     """
-    return {"flops": 1200.0, "bytes": 330.0, "peer_flops": 200.0, "peer_bytes": 120.0}
+    return {"flops": 880.0, "bytes": 270.0, "peer_flops": 200.0, "peer_bytes": 120.0}
 
 
 def best_rates(jobs: dict[str, Callable[[], object]], count: int, rounds: int) -> dict[str, float]:

@@ -57,6 +57,12 @@ def hand_geometry(kinds: list[int], rng: np.random.Generator, *, m: int, general
         platform_translation=np.array([0.0, 0.01, 0.6]) if placed else np.array([0.0, 0.0, 0.6]),
         base_points=base,
         socket_points=socket,
+        lower=np.full(n, -0.5),
+        upper=np.full(n, 0.5),
+        length_lower=np.full(m, 0.55),
+        length_upper=np.full(m, 0.75),
+        u_zero_directions=np.tile([0.0, 0.0, 1.0], (m, 1)),
+        u_cone_cos=np.full(m, np.cos(0.3)),
     )
 
 
@@ -64,8 +70,10 @@ def run(module: object, geom: KernelGeometry, q: np.ndarray, k: np.ndarray, c: n
         ) -> tuple[Outputs, np.ndarray]:
     out = Outputs.allocate(len(q), geom.n, geom.m, full=True)
     vectors = np.empty((len(q), geom.m, 3))
-    module.evaluate(geom, q, actuators(k, c), out, vectors)  # type: ignore[attr-defined]
-    return out, vectors
+    near = np.empty(len(q), dtype=bool)
+    out.outside_u_limits[:] = False  # the sweep's part, not a kernel's
+    module.evaluate(geom, q, actuators(k, c), out, vectors, near)  # type: ignore[attr-defined]
+    return out, vectors, near
 
 
 def test_structures_name_what_the_code_depends_on() -> None:
@@ -112,14 +120,30 @@ def test_generated_kernel_equals_the_numpy_kernel_on_structures_the_family_lacks
     geom = hand_geometry(kinds, rng, m=m, general=general, placed=placed)
     q = rng.uniform(-0.6, 0.6, size=(300, geom.n))
     q[7, 0] = 3.0e5  # beyond the polynomial's reduction: libm (or a prismatic 300 km)
+    # Bounds that half the poses pass: the median leg length and cosine with +z, per leg.
+    kin = kernel_numpy.jacobians(geom, q)
+    cosines = kin.leg_vectors[..., 2] / kin.lengths
+    geom = geom._replace(
+        length_lower=np.full(m, -np.inf), length_upper=np.median(kin.lengths, axis=0),
+        u_cone_cos=np.median(cosines, axis=0))
     for k, c in ((np.full(m, 1500.0), np.full(m, 2e-3)),
                  (rng.uniform(500, 2000, m), rng.uniform(5e-4, 2e-3, m))):
-        ours, our_vectors = run(kernel_numba, geom, q, k, c)
-        ref, ref_vectors = run(kernel_numpy, geom, q, k, c)
+        ours, our_vectors, our_near = run(kernel_numba, geom, q, k, c)
+        ref, ref_vectors, ref_near = run(kernel_numpy, geom, q, k, c)
         np.testing.assert_allclose(our_vectors, ref_vectors, rtol=0, atol=1e-12)
+        # The screen: the same flags, bit for bit (the rule's own functions in both kernels),
+        # on poses that pass and fail each part.
+        flags = {"u_near": (our_near, ref_near)} | {
+            key: (getattr(ours, key), getattr(ref, key))
+            for key in ("outside_joint_limits", "outside_strokes", "singular")}
+        for key, (a, b) in flags.items():
+            np.testing.assert_array_equal(a, b, err_msg=key)
+            assert 0 < b.sum() < len(b) or key == "singular", (key, b.sum())
         regular = ref.sigma_min > 1e-4 * ref.sigma_max
         assert regular.sum() >= 100, regular.sum()
         for key, ours_array, ref_array in zip(Outputs._fields, ours, ref):
+            if ours_array.dtype == bool:
+                continue
             a, b = ours_array[regular], ref_array[regular]
             scale = np.max(np.abs(b), axis=tuple(range(1, b.ndim)), keepdims=True) if b.ndim > 1 \
                 else np.abs(b)

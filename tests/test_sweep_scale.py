@@ -40,6 +40,19 @@ def test_grid_rows_are_the_grid_without_materialising_it(robot: up.Robot) -> Non
     assert grid.rows(grid.size - 2, grid.size + 5).shape == (2, 4)
 
 
+def test_grid_rows_of_random_grids_and_spans_are_the_hand_written_grid() -> None:
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        axes = int(rng.integers(1, 5))
+        values = tuple(rng.normal(size=int(rng.integers(1, 7))) for _ in range(axes))
+        grid = PoseGrid(axes=tuple("abcd"[:axes]), values=values, units=("m",) * axes)
+        ref = np.array([[values[j][i] for j, i in enumerate(index)]
+                        for index in np.ndindex(*grid.shape)])  # last axis fastest
+        start = int(rng.integers(0, grid.size + 1))
+        stop = int(rng.integers(start, grid.size + 3))
+        np.testing.assert_array_equal(grid.rows(start, stop), ref[start:stop].reshape(-1, axes))
+
+
 @pytest.mark.parametrize("workers", [1, 2])
 def test_streamed_npz_reads_back_as_the_in_memory_sweep(
     robot: up.Robot, tmp_path: Path, workers: int

@@ -9,7 +9,7 @@ serves every geometry of a structure, for example every design of a design
 sweep.
 
 Why generate code: a kernel written for any n and m must keep every
-intermediate (the 3 × 3 rotations, J_s, J_rigid, the Jacobi SVD's A and V) in
+intermediate (the 3 × 3 rotations, J_s, J_rigid, the Jacobi SVD's A) in
 arrays and loop over their entries, loading and storing each value for every
 operation. Here every step of a block of :data:`LANES` poses is one loop over
 the lanes whose body is straight-line code on scalar locals, so the
@@ -22,24 +22,30 @@ placements are simplified away while the code is written.
 The algorithm is the numpy kernel's (:mod:`upspu_pin.batch.kernel_numpy`),
 step by step: forward kinematics, J_s, J_rigid, the one-sided Jacobi SVD
 (the same rotation, the same tolerance, at most the same number of sweeps),
-then the models from V and the singular values. The tests compare both
-kernels with the Pinocchio definition at random geometries.
+but of :math:`R^T` from a QR factorization of J, which gives V without
+accumulating it (see :func:`_init_function`); then the models from V and
+the singular values, then the validity rule's
+screen (:class:`upspu_pin.kinematics.validity.Screen`) by the rule's own
+functions, which the module compiles with it. The tests compare both kernels
+with the Pinocchio definition at random geometries.
 """
 
 from __future__ import annotations
 
 import hashlib
+import inspect
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from upspu_pin.batch.geometry import REVOLUTE, KernelGeometry
+from upspu_pin.kinematics import validity as _validity
 
 #: Poses per block (SIMD lanes of the loops).
-LANES = 64
+LANES = 32
 #: Version of the generated code; part of every module's name.
-VERSION = 1
+VERSION = 2
 
 #: Axis codes: a coordinate axis exactly, or a general unit vector (data).
 _AXIS_CODES: dict[tuple[float, ...], str] = {(1.0, 0.0, 0.0): "x", (0.0, 1.0, 0.0): "y",
@@ -172,8 +178,7 @@ class _Layout:
         self.J = self._take(m * n)
         self.D = self._take(3 * m)
         self.RHO = self._take(m)
-        self.A = self._take(m * n)
-        self.V = self._take(n * n)
+        self.A = self._take(n * n)
         self.NRM = self._take(n)
         self.TOT = self._take(1)
         self.SMIN = self._take(1)
@@ -187,6 +192,11 @@ class _Layout:
         self.TSM_K = self._take(n * n)
         self.DSM_K = self._take(n * n)
         self.KCM_C = self._take(36)
+        self.COND = self._take(1)
+        self.OJL = self._take(1)  # the screen: outside joint limits, strokes; U near; singular
+        self.OST = self._take(1)
+        self.UN = self._take(1)
+        self.SG = self._take(1)
 
     def _take(self, rows: int) -> int:
         start = self.size
@@ -219,6 +229,13 @@ import math
 
 import numba
 import numpy as np
+
+from upspu_pin.kinematics import validity as _validity
+
+# The validity rule's own functions, compiled into the screen (the rule's source hash: {rule}).
+_outside = numba.njit(inline="always")(_validity.outside)
+_u_near = numba.njit(inline="always")(_validity.u_near)
+_singular = numba.njit(inline="always")(_validity.singular)
 
 L = {lanes}
 N = {n}
@@ -382,29 +399,74 @@ def _load_function(s: Structure, lay: _Layout) -> list[str]:
 
 
 def _init_function(s: Structure, lay: _Layout) -> list[str]:
-    """A <- diag(scale) J, V <- I; TOT <- |J|_F^2 when ``plain``."""
+    r"""A <- R^T of the QR factorization diag(scale) J = QR (Householder); TOT <- |J|_F^2 when ``plain``.
+
+    Why :math:`R^T`: one-sided Jacobi on :math:`R^T` rotates its columns until
+    :math:`R^T \tilde V = A` has orthogonal columns :math:`a_i`. Since
+    :math:`J^T J = R^T R = A A^T`, the :math:`a_i` are :math:`\sigma_i v_i`, the
+    singular values and right singular vectors of J, so V is not accumulated
+    (half the work of a rotation), and :math:`C = V \Sigma^{-2} V^T =
+    \sum_i a_i a_i^T / \sigma_i^4`. The QR step also makes the Jacobi sweeps
+    converge at least as fast as on J itself (Drmač and Veselić's
+    preconditioning; measured on the family, at most as many sweeps per block),
+    and it makes A square (n x n) whatever m is.
+    """
     n, m = s.n, s.m
+    x = [[f"x{i}_{j}" for j in range(n)] for i in range(m)]
     out = [_DECORATOR, "def _init(W, scale, plain):"]
     out += [f"    f{i} = scale[{i}]" for i in range(m)]
     out.append("    for lane in range(L):")
     out.append("        tot = 0.0")
     for i in range(m):
         for j in range(n):
-            out.append(f"        x = {_row(lay.J + i * n + j)}")
-            out.append("        tot += x * x")
-            out.append(f"        {_row(lay.A + i * n + j)} = x * f{i}")
-    for a in range(n):
-        for b in range(n):
-            out.append(f"        {_row(lay.V + a * n + b)} = {1.0 if a == b else 0.0!r}")
+            out.append(f"        e = {_row(lay.J + i * n + j)}")
+            out.append("        tot += e * e")
+            out.append(f"        {x[i][j]} = e * f{i}")
+    r: list[list[str]] = [["0.0"] * n for _ in range(n)]
+    for k in range(n):
+        if k == m - 1:  # one entry left: R's last diagonal entry, no reflection
+            r[k][k] = x[k][k]
+            continue
+        below = list(range(k + 1, m))
+        out += [
+            "        tail = " + " + ".join(f"{x[i][k]} * {x[i][k]}" for i in below),
+            f"        nrm = math.sqrt({x[k][k]} * {x[k][k]} + tail)",
+            f"        alpha{k} = -math.copysign(nrm, {x[k][k]})",
+            f"        v0 = {x[k][k]} - alpha{k}",
+            "        vtv = v0 * v0 + tail",
+            "        beta = 2.0 / vtv if vtv > 0.0 else 0.0",  # a zero column: H = I
+        ]
+        r[k][k] = f"alpha{k}"
+        for j in range(k + 1, n):
+            dot = " + ".join([f"v0 * {x[k][j]}"] + [f"{x[i][k]} * {x[i][j]}" for i in below])
+            out.append(f"        h = beta * ({dot})")
+            out.append(f"        {x[k][j]} = {x[k][j]} - h * v0")
+            out += [f"        {x[i][j]} = {x[i][j]} - h * {x[i][k]}" for i in below]
+            r[k][j] = x[k][j]
+    for i in range(n):  # A = R^T
+        for j in range(n):
+            out.append(f"        {_row(lay.A + i * n + j)} = {r[j][i]}")
     out.append(f"        {_row(lay.TOT)} = tot if plain else {_row(lay.TOT)}")
     return out
 
 
+def _singular_vectors(s: Structure, lay: _Layout) -> list[str]:
+    """Lines that load the singular vectors and weights of the models.
+
+    ``v{j}_{a}`` is component j of sigma_a v_a (column a of A), ``w{a}`` is
+    ``scale / sigma_a^4`` (sigma_a^2 being NRM), for :func:`_joint_function`
+    and :func:`_cartesian_function`: then ``sum_a v{i}_a v{j}_a w{a}`` is
+    ``scale`` times entry (i, j) of V Sigma^-2 V^T.
+    """
+    n = s.n
+    lines = [f"        w{a} = scale / ({_row(lay.NRM + a)} * {_row(lay.NRM + a)})" for a in range(n)]
+    return lines + [f"        v{i}_{a} = {_row(lay.A + i * n + a)}" for i in range(n) for a in range(n)]
+
+
 def _jacobi_functions(s: Structure, lay: _Layout) -> list[str]:
     """``_check`` (pairs still off-diagonal) and ``_sweep`` (one cyclic sweep of rotations)."""
-    n, m = s.n, s.m
+    m = n = s.n  # A = R^T: n columns of length n
     a_ = [[f"a{i}_{j}" for j in range(n)] for i in range(m)]
-    v_ = [[f"v{i}_{j}" for j in range(n)] for i in range(n)]
     out = [_DECORATOR, "def _check(W):", "    count = 0", "    for lane in range(L):"]
     for i in range(m):
         for j in range(n):
@@ -420,9 +482,6 @@ def _jacobi_functions(s: Structure, lay: _Layout) -> list[str]:
     for i in range(m):
         for j in range(n):
             out.append(f"        {a_[i][j]} = {_row(lay.A + i * n + j)}")
-    for i in range(n):
-        for j in range(n):
-            out.append(f"        {v_[i][j]} = {_row(lay.V + i * n + j)}")
     for j in range(n):
         out.append(f"        n{j} = " + " + ".join(f"{a_[i][j]} * {a_[i][j]}" for i in range(m)))
     for a in range(n - 1):
@@ -448,18 +507,14 @@ def _jacobi_functions(s: Structure, lay: _Layout) -> list[str]:
                 f"        n{a} = n{a} - tg",
                 f"        n{b} = n{b} + tg",
             ]
-            for rows in (a_, v_):
-                for i in range(len(rows)):
-                    xa, xb = rows[i][a], rows[i][b]
-                    out.append(f"        x = {xa}")
-                    out.append(f"        {xa} = co * x - si * {xb}")
-                    out.append(f"        {xb} = si * x + co * {xb}")
+            for i in range(m):
+                xa, xb = a_[i][a], a_[i][b]
+                out.append(f"        x = {xa}")
+                out.append(f"        {xa} = co * x - si * {xb}")
+                out.append(f"        {xb} = si * x + co * {xb}")
     for i in range(m):
         for j in range(n):
             out.append(f"        {_row(lay.A + i * n + j)} = {a_[i][j]}")
-    for i in range(n):
-        for j in range(n):
-            out.append(f"        {_row(lay.V + i * n + j)} = {v_[i][j]}")
     for j in range(n):
         out.append(f"        {_row(lay.NRM + j)} = n{j}")
     return out
@@ -480,6 +535,39 @@ def _sigma_function(s: Structure, lay: _Layout) -> list[str]:
     return out
 
 
+def _screen_function(s: Structure, lay: _Layout) -> list[str]:
+    """The validity rule's screen and the condition number, with the rule's own functions.
+
+    Parts 1 and 2 (:func:`~upspu_pin.kinematics.validity.outside` on every
+    passive coordinate and leg length), part 4
+    (:func:`~upspu_pin.kinematics.validity.singular`), and whether a leg
+    lies outside its U's safe cone (:func:`~upspu_pin.kinematics.validity.u_near`
+    of the cosine ``(d_i . z_i) / rho_i``): the sweep solves those poses' U angles.
+    """
+    n, m = s.n, s.m
+    out = [_DECORATOR, "def _screen(W, geom):"]
+    out += [f"    lo{j} = geom.lower[{j}]\n    hi{j} = geom.upper[{j}]" for j in range(n)]
+    out += [f"    ll{i} = geom.length_lower[{i}]\n    lu{i} = geom.length_upper[{i}]\n"
+            f"    cn{i} = geom.u_cone_cos[{i}]" for i in range(m)]
+    out += [f"    z{i}_{a} = geom.u_zero_directions[{i}, {a}]" for i in range(m) for a in range(3)]
+    out.append("    for lane in range(L):")
+    out.append("        bad = False")
+    out += [f"        bad = bad | _outside({_row(lay.TH + j)}, lo{j}, hi{j})" for j in range(n)]
+    out.append(f"        {_row(lay.OJL)} = 1.0 if bad else 0.0")
+    out.append("        bad = False")
+    for i in range(m):
+        out.append(f"        bad = bad | _outside({_row(lay.RHO + i)}, ll{i}, lu{i})")
+    out.append(f"        {_row(lay.OST)} = 1.0 if bad else 0.0")
+    out.append("        bad = False")
+    for i in range(m):
+        dot = " + ".join(f"z{i}_{a} * {_row(lay.D + 3 * i + a)}" for a in range(3))
+        out.append(f"        bad = bad | _u_near(({dot}) / {_row(lay.RHO + i)}, cn{i})")
+    out.append(f"        {_row(lay.UN)} = 1.0 if bad else 0.0")
+    out.append(f"        {_row(lay.SG)} = 1.0 if _singular({_row(lay.SMIN)}, {_row(lay.SMAX)}) else 0.0")
+    out.append(f"        {_row(lay.COND)} = {_row(lay.SMAX)} / {_row(lay.SMIN)}")
+    return out
+
+
 def _joint_function(s: Structure, lay: _Layout, full: bool) -> list[str]:
     """TSM and DSM from C = V diag(scale / sigma^2) V^T (sigma^2: NRM of the last SVD)."""
     n, m = s.n, s.m
@@ -488,8 +576,7 @@ def _joint_function(s: Structure, lay: _Layout, full: bool) -> list[str]:
     if full:
         out += [f"    k{i} = k[{i}]" for i in range(m)]
     out.append("    for lane in range(L):")
-    out += [f"        w{a} = scale / {_row(lay.NRM + a)}" for a in range(n)]
-    out += [f"        v{i}_{a} = {_row(lay.V + i * n + a)}" for i in range(n) for a in range(n)]
+    out += _singular_vectors(s, lay)
     out.append(f"        tot = {_row(lay.TOT)}")
     if not full:
         out.append("        tr = 0.0")
@@ -518,8 +605,7 @@ def _cartesian_function(s: Structure, lay: _Layout, full: bool) -> list[str]:
     n = s.n
     name = "_cartesian_full" if full else "_cartesian"
     out = [_DECORATOR, f"def {name}(W, scale):", "    for lane in range(L):"]
-    out += [f"        w{a} = scale / {_row(lay.NRM + a)}" for a in range(n)]
-    out += [f"        v{i}_{a} = {_row(lay.V + i * n + a)}" for i in range(n) for a in range(n)]
+    out += _singular_vectors(s, lay)
     out += [f"        js{i}_{j} = {_row(lay.JS + i * n + j)}" for i in range(6) for j in range(n)]
     for i in range(6):
         for a in range(n):
@@ -542,7 +628,7 @@ def _cartesian_function(s: Structure, lay: _Layout, full: bool) -> list[str]:
 def _store_function(s: Structure, lay: _Layout) -> list[str]:
     """The block's results -> the output arrays (lanes below ``width``)."""
     n, m = s.n, s.m
-    out = [_DECORATOR, "def _store(W, start, width, out, leg_vectors, full):",
+    out = [_DECORATOR, "def _store(W, start, width, out, leg_vectors, u_near, full):",
            "    for lane in range(width):", "        b = start + lane"]
     for i in range(m):
         out.append(f"        out.leg_lengths[b, {i}] = {_row(lay.RHO + i)}")
@@ -557,7 +643,12 @@ def _store_function(s: Structure, lay: _Layout) -> list[str]:
             f"        out.kcm_C_trace[b] = {_row(lay.TR + 1)}",
             f"        out.dsm_C_trace[b] = {_row(lay.TR + 2)}",
             f"        out.sigma_min[b] = {_row(lay.SMIN)}",
-            f"        out.sigma_max[b] = {_row(lay.SMAX)}"]
+            f"        out.sigma_max[b] = {_row(lay.SMAX)}",
+            f"        out.condition[b] = {_row(lay.COND)}",
+            f"        out.outside_joint_limits[b] = {_row(lay.OJL)} != 0.0",
+            f"        out.outside_strokes[b] = {_row(lay.OST)} != 0.0",
+            f"        out.singular[b] = {_row(lay.SG)} != 0.0",
+            f"        u_near[b] = {_row(lay.UN)} != 0.0"]
     out.append("    if full:")
     out.append("        for lane in range(width):")
     out.append("            b = start + lane")
@@ -570,6 +661,33 @@ def _store_function(s: Structure, lay: _Layout) -> list[str]:
         for j in range(6):
             out.append(f"            out.kcm_C[b, {i}, {j}] = {_row(lay.KCM_C + 6 * i + j)}")
     return out
+
+
+def _svd_function(s: Structure) -> list[str]:
+    """``_svd``: :func:`first_sweeps` sweeps, then a check before each further sweep."""
+    first = first_sweeps(s.n)
+    out = ['@numba.njit(cache=True, error_model="numpy", nogil=True)', "def _svd(W):"]
+    out += ["    _sweep(W)"] * first
+    out += [f"    for _ in range(_MAX_SWEEPS - {first}):",
+            "        if _check(W) == 0:",
+            "            return",
+            "        _sweep(W)"]
+    return out
+
+
+def first_sweeps(n: int) -> int:
+    """Sweeps before the first convergence check, for n columns: ``min(n - 1, 4)``, at least 1.
+
+    Every 32-pose block of 8192 random poses around home needed exactly
+    this many on each variant (2 for n = 3, 3 for 4ups_ps, 4 for n = 5 and 6,
+    with the QR step), so the checks before them would all fail. A sweep
+    more than a lane needs rotates it by the identity (its rotations are
+    exactly 1 and 0 once its columns are orthogonal), so this choice is speed
+    only; a pose that needs more sweeps gets them, with a check before each.
+    At least one sweep runs: a sweep writes the columns' norms (sigma^2),
+    also for n = 1, which has no pair to rotate.
+    """
+    return max(1, min(n - 1, 4))
 
 
 def _store_kinematics_function(s: Structure, lay: _Layout) -> list[str]:
@@ -594,18 +712,6 @@ def _store_kinematics_function(s: Structure, lay: _Layout) -> list[str]:
 
 _DRIVERS = '''\
 @numba.njit(cache=True, error_model="numpy", nogil=True)
-def _svd(W):
-    # Two sweeps before the first check: almost every block needs them, and a sweep of a lane
-    # whose columns are already orthogonal rotates by the identity (its A and V stay as they are).
-    _sweep(W)
-    _sweep(W)
-    for _ in range(_MAX_SWEEPS - 2):
-        if _check(W) == 0:
-            return
-        _sweep(W)
-
-
-@numba.njit(cache=True, error_model="numpy", nogil=True)
 def _block_kinematics(q, start, width, W, geom):
     _load(q, start, width, W)
     _trig(W)
@@ -613,8 +719,8 @@ def _block_kinematics(q, start, width, W, geom):
 
 
 @numba.njit(cache=True, error_model="numpy", nogil=True)
-def kernel(q, geom, act, out, leg_vectors):
-    """Fill ``out`` and ``leg_vectors`` from passive coordinates q (B, n), block by block."""
+def kernel(q, geom, act, out, leg_vectors, u_near):
+    """Fill ``out`` (but outside_u_limits), ``leg_vectors`` and ``u_near`` from q (B, n), by blocks."""
     count = q.shape[0]
     full = out.tsm_K.shape[0] > 0
     W = np.empty(SIZE * L)
@@ -625,6 +731,7 @@ def kernel(q, geom, act, out, leg_vectors):
         _init(W, ones, True)
         _svd(W)
         _extremes(W)
+        _screen(W, geom)
         # TSM: V diag(1 / (k sigma^2)) V^T with one k, else the SVD of K^1/2 J.
         if act.uniform_k:
             scale_k = 1.0 / act.k[0]
@@ -650,7 +757,7 @@ def kernel(q, geom, act, out, leg_vectors):
             if full:
                 _cartesian_full(W, scale_c)
             _cartesian(W, scale_c)
-        _store(W, start, width, out, leg_vectors, full)
+        _store(W, start, width, out, leg_vectors, u_near, full)
 
 
 @numba.njit(cache=True, error_model="numpy", nogil=True)
@@ -674,17 +781,28 @@ def module_source(s: Structure, *, tol: float, max_sweeps: int) -> str:
         _init_function(s, lay),
         _jacobi_functions(s, lay),
         _sigma_function(s, lay),
+        _screen_function(s, lay),
         _joint_function(s, lay, full=False),
         _joint_function(s, lay, full=True),
         _cartesian_function(s, lay, full=False),
         _cartesian_function(s, lay, full=True),
         _store_function(s, lay),
         _store_kinematics_function(s, lay),
+        _svd_function(s),
     ]
     head = _HEADER.format(version=VERSION, key=s.key, lanes=LANES, n=s.n, m=s.m, size=lay.size,
-                          tol2=tol * tol, max_sweeps=max_sweeps)
+                          tol2=tol * tol, max_sweeps=max_sweeps, rule=rule_hash())
     body = "\n\n\n".join("\n".join(part) for part in parts)
     return head + "\n\n" + body + "\n\n\n" + _DRIVERS
+
+
+def rule_hash() -> str:
+    """A hash of the validity rule's module, written into the generated source.
+
+    The screen compiles the rule's functions into the kernel, and numba's
+    cache knows only the generated file: a new rule must make a new file.
+    """
+    return hashlib.sha256(inspect.getsource(_validity).encode()).hexdigest()[:16]
 
 
 def module_name(s: Structure, source: str) -> str:

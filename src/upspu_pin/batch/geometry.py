@@ -37,6 +37,15 @@ class KernelGeometry(NamedTuple):
         platform_translation: (3,) [m].
         base_points: (m, 3) U centres B_i, world frame [m].
         socket_points: (m, 3) S centres r'_i, platform frame [m].
+        lower: (n,) passive joint lower limits [m or rad].
+        upper: (n,) upper limits.
+        length_lower: (m,) shortest leg lengths [m].
+        length_upper: (m,) longest leg lengths [m].
+        u_zero_directions: (m, 3) each leg's direction at zero U angles, world frame.
+        u_cone_cos: (m,) the cosine of each U's safe cone.
+
+    The last six are the bounds of the validity rule's screen
+    (:class:`upspu_pin.kinematics.validity.Screen`), as the robot's geometry has them.
     """
 
     kinds: np.ndarray
@@ -49,6 +58,12 @@ class KernelGeometry(NamedTuple):
     platform_translation: np.ndarray
     base_points: np.ndarray
     socket_points: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    length_lower: np.ndarray
+    length_upper: np.ndarray
+    u_zero_directions: np.ndarray
+    u_cone_cos: np.ndarray
 
     @property
     def n(self) -> int:
@@ -74,4 +89,10 @@ def kernel_geometry(geom: RobotGeometry) -> KernelGeometry:
         platform_translation=geom.platform_translation,
         base_points=geom.base_points,
         socket_points=geom.socket_points,
+        lower=geom.lower,
+        upper=geom.upper,
+        length_lower=geom.length_lower,
+        length_upper=geom.length_upper,
+        u_zero_directions=geom.u_zero_directions,
+        u_cone_cos=geom.u_cone_cos,
     )

@@ -62,10 +62,18 @@ class PoseGrid:
     def rows(self, start: int, stop: int) -> np.ndarray:
         """``q[start:stop]`` without materialising the grid: (stop - start, n) poses."""
         stop = min(max(stop, start), self.size)
-        index = np.unravel_index(np.arange(start, stop), self.shape)
-        out = np.empty((stop - start, len(self.values)))
-        for j, (values, idx) in enumerate(zip(self.values, index)):
-            out[:, j] = values[idx]
+        count = stop - start
+        out = np.empty((count, len(self.values)))
+        if count == 0:
+            return out
+        stride = 1  # poses per step of axis j: the product of the later axes' lengths
+        for j in range(len(self.values) - 1, -1, -1):
+            values = self.values[j]
+            first, last = start // stride, (stop - 1) // stride  # the steps of axis j the rows span
+            steps = values[np.arange(first, last + 1) % len(values)]
+            skip = start - first * stride
+            out[:, j] = np.repeat(steps, stride)[skip:skip + count] if stride > 1 else steps
+            stride *= len(values)
         return out
 
 

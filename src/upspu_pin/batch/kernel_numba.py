@@ -7,10 +7,12 @@ compiles: each step of a block of :data:`~upspu_pin.batch.codegen.LANES`
 poses is one loop over the lanes with straight-line code on scalars, which
 LLVM runs on SIMD lanes with the intermediates in registers. The algorithm is
 the numpy kernel's (:mod:`upspu_pin.batch.kernel_numpy`): forward kinematics,
-J_s, J_rigid, the one-sided Jacobi SVD, the models. The masks are not
-computed here: the sweep applies
-:func:`upspu_pin.kinematics.validity.pose_masks` to the leg lengths, leg
-vectors and singular values written.
+J_s, J_rigid, the one-sided Jacobi SVD, the models, and the validity rule's
+screen (:class:`upspu_pin.kinematics.validity.Screen`), computed by the
+rule's own functions (:func:`~upspu_pin.kinematics.validity.outside`,
+:func:`~upspu_pin.kinematics.validity.u_near`,
+:func:`~upspu_pin.kinematics.validity.singular`), which the generated module
+compiles with it.
 
 Where the code lives: the generated file is written (atomically, once) to
 :func:`kernel_dir` (``UPSPU_KERNEL_DIR``, else the user's cache folder,
@@ -125,7 +127,8 @@ def load(geom: KernelGeometry) -> None:
     """Compile or load ``geom``'s kernel now (by running it on one pose of zeros)."""
     q = np.zeros((1, geom.n))
     evaluate(geom, q, actuators(np.ones(geom.m), np.ones(geom.m)),
-             Outputs.allocate(1, geom.n, geom.m, full=False), np.empty((1, geom.m, 3)))
+             Outputs.allocate(1, geom.n, geom.m, full=False), np.empty((1, geom.m, 3)),
+             np.empty(1, dtype=bool))
 
 
 def load_in_background(geom: KernelGeometry) -> None:
@@ -148,15 +151,17 @@ def load_in_background(geom: KernelGeometry) -> None:
 
 
 def evaluate(
-    geom: KernelGeometry, q: np.ndarray, act: Actuators, out: Outputs, leg_vectors: np.ndarray
+    geom: KernelGeometry, q: np.ndarray, act: Actuators, out: Outputs, leg_vectors: np.ndarray,
+    u_near: np.ndarray,
 ) -> None:
-    """Fill ``out`` and ``leg_vectors`` (B poses) from passive coordinates ``q`` (B, n).
+    """Fill ``out`` (but its ``outside_u_limits``), ``leg_vectors`` and ``u_near`` (B poses) from ``q``.
 
     See :func:`upspu_pin.batch.kernel_numpy.evaluate`.
     """
     if q.shape[0] == 0:
         return
-    module_for(geom).kernel(np.ascontiguousarray(q, dtype=float), geom, act, out, leg_vectors)
+    module_for(geom).kernel(np.ascontiguousarray(q, dtype=float), geom, act, out, leg_vectors,
+                            u_near)
 
 
 def jacobians(geom: KernelGeometry, q: np.ndarray) -> Kinematics:

@@ -23,9 +23,9 @@ each one function below:
    the SVD of J serves; with one per leg the kernel takes the SVD of
    :math:`K_q^{1/2} J` (or :math:`C_q^{-1/2} J`).
 
-The masks are not a kernel's business: the sweep applies the one validity
-rule (:func:`upspu_pin.kinematics.validity.pose_masks`) to the leg lengths,
-leg vectors and singular values that the kernel wrote.
+6. :func:`upspu_pin.kinematics.validity.screen`: parts 1, 2 and 4 of the
+   validity rule, and the poses whose U angles part 3 must solve (the sweep
+   solves them, :func:`upspu_pin.kinematics.validity.u_limits_at`).
 
 :mod:`upspu_pin.batch.kernel_numba` runs the same algorithm, compiled from
 code generated per robot structure (:mod:`upspu_pin.batch.codegen`), in
@@ -41,6 +41,7 @@ import numpy as np
 from upspu_pin.batch.geometry import REVOLUTE, KernelGeometry
 from upspu_pin.batch.kernels import Actuators
 from upspu_pin.batch.outputs import Outputs
+from upspu_pin.kinematics.validity import screen
 
 #: Off-diagonal tolerance of the Jacobi sweeps, relative to the column norms.
 JACOBI_TOL = 1e-14
@@ -69,9 +70,10 @@ class Kinematics(NamedTuple):
 
 
 def evaluate(
-    geom: KernelGeometry, q: np.ndarray, act: Actuators, out: Outputs, leg_vectors: np.ndarray
+    geom: KernelGeometry, q: np.ndarray, act: Actuators, out: Outputs, leg_vectors: np.ndarray,
+    u_near: np.ndarray,
 ) -> None:
-    """Fill ``out`` and ``leg_vectors`` (B poses) from passive coordinates ``q`` (B, n).
+    """Fill ``out`` (but its ``outside_u_limits``), ``leg_vectors`` and ``u_near`` (B poses) from ``q``.
 
     Args:
         geom: The packed geometry.
@@ -79,6 +81,8 @@ def evaluate(
         act: The actuators.
         out: Buffers of B poses, filled in place.
         leg_vectors: (B, m, 3), filled with d_i = P_i - B_i [m].
+        u_near: (B,) bool, filled with the screen's ``u_near``: the poses
+            with a leg outside its U's safe cone.
     """
     if q.shape[0] == 0:
         return
@@ -103,6 +107,13 @@ def evaluate(
         wc = 1.0 / (sc * sc)
     joint_models(J, Vt, wt, total, act.k, out)
     cartesian_model(np.concatenate((Jl, Ja), axis=0), Vc, wc, out)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        np.divide(out.sigma_max, out.sigma_min, out=out.condition)
+    parts = screen(geom, q, out.leg_lengths, leg_vectors, out.sigma_min, out.sigma_max)
+    out.outside_joint_limits[:] = parts.outside_joint_limits
+    out.outside_strokes[:] = parts.outside_strokes
+    out.singular[:] = parts.singular
+    u_near[:] = parts.u_near
 
 
 def jacobians(geom: KernelGeometry, q: np.ndarray) -> Kinematics:

@@ -1,12 +1,14 @@
 """The batch kernels' interface, and choosing one: numba or numpy, by availability and size.
 
 A kernel is called once per chunk of B poses as
-``evaluate(geometry, q, actuators, out, leg_vectors)``: it reads the packed
-geometry (:class:`~upspu_pin.batch.geometry.KernelGeometry`), the (B, n)
-passive coordinates and the actuators (:class:`Actuators`), and fills the
-(B-pose) :class:`~upspu_pin.batch.outputs.Outputs` and the (B, m, 3) leg
-vectors :math:`d_i = P_i - B_i`. It checks nothing: the sweep applies the
-validity rule to what it computed.
+``evaluate(geometry, q, actuators, out, leg_vectors, u_near)``: it reads
+the packed geometry (:class:`~upspu_pin.batch.geometry.KernelGeometry`),
+the (B, n) passive coordinates and the actuators (:class:`Actuators`), and
+fills the (B-pose) :class:`~upspu_pin.batch.outputs.Outputs` (but
+``outside_u_limits``), the (B, m, 3) leg vectors :math:`d_i = P_i - B_i` and
+the (B,) ``u_near`` flags. It masks nothing: it computes the validity rule's
+screen (:class:`upspu_pin.kinematics.validity.Screen`) with the rule's own
+functions, and the sweep solves part 3 at the ``u_near`` poses.
 """
 
 from __future__ import annotations
@@ -69,7 +71,7 @@ def actuators(k: np.ndarray, c: np.ndarray) -> Actuators:
     )
 
 
-Kernel = Callable[[KernelGeometry, np.ndarray, Actuators, Outputs, np.ndarray], None]
+Kernel = Callable[[KernelGeometry, np.ndarray, Actuators, Outputs, np.ndarray, np.ndarray], None]
 
 
 def numba_available() -> bool:

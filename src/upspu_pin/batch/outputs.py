@@ -15,9 +15,10 @@ class Outputs(NamedTuple):
 
     A named tuple of arrays, so that the numba kernel takes it as one
     argument. A kernel writes every pose's values as computed, with no
-    masking and no validity check: the sweep applies the validity rule
-    (:func:`upspu_pin.kinematics.validity.pose_masks`) afterwards, to the raw
-    leg lengths, leg vectors and singular values.
+    masking, and the :class:`~upspu_pin.kinematics.validity.Screen` of the
+    validity rule (parts 1, 2 and 4, and which poses part 3 must solve); the
+    sweep then solves part 3 (``outside_u_limits``) at those poses and puts
+    NaN at the invalid ones.
 
     Attributes:
         leg_lengths: (N, m) [m].
@@ -34,6 +35,11 @@ class Outputs(NamedTuple):
         kcm_C: (N, 6, 6) or (0, 6, 6).
         dsm_K: (N, n, n) or (0, n, n).
         dsm_C: (N, n, n) or (0, n, n).
+        condition: (N,) sigma_max / sigma_min.
+        outside_joint_limits: (N,) bool, part 1 of the validity rule fails.
+        outside_strokes: (N,) bool, part 2 fails.
+        outside_u_limits: (N,) bool, part 3 fails (written by the sweep, not the kernel).
+        singular: (N,) bool, part 4 fails.
     """
 
     leg_lengths: np.ndarray
@@ -50,6 +56,11 @@ class Outputs(NamedTuple):
     kcm_C: np.ndarray
     dsm_K: np.ndarray
     dsm_C: np.ndarray
+    condition: np.ndarray
+    outside_joint_limits: np.ndarray
+    outside_strokes: np.ndarray
+    outside_u_limits: np.ndarray
+    singular: np.ndarray
 
     @property
     def full(self) -> bool:
@@ -75,6 +86,11 @@ class Outputs(NamedTuple):
             kcm_C=np.empty((nf, 6, 6)),
             dsm_K=np.empty((nf, n, n)),
             dsm_C=np.empty((nf, n, n)),
+            condition=np.empty(count),
+            outside_joint_limits=np.empty(count, dtype=bool),
+            outside_strokes=np.empty(count, dtype=bool),
+            outside_u_limits=np.empty(count, dtype=bool),
+            singular=np.empty(count, dtype=bool),
         )
 
     def rows(self, start: int, stop: int) -> Outputs:

@@ -33,7 +33,7 @@ from upspu_pin.batch.outputs import Outputs
 from upspu_pin.batch.result import FULL_KEYS
 from upspu_pin.description.geometry import RobotGeometry
 from upspu_pin.errors import ParameterError
-from upspu_pin.kinematics.validity import PoseMasks, pose_masks
+from upspu_pin.kinematics.validity import PoseMasks, u_limits_at
 
 #: The parts of the validity rule, as :class:`~upspu_pin.kinematics.validity.PoseMasks` names them.
 MASK_NAMES = tuple(f.name for f in fields(PoseMasks))
@@ -179,33 +179,28 @@ class Pipeline:
         """Legs."""
         return self.packed.m
 
-    def allocate(self, count: int) -> tuple[Outputs, dict[str, np.ndarray], np.ndarray]:
-        """Empty outputs, masks and condition numbers for ``count`` poses."""
-        return (Outputs.allocate(count, self.n, self.m, full=self.full),
-                {key: np.zeros(count, dtype=bool) for key in MASK_NAMES},
-                np.empty(count))
+    def allocate(self, count: int) -> Outputs:
+        """Empty outputs (and masks) for ``count`` poses."""
+        return Outputs.allocate(count, self.n, self.m, full=self.full)
 
-    def fill(self, q: np.ndarray, out: Outputs, masks: dict[str, np.ndarray],
-             condition: np.ndarray) -> None:
-        """Compute one chunk of poses ``q`` (B, n) into ``out``, ``masks`` and ``condition`` (B rows).
+    def fill(self, q: np.ndarray, out: Outputs) -> None:
+        """Compute one chunk of poses ``q`` (B, n) into ``out`` (B rows).
 
-        The kernel, then the validity rule on what it computed, then NaN at the
-        invalid poses. The leg vectors live in a buffer of this call only: no
+        The kernel (values, and the validity rule's screen), then part 3 of
+        the rule at the poses the screen leaves open, then NaN at the invalid
+        poses. The leg vectors and flags live in buffers of this call only: no
         scratch is shared between chunks (or threads).
         """
         count = q.shape[0]
         vectors = np.empty((count, self.m, 3))  # both kernels write every pose's vectors
-        self.evaluate(self.packed, q, self.actuators, out, vectors)
-        chunk = pose_masks(self.geometry, q, out.leg_lengths, vectors, out.sigma_min,
-                           out.sigma_max)
-        for key in MASK_NAMES:
-            masks[key][:] = getattr(chunk, key)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            np.divide(out.sigma_max, out.sigma_min, out=condition)
-        invalid = masks["singular"].copy()
+        near = np.empty(count, dtype=bool)
+        self.evaluate(self.packed, q, self.actuators, out, vectors, near)
+        out.outside_u_limits[:] = u_limits_at(self.geometry, vectors, out.leg_lengths, near)
+        invalid = out.singular.copy()
         if self.limits:
-            invalid |= (masks["outside_joint_limits"] | masks["outside_strokes"]
-                        | masks["outside_u_limits"])
+            invalid |= out.outside_joint_limits
+            invalid |= out.outside_strokes
+            invalid |= out.outside_u_limits
         if invalid.any():
             keys = _MODEL_KEYS + (FULL_KEYS if self.full else ())
             for key in keys:

@@ -136,18 +136,17 @@ def sweep(
                          chunk_size=chunk_size, notify=notify)
     bounds = chunk_bounds(count, step)
     threads = min(resolve_workers(workers), max(1, len(bounds)))
-    out, masks, condition = pipe.allocate(count)
+    out = pipe.allocate(count)
 
     def run(span: tuple[int, int]) -> int:
         start, stop = span
-        pipe.fill(qa[start:stop], out.rows(start, stop),
-                  {key: mask[start:stop] for key, mask in masks.items()}, condition[start:stop])
+        pipe.fill(qa[start:stop], out.rows(start, stop))
         return stop
 
     for stop in ordered_map(run, bounds, workers=threads):
         if progress is not None:
             progress(stop, count)
-    return assemble(robot, pipe, qa, out, masks, condition)
+    return assemble(robot, pipe, qa, out)
 
 
 def prepare(
@@ -183,10 +182,7 @@ def prepare(
     return pipe, step
 
 
-def assemble(
-    robot: Robot, pipe: Pipeline, q: np.ndarray, out: Outputs, masks: dict[str, np.ndarray],
-    condition: np.ndarray,
-) -> SweepResult:
+def assemble(robot: Robot, pipe: Pipeline, q: np.ndarray, out: Outputs) -> SweepResult:
     """The :class:`SweepResult` of poses ``q`` whose chunks ``pipe`` filled in."""
     return SweepResult(
         q=q,
@@ -198,11 +194,11 @@ def assemble(
         kcm_C_trace=out.kcm_C_trace,
         dsm_C_trace=out.dsm_C_trace,
         sigma_min=out.sigma_min,
-        condition=condition,
-        singular=masks["singular"],
-        outside_joint_limits=masks["outside_joint_limits"],
-        outside_strokes=masks["outside_strokes"],
-        outside_u_limits=masks["outside_u_limits"],
+        condition=out.condition,
+        singular=out.singular,
+        outside_joint_limits=out.outside_joint_limits,
+        outside_strokes=out.outside_strokes,
+        outside_u_limits=out.outside_u_limits,
         passive_joints=robot.passive_joints,
         units=robot.passive.units,
         kcm_axes=TWIST_AXES,

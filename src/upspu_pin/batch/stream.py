@@ -79,9 +79,9 @@ class ChunkStream:
         this is how :meth:`__iter__` computes each one.
         """
         q = self.poses(start, stop)
-        out, masks, condition = self.pipeline.allocate(stop - start)
-        self.pipeline.fill(q, out, masks, condition)
-        return assemble(self.robot, self.pipeline, q, out, masks, condition)
+        out = self.pipeline.allocate(stop - start)
+        self.pipeline.fill(q, out)
+        return assemble(self.robot, self.pipeline, q, out)
 
     def __iter__(self) -> Iterator[SweepResult]:
         """The chunks in pose order; progress is reported after each."""

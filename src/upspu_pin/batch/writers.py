@@ -274,6 +274,5 @@ def _empty(stream: ChunkStream) -> SweepResult:
     """A sweep of no pose, for the labels and shapes of an empty stream."""
     from upspu_pin.batch.poses import assemble
 
-    out, masks, condition = stream.pipeline.allocate(0)
-    return assemble(stream.robot, stream.pipeline, np.empty((0, stream.robot.n)), out, masks,
-                    condition)
+    out = stream.pipeline.allocate(0)
+    return assemble(stream.robot, stream.pipeline, np.empty((0, stream.robot.n)), out)

@@ -20,7 +20,7 @@ through :func:`pose_masks`.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import overload
+from typing import NamedTuple, Protocol, overload
 
 import numpy as np
 
@@ -40,6 +40,34 @@ SINGULAR_RTOL = 1e-6
 _GAMMA_SQ_TOL = -1e-9
 #: From this many poses on, :func:`u_limit_violations` takes its dot products with BLAS.
 _BLAS_ROWS = 64
+
+
+class Bounds(Protocol):
+    """The bounds that the rule reads: a :class:`RobotGeometry`, or the batch kernels' packing of it."""
+
+    @property
+    def lower(self) -> np.ndarray:
+        """(n,) passive joint lower limits."""
+
+    @property
+    def upper(self) -> np.ndarray:
+        """(n,) upper limits."""
+
+    @property
+    def length_lower(self) -> np.ndarray:
+        """(m,) shortest leg lengths [m]."""
+
+    @property
+    def length_upper(self) -> np.ndarray:
+        """(m,) longest leg lengths [m]."""
+
+    @property
+    def u_zero_directions(self) -> np.ndarray:
+        """(m, 3) each leg's direction at zero U angles."""
+
+    @property
+    def u_cone_cos(self) -> np.ndarray:
+        """(m,) the cosines of the U's safe cones."""
 
 
 def outside(values: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
@@ -65,6 +93,19 @@ def singular(sigma_min: np.ndarray | float, sigma_max: np.ndarray | float) -> np
     ``not x`` for a bool and ``logical_not`` for a bool array.
     """
     out: np.ndarray | bool = (sigma_min > SINGULAR_RTOL * sigma_max) ^ True
+    return out
+
+
+def u_near(cosine: np.ndarray | float, cone: np.ndarray | float) -> np.ndarray | bool:
+    """Elementwise: a leg direction not inside its safe cone (``cosine < cone``, or NaN).
+
+    ``cosine`` is the cosine of the angle between the leg and its U's zero
+    direction, ``cone`` the leg's :attr:`RobotGeometry.u_cone_cos`. Inside the
+    cone the U reaches within its limits; a near leg's U angles are solved
+    exactly (:func:`u_limit_violations`). For arrays and for floats (the
+    compiled kernel calls this function too).
+    """
+    out: np.ndarray | bool = np.logical_not(cosine >= cone)
     return out
 
 
@@ -121,12 +162,32 @@ def _inside_u_limits(geom: RobotGeometry, angles: np.ndarray) -> np.ndarray:
     return np.asarray(inside.all(axis=-1))
 
 
-def u_limit_violations(geom: RobotGeometry, leg_vectors: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+def u_cosines(geom: Bounds, leg_vectors: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """(..., m): the cosine ``(d_i . z_i) / |d_i|`` of each leg with its U's zero direction z_i.
+
+    Args:
+        geom: The robot's geometry (its ``u_zero_directions``).
+        leg_vectors: (..., m, 3) leg vectors, world frame [m].
+        lengths: (..., m) their norms [m].
+    """
+    d = np.asarray(leg_vectors, dtype=float)
+    m = geom.u_zero_directions.shape[0]
+    if d.size < 3 * m * _BLAS_ROWS:
+        cosine: np.ndarray = np.einsum("mi,...mi->...m", geom.u_zero_directions, d) / lengths
+        return cosine
+    dots: np.ndarray = _leg_dots(d, geom.u_zero_directions) / lengths
+    return dots
+
+
+def u_limit_violations(
+    geom: RobotGeometry, leg_vectors: np.ndarray, lengths: np.ndarray, *,
+    near: np.ndarray | None = None,
+) -> np.ndarray:
     """(..., m): no solution of the leg's U angles lies within the U limits.
 
     Exact (the rule of :func:`u_joint_angles`); a leg whose direction lies in
     the cone of :attr:`RobotGeometry.u_cone_cos` is inside without solving
-    (the cone is inscribed in the limits, see
+    (:func:`u_near`; the cone is inscribed in the limits, see
     :func:`upspu_pin.description.geometry.u_safe_cone`), so the angles are
     solved only near the limits.
 
@@ -134,25 +195,31 @@ def u_limit_violations(geom: RobotGeometry, leg_vectors: np.ndarray, lengths: np
         geom: The robot's geometry.
         leg_vectors: (..., m, 3) leg vectors, world frame [m].
         lengths: (..., m) their norms [m].
+        near: (N,) for (N, m, 3) leg vectors: the poses with a leg outside
+            its cone, when already known (a batch kernel's screen); else
+            computed here.
     """
     d = np.asarray(leg_vectors, dtype=float)
     m = geom.m
-    if d.size < 3 * m * _BLAS_ROWS:
-        cosine = np.einsum("mi,...mi->...m", geom.u_zero_directions, d) / lengths
+    if near is None:
+        rows = rows_any(np.asarray(u_near(u_cosines(geom, d, lengths), _cones(geom))).reshape(-1, m))
     else:
-        cosine = _leg_dots(d, geom.u_zero_directions) / lengths
-    cone = geom.u_cone_cos
-    if cone.size and (cone == cone[0]).all():
-        cone = cone[0]  # one cone for all legs: a scalar compares 3x faster than a broadcast (m,)
-    near = np.logical_not(cosine >= cone)  # NaN is near
-    out = np.zeros(cosine.shape, dtype=bool)
-    if near.any():
-        rows = _rows_any(near.reshape(-1, m))
+        rows = near
+    out = np.zeros(d.shape[:-1], dtype=bool)
+    if rows.any():
         angles, gamma_sq = u_joint_angles(geom, d.reshape(-1, m, 3)[rows])
         ok = _inside_u_limits(geom, angles).any(axis=-1) & (gamma_sq >= _GAMMA_SQ_TOL)
         flat = out.reshape(-1, m)  # a view: out is new and contiguous
         flat[rows] = np.logical_not(ok)
     return out
+
+
+def _cones(geom: Bounds) -> np.ndarray | float:
+    """The legs' U cone cosines: one float when all legs share one (3x faster than an (m,) broadcast)."""
+    cone = geom.u_cone_cos
+    if cone.size and (cone == cone[0]).all():
+        return float(cone[0])
+    return cone
 
 
 def _leg_dots(d: np.ndarray, directions: np.ndarray) -> np.ndarray:
@@ -177,7 +244,7 @@ def _leg_dots(d: np.ndarray, directions: np.ndarray) -> np.ndarray:
     return (d.reshape(-1, 3 * m) @ own.reshape(3 * m, m)).reshape(d.shape[:-1])
 
 
-def _rows_any(mask: np.ndarray) -> np.ndarray:
+def rows_any(mask: np.ndarray) -> np.ndarray:
     """``mask.any(axis=-1)`` for an (N, k) mask, column by column (numpy reduces a short last axis slowly)."""
     out = mask[..., 0].copy()
     for j in range(1, mask.shape[-1]):
@@ -185,7 +252,7 @@ def _rows_any(mask: np.ndarray) -> np.ndarray:
     return out
 
 
-def _rows_outside(values: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+def rows_outside(values: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
     """``outside(values, lower, upper).any(axis=-1)`` for (..., k) values, in six numpy calls.
 
     The columns are made contiguous first: numpy then runs every comparison
@@ -216,6 +283,53 @@ class PoseMasks:
     singular: np.ndarray
 
 
+class Screen(NamedTuple):
+    """Parts 1, 2 and 4 of the rule, and which poses part 3 must solve (bool arrays over poses).
+
+    What a batch kernel computes of the rule as it goes
+    (:func:`screen`, or the compiled kernel's own calls of :func:`outside`,
+    :func:`u_near` and :func:`singular`); :func:`pose_masks` then solves
+    the U angles of the ``u_near`` poses only.
+
+    Attributes:
+        outside_joint_limits: A passive coordinate is outside its limits.
+        outside_strokes: A leg length is outside its stroke.
+        u_near: A leg lies outside its safe cone (part 3 solves its U angles).
+        singular: J_rigid loses rank (or its singular values are NaN).
+    """
+
+    outside_joint_limits: np.ndarray
+    outside_strokes: np.ndarray
+    u_near: np.ndarray
+    singular: np.ndarray
+
+
+def screen(
+    geom: Bounds,
+    q: np.ndarray,
+    lengths: np.ndarray,
+    leg_vectors: np.ndarray,
+    sigma_min: np.ndarray,
+    sigma_max: np.ndarray,
+) -> Screen:
+    """The :class:`Screen` of N poses (the numpy kernel; the compiled one computes the same).
+
+    Args:
+        geom: The robot's geometry (or the kernels' packing of it: the same bounds).
+        q: (N, n) passive coordinates.
+        lengths: (N, m) leg lengths [m].
+        leg_vectors: (N, m, 3) leg vectors [m].
+        sigma_min: (N,) smallest singular value of J_rigid.
+        sigma_max: (N,) largest.
+    """
+    return Screen(
+        outside_joint_limits=rows_outside(q, geom.lower, geom.upper),
+        outside_strokes=rows_outside(lengths, geom.length_lower, geom.length_upper),
+        u_near=rows_any(np.asarray(u_near(u_cosines(geom, leg_vectors, lengths), _cones(geom)))),
+        singular=np.asarray(singular(sigma_min, sigma_max)),
+    )
+
+
 def pose_masks(
     geom: RobotGeometry,
     q: np.ndarray,
@@ -224,7 +338,7 @@ def pose_masks(
     sigma_min: np.ndarray,
     sigma_max: np.ndarray,
 ) -> PoseMasks:
-    """The rule over N poses at once (the batch kernels).
+    """The rule over N poses at once: the :func:`screen`, then part 3 at the near poses.
 
     Args:
         geom: The robot's geometry.
@@ -234,13 +348,22 @@ def pose_masks(
         sigma_min: (N,) smallest singular value of J_rigid.
         sigma_max: (N,) largest.
     """
-    u_bad = u_limit_violations(geom, leg_vectors, lengths)
+    parts = screen(geom, q, lengths, leg_vectors, sigma_min, sigma_max)
     return PoseMasks(
-        outside_joint_limits=_rows_outside(q, geom.lower, geom.upper),
-        outside_strokes=_rows_outside(lengths, geom.length_lower, geom.length_upper),
-        outside_u_limits=_rows_any(u_bad) if u_bad.any() else np.zeros(u_bad.shape[:-1], dtype=bool),
-        singular=singular(sigma_min, sigma_max),
+        outside_joint_limits=parts.outside_joint_limits,
+        outside_strokes=parts.outside_strokes,
+        outside_u_limits=u_limits_at(geom, leg_vectors, lengths, parts.u_near),
+        singular=parts.singular,
     )
+
+
+def u_limits_at(
+    geom: RobotGeometry, leg_vectors: np.ndarray, lengths: np.ndarray, near: np.ndarray
+) -> np.ndarray:
+    """(N,): part 3 per pose, solving the U angles of the ``near`` poses only (the others pass)."""
+    if not near.any():
+        return np.zeros(near.shape, dtype=bool)
+    return rows_any(u_limit_violations(geom, leg_vectors, lengths, near=near))
 
 
 def check_passive_limits(robot: Robot, q: np.ndarray) -> None:
