@@ -463,60 +463,82 @@ def _singular_vectors(s: Structure, lay: _Layout) -> list[str]:
     return lines + [f"        v{i}_{a} = {_row(lay.A + i * n + a)}" for i in range(n) for a in range(n)]
 
 
+def _rotation_lines(a: int, b: int, column: list[list[str]], indent: str) -> list[str]:
+    """One Jacobi rotation of columns a and b (locals ``column[i][j]``, norms ``n{a}``, ``n{b}``).
+
+    ``g`` (their dot product) must be set. The rotation is the identity (the
+    columns stay as they are, exactly) unless the pair is off-diagonal:
+    ``g^2 > tol^2 n_a n_b``.
+    """
+    lines = [
+        f"off = g * g > _TOL2 * (n{a} * n{b})",
+        # t = tan(theta) = sign(d) g2 / w, d = beta - alpha, g2 = 2 gamma, h = sqrt(d^2 + g2^2),
+        # w = |d| + h; 1 + t^2 = 2h / w, so with r = 1 / sqrt(2 h w): cos = w r,
+        # sin = sign(d) g2 r, t gamma = sign(d) 4 h gamma^2 r^2.
+        f"d = n{b} - n{a}",
+        "g2 = 2.0 * g",
+        "h = math.sqrt(d * d + g2 * g2)",
+        "w = abs(d) + h",
+        "r = 1.0 / math.sqrt(2.0 * h * w)",
+        "sg = math.copysign(1.0, d)",
+        "tg0 = sg * 4.0 * h * g * g * r * r",
+        "co0 = w * r",
+        "si0 = sg * g2 * r",
+        "tg = tg0 if off else 0.0",
+        "co = co0 if off else 1.0",
+        "si = si0 if off else 0.0",
+        f"n{a} = n{a} - tg",
+        f"n{b} = n{b} + tg",
+    ]
+    for row in column:
+        xa, xb = row[a], row[b]
+        lines += [f"x = {xa}", f"{xa} = co * x - si * {xb}", f"{xb} = si * x + co * {xb}"]
+    return [indent + line for line in lines]
+
+
 def _jacobi_functions(s: Structure, lay: _Layout) -> list[str]:
-    """``_check`` (pairs still off-diagonal) and ``_sweep`` (one cyclic sweep of rotations)."""
-    m = n = s.n  # A = R^T: n columns of length n
-    a_ = [[f"a{i}_{j}" for j in range(n)] for i in range(m)]
-    out = [_DECORATOR, "def _check(W):", "    count = 0", "    for lane in range(L):"]
-    for i in range(m):
-        for j in range(n):
-            out.append(f"        {a_[i][j]} = {_row(lay.A + i * n + j)}")
+    """``_sweep`` (one cyclic sweep, every pair rotated) and ``_sweep_sparse`` (pairs by need).
+
+    Both rotate the n columns of A = R^T (length n) in the same cyclic order
+    with the same rotation (:func:`_rotation_lines`). ``_sweep`` keeps the
+    whole block's A in registers and rotates every pair of every lane (a lane
+    whose pair is orthogonal rotates by the identity). ``_sweep_sparse`` first
+    tests each pair over the block and rotates it only if some lane needs it;
+    it returns the number of (lane, pair) rotations, so 0 means that every
+    pair of every lane is orthogonal to the tolerance: converged. Late sweeps
+    leave most pairs alone (measured on 6ups_ppps: 93 % of the pairs of a
+    32-pose block in the fourth sweep), so they cost little more than the test.
+    """
+    n = s.n
+    a_ = [[f"a{i}_{j}" for j in range(n)] for i in range(n)]
+    out = [_DECORATOR, "def _sweep(W):", "    for lane in range(L):"]
+    out += [f"        {a_[i][j]} = {_row(lay.A + i * n + j)}" for i in range(n) for j in range(n)]
     for j in range(n):
-        out.append(f"        n{j} = " + " + ".join(f"{a_[i][j]} * {a_[i][j]}" for i in range(m)))
+        out.append(f"        n{j} = " + " + ".join(f"{a_[i][j]} * {a_[i][j]}" for i in range(n)))
     for a in range(n - 1):
         for b in range(a + 1, n):
-            out.append("        g = " + " + ".join(f"{a_[i][a]} * {a_[i][b]}" for i in range(m)))
+            out.append("        g = " + " + ".join(f"{a_[i][a]} * {a_[i][b]}" for i in range(n)))
+            out += _rotation_lines(a, b, a_, "        ")
+    out += [f"        {_row(lay.A + i * n + j)} = {a_[i][j]}" for i in range(n) for j in range(n)]
+    out += [f"        {_row(lay.NRM + j)} = n{j}" for j in range(n)]
+    out += ["", "", _DECORATOR, "def _sweep_sparse(W):", "    rotated = 0", "    for lane in range(L):"]
+    for j in range(n):
+        out.append(f"        {_row(lay.NRM + j)} = " + " + ".join(
+            f"{_row(lay.A + i * n + j)} * {_row(lay.A + i * n + j)}" for i in range(n)))
+    for a in range(n - 1):
+        for b in range(a + 1, n):
+            load = [f"{a_[i][c]} = {_row(lay.A + i * n + c)}" for i in range(n) for c in (a, b)]
+            load += [f"n{a} = {_row(lay.NRM + a)}", f"n{b} = {_row(lay.NRM + b)}",
+                     "g = " + " + ".join(f"{a_[i][a]} * {a_[i][b]}" for i in range(n))]
+            out += ["    count = 0", "    for lane in range(L):"]
+            out += ["        " + line for line in load]
             out.append(f"        count += 1 if g * g > _TOL2 * (n{a} * n{b}) else 0")
-    out.append("    return count")
-    out += ["", "", _DECORATOR, "def _sweep(W):", "    for lane in range(L):"]
-    for i in range(m):
-        for j in range(n):
-            out.append(f"        {a_[i][j]} = {_row(lay.A + i * n + j)}")
-    for j in range(n):
-        out.append(f"        n{j} = " + " + ".join(f"{a_[i][j]} * {a_[i][j]}" for i in range(m)))
-    for a in range(n - 1):
-        for b in range(a + 1, n):
-            out += [
-                "        g = " + " + ".join(f"{a_[i][a]} * {a_[i][b]}" for i in range(m)),
-                f"        off = g * g > _TOL2 * (n{a} * n{b})",
-                # t = tan(theta) = sign(d) g2 / w, d = beta - alpha, g2 = 2 gamma, h = sqrt(d^2 + g2^2),
-                # w = |d| + h; 1 + t^2 = 2h / w, so with r = 1 / sqrt(2 h w): cos = w r,
-                # sin = sign(d) g2 r, t gamma = sign(d) 4 h gamma^2 r^2.
-                f"        d = n{b} - n{a}",
-                "        g2 = 2.0 * g",
-                "        h = math.sqrt(d * d + g2 * g2)",
-                "        w = abs(d) + h",
-                "        r = 1.0 / math.sqrt(2.0 * h * w)",
-                "        sg = math.copysign(1.0, d)",
-                "        tg0 = sg * 4.0 * h * g * g * r * r",
-                "        co0 = w * r",
-                "        si0 = sg * g2 * r",
-                "        tg = tg0 if off else 0.0",
-                "        co = co0 if off else 1.0",
-                "        si = si0 if off else 0.0",
-                f"        n{a} = n{a} - tg",
-                f"        n{b} = n{b} + tg",
-            ]
-            for i in range(m):
-                xa, xb = a_[i][a], a_[i][b]
-                out.append(f"        x = {xa}")
-                out.append(f"        {xa} = co * x - si * {xb}")
-                out.append(f"        {xb} = si * x + co * {xb}")
-    for i in range(m):
-        for j in range(n):
-            out.append(f"        {_row(lay.A + i * n + j)} = {a_[i][j]}")
-    for j in range(n):
-        out.append(f"        {_row(lay.NRM + j)} = n{j}")
+            out += ["    if count:", "        rotated += count", "        for lane in range(L):"]
+            out += ["            " + line for line in load]
+            out += _rotation_lines(a, b, a_, "            ")
+            out += [f"            {_row(lay.A + i * n + c)} = {a_[i][c]}" for i in range(n) for c in (a, b)]
+            out += [f"            {_row(lay.NRM + a)} = n{a}", f"            {_row(lay.NRM + b)} = n{b}"]
+    out.append("    return rotated")
     return out
 
 
@@ -664,30 +686,31 @@ def _store_function(s: Structure, lay: _Layout) -> list[str]:
 
 
 def _svd_function(s: Structure) -> list[str]:
-    """``_svd``: :func:`first_sweeps` sweeps, then a check before each further sweep."""
+    """``_svd``: :func:`first_sweeps` full sweeps, then sparse ones until one rotates nothing."""
     first = first_sweeps(s.n)
     out = ['@numba.njit(cache=True, error_model="numpy", nogil=True)', "def _svd(W):"]
     out += ["    _sweep(W)"] * first
     out += [f"    for _ in range(_MAX_SWEEPS - {first}):",
-            "        if _check(W) == 0:",
-            "            return",
-            "        _sweep(W)"]
+            "        if _sweep_sparse(W) == 0:",
+            "            return"]
     return out
 
 
 def first_sweeps(n: int) -> int:
-    """Sweeps before the first convergence check, for n columns: ``min(n - 1, 4)``, at least 1.
+    """Full sweeps before the sparse ones, for n columns: ``min(n - 1, 3)``, at least 1.
 
-    Every 32-pose block of 8192 random poses around home needed exactly
-    this many on each variant (2 for n = 3, 3 for 4ups_ps, 4 for n = 5 and 6,
-    with the QR step), so the checks before them would all fail. A sweep
-    more than a lane needs rotates it by the identity (its rotations are
-    exactly 1 and 0 once its columns are orthogonal), so this choice is speed
-    only; a pose that needs more sweeps gets them, with a check before each.
-    At least one sweep runs: a sweep writes the columns' norms (sigma^2),
-    also for n = 1, which has no pair to rotate.
+    Measured with the QR step on 8192 random poses around each variant's
+    home, in 32-pose blocks: the first n - 1 sweeps (up to 3) rotate nearly
+    every pair of every block (the third sweep of 4ups_ps leaves 17 % of the
+    pairs alone, of 6ups_ppps 11 %), later ones few (the fourth: 33 % of
+    5ups_pppu's rotate, 7 % of 6ups_ppps's; 3ups_pu's third: none). A full
+    sweep is cheaper than a sparse one that rotates most pairs; a sparse one
+    is cheaper once most pairs rest. Either sweep rotates a converged lane
+    by the identity, so this choice is speed only: every lane gets as many
+    sweeps as it needs, until a sparse sweep rotates nothing. At least one
+    full sweep runs (it also writes the norms, for n = 1, which has no pair).
     """
-    return max(1, min(n - 1, 4))
+    return max(1, min(n - 1, 3))
 
 
 def _store_kinematics_function(s: Structure, lay: _Layout) -> list[str]:

@@ -22,7 +22,7 @@ import threading
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import TypeVar
 
 import numpy as np
@@ -33,10 +33,8 @@ from upspu_pin.batch.outputs import Outputs
 from upspu_pin.batch.result import FULL_KEYS
 from upspu_pin.description.geometry import RobotGeometry
 from upspu_pin.errors import ParameterError
-from upspu_pin.kinematics.validity import PoseMasks, u_limits_at
+from upspu_pin.kinematics.validity import u_limits_at
 
-#: The parts of the validity rule, as :class:`~upspu_pin.kinematics.validity.PoseMasks` names them.
-MASK_NAMES = tuple(f.name for f in fields(PoseMasks))
 #: The model arrays that are NaN at an invalid pose (besides the full matrices).
 _MODEL_KEYS = ("tsm_C_diag", "kcm_C_diag", "dsm_C_diag", "tsm_C_trace", "kcm_C_trace",
                "dsm_C_trace")
