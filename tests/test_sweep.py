@@ -492,6 +492,21 @@ def test_chunking_does_not_change_results(kernel: str) -> None:
         np.testing.assert_array_equal(one[key], many[key], err_msg=key)
 
 
+def test_even_chunks_cover_the_poses_in_as_many_chunks_of_nearly_one_size() -> None:
+    from upspu_pin.batch.pipeline import chunk_bounds, even_bounds
+
+    rng = np.random.default_rng(8)
+    for count, step in [(0, 5), (1, 5), (5, 5), (6, 5), (20000, 16384)] + [
+            (int(rng.integers(0, 10**6)), int(rng.integers(1, 40000))) for _ in range(200)]:
+        bounds = even_bounds(count, step)
+        assert len(bounds) == len(chunk_bounds(count, step)), (count, step)
+        assert [start for start, _ in bounds] == [0, *(stop for _, stop in bounds[:-1])][:len(bounds)]
+        assert (bounds[-1][1] if bounds else 0) == count
+        sizes = [stop - start for start, stop in bounds]
+        assert not sizes or (max(sizes) - min(sizes) <= 1 and min(sizes) > 0 and max(sizes) <= step)
+    assert even_bounds(20000, 16384) == [(0, 10000), (10000, 20000)]
+
+
 def test_progress_is_reported_per_chunk(robots: dict[str, up.Robot]) -> None:
     robot = robots["3ups_pu"]
     q = np.tile(up.VARIANTS["3ups_pu"].home, (250, 1))

@@ -8,10 +8,11 @@ numpy's ufuncs release it on big arrays. :func:`ordered_map` runs them on a
 chunk order, with a bounded number of chunks in flight, so that progress is
 reported in order and a streamed sweep holds only a few chunks at a time.
 
-The chunk boundaries depend on the chunk size only
+The chunk boundaries depend on the number of poses and the chunk size only
 (:func:`upspu_pin.batch.poses.default_chunk`), never on the number of
 workers, and every chunk is computed by the same code on the same inputs: the
-results are the same bit for bit whatever ``workers`` is.
+results are the same bit for bit whatever ``workers`` is. (Each pose's values
+do not depend on the chunks at all: the tests compare chunk sizes bit for bit.)
 """
 
 from __future__ import annotations
@@ -59,6 +60,20 @@ def resolve_workers(workers: int | None) -> int:
 def chunk_bounds(count: int, step: int) -> list[tuple[int, int]]:
     """``(start, stop)`` of every chunk of ``step`` poses (the last may be shorter)."""
     return [(start, min(count, start + step)) for start in range(0, count, step)]
+
+
+def even_bounds(count: int, step: int) -> list[tuple[int, int]]:
+    """As many chunks as :func:`chunk_bounds`, of sizes that differ by one pose at most.
+
+    For the in-memory sweep, whose chunks need not line up with a file's:
+    20 000 poses in chunks of 16 384 become two of 10 000, which two threads
+    finish in about half the time of the 16 384 (the 3 616 left over kept the
+    second thread idle).
+    """
+    parts = -(-count // step)
+    size, extra = divmod(count, parts) if parts else (0, 0)
+    stops = [(i + 1) * size + min(i + 1, extra) for i in range(parts)]
+    return list(zip([0, *stops[:-1]], stops))
 
 
 class _SharedPool:

@@ -22,7 +22,7 @@ from upspu_pin.batch import budget
 from upspu_pin.batch.geometry import kernel_geometry
 from upspu_pin.batch.kernels import actuators, select_kernel
 from upspu_pin.batch.outputs import Outputs
-from upspu_pin.batch.pipeline import Pipeline, chunk_bounds, ordered_map, resolve_workers
+from upspu_pin.batch.pipeline import Pipeline, chunk_bounds, even_bounds, ordered_map, resolve_workers
 from upspu_pin.batch.result import FULL_KEYS, SweepResult
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ConfigurationError, ParameterError
@@ -111,7 +111,8 @@ def sweep(
             ``"numba"`` or ``"numpy"``. Both give the same values to rounding.
         limits: Mask poses outside the joint limits, leg strokes or U limits
             (True, like the per-pose route, which refuses them) or compute them too.
-        chunk_size: Poses per chunk (default: by kernel).
+        chunk_size: Poses per chunk (default: by kernel, and the poses split
+            into as many chunks of even sizes, none larger).
         progress: Called as ``progress(done, total)`` after each chunk, in order.
         max_poses: The pose limit (None: ``UPSPU_MAX_POSES`` or 10,000,000;
             see :mod:`upspu_pin.batch.budget`); raise it on purpose.
@@ -134,7 +135,8 @@ def sweep(
     budget.check_poses(count, n=robot.n, m=robot.m, full=full, max_poses=max_poses)
     pipe, step = prepare(robot, count, k=k, c=c, full=full, kernel=kernel, limits=limits,
                          chunk_size=chunk_size, notify=notify)
-    bounds = chunk_bounds(count, step)
+    # Chunks of the size asked for; by default as many, of even sizes (a better split over threads).
+    bounds = chunk_bounds(count, step) if chunk_size is not None else even_bounds(count, step)
     threads = min(resolve_workers(workers), max(1, len(bounds)))
     out = pipe.allocate(count)
 
