@@ -40,6 +40,19 @@ def test_grid_rows_are_the_grid_without_materialising_it(robot: up.Robot) -> Non
     assert grid.rows(grid.size - 2, grid.size + 5).shape == (2, 4)
 
 
+def test_grid_rows_take_memory_for_the_rows_only() -> None:
+    # An early axis steps once every 10^6 rows: a chunk of 100 rows must not build 10^6 values.
+    grid = PoseGrid(axes=("a", "b"), values=(np.arange(10.0), np.arange(1e6)), units=("m", "m"))
+    tracemalloc.start()
+    try:
+        rows = grid.rows(3_999_950, 4_000_050)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert rows[:, 0].tolist() == [3.0] * 50 + [4.0] * 50
+    assert peak < 100_000, peak
+
+
 def test_grid_rows_of_random_grids_and_spans_are_the_hand_written_grid() -> None:
     rng = np.random.default_rng(5)
     for _ in range(200):

@@ -69,10 +69,15 @@ class PoseGrid:
         stride = 1  # poses per step of axis j: the product of the later axes' lengths
         for j in range(len(self.values) - 1, -1, -1):
             values = self.values[j]
-            first, last = start // stride, (stop - 1) // stride  # the steps of axis j the rows span
-            steps = values[np.arange(first, last + 1) % len(values)]
-            skip = start - first * stride
-            out[:, j] = np.repeat(steps, stride)[skip:skip + count] if stride > 1 else steps
+            # The steps of axis j that the rows span, and how many of the rows each covers
+            # (O(count) memory: a step of an early axis covers up to a whole chunk, not its stride).
+            index = np.arange(start // stride, (stop - 1) // stride + 1)
+            steps = values[index % len(values)]
+            if stride == 1:
+                out[:, j] = steps
+            else:
+                covered = np.minimum(stop, (index + 1) * stride) - np.maximum(start, index * stride)
+                out[:, j] = np.repeat(steps, covered)
             stride *= len(values)
         return out
 
