@@ -134,24 +134,29 @@ def budget_per_pose() -> dict[str, float]:
     * forward kinematics: 2 sin/cos pairs (80) + Q (6) + 3 legs x (Q r' 15, d 3,
       |d| 6, u 3, r x u 9, the J row 10) = 235;
     * |J|_F^2 and the Householder QR of the 3 x 3 J (2 reflections): about 80;
-    * one-sided Jacobi on R^T (no V to accumulate): 3 pairs per sweep, 2 sweeps
-      (every block of the family needs 2, measured) and one check; a pair is
-      a dot (5), the rotation (about 17 with 2 sqrt and 1 div) and 2 columns
-      (18): 40, so 2 x (120 + 15 norms) + the check (40) = about 310;
+    * one-sided Jacobi on R^T (no V to accumulate), 3 pairs a sweep, each
+      pair first tested over the block (its dot 5 and the tests 8), and the
+      3 column norms (15) a sweep: the first sweep rotates by the exact rule
+      with the series beside it for the lanes of small angle (dot 5, series
+      about 10 with 1 div, exact about 17 with 2 sqrt and 1 div, selects 4,
+      2 columns 18: 54 a pair), the second by the series only (every block
+      of 3ups_pu, measured: dot 5, series 10, selects 3, columns 18: 36 a
+      pair), the third rotates nothing (the check): 15 + 3 x 67, 15 + 3 x 49
+      and 15 + 3 x 13, about 440;
     * models from A = V Sigma: weights (12), TSM/DSM diagonals and traces (30),
       KCM M = J_s A (6 x 3 x 3 x 2 = 108, most of it zeros the general kernel
       still does) + its diagonal (54), sigma min/max (7) = about 210;
     * the validity rule's screen (limits, strokes, the U cones, singular) and
       the condition number: about 40.
 
-    Total about 880 flops a pose. Bytes moved through memory: q read (24),
+    Total about 1000 flops a pose. Bytes moved through memory: q read (24),
     outputs written (leg lengths 3, diagonals 3 + 6 + 3, traces 3, sigma min
-    and max, condition = 21 doubles, 168 B), the leg-vector buffer written
-    (72; read back only at the poses near a U limit), 4 masks and the U-near
-    flag (5), the invalid mask (1): about 270 B a pose. The peer's minimal
-    count (the issue's "physical limit") is about 200 flops and 120 B.
+    and max, condition = 21 doubles, 168 B), 4 masks and the U-near flag (5),
+    the invalid mask (1): about 200 B a pose (the leg vectors are written
+    only at the poses near a U limit, which the sweep solves). The peer's
+    minimal count (the issue's "physical limit") is about 200 flops and 120 B.
     """
-    return {"flops": 880.0, "bytes": 270.0, "peer_flops": 200.0, "peer_bytes": 120.0}
+    return {"flops": 1000.0, "bytes": 200.0, "peer_flops": 200.0, "peer_bytes": 120.0}
 
 
 def best_rates(jobs: dict[str, Callable[[], object]], count: int, rounds: int) -> dict[str, float]:

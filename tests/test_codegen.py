@@ -10,6 +10,7 @@ simplification at all.
 
 from __future__ import annotations
 
+import math
 import os
 import subprocess
 import sys
@@ -104,6 +105,94 @@ def test_the_source_is_straight_line_and_named_by_its_hash() -> None:
     assert "geom.platform_translation[2]" in general and "geom.platform_rotation" not in general
 
 
+def _run_lines(lines: list[str], x: np.ndarray, y: np.ndarray) -> dict[str, object]:
+    """Run generated lines of one lane on scalars: columns x, y as x0.. and y0.., their norms and g."""
+    scope: dict[str, object] = {"math": math, "_TOL2": 1e-28, "_SMALL2": codegen.SMALL_ANGLE ** 2,
+                                "n0": float(x @ x), "n1": float(y @ y), "g": float(x @ y)}
+    scope.update({f"x{i}": float(v) for i, v in enumerate(x)})
+    scope.update({f"y{i}": float(v) for i, v in enumerate(y)})
+    exec("\n".join(lines), scope)
+    return scope
+
+
+def _rotate(x: np.ndarray, y: np.ndarray, *, large: bool
+            ) -> tuple[np.ndarray, np.ndarray, float, float, float]:
+    """One generated rotation of columns x, y: the new columns and norms, and t gamma."""
+    column = [[f"x{i}", f"y{i}"] for i in range(len(x))]
+    scope = _run_lines(codegen._rotation_lines(0, 1, column, "", large=large), x, y)
+    return (np.array([scope[f"x{i}"] for i in range(len(x))], dtype=float),
+            np.array([scope[f"y{i}"] for i in range(len(x))], dtype=float),
+            float(scope["n0"]), float(scope["n1"]), float(scope["tg"]))  # type: ignore[arg-type]
+
+
+def _pair(rng: np.random.Generator, u: float) -> tuple[np.ndarray, np.ndarray]:
+    """Columns x, y (2 to 6 rows) whose Jacobi angle g / (|y|^2 - |x|^2) is about u."""
+    rows = int(rng.integers(2, 7))
+    basis = np.linalg.qr(rng.normal(size=(rows, rows)))[0]
+    x = basis[:, 0] * np.exp(rng.uniform(-2, 2))
+    y0 = basis[:, 1] * np.exp(rng.uniform(-2, 2))
+    return x, y0 + u * (y0 @ y0 - x @ x) / (x @ x) * x  # y = y0 + e x: gamma = e |x|^2
+
+
+def test_the_series_rotation_is_the_exact_rotation_to_rounding() -> None:
+    """At |gamma / (beta - alpha)| up to SMALL_ANGLE, the series' cos, sin and t gamma are the exact ones.
+
+    The exact rotation is the reference: written with two square roots and a
+    division, it shares no line with the series.
+    """
+    rng = np.random.default_rng(7)
+    worst = 0.0
+    tested = 0
+    for _ in range(400):
+        x, y = _pair(rng, codegen.SMALL_ANGLE * np.exp(rng.uniform(np.log(1e-9), 0.0)) * rng.choice([-1, 1]))
+        if abs((x @ y) / (y @ y - x @ x)) > codegen.SMALL_ANGLE:
+            continue
+        both = _run_lines([codegen._off(0, 1), "d = n1 - n0", *codegen._exact_rotation(0, 1),
+                           *codegen._series_rotation(0, 1)], x, y)
+        for series, exact in (("co1", "co0"), ("si1", "si0"), ("tg1", "tg0")):
+            a, b = float(both[series]), float(both[exact])  # type: ignore[arg-type]
+            worst = max(worst, abs(a - b) / abs(b))
+        tested += 1
+    assert tested > 300 and worst < 1e-15, (tested, worst)
+
+
+def test_each_lane_rotates_by_its_own_rule_whether_the_block_needs_the_exact_rotation_or_not() -> None:
+    """A small-angle pair gets the same bits from the sweep's two branches; a large one the exact rotation."""
+    rng = np.random.default_rng(8)
+    for _ in range(200):
+        u = codegen.SMALL_ANGLE * np.exp(rng.uniform(np.log(1e-6), 0.0))
+        x, y = _pair(rng, u)
+        if abs((x @ y) / (y @ y - x @ x)) > codegen.SMALL_ANGLE:
+            continue
+        by_block = _rotate(x, y, large=True)
+        alone = _rotate(x, y, large=False)
+        for a, b in zip(by_block, alone):
+            assert np.array_equal(a, b)
+        # and the rotation makes the pair orthogonal
+        rx, ry = by_block[0], by_block[1]
+        assert abs(rx @ ry) <= 1e-15 * np.sqrt((rx @ rx) * (ry @ ry))
+    large = 0
+    for _ in range(200):
+        x, y = _pair(rng, np.exp(rng.uniform(np.log(2 * codegen.SMALL_ANGLE), np.log(50.0))))
+        large += abs((x @ y) / (y @ y - x @ x)) > codegen.SMALL_ANGLE
+        if abs((x @ y) / (y @ y - x @ x)) <= codegen.SMALL_ANGLE:
+            continue
+        rx, ry, *_ = _rotate(x, y, large=True)
+        exact = _run_lines([codegen._off(0, 1), "d = n1 - n0", *codegen._exact_rotation(0, 1)], x, y)
+        co, si = float(exact["co0"]), float(exact["si0"])  # type: ignore[arg-type]
+        np.testing.assert_array_equal(rx, co * x - si * y)
+        np.testing.assert_array_equal(ry, si * x + co * y)
+    assert large > 150, large
+
+
+def test_both_rotations_leave_an_orthogonal_pair_exactly_as_it_is() -> None:
+    x = np.array([1.0, 2.0, 0.0])
+    y = np.array([-2.0, 1.0, 3.0])  # x . y = 0
+    for large in (True, False):
+        rx, ry, n0, n1, tg = _rotate(x, y, large=large)
+        assert np.array_equal(rx, x) and np.array_equal(ry, y) and (n0, n1, tg) == (5.0, 14.0, 0.0)
+
+
 @needs_numba
 @pytest.mark.parametrize(("kinds", "m", "general", "placed"), [
     ([REVOLUTE, PRISMATIC, REVOLUTE], 4, True, True),
@@ -130,7 +219,10 @@ def test_generated_kernel_equals_the_numpy_kernel_on_structures_the_family_lacks
                  (rng.uniform(500, 2000, m), rng.uniform(5e-4, 2e-3, m))):
         ours, our_vectors, our_near = run(kernel_numba, geom, q, k, c)
         ref, ref_vectors, ref_near = run(kernel_numpy, geom, q, k, c)
-        np.testing.assert_allclose(our_vectors, ref_vectors, rtol=0, atol=1e-12)
+        # The leg vectors of the poses whose U angles the sweep solves (the numba kernel writes
+        # only those; the poses in the cones are about half of these, see the bounds above).
+        np.testing.assert_array_equal(our_near, ref_near)
+        np.testing.assert_allclose(our_vectors[ref_near], ref_vectors[ref_near], rtol=0, atol=1e-12)
         # The screen: the same flags, bit for bit (the rule's own functions in both kernels),
         # on poses that pass and fail each part.
         flags = {"u_near": (our_near, ref_near)} | {
@@ -163,10 +255,24 @@ def test_a_module_that_differs_from_its_source_is_written_again(
     name, source = kernel_numba._source_of(structure)
     monkeypatch.setenv("UPSPU_KERNEL_DIR", str(tmp_path))
     monkeypatch.setattr(kernel_numba, "_MODULES", {})
+    monkeypatch.setattr(kernel_numba, "_LAST", None)
     (tmp_path / f"{name}.py").write_text("raise RuntimeError('a damaged kernel')\n")
     module = kernel_numba.module_for(geom)
     assert (tmp_path / f"{name}.py").read_text() == source
     assert module.N == 3 and module.M == 3
+
+
+@needs_numba
+def test_each_geometry_gets_the_module_of_its_own_structure_whatever_was_asked_before() -> None:
+    from upspu_pin.batch import kernel_numba
+
+    three = kernel_geometry(up.load("3ups_pu").geometry)
+    six = kernel_geometry(up.load("6ups_ppps").geometry)
+    other_three = kernel_geometry(up.load("3ups_pu", rb=0.2).geometry)
+    seen = [(kernel_numba.module_for(g).N, kernel_numba.module_for(g).M)
+            for g in (three, six, three, other_three, six, six, three)]
+    assert seen == [(3, 3), (6, 6), (3, 3), (3, 3), (6, 6), (6, 6), (3, 3)]
+    assert kernel_numba.module_for(other_three) is kernel_numba.module_for(three)
 
 
 @needs_numba

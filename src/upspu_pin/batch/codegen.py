@@ -21,8 +21,9 @@ placements are simplified away while the code is written.
 
 The algorithm is the numpy kernel's (:mod:`upspu_pin.batch.kernel_numpy`),
 step by step: forward kinematics, J_s, J_rigid, the one-sided Jacobi SVD
-(the same rotation, the same tolerance, at most the same number of sweeps),
-but of :math:`R^T` from a QR factorization of J, which gives V without
+(the same rotation, or its series where the angle is small, the same
+tolerance, at most the same number of sweeps), but of :math:`R^T` from a QR
+factorization of J, which gives V without
 accumulating it (see :func:`_init_function`); then the models from V and
 the singular values, then the validity rule's
 screen (:class:`upspu_pin.kinematics.validity.Screen`) by the rule's own
@@ -45,7 +46,10 @@ from upspu_pin.kinematics import validity as _validity
 #: Poses per block (SIMD lanes of the loops).
 LANES = 32
 #: Version of the generated code; part of every module's name.
-VERSION = 2
+VERSION = 3
+#: The largest |gamma / (beta - alpha)| of a Jacobi pair that a lane rotates by the series of
+#: :func:`_series_rotation` (above it, by the exact rotation).
+SMALL_ANGLE = 1e-3
 
 #: Axis codes: a coordinate axis exactly, or a general unit vector (data).
 _AXIS_CODES: dict[tuple[float, ...], str] = {(1.0, 0.0, 0.0): "x", (0.0, 1.0, 0.0): "y",
@@ -242,6 +246,7 @@ N = {n}
 M = {m}
 SIZE = {size}
 _TOL2 = {tol2!r}
+_SMALL2 = {small2!r}
 _MAX_SWEEPS = {max_sweeps}
 _REDUCTION_LIMIT = 1e5
 _S1, _S2, _S3 = -1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04
@@ -450,32 +455,36 @@ def _init_function(s: Structure, lay: _Layout) -> list[str]:
     return out
 
 
-def _singular_vectors(s: Structure, lay: _Layout) -> list[str]:
-    """Lines that load the singular vectors and weights of the models.
+def _singular_vectors(s: Structure, lay: _Layout, weights: dict[str, str]) -> list[str]:
+    """Lines that load the singular vectors and the weights of the models.
 
-    ``v{j}_{a}`` is component j of sigma_a v_a (column a of A), ``w{a}`` is
-    ``scale / sigma_a^4`` (sigma_a^2 being NRM), for :func:`_joint_function`
-    and :func:`_cartesian_function`: then ``sum_a v{i}_a v{j}_a w{a}`` is
-    ``scale`` times entry (i, j) of V Sigma^-2 V^T.
+    ``v{j}_{a}`` is component j of sigma_a v_a (column a of A); for each
+    ``prefix: scale`` of ``weights``, ``{prefix}{a}`` is ``scale / sigma_a^4``
+    (sigma_a^2 being NRM; one division a column, whatever the number of
+    scales), for :func:`_joint_lines` and :func:`_cartesian_lines`: then
+    ``sum_a v{i}_a v{j}_a w{a}`` is ``scale`` times entry (i, j) of V Sigma^-2 V^T.
     """
     n = s.n
-    lines = [f"        w{a} = scale / ({_row(lay.NRM + a)} * {_row(lay.NRM + a)})" for a in range(n)]
+    lines = [f"        iw{a} = 1.0 / ({_row(lay.NRM + a)} * {_row(lay.NRM + a)})" for a in range(n)]
+    lines += [f"        {prefix}{a} = {scale} * iw{a}" for prefix, scale in weights.items() for a in range(n)]
     return lines + [f"        v{i}_{a} = {_row(lay.A + i * n + a)}" for i in range(n) for a in range(n)]
 
 
-def _rotation_lines(a: int, b: int, column: list[list[str]], indent: str) -> list[str]:
-    """One Jacobi rotation of columns a and b (locals ``column[i][j]``, norms ``n{a}``, ``n{b}``).
+def _off(a: int, b: int) -> str:
+    """``off``: whether the pair a, b of a lane is off-diagonal (must rotate)."""
+    return f"off = g * g > _TOL2 * (n{a} * n{b})"
 
-    ``g`` (their dot product) must be set. The rotation is the identity (the
-    columns stay as they are, exactly) unless the pair is off-diagonal:
-    ``g^2 > tol^2 n_a n_b``.
-    """
-    lines = [
-        f"off = g * g > _TOL2 * (n{a} * n{b})",
-        # t = tan(theta) = sign(d) g2 / w, d = beta - alpha, g2 = 2 gamma, h = sqrt(d^2 + g2^2),
-        # w = |d| + h; 1 + t^2 = 2h / w, so with r = 1 / sqrt(2 h w): cos = w r,
-        # sin = sign(d) g2 r, t gamma = sign(d) 4 h gamma^2 r^2.
-        f"d = n{b} - n{a}",
+
+#: Whether an off-diagonal pair's angle is small enough for :func:`_series_rotation` (d = n_b - n_a).
+_SMALL = "g * g <= _SMALL2 * (d * d)"
+
+
+def _exact_rotation(a: int, b: int) -> list[str]:
+    """The exact Jacobi rotation of columns a, b: ``tg0``, ``co0``, ``si0`` from g, d and the norms."""
+    # t = tan(theta) = sign(d) g2 / w, d = beta - alpha, g2 = 2 gamma, h = sqrt(d^2 + g2^2),
+    # w = |d| + h; 1 + t^2 = 2h / w, so with r = 1 / sqrt(2 h w): cos = w r,
+    # sin = sign(d) g2 r, t gamma = sign(d) 4 h gamma^2 r^2.
+    return [
         "g2 = 2.0 * g",
         "h = math.sqrt(d * d + g2 * g2)",
         "w = abs(d) + h",
@@ -484,44 +493,88 @@ def _rotation_lines(a: int, b: int, column: list[list[str]], indent: str) -> lis
         "tg0 = sg * 4.0 * h * g * g * r * r",
         "co0 = w * r",
         "si0 = sg * g2 * r",
-        "tg = tg0 if off else 0.0",
-        "co = co0 if off else 1.0",
-        "si = si0 if off else 0.0",
-        f"n{a} = n{a} - tg",
-        f"n{b} = n{b} + tg",
     ]
+
+
+def _series_rotation(a: int, b: int) -> list[str]:
+    r"""The same rotation by series, for a small angle: ``tg1``, ``co1``, ``si1``.
+
+    With :math:`u = \gamma / d` (:math:`d = \beta - \alpha`), the exact
+    rotation has :math:`\tan\theta = 2u / (1 + \sqrt{1 + 4u^2}) = u - u^3 + 2u^5 - \dots`
+    and :math:`\cos\theta = (1 + \tan^2\theta)^{-1/2} = 1 - t^2/2 + 3t^4/8 - \dots`.
+    At :math:`|u| \le` :data:`SMALL_ANGLE` (1e-3) the terms left out
+    (:math:`5u^7`, :math:`5t^6/16`) are below 1e-18: the exact rotation to
+    rounding, with one division instead of two square roots and a division.
+    """
+    return [
+        "u = g / d",
+        "uu = u * u",
+        "t1 = u * (1.0 - uu * (1.0 - 2.0 * uu))",
+        "tt = t1 * t1",
+        "co1 = 1.0 - tt * (0.5 - 0.375 * tt)",
+        "tg1 = t1 * g",
+        "si1 = t1 * co1",
+    ]
+
+
+def _rotation_lines(a: int, b: int, column: list[list[str]], indent: str, *, large: bool) -> list[str]:
+    """One Jacobi rotation of columns a and b (locals ``column[i][j]``, norms ``n{a}``, ``n{b}``).
+
+    ``g`` (their dot product) must be set. Each lane's rotation depends on its
+    own pair only, so a pose's values do not depend on the other poses of its
+    block (nor on the chunking):
+
+    * the identity (the columns stay as they are, exactly) unless the pair is
+      off-diagonal: ``g^2 > tol^2 n_a n_b``;
+    * :func:`_series_rotation` where ``|g / (n_b - n_a)| <=`` :data:`SMALL_ANGLE`;
+    * else :func:`_exact_rotation`.
+
+    With ``large`` False, the caller has checked that no lane of the block
+    needs the exact rotation, and it is left out.
+    """
+    lines = [_off(a, b), f"d = n{b} - n{a}", *_series_rotation(a, b)]
+    if large:
+        lines += [
+            *_exact_rotation(a, b),
+            f"small = {_SMALL}",
+            "tg = (tg1 if small else tg0) if off else 0.0",
+            "co = (co1 if small else co0) if off else 1.0",
+            "si = (si1 if small else si0) if off else 0.0",
+        ]
+    else:
+        lines += ["tg = tg1 if off else 0.0", "co = co1 if off else 1.0", "si = si1 if off else 0.0"]
+    lines += [f"n{a} = n{a} - tg", f"n{b} = n{b} + tg"]
     for row in column:
         xa, xb = row[a], row[b]
         lines += [f"x = {xa}", f"{xa} = co * x - si * {xb}", f"{xb} = si * x + co * {xb}"]
     return [indent + line for line in lines]
 
 
-def _jacobi_functions(s: Structure, lay: _Layout) -> list[str]:
-    """``_sweep`` (one cyclic sweep, every pair rotated) and ``_sweep_sparse`` (pairs by need).
+def _sweep_function(s: Structure, lay: _Layout) -> list[str]:
+    """``_sweep``: one cyclic Jacobi sweep of a block, each pair rotated only where it must be.
 
-    Both rotate the n columns of A = R^T (length n) in the same cyclic order
-    with the same rotation (:func:`_rotation_lines`). ``_sweep`` keeps the
-    whole block's A in registers and rotates every pair of every lane (a lane
-    whose pair is orthogonal rotates by the identity). ``_sweep_sparse`` first
-    tests each pair over the block and rotates it only if some lane needs it;
-    it returns the number of (lane, pair) rotations, so 0 means that every
-    pair of every lane is orthogonal to the tolerance: converged. Late sweeps
-    leave most pairs alone (measured on 6ups_ppps: 93 % of the pairs of a
-    32-pose block in the fourth sweep), so they cost little more than the test.
+    It rotates the n columns of A = R^T (length n), pair by pair in cyclic
+    order, each lane by its own rule (:func:`_rotation_lines`: the identity,
+    the series or the exact rotation). For each pair it first tests every lane
+    of the block, and leaves out the work that no lane needs:
+
+    * no lane off-diagonal (``g^2 <= tol^2 n_a n_b``): the pair is left alone;
+    * every off-diagonal lane's angle small (``|g / (n_b - n_a)| <=``
+      :data:`SMALL_ANGLE`): the series only;
+    * else both, and each lane takes its own.
+
+    It returns the number of (lane, pair) rotations, so 0 means that every
+    pair of every lane is orthogonal to the tolerance: converged. Measured
+    (8192 random poses around each variant's home, 32-pose blocks): after the
+    QR step, 3ups_pu's second sweep has angles below 1e-7, and 89-100 % of the
+    (block, pair) cases of the third and later sweeps of the other variants
+    take the series; a sweep that rotates nothing costs about 1 ns a pose and
+    pair (the test). Sweeps that rotate every pair of every lane first (the
+    version before) were measured 0-8 % slower overall, so there are none.
     """
     n = s.n
     a_ = [[f"a{i}_{j}" for j in range(n)] for i in range(n)]
-    out = [_DECORATOR, "def _sweep(W):", "    for lane in range(L):"]
-    out += [f"        {a_[i][j]} = {_row(lay.A + i * n + j)}" for i in range(n) for j in range(n)]
-    for j in range(n):
-        out.append(f"        n{j} = " + " + ".join(f"{a_[i][j]} * {a_[i][j]}" for i in range(n)))
-    for a in range(n - 1):
-        for b in range(a + 1, n):
-            out.append("        g = " + " + ".join(f"{a_[i][a]} * {a_[i][b]}" for i in range(n)))
-            out += _rotation_lines(a, b, a_, "        ")
-    out += [f"        {_row(lay.A + i * n + j)} = {a_[i][j]}" for i in range(n) for j in range(n)]
-    out += [f"        {_row(lay.NRM + j)} = n{j}" for j in range(n)]
-    out += ["", "", _DECORATOR, "def _sweep_sparse(W):", "    rotated = 0", "    for lane in range(L):"]
+    out = [_DECORATOR, "def _sweep(W):", "    rotated = 0", "    for lane in range(L):"]
     for j in range(n):
         out.append(f"        {_row(lay.NRM + j)} = " + " + ".join(
             f"{_row(lay.A + i * n + j)} * {_row(lay.A + i * n + j)}" for i in range(n)))
@@ -530,14 +583,19 @@ def _jacobi_functions(s: Structure, lay: _Layout) -> list[str]:
             load = [f"{a_[i][c]} = {_row(lay.A + i * n + c)}" for i in range(n) for c in (a, b)]
             load += [f"n{a} = {_row(lay.NRM + a)}", f"n{b} = {_row(lay.NRM + b)}",
                      "g = " + " + ".join(f"{a_[i][a]} * {a_[i][b]}" for i in range(n))]
-            out += ["    count = 0", "    for lane in range(L):"]
+            store = [f"{_row(lay.A + i * n + c)} = {a_[i][c]}" for i in range(n) for c in (a, b)]
+            store += [f"{_row(lay.NRM + a)} = n{a}", f"{_row(lay.NRM + b)} = n{b}"]
+            out += ["    count = 0", "    large = 0", "    for lane in range(L):"]
             out += ["        " + line for line in load]
-            out.append(f"        count += 1 if g * g > _TOL2 * (n{a} * n{b}) else 0")
-            out += ["    if count:", "        rotated += count", "        for lane in range(L):"]
-            out += ["            " + line for line in load]
-            out += _rotation_lines(a, b, a_, "            ")
-            out += [f"            {_row(lay.A + i * n + c)} = {a_[i][c]}" for i in range(n) for c in (a, b)]
-            out += [f"            {_row(lay.NRM + a)} = n{a}", f"            {_row(lay.NRM + b)} = n{b}"]
+            out += [f"        {_off(a, b)}",
+                    f"        d = n{b} - n{a}",
+                    "        count += 1 if off else 0",
+                    f"        large += 1 if off and not ({_SMALL}) else 0"]
+            for branch, large in (("if large", True), ("elif count", False)):
+                out += [f"    {branch}:", "        rotated += count", "        for lane in range(L):"]
+                out += ["            " + line for line in load]
+                out += _rotation_lines(a, b, a_, "            ", large=large)
+                out += ["            " + line for line in store]
     out.append("    return rotated")
     return out
 
@@ -590,20 +648,14 @@ def _screen_function(s: Structure, lay: _Layout) -> list[str]:
     return out
 
 
-def _joint_function(s: Structure, lay: _Layout, full: bool) -> list[str]:
-    """TSM and DSM from C = V diag(scale / sigma^2) V^T (sigma^2: NRM of the last SVD)."""
+def _joint_lines(s: Structure, lay: _Layout, full: bool, w: str) -> list[str]:
+    """TSM and DSM (diagonals and traces, or full) of one lane, weights ``{w}{a}``."""
     n, m = s.n, s.m
-    name = "_joint_full" if full else "_joint"
-    out = [_DECORATOR, f"def {name}(W, scale, k):"]
-    if full:
-        out += [f"    k{i} = k[{i}]" for i in range(m)]
-    out.append("    for lane in range(L):")
-    out += _singular_vectors(s, lay)
-    out.append(f"        tot = {_row(lay.TOT)}")
+    out = [f"        tot = {_row(lay.TOT)}"]
     if not full:
         out.append("        tr = 0.0")
         for i in range(n):
-            out.append("        e = " + " + ".join(f"v{i}_{a} * v{i}_{a} * w{a}" for a in range(n)))
+            out.append("        e = " + " + ".join(f"v{i}_{a} * v{i}_{a} * {w}{a}" for a in range(n)))
             out.append(f"        {_row(lay.TSM + i)} = e")
             out.append(f"        {_row(lay.DSM + i)} = e * tot")
             out.append("        tr += e")
@@ -613,7 +665,7 @@ def _joint_function(s: Structure, lay: _Layout, full: bool) -> list[str]:
     out += [f"        j{r}_{i} = {_row(lay.J + r * n + i)}" for r in range(m) for i in range(n)]
     for i in range(n):
         for j in range(n):
-            out.append("        e = " + " + ".join(f"v{i}_{a} * v{j}_{a} * w{a}" for a in range(n)))
+            out.append("        e = " + " + ".join(f"v{i}_{a} * v{j}_{a} * {w}{a}" for a in range(n)))
             out.append(f"        {_row(lay.TSM_C + i * n + j)} = e")
             out.append(f"        {_row(lay.DSM_C + i * n + j)} = e * tot")
             out.append("        e = " + " + ".join(f"j{r}_{i} * k{r} * j{r}_{j}" for r in range(m)))
@@ -622,40 +674,63 @@ def _joint_function(s: Structure, lay: _Layout, full: bool) -> list[str]:
     return out
 
 
-def _cartesian_function(s: Structure, lay: _Layout, full: bool) -> list[str]:
-    """KCM from C_c = M diag(scale / sigma^2) M^T, M = J_s V."""
+def _cartesian_lines(s: Structure, lay: _Layout, full: bool, w: str) -> list[str]:
+    """KCM (diagonal and trace, or full) of one lane, M = J_s V, weights ``{w}{a}``."""
     n = s.n
-    name = "_cartesian_full" if full else "_cartesian"
-    out = [_DECORATOR, f"def {name}(W, scale):", "    for lane in range(L):"]
-    out += _singular_vectors(s, lay)
-    out += [f"        js{i}_{j} = {_row(lay.JS + i * n + j)}" for i in range(6) for j in range(n)]
+    out = [f"        js{i}_{j} = {_row(lay.JS + i * n + j)}" for i in range(6) for j in range(n)]
     for i in range(6):
         for a in range(n):
             out.append(f"        m{i}_{a} = " + " + ".join(f"js{i}_{j} * v{j}_{a}" for j in range(n)))
     if not full:
         out.append("        tr = 0.0")
         for i in range(6):
-            out.append("        e = " + " + ".join(f"m{i}_{a} * m{i}_{a} * w{a}" for a in range(n)))
+            out.append("        e = " + " + ".join(f"m{i}_{a} * m{i}_{a} * {w}{a}" for a in range(n)))
             out.append(f"        {_row(lay.KCM + i)} = e")
             out.append("        tr += e")
         out.append(f"        {_row(lay.TR + 1)} = tr")
         return out
     for i in range(6):
         for j in range(6):
-            out.append("        e = " + " + ".join(f"m{i}_{a} * m{j}_{a} * w{a}" for a in range(n)))
+            out.append("        e = " + " + ".join(f"m{i}_{a} * m{j}_{a} * {w}{a}" for a in range(n)))
             out.append(f"        {_row(lay.KCM_C + 6 * i + j)} = e")
     return out
 
 
+def _joint_function(s: Structure, lay: _Layout, full: bool) -> list[str]:
+    """TSM and DSM from C = V diag(scale / sigma^2) V^T (sigma^2: NRM of the last SVD)."""
+    name = "_joint_full" if full else "_joint"
+    out = [_DECORATOR, f"def {name}(W, scale, k):"]
+    if full:
+        out += [f"    k{i} = k[{i}]" for i in range(s.m)]
+    out.append("    for lane in range(L):")
+    return out + _singular_vectors(s, lay, {"w": "scale"}) + _joint_lines(s, lay, full, "w")
+
+
+def _cartesian_function(s: Structure, lay: _Layout, full: bool) -> list[str]:
+    """KCM from C_c = M diag(scale / sigma^2) M^T, M = J_s V."""
+    name = "_cartesian_full" if full else "_cartesian"
+    out = [_DECORATOR, f"def {name}(W, scale):", "    for lane in range(L):"]
+    return out + _singular_vectors(s, lay, {"w": "scale"}) + _cartesian_lines(s, lay, full, "w")
+
+
+def _models_function(s: Structure, lay: _Layout) -> list[str]:
+    """``_models``: :func:`_joint_function` and :func:`_cartesian_function` (diagonals) from one SVD.
+
+    For one k and one c (the SVD of J itself serves both): one loop, one
+    load of the singular vectors and one division a column for both.
+    """
+    out = [_DECORATOR, "def _models(W, scale_k, scale_c):", "    for lane in range(L):"]
+    out += _singular_vectors(s, lay, {"wk": "scale_k", "wc": "scale_c"})
+    return out + _joint_lines(s, lay, False, "wk") + _cartesian_lines(s, lay, False, "wc")
+
+
 def _store_function(s: Structure, lay: _Layout) -> list[str]:
-    """The block's results -> the output arrays (lanes below ``width``)."""
+    """The block's results -> the output arrays (lanes below ``width``; leg vectors at u_near lanes only)."""
     n, m = s.n, s.m
     out = [_DECORATOR, "def _store(W, start, width, out, leg_vectors, u_near, full):",
            "    for lane in range(width):", "        b = start + lane"]
     for i in range(m):
         out.append(f"        out.leg_lengths[b, {i}] = {_row(lay.RHO + i)}")
-        for a in range(3):
-            out.append(f"        leg_vectors[b, {i}, {a}] = {_row(lay.D + 3 * i + a)}")
     for i in range(n):
         out.append(f"        out.tsm_C_diag[b, {i}] = {_row(lay.TSM + i)}")
         out.append(f"        out.dsm_C_diag[b, {i}] = {_row(lay.DSM + i)}")
@@ -670,7 +745,12 @@ def _store_function(s: Structure, lay: _Layout) -> list[str]:
             f"        out.outside_joint_limits[b] = {_row(lay.OJL)} != 0.0",
             f"        out.outside_strokes[b] = {_row(lay.OST)} != 0.0",
             f"        out.singular[b] = {_row(lay.SG)} != 0.0",
-            f"        u_near[b] = {_row(lay.UN)} != 0.0"]
+            f"        u_near[b] = {_row(lay.UN)} != 0.0",
+            # the leg vectors of the poses whose U angles the sweep solves only (few)
+            f"        if {_row(lay.UN)} != 0.0:"]
+    for i in range(m):
+        for a in range(3):
+            out.append(f"            leg_vectors[b, {i}, {a}] = {_row(lay.D + 3 * i + a)}")
     out.append("    if full:")
     out.append("        for lane in range(width):")
     out.append("            b = start + lane")
@@ -686,31 +766,11 @@ def _store_function(s: Structure, lay: _Layout) -> list[str]:
 
 
 def _svd_function(s: Structure) -> list[str]:
-    """``_svd``: :func:`first_sweeps` full sweeps, then sparse ones until one rotates nothing."""
-    first = first_sweeps(s.n)
-    out = ['@numba.njit(cache=True, error_model="numpy", nogil=True)', "def _svd(W):"]
-    out += ["    _sweep(W)"] * first
-    out += [f"    for _ in range(_MAX_SWEEPS - {first}):",
-            "        if _sweep_sparse(W) == 0:",
+    """``_svd``: :func:`_sweep_function`'s sweeps until one rotates nothing (at most ``_MAX_SWEEPS``)."""
+    return ['@numba.njit(cache=True, error_model="numpy", nogil=True)', "def _svd(W):",
+            "    for _ in range(_MAX_SWEEPS):",
+            "        if _sweep(W) == 0:",
             "            return"]
-    return out
-
-
-def first_sweeps(n: int) -> int:
-    """Full sweeps before the sparse ones, for n columns: ``min(n - 1, 3)``, at least 1.
-
-    Measured with the QR step on 8192 random poses around each variant's
-    home, in 32-pose blocks: the first n - 1 sweeps (up to 3) rotate nearly
-    every pair of every block (the third sweep of 4ups_ps leaves 17 % of the
-    pairs alone, of 6ups_ppps 11 %), later ones few (the fourth: 33 % of
-    5ups_pppu's rotate, 7 % of 6ups_ppps's; 3ups_pu's third: none). A full
-    sweep is cheaper than a sparse one that rotates most pairs; a sparse one
-    is cheaper once most pairs rest. Either sweep rotates a converged lane
-    by the identity, so this choice is speed only: every lane gets as many
-    sweeps as it needs, until a sparse sweep rotates nothing. At least one
-    full sweep runs (it also writes the norms, for n = 1, which has no pair).
-    """
-    return max(1, min(n - 1, 3))
 
 
 def _store_kinematics_function(s: Structure, lay: _Layout) -> list[str]:
@@ -764,22 +824,28 @@ def kernel(q, geom, act, out, leg_vectors, u_near):
             scale_c = act.c[0]
         else:
             scale_c = 1.0
-        if act.uniform_c:
+        if act.uniform_c and act.uniform_k:  # one SVD serves both models
             if full:
                 _cartesian_full(W, scale_c)
-            _cartesian(W, scale_c)
-        if not act.uniform_k:
-            _init(W, act.sqrt_k, False)
-            _svd(W)
-        if full:
-            _joint_full(W, scale_k, act.k)
-        _joint(W, scale_k, act.k)
-        if not act.uniform_c:
-            _init(W, act.inv_sqrt_c, False)
-            _svd(W)
+                _joint_full(W, scale_k, act.k)
+            _models(W, scale_k, scale_c)
+        else:
+            if act.uniform_c:
+                if full:
+                    _cartesian_full(W, scale_c)
+                _cartesian(W, scale_c)
+            if not act.uniform_k:
+                _init(W, act.sqrt_k, False)
+                _svd(W)
             if full:
-                _cartesian_full(W, scale_c)
-            _cartesian(W, scale_c)
+                _joint_full(W, scale_k, act.k)
+            _joint(W, scale_k, act.k)
+            if not act.uniform_c:
+                _init(W, act.inv_sqrt_c, False)
+                _svd(W)
+                if full:
+                    _cartesian_full(W, scale_c)
+                _cartesian(W, scale_c)
         _store(W, start, width, out, leg_vectors, u_near, full)
 
 
@@ -802,19 +868,21 @@ def module_source(s: Structure, *, tol: float, max_sweeps: int) -> str:
         _load_function(s, lay),
         _kinematics_function(s, lay),
         _init_function(s, lay),
-        _jacobi_functions(s, lay),
+        _sweep_function(s, lay),
         _sigma_function(s, lay),
         _screen_function(s, lay),
         _joint_function(s, lay, full=False),
         _joint_function(s, lay, full=True),
         _cartesian_function(s, lay, full=False),
         _cartesian_function(s, lay, full=True),
+        _models_function(s, lay),
         _store_function(s, lay),
         _store_kinematics_function(s, lay),
         _svd_function(s),
     ]
     head = _HEADER.format(version=VERSION, key=s.key, lanes=LANES, n=s.n, m=s.m, size=lay.size,
-                          tol2=tol * tol, max_sweeps=max_sweeps, rule=rule_hash())
+                          tol2=tol * tol, small2=SMALL_ANGLE * SMALL_ANGLE, max_sweeps=max_sweeps,
+                          rule=rule_hash())
     body = "\n\n\n".join("\n".join(part) for part in parts)
     return head + "\n\n" + body + "\n\n\n" + _DRIVERS
 

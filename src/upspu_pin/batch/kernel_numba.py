@@ -55,6 +55,7 @@ LANES = codegen.LANES
 _LOCK = threading.Lock()
 _MODULES: dict[codegen.Structure, ModuleType] = {}
 _LOADING: set[codegen.Structure] = set()
+_LAST: tuple[KernelGeometry, ModuleType] | None = None
 
 
 def kernel_dir() -> Path:
@@ -83,8 +84,22 @@ def _source_of(structure: codegen.Structure) -> tuple[str, str]:
 
 
 def module_for(geom: KernelGeometry) -> ModuleType:
-    """The generated kernel module of ``geom``'s structure, written and imported once (not compiled yet)."""
-    structure = codegen.structure_of(geom)
+    """The generated kernel module of ``geom``'s structure, written and imported once (not compiled yet).
+
+    The module of the last ``geom`` asked for is remembered by identity (its
+    arrays are read only), so that a sweep's chunks, which share one packed
+    geometry, skip :func:`~upspu_pin.batch.codegen.structure_of` (about 14 us).
+    """
+    global _LAST
+    last = _LAST
+    if last is not None and last[0] is geom:
+        return last[1]
+    module = _module_of(codegen.structure_of(geom))
+    _LAST = (geom, module)
+    return module
+
+
+def _module_of(structure: codegen.Structure) -> ModuleType:
     module = _MODULES.get(structure)
     if module is not None:
         return module
@@ -154,7 +169,7 @@ def evaluate(
     geom: KernelGeometry, q: np.ndarray, act: Actuators, out: Outputs, leg_vectors: np.ndarray,
     u_near: np.ndarray,
 ) -> None:
-    """Fill ``out`` (but its ``outside_u_limits``), ``leg_vectors`` and ``u_near`` (B poses) from ``q``.
+    """Fill ``out`` (but its ``outside_u_limits``), ``u_near`` and, at the ``u_near`` poses, ``leg_vectors``.
 
     See :func:`upspu_pin.batch.kernel_numpy.evaluate`.
     """

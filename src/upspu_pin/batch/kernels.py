@@ -5,10 +5,12 @@ A kernel is called once per chunk of B poses as
 the packed geometry (:class:`~upspu_pin.batch.geometry.KernelGeometry`),
 the (B, n) passive coordinates and the actuators (:class:`Actuators`), and
 fills the (B-pose) :class:`~upspu_pin.batch.outputs.Outputs` (but
-``outside_u_limits``), the (B, m, 3) leg vectors :math:`d_i = P_i - B_i` and
-the (B,) ``u_near`` flags. It masks nothing: it computes the validity rule's
-screen (:class:`upspu_pin.kinematics.validity.Screen`) with the rule's own
-functions, and the sweep solves part 3 at the ``u_near`` poses.
+``outside_u_limits``), the (B,) ``u_near`` flags and, at the ``u_near`` poses
+at least, the (B, m, 3) leg vectors :math:`d_i = P_i - B_i` (the numba kernel
+writes those rows only: the vectors' 72-144 B a pose were a tenth of its
+stores, for the few poses that need them). It masks nothing: it computes the
+validity rule's screen (:class:`upspu_pin.kinematics.validity.Screen`) with
+the rule's own functions, and the sweep solves part 3 at the ``u_near`` poses.
 """
 
 from __future__ import annotations

@@ -205,7 +205,7 @@ class Pipeline:
         scratch is shared between chunks (or threads).
         """
         count = q.shape[0]
-        vectors = np.empty((count, self.m, 3))  # both kernels write every pose's vectors
+        vectors = np.empty((count, self.m, 3))  # written at the u_near poses (those read)
         near = np.empty(count, dtype=bool)
         self.evaluate(self.packed, q, self.actuators, out, vectors, near)
         out.outside_u_limits[:] = u_limits_at(self.geometry, vectors, out.leg_lengths, near)
