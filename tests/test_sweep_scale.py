@@ -261,3 +261,26 @@ def test_rank_selection_with_values_on_the_bin_edges(monkeypatch: pytest.MonkeyP
     ranks = list(range(200))
     found = select_ranks(passes, ranks, 200, float(ordered[0]), float(ordered[-1]))
     np.testing.assert_array_equal([found[r] for r in ranks], ordered)
+
+
+def test_big_output_arrays_start_on_huge_pages_and_are_plain_arrays_otherwise() -> None:
+    from upspu_pin.batch.outputs import BIG_ARRAY, Outputs, empty
+
+    for shape, dtype in [((300_000, 6), float), ((BIG_ARRAY,), bool), ((200_000,), float), ((3, 4), float),
+                         ((0, 6, 6), float), ((), float)]:
+        a = empty(shape, dtype)
+        assert a.shape == shape and a.dtype == np.dtype(dtype) and a.flags.c_contiguous and a.flags.writeable
+        if a.nbytes >= BIG_ARRAY:
+            assert a.ctypes.data % (1 << 21) == 0, shape
+            # its own buffer, of its size and two huge pages more (address space), nobody else's
+            assert a.base is not None and a.base.base is None  # type: ignore[union-attr]
+            assert a.nbytes <= a.base.nbytes <= a.nbytes + 2 * (1 << 21)  # type: ignore[union-attr]
+        else:
+            assert a.base is None
+    # The arrays of one Outputs are separate: writing one leaves the others as they were.
+    out = Outputs.allocate(200_000, 3, 3, full=False)
+    for i, array in enumerate(out):
+        assert array.nbytes < BIG_ARRAY or array.ctypes.data % (1 << 21) == 0, Outputs._fields[i]
+        array[...] = i % 2
+    for i, array in enumerate(out):
+        assert (array == i % 2).all(), Outputs._fields[i]

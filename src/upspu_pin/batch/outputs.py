@@ -5,9 +5,37 @@
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
+
+#: Arrays of at least this many bytes start on a :data:`_PAGE` boundary (see :func:`empty`).
+BIG_ARRAY = 1 << 20
+#: A huge page of x86-64 and arm64 Linux (2 MiB).
+_PAGE = 1 << 21
+
+
+def empty(shape: tuple[int, ...], dtype: type | np.dtype = float) -> np.ndarray:
+    """``np.empty(shape, dtype)``, on huge-page boundaries when it is big (:data:`BIG_ARRAY`).
+
+    A sweep writes its output arrays into fresh memory, and each first touch
+    of a 4 KiB page is a page fault. numpy asks Linux for transparent huge
+    pages (``madvise``) for allocations of 4 MiB or more, but only the 2 MiB
+    aligned middle of an allocation can get them: of the outputs of 10⁶
+    poses of 3ups_pu allocated one by one, 6191 pages faulted one by one
+    (measured, ``ru_minflt``); aligned, 92. So a big array is a view,
+    starting on a 2 MiB boundary, into its own buffer 4 MiB longer (address
+    space only: the pages it never touches cost nothing); it keeps only its
+    own buffer alive.
+    """
+    dt = np.dtype(dtype)
+    nbytes = math.prod(shape) * dt.itemsize  # (np.prod takes 3-5 us, 19 arrays a chunk)
+    if nbytes < BIG_ARRAY:
+        return np.empty(shape, dtype=dt)
+    raw = np.empty(nbytes + 2 * _PAGE, dtype=np.uint8)
+    start = -raw.ctypes.data % _PAGE
+    return raw[start:start + nbytes].view(dt).reshape(shape)
 
 
 class Outputs(NamedTuple):
@@ -72,25 +100,25 @@ class Outputs(NamedTuple):
         """Empty buffers for ``count`` poses."""
         nf = count if full else 0
         return cls(
-            leg_lengths=np.empty((count, m)),
-            tsm_C_diag=np.empty((count, n)),
-            kcm_C_diag=np.empty((count, 6)),
-            dsm_C_diag=np.empty((count, n)),
-            tsm_C_trace=np.empty(count),
-            kcm_C_trace=np.empty(count),
-            dsm_C_trace=np.empty(count),
-            sigma_min=np.empty(count),
-            sigma_max=np.empty(count),
-            tsm_K=np.empty((nf, n, n)),
-            tsm_C=np.empty((nf, n, n)),
-            kcm_C=np.empty((nf, 6, 6)),
-            dsm_K=np.empty((nf, n, n)),
-            dsm_C=np.empty((nf, n, n)),
-            condition=np.empty(count),
-            outside_joint_limits=np.empty(count, dtype=bool),
-            outside_strokes=np.empty(count, dtype=bool),
-            outside_u_limits=np.empty(count, dtype=bool),
-            singular=np.empty(count, dtype=bool),
+            leg_lengths=empty((count, m)),
+            tsm_C_diag=empty((count, n)),
+            kcm_C_diag=empty((count, 6)),
+            dsm_C_diag=empty((count, n)),
+            tsm_C_trace=empty((count,)),
+            kcm_C_trace=empty((count,)),
+            dsm_C_trace=empty((count,)),
+            sigma_min=empty((count,)),
+            sigma_max=empty((count,)),
+            tsm_K=empty((nf, n, n)),
+            tsm_C=empty((nf, n, n)),
+            kcm_C=empty((nf, 6, 6)),
+            dsm_K=empty((nf, n, n)),
+            dsm_C=empty((nf, n, n)),
+            condition=empty((count,)),
+            outside_joint_limits=empty((count,), bool),
+            outside_strokes=empty((count,), bool),
+            outside_u_limits=empty((count,), bool),
+            singular=empty((count,), bool),
         )
 
     def rows(self, start: int, stop: int) -> Outputs:
