@@ -147,8 +147,8 @@ def test_the_series_rotation_is_the_exact_rotation_to_rounding() -> None:
         x, y = _pair(rng, codegen.SMALL_ANGLE * np.exp(rng.uniform(np.log(1e-9), 0.0)) * rng.choice([-1, 1]))
         if abs((x @ y) / (y @ y - x @ x)) > codegen.SMALL_ANGLE:
             continue
-        both = _run_lines([codegen._off(0, 1), "d = n1 - n0", *codegen._exact_rotation(0, 1),
-                           *codegen._series_rotation(0, 1)], x, y)
+        both = _run_lines([codegen._off(0, 1), "d = n1 - n0", *codegen._exact_rotation(),
+                           *codegen._series_rotation()], x, y)
         for series, exact in (("co1", "co0"), ("si1", "si0"), ("tg1", "tg0")):
             a, b = float(both[series]), float(both[exact])  # type: ignore[arg-type]
             worst = max(worst, abs(a - b) / abs(b))
@@ -178,7 +178,7 @@ def test_each_lane_rotates_by_its_own_rule_whether_the_block_needs_the_exact_rot
         if abs((x @ y) / (y @ y - x @ x)) <= codegen.SMALL_ANGLE:
             continue
         rx, ry, *_ = _rotate(x, y, large=True)
-        exact = _run_lines([codegen._off(0, 1), "d = n1 - n0", *codegen._exact_rotation(0, 1)], x, y)
+        exact = _run_lines([codegen._off(0, 1), "d = n1 - n0", *codegen._exact_rotation()], x, y)
         co, si = float(exact["co0"]), float(exact["si0"])  # type: ignore[arg-type]
         np.testing.assert_array_equal(rx, co * x - si * y)
         np.testing.assert_array_equal(ry, si * x + co * y)

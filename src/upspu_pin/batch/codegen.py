@@ -479,7 +479,7 @@ def _off(a: int, b: int) -> str:
 _SMALL = "g * g <= _SMALL2 * (d * d)"
 
 
-def _exact_rotation(a: int, b: int) -> list[str]:
+def _exact_rotation() -> list[str]:
     """The exact Jacobi rotation of columns a, b: ``tg0``, ``co0``, ``si0`` from g, d and the norms."""
     # t = tan(theta) = sign(d) g2 / w, d = beta - alpha, g2 = 2 gamma, h = sqrt(d^2 + g2^2),
     # w = |d| + h; 1 + t^2 = 2h / w, so with r = 1 / sqrt(2 h w): cos = w r,
@@ -496,7 +496,7 @@ def _exact_rotation(a: int, b: int) -> list[str]:
     ]
 
 
-def _series_rotation(a: int, b: int) -> list[str]:
+def _series_rotation() -> list[str]:
     r"""The same rotation by series, for a small angle: ``tg1``, ``co1``, ``si1``.
 
     With :math:`u = \gamma / d` (:math:`d = \beta - \alpha`), the exact
@@ -532,10 +532,10 @@ def _rotation_lines(a: int, b: int, column: list[list[str]], indent: str, *, lar
     With ``large`` False, the caller has checked that no lane of the block
     needs the exact rotation, and it is left out.
     """
-    lines = [_off(a, b), f"d = n{b} - n{a}", *_series_rotation(a, b)]
+    lines = [_off(a, b), f"d = n{b} - n{a}", *_series_rotation()]
     if large:
         lines += [
-            *_exact_rotation(a, b),
+            *_exact_rotation(),
             f"small = {_SMALL}",
             "tg = (tg1 if small else tg0) if off else 0.0",
             "co = (co1 if small else co0) if off else 1.0",

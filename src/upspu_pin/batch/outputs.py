@@ -24,7 +24,7 @@ def empty(shape: tuple[int, ...], dtype: type | np.dtype = float) -> np.ndarray:
     pages (``madvise``) for allocations of 4 MiB or more, but only the 2 MiB
     aligned middle of an allocation can get them: of the outputs of 10⁶
     poses of 3ups_pu allocated one by one, 6191 pages faulted one by one
-    (measured, ``ru_minflt``); aligned, 92. So a big array is a view,
+    (measured, ``ru_minflt``); aligned, 1073. So a big array is a view,
     starting on a 2 MiB boundary, into its own buffer 4 MiB longer (address
     space only: the pages it never touches cost nothing); it keeps only its
     own buffer alive.
