@@ -231,7 +231,7 @@ def test_generated_kernel_equals_the_numpy_kernel_on_structures_the_family_lacks
         for key, (a, b) in flags.items():
             np.testing.assert_array_equal(a, b, err_msg=key)
             assert 0 < b.sum() < len(b) or key == "singular", (key, b.sum())
-        regular = ref.sigma_min > 1e-4 * ref.sigma_max
+        regular = ref.condition < 1e4  # sigma_min > 1e-4 sigma_max
         assert regular.sum() >= 100, regular.sum()
         for key, ours_array, ref_array in zip(Outputs._fields, ours, ref):
             if ours_array.dtype == bool:

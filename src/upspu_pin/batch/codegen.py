@@ -46,7 +46,7 @@ from upspu_pin.kinematics import validity as _validity
 #: Poses per block (SIMD lanes of the loops).
 LANES = 32
 #: Version of the generated code; part of every module's name.
-VERSION = 3
+VERSION = 4
 #: The largest |gamma / (beta - alpha)| of a Jacobi pair that a lane rotates by the series of
 #: :func:`_series_rotation` (above it, by the exact rotation).
 SMALL_ANGLE = 1e-3
@@ -740,7 +740,6 @@ def _store_function(s: Structure, lay: _Layout) -> list[str]:
             f"        out.kcm_C_trace[b] = {_row(lay.TR + 1)}",
             f"        out.dsm_C_trace[b] = {_row(lay.TR + 2)}",
             f"        out.sigma_min[b] = {_row(lay.SMIN)}",
-            f"        out.sigma_max[b] = {_row(lay.SMAX)}",
             f"        out.condition[b] = {_row(lay.COND)}",
             f"        out.outside_joint_limits[b] = {_row(lay.OJL)} != 0.0",
             f"        out.outside_strokes[b] = {_row(lay.OST)} != 0.0",

@@ -92,7 +92,7 @@ def evaluate(
     out.leg_lengths[:] = lengths.T
     leg_vectors[:] = d.transpose(2, 1, 0)
     sigma, V = jacobi_svd(J)
-    out.sigma_max[:] = sigma.max(axis=0)
+    sigma_max = sigma.max(axis=0)
     out.sigma_min[:] = sigma.min(axis=0)
     total = (J * J).sum(axis=(0, 1))  # sum of sigma_i^2 = |J|_F^2
     if act.uniform_k:
@@ -108,8 +108,8 @@ def evaluate(
     joint_models(J, Vt, wt, total, act.k, out)
     cartesian_model(np.concatenate((Jl, Ja), axis=0), Vc, wc, out)
     with np.errstate(divide="ignore", invalid="ignore"):
-        np.divide(out.sigma_max, out.sigma_min, out=out.condition)
-    parts = screen(geom, q, out.leg_lengths, leg_vectors, out.sigma_min, out.sigma_max)
+        np.divide(sigma_max, out.sigma_min, out=out.condition)
+    parts = screen(geom, q, out.leg_lengths, leg_vectors, out.sigma_min, sigma_max)
     out.outside_joint_limits[:] = parts.outside_joint_limits
     out.outside_strokes[:] = parts.outside_strokes
     out.singular[:] = parts.singular

@@ -56,8 +56,8 @@ class Outputs(NamedTuple):
         tsm_C_trace: (N,).
         kcm_C_trace: (N,).
         dsm_C_trace: (N,).
-        sigma_min: (N,) smallest singular value of J_rigid.
-        sigma_max: (N,) largest singular value of J_rigid.
+        sigma_min: (N,) smallest singular value of J_rigid (the largest is not
+            stored: ``condition`` carries it, and ``singular`` the rule that needs it).
         tsm_K: (N, n, n), or (0, n, n) when full matrices are not wanted.
         tsm_C: (N, n, n) or (0, n, n).
         kcm_C: (N, 6, 6) or (0, 6, 6).
@@ -78,7 +78,6 @@ class Outputs(NamedTuple):
     kcm_C_trace: np.ndarray
     dsm_C_trace: np.ndarray
     sigma_min: np.ndarray
-    sigma_max: np.ndarray
     tsm_K: np.ndarray
     tsm_C: np.ndarray
     kcm_C: np.ndarray
@@ -108,7 +107,6 @@ class Outputs(NamedTuple):
             kcm_C_trace=empty((count,)),
             dsm_C_trace=empty((count,)),
             sigma_min=empty((count,)),
-            sigma_max=empty((count,)),
             tsm_K=empty((nf, n, n)),
             tsm_C=empty((nf, n, n)),
             kcm_C=empty((nf, 6, 6)),
