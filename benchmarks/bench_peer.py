@@ -150,13 +150,13 @@ def budget_per_pose() -> dict[str, float]:
       the condition number: about 40.
 
     Total about 1000 flops a pose. Bytes moved through memory: q read (24),
-    outputs written (leg lengths 3, diagonals 3 + 6 + 3, traces 3, sigma_min,
-    condition = 20 doubles, 160 B), 4 masks and the U-near flag (5), the
-    invalid mask (1): about 190 B a pose (the leg vectors are written
+    outputs written (leg lengths 3, diagonals 3 + 6, traces 2, sigma_min,
+    condition, sigma_sq_sum = 17 doubles, 136 B), 4 masks and the U-near flag
+    (5), the invalid mask (1): about 166 B a pose (the leg vectors are written
     only at the poses near a U limit, which the sweep solves). The peer's
     minimal count (the issue's "physical limit") is about 200 flops and 120 B.
     """
-    return {"flops": 1000.0, "bytes": 190.0, "peer_flops": 200.0, "peer_bytes": 120.0}
+    return {"flops": 1000.0, "bytes": 166.0, "peer_flops": 200.0, "peer_bytes": 120.0}
 
 
 def best_rates(jobs: dict[str, Callable[[], object]], count: int, rounds: int) -> dict[str, float]:

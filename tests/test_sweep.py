@@ -72,7 +72,8 @@ def models_from(J: np.ndarray, Js: np.ndarray, k: np.ndarray, c: np.ndarray) -> 
     sigma = np.linalg.svd(J, compute_uv=False)
     total = float(sigma @ sigma)
     return {"tsm_K": K, "tsm_C": C, "kcm_C": Cc, "dsm_K": K / total, "dsm_C": C * total,
-            "sigma_min": sigma[-1:], "condition": sigma[:1] / sigma[-1:]}
+            "sigma_min": sigma[-1:], "condition": sigma[:1] / sigma[-1:],
+            "sigma_sq_sum": np.array([total])}
 
 
 def assert_sweep_equals(
@@ -88,6 +89,8 @@ def assert_sweep_equals(
         assert_rel(getattr(result, f"{model}_C_trace")[i], np.trace(C), model)
     assert_rel(result.sigma_min[i], ref["sigma_min"][0], "sigma_min")
     assert_rel(result.condition[i], ref["condition"][0], "condition")
+    if "sigma_sq_sum" in ref:  # the DSM's scale, from the SVD of the definition's J
+        assert_rel(result.sigma_sq_sum[i], ref["sigma_sq_sum"][0], "sigma_sq_sum")
 
 
 def assert_matches_per_pose(robot: up.Robot, q: np.ndarray, kernel: str, **kc: object) -> None:

@@ -127,8 +127,8 @@ def sweep_estimate(
     ``stored=False``: the results are streamed (written or reduced chunk by
     chunk), so at most :data:`STREAMED_POSES` poses are held at once.
     """
-    # q, leg lengths, diagonals, traces, sigma_min, condition, masks and temporaries
-    per_pose = 8 * (5 * n + m + 13) + 8 + (8 * (4 * n * n + 36) if full else 0)
+    # q, leg lengths, diagonals, traces, sigma_min, condition, sigma_sq_sum, masks, temporaries
+    per_pose = 8 * (4 * n + m + 13) + 8 + (8 * (4 * n * n + 36) if full else 0)
     held = count if stored else min(count, STREAMED_POSES)
     return Estimate(float(held) * per_pose, float(count) * SECONDS_PER_POSE)
 

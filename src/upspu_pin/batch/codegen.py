@@ -46,7 +46,7 @@ from upspu_pin.kinematics import validity as _validity
 #: Poses per block (SIMD lanes of the loops).
 LANES = 32
 #: Version of the generated code; part of every module's name.
-VERSION = 4
+VERSION = 5
 #: The largest |gamma / (beta - alpha)| of a Jacobi pair that a lane rotates by the series of
 #: :func:`_series_rotation` (above it, by the exact rotation).
 SMALL_ANGLE = 1e-3
@@ -188,9 +188,8 @@ class _Layout:
         self.SMIN = self._take(1)
         self.SMAX = self._take(1)
         self.TSM = self._take(n)
-        self.DSM = self._take(n)
         self.KCM = self._take(6)
-        self.TR = self._take(3)  # tsm, kcm, dsm traces
+        self.TR = self._take(2)  # tsm, kcm traces (the DSM's are the TSM's times TOT)
         self.TSM_C = self._take(n * n)
         self.DSM_C = self._take(n * n)
         self.TSM_K = self._take(n * n)
@@ -649,19 +648,17 @@ def _screen_function(s: Structure, lay: _Layout) -> list[str]:
 
 
 def _joint_lines(s: Structure, lay: _Layout, full: bool, w: str) -> list[str]:
-    """TSM and DSM (diagonals and traces, or full) of one lane, weights ``{w}{a}``."""
+    """TSM (diagonal and trace) or TSM and DSM (full) of one lane, weights ``{w}{a}``."""
     n, m = s.n, s.m
-    out = [f"        tot = {_row(lay.TOT)}"]
     if not full:
-        out.append("        tr = 0.0")
+        out = ["        tr = 0.0"]
         for i in range(n):
             out.append("        e = " + " + ".join(f"v{i}_{a} * v{i}_{a} * {w}{a}" for a in range(n)))
             out.append(f"        {_row(lay.TSM + i)} = e")
-            out.append(f"        {_row(lay.DSM + i)} = e * tot")
             out.append("        tr += e")
         out.append(f"        {_row(lay.TR + 0)} = tr")
-        out.append(f"        {_row(lay.TR + 2)} = tr * tot")
         return out
+    out = [f"        tot = {_row(lay.TOT)}"]
     out += [f"        j{r}_{i} = {_row(lay.J + r * n + i)}" for r in range(m) for i in range(n)]
     for i in range(n):
         for j in range(n):
@@ -733,12 +730,11 @@ def _store_function(s: Structure, lay: _Layout) -> list[str]:
         out.append(f"        out.leg_lengths[b, {i}] = {_row(lay.RHO + i)}")
     for i in range(n):
         out.append(f"        out.tsm_C_diag[b, {i}] = {_row(lay.TSM + i)}")
-        out.append(f"        out.dsm_C_diag[b, {i}] = {_row(lay.DSM + i)}")
     for i in range(6):
         out.append(f"        out.kcm_C_diag[b, {i}] = {_row(lay.KCM + i)}")
     out += [f"        out.tsm_C_trace[b] = {_row(lay.TR)}",
             f"        out.kcm_C_trace[b] = {_row(lay.TR + 1)}",
-            f"        out.dsm_C_trace[b] = {_row(lay.TR + 2)}",
+            f"        out.sigma_sq_sum[b] = {_row(lay.TOT)}",
             f"        out.sigma_min[b] = {_row(lay.SMIN)}",
             f"        out.condition[b] = {_row(lay.COND)}",
             f"        out.outside_joint_limits[b] = {_row(lay.OJL)} != 0.0",

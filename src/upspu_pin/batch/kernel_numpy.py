@@ -194,9 +194,8 @@ def joint_models(
     """Step 5, TSM and DSM, from C = V diag(w) V^T (V (n, n, B), w (n, B)) and J (n, m, B)."""
     diag = (V * V * w[:, None, :]).sum(axis=0)
     out.tsm_C_diag[:] = diag.T
-    out.dsm_C_diag[:] = (diag * total).T
     out.tsm_C_trace[:] = diag.sum(axis=0)
-    out.dsm_C_trace[:] = out.tsm_C_trace * total
+    out.sigma_sq_sum[:] = total
     if out.full:
         kJ = J * k[None, :, None]
         K = (J[:, None, :, :] * kJ[None, :, :, :]).sum(axis=2)  # (n, n, B)

@@ -52,10 +52,10 @@ class Outputs(NamedTuple):
         leg_lengths: (N, m) [m].
         tsm_C_diag: (N, n) diag of the TSM compliance.
         kcm_C_diag: (N, 6) diag of the KCM compliance, [linear; angular].
-        dsm_C_diag: (N, n) diag of the DSM compliance.
         tsm_C_trace: (N,).
         kcm_C_trace: (N,).
-        dsm_C_trace: (N,).
+        sigma_sq_sum: (N,) sum of sigma_i^2 of J_rigid (|J_rigid|_F^2), the DSM's
+            scale: the DSM diagonal and trace are the TSM's times it.
         sigma_min: (N,) smallest singular value of J_rigid (the largest is not
             stored: ``condition`` carries it, and ``singular`` the rule that needs it).
         tsm_K: (N, n, n), or (0, n, n) when full matrices are not wanted.
@@ -73,10 +73,9 @@ class Outputs(NamedTuple):
     leg_lengths: np.ndarray
     tsm_C_diag: np.ndarray
     kcm_C_diag: np.ndarray
-    dsm_C_diag: np.ndarray
     tsm_C_trace: np.ndarray
     kcm_C_trace: np.ndarray
-    dsm_C_trace: np.ndarray
+    sigma_sq_sum: np.ndarray
     sigma_min: np.ndarray
     tsm_K: np.ndarray
     tsm_C: np.ndarray
@@ -102,10 +101,9 @@ class Outputs(NamedTuple):
             leg_lengths=empty((count, m)),
             tsm_C_diag=empty((count, n)),
             kcm_C_diag=empty((count, 6)),
-            dsm_C_diag=empty((count, n)),
             tsm_C_trace=empty((count,)),
             kcm_C_trace=empty((count,)),
-            dsm_C_trace=empty((count,)),
+            sigma_sq_sum=empty((count,)),
             sigma_min=empty((count,)),
             tsm_K=empty((nf, n, n)),
             tsm_C=empty((nf, n, n)),

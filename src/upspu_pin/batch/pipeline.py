@@ -36,9 +36,9 @@ from upspu_pin.description.geometry import RobotGeometry
 from upspu_pin.errors import ParameterError
 from upspu_pin.kinematics.validity import u_limits_at
 
-#: The model arrays that are NaN at an invalid pose (besides the full matrices).
-_MODEL_KEYS = ("tsm_C_diag", "kcm_C_diag", "dsm_C_diag", "tsm_C_trace", "kcm_C_trace",
-               "dsm_C_trace")
+#: The model arrays that are NaN at an invalid pose (besides the full matrices; the DSM's
+#: diagonal and trace are the TSM's times sigma_sq_sum, so NaN there too).
+_MODEL_KEYS = ("tsm_C_diag", "kcm_C_diag", "tsm_C_trace", "kcm_C_trace")
 
 T = TypeVar("T")
 R = TypeVar("R")

@@ -6,6 +6,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -49,12 +50,14 @@ class SweepResult:
         kcm_C_diag: (N, 6) diag of the KCM compliance, columns ``kcm_axes``
             (x, y, z, theta_x, theta_y, theta_z), ``LOCAL_WORLD_ALIGNED`` at the
             platform centre [m/N, rad/(N·m)].
-        dsm_C_diag: (N, n) diag of the DSM compliance C' = C sum(sigma_i^2).
         tsm_C_trace: (N,) trace of the TSM compliance.
         kcm_C_trace: (N,) trace of the KCM compliance.
-        dsm_C_trace: (N,) trace of the DSM compliance.
         sigma_min: (N,) smallest singular value of J_rigid [1 or m/rad].
         condition: (N,) sigma_max / sigma_min of J_rigid.
+        sigma_sq_sum: (N,) sum of sigma_i^2 of J_rigid (= |J_rigid|_F^2), the
+            scale of the DSM: ``dsm_C_diag`` and ``dsm_C_trace`` are the TSM's
+            times it (computed on first use; a sweep stores the DSM once, as
+            this one number a pose).
         singular: (N,) bool, sigma_min <= 1e-6 sigma_max (SINGULAR_RTOL), or
             NaN (as :func:`upspu_pin.kinematics.validity.check_regular`).
         outside_joint_limits: (N,) bool, a passive coordinate outside its limits.
@@ -77,12 +80,11 @@ class SweepResult:
     leg_lengths: np.ndarray
     tsm_C_diag: np.ndarray
     kcm_C_diag: np.ndarray
-    dsm_C_diag: np.ndarray
     tsm_C_trace: np.ndarray
     kcm_C_trace: np.ndarray
-    dsm_C_trace: np.ndarray
     sigma_min: np.ndarray
     condition: np.ndarray
+    sigma_sq_sum: np.ndarray
     singular: np.ndarray
     outside_joint_limits: np.ndarray
     outside_strokes: np.ndarray
@@ -99,6 +101,18 @@ class SweepResult:
 
     def __len__(self) -> int:
         return int(self.q.shape[0])
+
+    @cached_property
+    def dsm_C_diag(self) -> np.ndarray:
+        """(N, n) diag of the DSM compliance C' = C sum(sigma_i^2): ``tsm_C_diag * sigma_sq_sum``."""
+        scaled: np.ndarray = self.tsm_C_diag * self.sigma_sq_sum[:, None]
+        return scaled
+
+    @cached_property
+    def dsm_C_trace(self) -> np.ndarray:
+        """(N,) trace of the DSM compliance: ``tsm_C_trace * sigma_sq_sum``."""
+        scaled: np.ndarray = self.tsm_C_trace * self.sigma_sq_sum
+        return scaled
 
     @property
     def valid(self) -> np.ndarray:
