@@ -46,7 +46,7 @@ from upspu_pin.kinematics import validity as _validity
 #: Poses per block (SIMD lanes of the loops).
 LANES = 32
 #: Version of the generated code; part of every module's name.
-VERSION = 5
+VERSION = 6
 #: The largest |gamma / (beta - alpha)| of a Jacobi pair that a lane rotates by the series of
 #: :func:`_series_rotation` (above it, by the exact rotation).
 SMALL_ANGLE = 1e-3
@@ -189,11 +189,9 @@ class _Layout:
         self.SMAX = self._take(1)
         self.TSM = self._take(n)
         self.KCM = self._take(6)
-        self.TR = self._take(2)  # tsm, kcm traces (the DSM's are the TSM's times TOT)
+        self.TR = self._take(2)  # tsm, kcm traces (the DSM is the TSM's times TOT: SweepResult)
         self.TSM_C = self._take(n * n)
-        self.DSM_C = self._take(n * n)
         self.TSM_K = self._take(n * n)
-        self.DSM_K = self._take(n * n)
         self.KCM_C = self._take(36)
         self.COND = self._take(1)
         self.OJL = self._take(1)  # the screen: outside joint limits, strokes; U near; singular
@@ -648,7 +646,7 @@ def _screen_function(s: Structure, lay: _Layout) -> list[str]:
 
 
 def _joint_lines(s: Structure, lay: _Layout, full: bool, w: str) -> list[str]:
-    """TSM (diagonal and trace) or TSM and DSM (full) of one lane, weights ``{w}{a}``."""
+    """TSM (diagonal and trace, or full) of one lane, weights ``{w}{a}``."""
     n, m = s.n, s.m
     if not full:
         out = ["        tr = 0.0"]
@@ -658,16 +656,13 @@ def _joint_lines(s: Structure, lay: _Layout, full: bool, w: str) -> list[str]:
             out.append("        tr += e")
         out.append(f"        {_row(lay.TR + 0)} = tr")
         return out
-    out = [f"        tot = {_row(lay.TOT)}"]
-    out += [f"        j{r}_{i} = {_row(lay.J + r * n + i)}" for r in range(m) for i in range(n)]
+    out = [f"        j{r}_{i} = {_row(lay.J + r * n + i)}" for r in range(m) for i in range(n)]
     for i in range(n):
         for j in range(n):
             out.append("        e = " + " + ".join(f"v{i}_{a} * v{j}_{a} * {w}{a}" for a in range(n)))
             out.append(f"        {_row(lay.TSM_C + i * n + j)} = e")
-            out.append(f"        {_row(lay.DSM_C + i * n + j)} = e * tot")
             out.append("        e = " + " + ".join(f"j{r}_{i} * k{r} * j{r}_{j}" for r in range(m)))
             out.append(f"        {_row(lay.TSM_K + i * n + j)} = e")
-            out.append(f"        {_row(lay.DSM_K + i * n + j)} = e / tot")
     return out
 
 
@@ -751,8 +746,7 @@ def _store_function(s: Structure, lay: _Layout) -> list[str]:
     out.append("            b = start + lane")
     for i in range(n):
         for j in range(n):
-            for key, row in (("tsm_C", lay.TSM_C), ("dsm_C", lay.DSM_C), ("tsm_K", lay.TSM_K),
-                             ("dsm_K", lay.DSM_K)):
+            for key, row in (("tsm_C", lay.TSM_C), ("tsm_K", lay.TSM_K)):
                 out.append(f"            out.{key}[b, {i}, {j}] = {_row(row + i * n + j)}")
     for i in range(6):
         for j in range(6):

@@ -202,8 +202,6 @@ def joint_models(
         C = (V[:, :, None, :] * V[:, None, :, :] * w[:, None, None, :]).sum(axis=0)
         out.tsm_K[:] = np.moveaxis(K, -1, 0)
         out.tsm_C[:] = np.moveaxis(C, -1, 0)
-        out.dsm_K[:] = np.moveaxis(K / total, -1, 0)
-        out.dsm_C[:] = np.moveaxis(C * total, -1, 0)
 
 
 def cartesian_model(Js: np.ndarray, V: np.ndarray, w: np.ndarray, out: Outputs) -> None:

@@ -30,7 +30,7 @@ def empty(shape: tuple[int, ...], dtype: type | np.dtype = float) -> np.ndarray:
     own buffer alive.
     """
     dt = np.dtype(dtype)
-    nbytes = math.prod(shape) * dt.itemsize  # (np.prod takes 3-5 us, 19 arrays a chunk)
+    nbytes = math.prod(shape) * dt.itemsize  # (np.prod takes 3-5 us, 15 arrays a chunk)
     if nbytes < BIG_ARRAY:
         return np.empty(shape, dtype=dt)
     raw = np.empty(nbytes + 2 * _PAGE, dtype=np.uint8)
@@ -55,14 +55,13 @@ class Outputs(NamedTuple):
         tsm_C_trace: (N,).
         kcm_C_trace: (N,).
         sigma_sq_sum: (N,) sum of sigma_i^2 of J_rigid (|J_rigid|_F^2), the DSM's
-            scale: the DSM diagonal and trace are the TSM's times it.
+            scale: the DSM (diagonal, trace, full matrices) is the TSM's times it
+            (:class:`~upspu_pin.batch.result.SweepResult` forms it).
         sigma_min: (N,) smallest singular value of J_rigid (the largest is not
             stored: ``condition`` carries it, and ``singular`` the rule that needs it).
         tsm_K: (N, n, n), or (0, n, n) when full matrices are not wanted.
         tsm_C: (N, n, n) or (0, n, n).
         kcm_C: (N, 6, 6) or (0, 6, 6).
-        dsm_K: (N, n, n) or (0, n, n).
-        dsm_C: (N, n, n) or (0, n, n).
         condition: (N,) sigma_max / sigma_min.
         outside_joint_limits: (N,) bool, part 1 of the validity rule fails.
         outside_strokes: (N,) bool, part 2 fails.
@@ -80,8 +79,6 @@ class Outputs(NamedTuple):
     tsm_K: np.ndarray
     tsm_C: np.ndarray
     kcm_C: np.ndarray
-    dsm_K: np.ndarray
-    dsm_C: np.ndarray
     condition: np.ndarray
     outside_joint_limits: np.ndarray
     outside_strokes: np.ndarray
@@ -108,8 +105,6 @@ class Outputs(NamedTuple):
             tsm_K=empty((nf, n, n)),
             tsm_C=empty((nf, n, n)),
             kcm_C=empty((nf, 6, 6)),
-            dsm_K=empty((nf, n, n)),
-            dsm_C=empty((nf, n, n)),
             condition=empty((count,)),
             outside_joint_limits=empty((count,), bool),
             outside_strokes=empty((count,), bool),

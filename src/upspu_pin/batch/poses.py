@@ -23,7 +23,7 @@ from upspu_pin.batch.geometry import kernel_geometry
 from upspu_pin.batch.kernels import actuators, select_kernel
 from upspu_pin.batch.outputs import Outputs
 from upspu_pin.batch.pipeline import Pipeline, chunk_bounds, even_bounds, ordered_map, resolve_workers
-from upspu_pin.batch.result import FULL_KEYS, SweepResult
+from upspu_pin.batch.result import SweepResult, full_matrices
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ConfigurationError, ParameterError
 from upspu_pin.kinematics.jacobians import CARTESIAN_FRAME, TWIST_AXES
@@ -208,7 +208,7 @@ def assemble(robot: Robot, pipe: Pipeline, q: np.ndarray, out: Outputs) -> Sweep
         c=pipe.actuators.c,
         limits=pipe.limits,
         kernel=pipe.kernel,
-        full={key: getattr(out, key) for key in FULL_KEYS} if pipe.full else None,
+        full=full_matrices(out.tsm_K, out.tsm_C, out.kcm_C, out.sigma_sq_sum) if pipe.full else None,
     )
 
 

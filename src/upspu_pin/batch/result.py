@@ -29,6 +29,17 @@ MASK_KEYS = ("valid", "singular", "outside_joint_limits", "outside_strokes", "ou
 FULL_KEYS = ("tsm_K", "tsm_C", "kcm_C", "dsm_K", "dsm_C")
 
 
+def full_matrices(tsm_K: np.ndarray, tsm_C: np.ndarray, kcm_C: np.ndarray,
+                  sigma_sq_sum: np.ndarray) -> dict[str, np.ndarray]:
+    """The full matrices by :data:`FULL_KEYS`: the computed ones, and the DSM's from the TSM's.
+
+    The DSM is the TSM scaled by sum(sigma_i^2): K' = K / sum, C' = C sum
+    (:mod:`upspu_pin.stiffness.dsm`), here as for ``SweepResult.dsm_C_diag``.
+    """
+    scale = sigma_sq_sum[:, None, None]
+    return dict(zip(FULL_KEYS, (tsm_K, tsm_C, kcm_C, tsm_K / scale, tsm_C * scale), strict=True))
+
+
 @dataclass(frozen=True)
 class SweepResult:
     r"""TSM, KCM and DSM figures at N poses.
