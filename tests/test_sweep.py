@@ -483,6 +483,37 @@ def test_bad_inputs_raise_with_the_data(robots: dict[str, up.Robot]) -> None:
         sweep(robot, q[:2], chunk_size=0)
 
 
+@pytest.mark.parametrize("workers", [1, 2])
+def test_a_bad_pose_is_named_by_its_index_in_the_sweep_whatever_its_chunk(
+    robots: dict[str, up.Robot], workers: int
+) -> None:
+    # Each chunk checks its own poses: the error must still name the sweep's first bad
+    # pose (chunk 3's of 64, not chunk 4's, though a second thread may meet that one first).
+    robot = robots["3ups_pu"]
+    q = np.tile(up.VARIANTS["3ups_pu"].home, (300, 1))
+    q[250, 2] = np.inf
+    q[170, 0] = np.nan
+    with pytest.raises(up.ConfigurationError, match=r"pose 170\)"):
+        sweep(robot, q, kernel="numpy", chunk_size=64, workers=workers)
+
+
+def test_the_result_keeps_its_own_copy_of_the_poses_in_any_layout(robots: dict[str, up.Robot]) -> None:
+    robot = robots["3ups_pu"]
+    q = full_range_poses(robot, np.random.default_rng(8), 300)
+    ref = sweep(robot, q.copy(), kernel="numpy", chunk_size=64)
+    wide = np.zeros((300, 5))
+    wide[:, 1:4] = q
+    for given in (np.asfortranarray(q), wide[:, 1:4], np.repeat(q, 2, axis=0)[::2], q.tolist()):
+        got = sweep(robot, given, kernel="numpy", chunk_size=64)
+        assert got.q.flags.c_contiguous and not np.shares_memory(got.q, np.asarray(given))
+        for key, value in ref.as_arrays().items():
+            np.testing.assert_array_equal(got.as_arrays()[key], value, err_msg=key)
+    mine = q.copy()
+    result = sweep(robot, mine, kernel="numpy", chunk_size=64)
+    mine[:] = 0.0  # the caller's array changes after the sweep: the result does not
+    np.testing.assert_array_equal(result.q, q)
+
+
 @pytest.mark.parametrize("kernel", KERNELS)
 def test_chunking_does_not_change_results(kernel: str) -> None:
     robot = up.load("5ups_pppu", u_limit=30.0)

@@ -46,7 +46,7 @@ from upspu_pin.kinematics import validity as _validity
 #: Poses per block (SIMD lanes of the loops).
 LANES = 32
 #: Version of the generated code; part of every module's name.
-VERSION = 6
+VERSION = 7
 #: The largest |gamma / (beta - alpha)| of a Jacobi pair that a lane rotates by the series of
 #: :func:`_series_rotation` (above it, by the exact rotation).
 SMALL_ANGLE = 1e-3
@@ -198,6 +198,7 @@ class _Layout:
         self.OST = self._take(1)
         self.UN = self._take(1)
         self.SG = self._take(1)
+        self.G = self._take(1)  # a Jacobi pair's gamma, from its test to its rotation
 
     def _take(self, rows: int) -> int:
         start = self.size
@@ -578,19 +579,20 @@ def _sweep_function(s: Structure, lay: _Layout) -> list[str]:
     for a in range(n - 1):
         for b in range(a + 1, n):
             load = [f"{a_[i][c]} = {_row(lay.A + i * n + c)}" for i in range(n) for c in (a, b)]
-            load += [f"n{a} = {_row(lay.NRM + a)}", f"n{b} = {_row(lay.NRM + b)}",
-                     "g = " + " + ".join(f"{a_[i][a]} * {a_[i][b]}" for i in range(n))]
+            load += [f"n{a} = {_row(lay.NRM + a)}", f"n{b} = {_row(lay.NRM + b)}"]
+            dot = "g = " + " + ".join(f"{a_[i][a]} * {a_[i][b]}" for i in range(n))
             store = [f"{_row(lay.A + i * n + c)} = {a_[i][c]}" for i in range(n) for c in (a, b)]
             store += [f"{_row(lay.NRM + a)} = n{a}", f"{_row(lay.NRM + b)} = n{b}"]
             out += ["    count = 0", "    large = 0", "    for lane in range(L):"]
             out += ["        " + line for line in load]
-            out += [f"        {_off(a, b)}",
+            out += [f"        {dot}", f"        {_row(lay.G)} = g", f"        {_off(a, b)}",
                     f"        d = n{b} - n{a}",
                     "        count += 1 if off else 0",
                     f"        large += 1 if off and not ({_SMALL}) else 0"]
             for branch, large in (("if large", True), ("elif count", False)):
                 out += [f"    {branch}:", "        rotated += count", "        for lane in range(L):"]
                 out += ["            " + line for line in load]
+                out += [f"            g = {_row(lay.G)}"]
                 out += _rotation_lines(a, b, a_, "            ", large=large)
                 out += ["            " + line for line in store]
     out.append("    return rotated")
@@ -598,17 +600,21 @@ def _sweep_function(s: Structure, lay: _Layout) -> list[str]:
 
 
 def _sigma_function(s: Structure, lay: _Layout) -> list[str]:
-    """NRM (sigma^2 of the plain SVD) -> SMIN, SMAX."""
+    """NRM (sigma^2 of the plain SVD) -> SMIN, SMAX.
+
+    The extremes of sigma^2, then two square roots, not n: a correctly rounded
+    square root is monotonic, so ``sqrt(max(x))`` is ``max(sqrt(x))`` bit for bit.
+    """
     n = s.n
     out = [_DECORATOR, "def _extremes(W):", "    for lane in range(L):"]
-    out += [f"        s{j} = math.sqrt({_row(lay.NRM + j)})" for j in range(n)]
+    out += [f"        s{j} = {_row(lay.NRM + j)}" for j in range(n)]
     out.append("        hi = s0")
     out.append("        lo = s0")
     for j in range(1, n):
         out.append(f"        hi = max(hi, s{j})")
         out.append(f"        lo = min(lo, s{j})")
-    out.append(f"        {_row(lay.SMAX)} = hi")
-    out.append(f"        {_row(lay.SMIN)} = lo")
+    out.append(f"        {_row(lay.SMAX)} = math.sqrt(hi)")
+    out.append(f"        {_row(lay.SMIN)} = math.sqrt(lo)")
     return out
 
 

@@ -21,7 +21,7 @@ import numpy as np
 from upspu_pin.batch import budget
 from upspu_pin.batch.geometry import kernel_geometry
 from upspu_pin.batch.kernels import actuators, select_kernel
-from upspu_pin.batch.outputs import Outputs
+from upspu_pin.batch.outputs import Outputs, empty
 from upspu_pin.batch.pipeline import Pipeline, chunk_bounds, even_bounds, ordered_map, resolve_workers
 from upspu_pin.batch.result import SweepResult, full_matrices
 from upspu_pin.description.robot import Robot
@@ -124,14 +124,16 @@ def sweep(
         The arrays, masks, axis labels and units.
 
     Raises:
-        ConfigurationError: ``q`` is not an (N, n) array of finite numbers.
+        ConfigurationError: ``q`` is not an (N, n) array of finite numbers (the
+            shape is checked first; the values chunk by chunk, as each chunk copies
+            its poses, and the error names the first bad pose).
         ParameterError: Bad ``k``, ``c``, ``chunk_size`` or ``workers``.
         UnknownNameError: Unknown kernel.
         MissingDependencyError: ``kernel="numba"`` without numba installed.
         SizeLimitError: More poses than the limit, or than memory allows.
     """
-    qa = check_poses(robot, q)
-    count = qa.shape[0]
+    given = pose_array(robot, q)
+    count = given.shape[0]
     budget.check_poses(count, n=robot.n, m=robot.m, full=full, max_poses=max_poses)
     pipe, step = prepare(robot, count, k=k, c=c, full=full, kernel=kernel, limits=limits,
                          chunk_size=chunk_size, notify=notify)
@@ -139,10 +141,18 @@ def sweep(
     bounds = chunk_bounds(count, step) if chunk_size is not None else even_bounds(count, step)
     threads = min(resolve_workers(workers), max(1, len(bounds)))
     out = pipe.allocate(count)
+    qa = empty((count, robot.n))  # the result's own copy, written chunk by chunk
 
     def run(span: tuple[int, int]) -> int:
+        # Each chunk copies its poses and checks them while they are in cache (one pass over
+        # the caller's array, not three), then computes from its copy: the result's q is what
+        # its numbers were computed from. A non-finite pose stops the sweep at its chunk; the
+        # chunks are consumed in order, so the error names the first such pose.
         start, stop = span
-        pipe.fill(qa[start:stop], out.rows(start, stop))
+        rows = qa[start:stop]
+        rows[...] = given[start:stop]
+        check_finite(robot, rows, first=start)
+        pipe.fill(rows, out.rows(start, stop))
         return stop
 
     for stop in ordered_map(run, bounds, workers=threads):
@@ -219,16 +229,45 @@ def check_poses(robot: Robot, q: Sequence[Sequence[float]] | np.ndarray) -> np.n
         ConfigurationError: Not (N, n) numbers, or one is NaN or infinite
             (the error shows the first bad row).
     """
+    qa = _as_poses(robot, q, copy=True)
+    check_finite(robot, qa)
+    return qa
+
+
+def pose_array(robot: Robot, q: Sequence[Sequence[float]] | np.ndarray) -> np.ndarray:
+    """``q`` as an (N, n) float array, its shape checked, but not its values (:func:`check_finite`).
+
+    A float array is returned as it is, in any layout (not copied).
+
+    Raises:
+        ConfigurationError: Not (N, n) numbers.
+    """
+    return _as_poses(robot, q, copy=False)
+
+
+def check_finite(robot: Robot, q: np.ndarray, *, first: int = 0) -> None:
+    """Check that the poses ``q`` (rows ``first``, ``first + 1``, ... of a sweep's) are finite.
+
+    Raises:
+        ConfigurationError: One is NaN or infinite (the error shows the first
+            bad row, numbered from ``first``).
+    """
+    if not np.isfinite(q).all():
+        row = int(np.argmin(np.isfinite(q).all(axis=1)))
+        raise ConfigurationError(q[row].tolist(), f"finite values (pose {first + row}); {_expected(robot)}")
+
+
+def _expected(robot: Robot) -> str:
     names = ", ".join(f"{j} [{u}]" for j, u in zip(robot.passive.joints, robot.passive.units))
-    expected = f"an (N, {robot.n}) array, columns {names}"
+    return f"an (N, {robot.n}) array, columns {names}"
+
+
+def _as_poses(robot: Robot, q: Sequence[Sequence[float]] | np.ndarray, *, copy: bool) -> np.ndarray:
     try:
-        qa = np.array(q, dtype=float, order="C")
+        qa = np.array(q, dtype=float, order="C") if copy else np.asarray(q, dtype=float)
     except (TypeError, ValueError):
-        raise ConfigurationError(q, expected) from None
+        raise ConfigurationError(q, _expected(robot)) from None
     if qa.ndim != 2 or qa.shape[1] != robot.n:
-        raise ConfigurationError(f"array of shape {qa.shape}", expected)
-    if not np.isfinite(qa).all():
-        row = int(np.argmin(np.isfinite(qa).all(axis=1)))
-        raise ConfigurationError(qa[row].tolist(), f"finite values (pose {row}); {expected}")
+        raise ConfigurationError(f"array of shape {qa.shape}", _expected(robot))
     return qa
 
