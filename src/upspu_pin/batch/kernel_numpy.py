@@ -18,7 +18,8 @@ each one function below:
    vectorized over the poses: singular values to high relative accuracy,
    and :math:`(J^T J)^{-1} = V \Sigma^{-2} V^T`;
 5. :func:`joint_models` and :func:`cartesian_model`: TSM
-   :math:`C = (J^T K_q J)^{-1}`, DSM :math:`C' = C \sum\sigma_i^2`, KCM
+   :math:`C = (J^T K_q J)^{-1}` (the DSM, :math:`C' = C \sum\sigma_i^2`, is
+   formed by the result from ``sigma_sq_sum``), KCM
    :math:`J_s (J^T C_q^{-1} J)^{-1} J_s^T`. With one k (or c) for all legs
    the SVD of J serves; with one per leg the kernel takes the SVD of
    :math:`K_q^{1/2} J` (or :math:`C_q^{-1/2} J`).
@@ -94,7 +95,7 @@ def evaluate(
     sigma, V = jacobi_svd(J)
     sigma_max = sigma.max(axis=0)
     out.sigma_min[:] = sigma.min(axis=0)
-    total = (J * J).sum(axis=(0, 1))  # sum of sigma_i^2 = |J|_F^2
+    out.sigma_sq_sum[:] = (J * J).sum(axis=(0, 1))  # sum of sigma_i^2 = |J|_F^2, the DSM's scale
     if act.uniform_k:
         wt, Vt = 1.0 / (act.k[0] * sigma * sigma), V
     else:
@@ -105,7 +106,7 @@ def evaluate(
     else:
         sc, Vc = jacobi_svd(J * act.inv_sqrt_c[None, :, None])
         wc = 1.0 / (sc * sc)
-    joint_models(J, Vt, wt, total, act.k, out)
+    joint_models(J, Vt, wt, act.k, out)
     cartesian_model(np.concatenate((Jl, Ja), axis=0), Vc, wc, out)
     with np.errstate(divide="ignore", invalid="ignore"):
         np.divide(sigma_max, out.sigma_min, out=out.condition)
@@ -188,14 +189,11 @@ def rigid_jacobian(
     return d, lengths, J
 
 
-def joint_models(
-    J: np.ndarray, V: np.ndarray, w: np.ndarray, total: np.ndarray, k: np.ndarray, out: Outputs
-) -> None:
-    """Step 5, TSM and DSM, from C = V diag(w) V^T (V (n, n, B), w (n, B)) and J (n, m, B)."""
+def joint_models(J: np.ndarray, V: np.ndarray, w: np.ndarray, k: np.ndarray, out: Outputs) -> None:
+    """Step 5, the TSM, from C = V diag(w) V^T (V (n, n, B), w (n, B)) and J (n, m, B)."""
     diag = (V * V * w[:, None, :]).sum(axis=0)
     out.tsm_C_diag[:] = diag.T
     out.tsm_C_trace[:] = diag.sum(axis=0)
-    out.sigma_sq_sum[:] = total
     if out.full:
         kJ = J * k[None, :, None]
         K = (J[:, None, :, :] * kJ[None, :, :, :]).sum(axis=2)  # (n, n, B)

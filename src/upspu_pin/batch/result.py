@@ -29,15 +29,22 @@ MASK_KEYS = ("valid", "singular", "outside_joint_limits", "outside_strokes", "ou
 FULL_KEYS = ("tsm_K", "tsm_C", "kcm_C", "dsm_K", "dsm_C")
 
 
+def dsm_compliance(tsm_C: np.ndarray, sigma_sq_sum: np.ndarray) -> np.ndarray:
+    """The DSM's compliance (matrices, diagonals or traces, pose first) from the TSM's: ``C sum``.
+
+    The DSM is the TSM scaled by sum(sigma_i^2) (:mod:`upspu_pin.stiffness.dsm`):
+    C' = C sum, K' = K / sum. The one place a sweep applies that rule.
+    """
+    scaled: np.ndarray = tsm_C * sigma_sq_sum.reshape(-1, *(1,) * (tsm_C.ndim - 1))
+    return scaled
+
+
 def full_matrices(tsm_K: np.ndarray, tsm_C: np.ndarray, kcm_C: np.ndarray,
                   sigma_sq_sum: np.ndarray) -> dict[str, np.ndarray]:
-    """The full matrices by :data:`FULL_KEYS`: the computed ones, and the DSM's from the TSM's.
-
-    The DSM is the TSM scaled by sum(sigma_i^2): K' = K / sum, C' = C sum
-    (:mod:`upspu_pin.stiffness.dsm`), here as for ``SweepResult.dsm_C_diag``.
-    """
-    scale = sigma_sq_sum[:, None, None]
-    return dict(zip(FULL_KEYS, (tsm_K, tsm_C, kcm_C, tsm_K / scale, tsm_C * scale), strict=True))
+    """The full matrices by :data:`FULL_KEYS`: the computed ones, and the DSM's from the TSM's."""
+    dsm_K = tsm_K / sigma_sq_sum[:, None, None]  # K' = K / sum (:func:`dsm_compliance`)
+    return dict(zip(FULL_KEYS, (tsm_K, tsm_C, kcm_C, dsm_K, dsm_compliance(tsm_C, sigma_sq_sum)),
+                    strict=True))
 
 
 @dataclass(frozen=True)
@@ -116,14 +123,12 @@ class SweepResult:
     @cached_property
     def dsm_C_diag(self) -> np.ndarray:
         """(N, n) diag of the DSM compliance C' = C sum(sigma_i^2): ``tsm_C_diag * sigma_sq_sum``."""
-        scaled: np.ndarray = self.tsm_C_diag * self.sigma_sq_sum[:, None]
-        return scaled
+        return dsm_compliance(self.tsm_C_diag, self.sigma_sq_sum)
 
     @cached_property
     def dsm_C_trace(self) -> np.ndarray:
         """(N,) trace of the DSM compliance: ``tsm_C_trace * sigma_sq_sum``."""
-        scaled: np.ndarray = self.tsm_C_trace * self.sigma_sq_sum
-        return scaled
+        return dsm_compliance(self.tsm_C_trace, self.sigma_sq_sum)
 
     @property
     def valid(self) -> np.ndarray:
