@@ -143,9 +143,10 @@ def budget_per_pose() -> dict[str, float]:
       of 3ups_pu, measured: dot 5, series 10, selects 3, columns 18: 36 a
       pair), the third rotates nothing (the check): 15 + 3 x 67, 15 + 3 x 49
       and 15 + 3 x 13, about 440;
-    * models from A = V Sigma: weights (12), TSM/DSM diagonals and traces (30),
+    * models from A = V Sigma: weights (12), the TSM diagonal and trace and
+      sum(sigma_i^2) (about 20; the DSM is the result's product, not the kernel's),
       KCM M = J_s A (6 x 3 x 3 x 2 = 108, most of it zeros the general kernel
-      still does) + its diagonal (54), sigma min/max (7) = about 210;
+      still does) + its diagonal (54), sigma min/max (5) = about 200;
     * the validity rule's screen (limits, strokes, the U cones, singular) and
       the condition number: about 40.
 
