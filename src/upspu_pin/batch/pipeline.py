@@ -31,15 +31,14 @@ import numpy as np
 from upspu_pin.batch.geometry import KernelGeometry, kernel_geometry
 from upspu_pin.batch.kernels import Actuators, Kernel
 from upspu_pin.batch.outputs import Outputs
+from upspu_pin.batch.result import COMPUTED_FULL_KEYS
 from upspu_pin.description.geometry import RobotGeometry
 from upspu_pin.errors import ParameterError
 from upspu_pin.kinematics.validity import u_limits_at
 
-#: The model arrays that are NaN at an invalid pose (the DSM's are the TSM's times
-#: sigma_sq_sum, so NaN there too).
+#: The model arrays that are NaN at an invalid pose, with COMPUTED_FULL_KEYS when the full
+#: matrices are computed (the DSM's are the TSM's times sigma_sq_sum, so NaN there too).
 _MODEL_KEYS = ("tsm_C_diag", "kcm_C_diag", "tsm_C_trace", "kcm_C_trace")
-#: The same of the full matrices, when computed.
-_FULL_MODEL_KEYS = ("tsm_K", "tsm_C", "kcm_C")
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -216,6 +215,6 @@ class Pipeline:
             invalid |= out.outside_strokes
             invalid |= out.outside_u_limits
         if invalid.any():
-            keys = _MODEL_KEYS + (_FULL_MODEL_KEYS if self.full else ())
+            keys = _MODEL_KEYS + (COMPUTED_FULL_KEYS if self.full else ())
             for key in keys:
                 getattr(out, key)[invalid] = np.nan

@@ -25,15 +25,18 @@ ARRAY_KEYS = (
 )
 #: Boolean masks, also in :meth:`SweepResult.as_arrays`.
 MASK_KEYS = ("valid", "singular", "outside_joint_limits", "outside_strokes", "outside_u_limits")
+#: The full matrices a kernel computes (the DSM's are formed from the TSM's: :func:`full_matrices`).
+COMPUTED_FULL_KEYS = ("tsm_K", "tsm_C", "kcm_C")
 #: Full matrices, in :meth:`SweepResult.as_arrays` when the sweep ran with ``full=True``.
-FULL_KEYS = ("tsm_K", "tsm_C", "kcm_C", "dsm_K", "dsm_C")
+FULL_KEYS = (*COMPUTED_FULL_KEYS, "dsm_K", "dsm_C")
 
 
 def dsm_compliance(tsm_C: np.ndarray, sigma_sq_sum: np.ndarray) -> np.ndarray:
     """The DSM's compliance (matrices, diagonals or traces, pose first) from the TSM's: ``C sum``.
 
     The DSM is the TSM scaled by sum(sigma_i^2) (:mod:`upspu_pin.stiffness.dsm`):
-    C' = C sum, K' = K / sum. The one place a sweep applies that rule.
+    C' = C sum, K' = K / sum. The one place a sweep forms C' (K' is formed in
+    :func:`full_matrices` only).
     """
     scaled: np.ndarray = tsm_C * sigma_sq_sum.reshape(-1, *(1,) * (tsm_C.ndim - 1))
     return scaled
