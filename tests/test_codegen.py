@@ -12,8 +12,6 @@ from __future__ import annotations
 
 import math
 import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -273,31 +271,3 @@ def test_each_geometry_gets_the_module_of_its_own_structure_whatever_was_asked_b
             for g in (three, six, three, other_three, six, six, three)]
     assert seen == [(3, 3), (6, 6), (3, 3), (3, 3), (6, 6), (6, 6), (3, 3)]
     assert kernel_numba.module_for(other_three) is kernel_numba.module_for(three)
-
-
-@needs_numba
-def test_a_cached_kernel_is_loaded_in_the_background_after_a_small_sweep(tmp_path: Path) -> None:
-    compile_it = (
-        "import numpy as np, upspu_pin as up\n"
-        "from upspu_pin.batch import sweep\n"
-        "sweep(up.load('3ups_pu'), np.tile(up.VARIANTS['3ups_pu'].home, (3, 1)), kernel='numba')\n"
-    )
-    small = (
-        "import time, numpy as np, upspu_pin as up\n"
-        "from upspu_pin.batch import kernels, sweep\n"
-        "from upspu_pin.batch.geometry import kernel_geometry\n"
-        "r = up.load('3ups_pu'); g = kernel_geometry(r.geometry)\n"
-        "q = np.tile(up.VARIANTS['3ups_pu'].home, (101, 1))\n"
-        "print(kernels.numba_state(g), sweep(r, q).kernel)\n"
-        "for _ in range(600):\n"
-        "    if kernels.numba_state(g) == 'loaded':\n"
-        "        break\n"
-        "    time.sleep(0.05)\n"
-        "print(kernels.numba_state(g), sweep(r, q).kernel)\n"
-    )
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
-    for code in (compile_it, small):
-        done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                              text=True, check=False, timeout=300)
-        assert done.returncode == 0, done.stderr
-    assert done.stdout.split() == ["cached", "numpy", "loaded", "numba"]

@@ -672,22 +672,78 @@ def test_workers_default_to_every_core_and_are_checked(
 # ---------------------------------------------------------------- no silent stall
 
 
-def test_auto_picks_numpy_below_the_crossover(monkeypatch: pytest.MonkeyPatch) -> None:
+@pytest.mark.parametrize("poses", [
+    [[0.66, 0.17, 0j]],
+    np.array([[0.66, 0.17, 0.0]], dtype=complex),
+    [[0.66, True, 0.0]],
+    [np.array([0.66, 0.1, 0.0]), np.array([True, False, False])],
+    np.zeros((2, 3), dtype=bool),
+    np.ma.masked_array(np.zeros((1, 3))),
+    [["0.66", "0", "0"]],
+], ids=["complex-list", "complex-array", "bool-in-list", "bool-row-array", "bool-array", "masked",
+        "strings"])
+def test_poses_that_are_not_real_numbers_are_refused_not_converted(
+    robots: dict[str, up.Robot], poses: object
+) -> None:
+    with pytest.raises(up.ConfigurationError, match="real numbers") as err:
+        sweep(robots["3ups_pu"], poses, kernel="numpy")  # type: ignore[arg-type]
+    assert err.value.expected.startswith("an (N, 3) array")
+
+
+def test_integer_and_float32_poses_are_real_numbers(robots: dict[str, up.Robot]) -> None:
+    home = np.array(up.VARIANTS["3ups_pu"].home)
+    ref = sweep(robots["3ups_pu"], home[None], kernel="numpy")
+    got = sweep(robots["3ups_pu"], [list(home)], kernel="numpy")
+    assert np.array_equal(ref.tsm_C_diag, got.tsm_C_diag)
+    assert sweep(robots["3ups_pu"], np.array([[1, 0, 0]]), kernel="numpy", limits=False).q.dtype == float
+
+
+def test_auto_picks_by_size_and_numba_alone(monkeypatch: pytest.MonkeyPatch) -> None:
     from upspu_pin.batch import kernels
 
     monkeypatch.setattr(kernels, "numba_available", lambda: True)
-    for state, crossover in (("compile", kernels.CROSSOVER_COMPILE),
-                             ("cached", kernels.CROSSOVER_CACHED)):
+    for state in ("loaded", "cached", "compile"):
+        # What this process happens to have compiled or loaded must not change the choice.
         monkeypatch.setattr(kernels, "numba_state", lambda geom=None, state=state: state)
-        assert kernels.auto_kernel(101) == "numpy"
-        assert kernels.auto_kernel(crossover - 1) == "numpy"
-        assert kernels.auto_kernel(crossover) == "numba"
-    assert kernels.CROSSOVER_CACHED < kernels.CROSSOVER_COMPILE
-    monkeypatch.setattr(kernels, "numba_state", lambda geom=None: "loaded")
-    assert kernels.auto_kernel(1) == "numba"
-    assert kernels.auto_kernel(None) == "numba"
+        assert kernels.auto_kernel(1) == "numpy"
+        assert kernels.auto_kernel(kernels.AUTO_NUMBA_FROM - 1) == "numpy"
+        assert kernels.auto_kernel(kernels.AUTO_NUMBA_FROM) == "numba"
+        assert kernels.auto_kernel(None) == "numba"
     monkeypatch.setattr(kernels, "numba_available", lambda: False)
     assert kernels.auto_kernel(10**9) == "numpy"
+    assert kernels.auto_kernel(None) == "numpy"
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(_NO_NUMBA, reason="no numba")
+def test_the_default_kernel_gives_the_same_bits_before_and_after_numba_is_loaded() -> None:
+    import subprocess
+    import sys
+
+    # Issue 23 item 4: the same call returned other bits once numba's kernel had been loaded
+    # (in the background, or by an explicit kernel="numba" sweep) in the same process.
+    code = (
+        "import numpy as np, upspu_pin as up\n"
+        "from upspu_pin.batch import kernels, sweep\n"
+        "from upspu_pin.batch.geometry import kernel_geometry\n"
+        "r = up.load('3ups_pu'); g = kernel_geometry(r.geometry)\n"
+        "q = np.array(up.VARIANTS['3ups_pu'].home) + np.random.default_rng(3).uniform(\n"
+        "    -0.1, 0.1, (500, 3))\n"
+        "before = sweep(r, q)\n"
+        "sweep(r, q[:3], kernel='numba')\n"
+        "assert kernels.numba_state(g) == 'loaded'\n"
+        "after = sweep(r, q)\n"
+        "for name, a in before.as_arrays().items():\n"
+        "    b = after.as_arrays()[name]\n"
+        "    assert np.array_equal(a, b, equal_nan=True), name\n"
+        "wi = [up.workspace_indices(r, q[:50]).mean for _ in range(2)]\n"
+        "assert wi[0] == wi[1], wi\n"
+        "print(before.kernel, after.kernel)\n"
+    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=False, timeout=600)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.split() == ["numpy", "numpy"]
 
 
 @pytest.mark.skipif(_NO_NUMBA, reason="no numba")

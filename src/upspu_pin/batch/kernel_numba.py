@@ -30,7 +30,6 @@ Importing this module raises ImportError when numba is not installed.
 
 from __future__ import annotations
 
-import contextlib
 import importlib.util
 import os
 import sys
@@ -54,7 +53,6 @@ LANES = codegen.LANES
 
 _LOCK = threading.Lock()
 _MODULES: dict[codegen.Structure, ModuleType] = {}
-_LOADING: set[codegen.Structure] = set()
 _LAST: tuple[KernelGeometry, ModuleType] | None = None
 
 
@@ -144,25 +142,6 @@ def load(geom: KernelGeometry) -> None:
     evaluate(geom, q, actuators(np.ones(geom.m), np.ones(geom.m)),
              Outputs.allocate(1, geom.n, geom.m, full=False), np.empty((1, geom.m, 3)),
              np.empty(1, dtype=bool))
-
-
-def load_in_background(geom: KernelGeometry) -> None:
-    """:func:`load` on a daemon thread, once per structure.
-
-    An error there is dropped: a failed warm-up costs nothing, and the next
-    foreground call of the kernel meets (and reports) it again.
-    """
-    structure = codegen.structure_of(geom)
-    with _LOCK:
-        if structure in _LOADING:
-            return
-        _LOADING.add(structure)
-
-    def run() -> None:
-        with contextlib.suppress(Exception):
-            load(geom)
-
-    threading.Thread(target=run, name="upspu-kernel-load", daemon=True).start()
 
 
 def evaluate(

@@ -27,14 +27,14 @@ from upspu_pin.errors import MissingDependencyError, UnknownNameError
 #: The ``kernel=`` choices.
 KERNELS = ("auto", "numba", "numpy")
 
-#: ``auto`` picks numba from this many poses on when numba's kernel for the robot's structure is
-#: in numba's disk cache but not yet loaded in this process: loading it takes about 0.2 s, which
-#: numba's speed (0.15 us a pose against numpy's 1.1 us, 3ups_pu, one core) wins back from about
-#: 2e5 poses (measured).
-CROSSOVER_CACHED = 200_000
-#: ... and from this many when it must be compiled first: 8 s (3ups_pu) to 23 s (6ups_ppps) of
-#: compilation, won back from about 1e7 poses.
-CROSSOVER_COMPILE = 10_000_000
+#: ``auto`` picks numba from this many poses on (when numba is installed), numpy below. The
+#: choice depends on the sweep's size and on numba being installed, nothing else -- not on
+#: whether numba's kernel happens to be compiled, cached or loaded -- so one call gives the same
+#: bits whenever and on whichever thread it runs (the two kernels agree only to rounding,
+#: about 1e-15). At 10^6 poses numpy takes about 1.4 s (1.1-1.4 us a pose, 3ups_pu, one core)
+#: and numba about 0.15 s once loaded (0.2-0.5 s from its disk cache); its first use compiles it,
+#: 8-25 s once per structure, said through ``notify``.
+AUTO_NUMBA_FROM = 1_000_000
 #: The one line said (through a ``notify`` callback) before numba compiles.
 COMPILE_MESSAGE = "compiling the numba kernel (first use; cached afterwards) ..."
 
@@ -102,25 +102,22 @@ def numba_state(geom: KernelGeometry | None = None) -> str:
     return kernel_numba.state(geom)
 
 
-def auto_kernel(count: int | None, geom: KernelGeometry | None = None) -> str:
-    """The kernel ``"auto"`` picks for a sweep of ``count`` poses of ``geom`` (None: size unknown).
+def auto_kernel(count: int | None) -> str:
+    """The kernel ``"auto"`` picks for a sweep of ``count`` poses (None: size unknown).
 
-    numpy without numba; else numba when its kernel for ``geom``'s structure
-    is loaded, numpy below :data:`CROSSOVER_CACHED` poses when it would be
-    loaded from the disk cache, numpy below :data:`CROSSOVER_COMPILE` poses
-    when it would be compiled. Size unknown: numba.
+    numpy without numba; else numba from :data:`AUTO_NUMBA_FROM` poses on and
+    when the size is unknown, numpy below. Nothing else counts (not whether
+    numba's kernel is compiled yet), so the same call always takes the same
+    kernel, and gives the same bits.
     """
-    return _choose(count, numba_state(geom) if numba_available() else None)
+    return _choose(count, numba=numba_available())
 
 
-def _choose(count: int | None, state: str | None) -> str:
-    """:func:`auto_kernel` given numba's state (None: no numba)."""
-    if state is None:
+def _choose(count: int | None, *, numba: bool) -> str:
+    """:func:`auto_kernel` given whether numba is installed."""
+    if not numba:
         return "numpy"
-    if count is None or state == "loaded":
-        return "numba"
-    return "numba" if count >= (CROSSOVER_CACHED if state == "cached" else CROSSOVER_COMPILE) \
-        else "numpy"
+    return "numba" if count is None or count >= AUTO_NUMBA_FROM else "numpy"
 
 
 def select_kernel(
@@ -129,11 +126,8 @@ def select_kernel(
 ) -> tuple[str, Kernel]:
     """The kernel called ``name``, and its actual name once ``"auto"`` is resolved.
 
-    ``"auto"`` is :func:`auto_kernel` of ``count`` and ``geom`` (the faster
-    kernel for the size at hand; numba when ``count`` is None and numba is
-    installed). When it picks numpy only because numba's kernel would first
-    have to be loaded from numba's disk cache, that kernel is loaded on a
-    background thread, so that later sweeps of the same structure use it.
+    ``"auto"`` is :func:`auto_kernel` of ``count``: by size and numba's
+    availability alone, never by what this process happens to have loaded.
 
     Args:
         name: One of :data:`KERNELS`.
@@ -148,15 +142,8 @@ def select_kernel(
     """
     if name not in KERNELS:
         raise UnknownNameError("kernel", name, KERNELS)
-    state = numba_state(geom) if name != "numpy" and numba_available() else None
     if name == "auto":
-        name = _choose(count, state)
-        if name == "numpy" and state == "cached" and geom is not None:
-            # Small now, but numba's kernel is on disk: load it on another thread (about
-            # 0.2 s), so that the next sweeps of this structure find it loaded.
-            from upspu_pin.batch import kernel_numba
-
-            kernel_numba.load_in_background(geom)
+        name = auto_kernel(count)
     if name == "numpy":
         from upspu_pin.batch import kernel_numpy
 
@@ -165,6 +152,6 @@ def select_kernel(
         from upspu_pin.batch import kernel_numba
     except ImportError as exc:
         raise MissingDependencyError("numba", "fast", "kernel='numba'") from exc
-    if notify is not None and state == "compile":
+    if notify is not None and numba_state(geom) == "compile":
         notify(COMPILE_MESSAGE)
     return "numba", kernel_numba.evaluate

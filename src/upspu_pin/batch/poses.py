@@ -26,6 +26,7 @@ from upspu_pin.batch.pipeline import Pipeline, chunk_bounds, even_bounds, ordere
 from upspu_pin.batch.result import SweepResult, full_matrices
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ConfigurationError, ParameterError
+from upspu_pin.kinematics.coordinates import real_array
 from upspu_pin.kinematics.jacobians import CARTESIAN_FRAME, TWIST_AXES
 from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K, per_leg
 
@@ -259,15 +260,15 @@ def check_finite(robot: Robot, q: np.ndarray, *, first: int = 0) -> None:
 
 def _expected(robot: Robot) -> str:
     names = ", ".join(f"{j} [{u}]" for j, u in zip(robot.passive.joints, robot.passive.units))
-    return f"an (N, {robot.n}) array, columns {names}"
+    return f"an (N, {robot.n}) array of real numbers (no booleans or complex), columns {names}"
 
 
 def _as_poses(robot: Robot, q: Sequence[Sequence[float]] | np.ndarray, *, copy: bool) -> np.ndarray:
     try:
-        qa = np.array(q, dtype=float, order="C") if copy else np.asarray(q, dtype=float)
-    except (TypeError, ValueError):
-        raise ConfigurationError(q, _expected(robot)) from None
-    if qa.ndim != 2 or qa.shape[1] != robot.n:
+        qa = real_array(q, ndim=2, copy=copy)
+    except (TypeError, ValueError, OverflowError):
+        shape = f"array of shape {np.shape(q)}" if isinstance(q, np.ndarray) and q.ndim != 2 else q
+        raise ConfigurationError(shape, _expected(robot)) from None
+    if qa.shape[1] != robot.n:
         raise ConfigurationError(f"array of shape {qa.shape}", _expected(robot))
-    return qa
-
+    return np.ascontiguousarray(qa) if copy else qa

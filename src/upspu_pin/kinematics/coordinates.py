@@ -56,20 +56,45 @@ def real_vector(values: object, size: int, expected: str | Callable[[], str]) ->
 
 
 def _real_vector(values: object, size: int) -> np.ndarray:
-    if isinstance(values, np.ndarray):
-        if isinstance(values, np.ma.MaskedArray) or values.dtype.kind not in "iuf":
-            raise ValueError
-        arr = np.array(values, dtype=float)
-    elif isinstance(values, (str, bytes)) or not isinstance(values, Sequence):
-        raise ValueError
-    else:
-        for v in values:
-            if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Real):
-                raise ValueError
-        arr = np.array(values, dtype=float)
+    arr = real_array(values, ndim=1)
     if arr.shape != (size,):
         raise ValueError
     return arr
+
+
+def real_array(values: object, *, ndim: int, copy: bool = True) -> np.ndarray:
+    """``values`` as a float array of ``ndim`` dimensions of real numbers, or ValueError.
+
+    The one rule of what counts as real numbers, for one pose
+    (:func:`real_vector`) and for many (a sweep's (N, n) poses): an integer or
+    float array, or nested sequences of real numbers. Booleans, complex
+    numbers, strings, masked arrays and other objects are refused rather than
+    converted. A float array is returned as it is when ``copy`` is False.
+    """
+    if isinstance(values, np.ndarray):
+        if isinstance(values, np.ma.MaskedArray) or values.dtype.kind not in "iuf":
+            raise ValueError
+        arr = np.array(values, dtype=float) if copy else np.asarray(values, dtype=float)
+    else:
+        _check_reals(values, ndim)
+        arr = np.array(values, dtype=float)
+    if arr.ndim != ndim:
+        raise ValueError
+    return arr
+
+
+def _check_reals(values: object, depth: int) -> None:
+    if isinstance(values, (str, bytes)) or not isinstance(values, Sequence):
+        raise ValueError
+    for v in values:
+        if depth > 1:
+            if isinstance(v, np.ndarray):
+                if v.dtype.kind not in "iuf" or isinstance(v, np.ma.MaskedArray):
+                    raise ValueError
+            else:
+                _check_reals(v, depth - 1)
+        elif isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Real):
+            raise ValueError
 
 
 def _expected(robot: Robot) -> str:

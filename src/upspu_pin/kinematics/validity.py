@@ -241,7 +241,8 @@ def _leg_dots(d: np.ndarray, directions: np.ndarray) -> np.ndarray:
         return shared
     own = np.zeros((m, 3, m))
     own[np.arange(m), :, np.arange(m)] = directions
-    return (d.reshape(-1, 3 * m) @ own.reshape(3 * m, m)).reshape(d.shape[:-1])
+    each: np.ndarray = (d.reshape(-1, 3 * m) @ own.reshape(3 * m, m)).reshape(d.shape[:-1])
+    return each
 
 
 def rows_any(mask: np.ndarray) -> np.ndarray:
