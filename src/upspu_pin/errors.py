@@ -327,3 +327,19 @@ class MissingDependencyError(UpspuError, ImportError):
             f"{feature} needs {package}, which is not installed; "
             f"install it with: pip install 'upspu-pin[{extra}]'"
         )
+
+
+class MissingOptionError(ParameterError):
+    """A required argument or option was not given.
+
+    Attributes:
+        name: The argument or option, for example ``"--joint-stiffness"``.
+        value: None (nothing was given).
+        expected: What it takes.
+    """
+
+    def __init__(self, name: str, expected: str) -> None:
+        self.name = name
+        self.value = None
+        self.expected = expected
+        UpspuError.__init__(self, f"{name} is required: give {expected}")

@@ -33,7 +33,7 @@ from upspu_pin.description.axes import (
     parse_values,
 )
 from upspu_pin.description.robot import Robot
-from upspu_pin.errors import ConfigurationError, ParameterError
+from upspu_pin.errors import ConfigurationError, MissingOptionError, ParameterError
 from upspu_pin.hybrid.comparison import compare_with_arm_alone
 from upspu_pin.hybrid.kinematics import tool_pose
 from upspu_pin.hybrid.mount import HybridRobot, mount
@@ -44,6 +44,9 @@ from upspu_pin.stiffness.vjm import LinkStiffness
 #: The options that need ``--mount`` (argparse destinations, option names).
 MOUNT_OPTIONS = {"at": "--at", "arm_q": "--arm-q", "joint_stiffness": "--joint-stiffness",
                  "tool": "--tool", "mount_frame": "--mount-frame"}
+#: The API's argument names of :func:`~upspu_pin.hybrid.mount.mount`, and their options.
+_API_OPTIONS = {"arm": "--mount", "at": "--at", "joint_stiffness": "--joint-stiffness", "tool": "--tool",
+                "frame": "--mount-frame"}
 #: Labels of ``--at``.
 AT_AXES = ("x", "y", "z", "roll", "pitch", "yaw")
 _AT_UNITS = ("m", "m", "m", "rad", "rad", "rad")
@@ -106,22 +109,25 @@ def mounted(robot: Robot, args: argparse.Namespace) -> HybridRobot | None:
     try:
         return mount(robot, args.mount, at=parse_at(args.at), joint_stiffness=stiffness,
                      tool=args.tool, frame=args.mount_frame)
+    except MissingOptionError as exc:
+        raise MissingOptionError(_API_OPTIONS.get(exc.name, exc.name), exc.expected) from exc
     except ParameterError as exc:  # name the option, not the API's argument
-        if exc.name not in MOUNT_OPTIONS:
+        if exc.name not in _API_OPTIONS:
             raise
-        raise ParameterError(MOUNT_OPTIONS[exc.name], exc.value, exc.expected) from exc
+        raise ParameterError(_API_OPTIONS[exc.name], exc.value, exc.expected) from exc
 
 
 def parse_arm_q(hybrid: HybridRobot, items: Sequence[str] | None) -> np.ndarray:
     """``--arm-q`` to arm joint values [rad or m] (limits are checked by the hybrid functions).
 
     Raises:
-        ParameterError: No ``--arm-q``, or a value not of the grammar.
+        MissingOptionError: No ``--arm-q``.
+        ParameterError: A value not of the grammar.
         ConfigurationError: Not one value per arm joint.
     """
     names = ", ".join(f"{j} [{u}]" for j, u in zip(hybrid.arm_joints, hybrid.arm_units))
     if not items:
-        raise ParameterError("--arm-q", None, f"{hybrid.n_arm} arm joint values with --mount ({names})")
+        raise MissingOptionError("--arm-q", f"{hybrid.n_arm} arm joint values with --mount ({names})")
     if len(items) != hybrid.n_arm:
         raise ConfigurationError(list(items), f"--arm-q with {hybrid.n_arm} values ({names})")
     return np.array([parse_number(text, unit=unit, axis=joint)

@@ -12,6 +12,15 @@ The loop closures are the parallel module's, rebuilt on the combined model
 from the frames ``closing_<leg>_1/_2`` (same names). The machine's
 *independent coordinates* are the passive coordinates of the parallel module
 followed by the arm's joint values, :attr:`HybridRobot.coordinates`.
+
+**Where an arm may go.** The stiffness and statics of the machine model the
+arm on the platform: the mount frame must be one of the parallel model's
+frames rigidly on the platform (:func:`platform_frames`: the platform, the
+sockets, ...), and the tool one of the arm's frames. A frame on a leg, the
+base or the world is refused, not modelled wrongly. Placements (``at``, a
+``tool`` offset) must be rigid motions: finite, translations within
+:data:`MAX_OFFSET`, rotations orthonormal with determinant +1 to
+:data:`ROTATION_TOLERANCE`.
 """
 
 from __future__ import annotations
@@ -29,13 +38,20 @@ import pinocchio as pin
 from upspu_pin.description.geometry import readonly
 from upspu_pin.description.robot import Robot
 from upspu_pin.description.workspace import WorkspacePool
-from upspu_pin.errors import ConventionError, ParameterError, UnknownNameError
+from upspu_pin.errors import ConventionError, MissingOptionError, ParameterError, UnknownNameError
 from upspu_pin.hybrid.arms import SerialArm, load_arm
 
 #: The name of the tool-tip frame added to the combined model (after the prefix).
 TOOL_FRAME = "tool_tip"
 #: Arm joint stiffness must lie in this range [N·m/rad or N/m].
 JOINT_STIFFNESS_RANGE = (1e-100, 1e100)
+#: The largest translation of a placement (``at``, a ``tool`` offset), per axis [m]: the
+#: family's largest length (:data:`upspu_pin.description.parameters.RANGES`).
+MAX_OFFSET = 100.0
+#: The largest roll, pitch or yaw of ``at`` [rad].
+MAX_ANGLE = 2 * math.pi
+#: How far a placement's rotation R may be from a rotation: max |R^T R - I| and |det R - 1|.
+ROTATION_TOLERANCE = 1e-9
 
 
 @dataclass(frozen=True, eq=False)
@@ -167,19 +183,24 @@ def mount(
         joint_stiffness: Stiffness of each arm joint [N·m/rad, or N/m for a
             prismatic joint], one value for all or one per joint, each
             positive. Required: there is no default that pretends to be data.
-        tool: The tool tip: an arm frame's name, or a placement
-            (``pinocchio.SE3``) relative to the arm's tool frame. None: the
-            arm's tool frame.
-        frame: The parallel model's frame to mount on; None: the platform centre.
+        tool: The tool tip: an arm frame's name (as in the arm's URDF), or a
+            placement (``pinocchio.SE3``) relative to the arm's tool frame.
+            None: the arm's tool frame.
+        frame: The parallel model's frame to mount on, one rigidly on the
+            platform (:func:`platform_frames`); None: the platform centre.
         prefix: Prepended to every arm joint and frame name in the combined
             model. None: none, unless a name is also the parallel model's
             (``base_link`` in most arms), then ``"<arm name>/"``.
 
     Raises:
-        ParameterError: ``joint_stiffness`` missing, not positive or of the
-            wrong size; ``at`` malformed.
+        MissingOptionError: ``joint_stiffness`` not given (a ParameterError).
+        ParameterError: ``arm`` not a name, path or SerialArm;
+            ``joint_stiffness`` not positive or of the wrong size;
+            ``at`` or a ``tool`` placement malformed, not finite, too far
+            (beyond :data:`MAX_OFFSET`) or not a rotation; ``frame`` a frame
+            not rigidly on the platform (lists the ones that are).
         UnknownNameError: An unknown arm name (lists the available ones), mount
-            frame or tool frame.
+            frame (lists the platform's frames) or tool frame (lists the arm's).
         ConventionError: The arm has closed loops or no movable joint, or its
             names clash with the parallel model's.
         ModelFileError: The arm's URDF cannot be read.
@@ -190,9 +211,7 @@ def mount(
     stiffness = _joint_stiffness(joint_stiffness, serial)
     placement = _placement(at)
     parallel = robot.model
-    mount_name = frame if frame is not None else parallel.frames[robot.passive.platform_frame].name
-    if not parallel.existFrame(mount_name):
-        raise UnknownNameError("mount frame", mount_name, [f.name for f in parallel.frames][1:])
+    mount_name = _mount_frame(robot, frame)
     if prefix is None:
         prefix = f"{serial.name}/" if _clash(parallel, serial.model, "") else ""
     clash = _clash(parallel, serial.model, prefix)
@@ -243,8 +262,10 @@ def _joint_stiffness(value: object, arm: SerialArm) -> np.ndarray:
     n = len(arm.joints)
     lo, hi = JOINT_STIFFNESS_RANGE
     expected = (f"a stiffness in [{lo:g}, {hi:g}] N·m/rad (N/m for a prismatic joint), or {n} of them "
-                f"({', '.join(arm.joints)}); it is required: there is no default")
-    if value is None or isinstance(value, (str, bytes, bool, np.bool_)):
+                f"({', '.join(arm.joints)})")
+    if value is None:
+        raise MissingOptionError("joint_stiffness", expected + " (there is no default)")
+    if isinstance(value, (str, bytes, bool, np.bool_)):
         raise ParameterError("joint_stiffness", value, expected)
     items = list(value) if isinstance(value, (Sequence, np.ndarray)) else [value]
     if not all(isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_)) for v in items):
@@ -257,21 +278,70 @@ def _joint_stiffness(value: object, arm: SerialArm) -> np.ndarray:
     return arr
 
 
+def platform_frames(robot: Robot) -> tuple[str, ...]:
+    """The frames of ``robot``'s model rigidly on its platform: where an arm may be mounted."""
+    model = robot.model
+    body = model.frames[robot.passive.platform_frame].parentJoint
+    return tuple(f.name for f in model.frames if f.parentJoint == body)
+
+
+def _mount_frame(robot: Robot, frame: object) -> str:
+    model = robot.model
+    if frame is None:
+        return str(model.frames[robot.passive.platform_frame].name)
+    allowed = platform_frames(robot)
+    if not isinstance(frame, str):
+        raise ParameterError("frame", frame, "a frame name rigidly on the platform: " + ", ".join(allowed))
+    if frame in allowed:
+        return frame
+    if not model.existFrame(frame):
+        raise UnknownNameError("mount frame", frame, allowed)
+    joint = model.frames[model.getFrameId(frame)].parentJoint
+    where = "is fixed to the world" if joint == 0 else f"moves with the joint {model.names[joint]}"
+    raise ParameterError(
+        "frame", frame, "a frame rigidly on the platform (the arm's stiffness and statics are "
+        f"modelled there; {frame} {where}): " + ", ".join(allowed),
+    )
+
+
 def _placement(at: pin.SE3 | Sequence[float] | None) -> pin.SE3:
     if at is None:
         return pin.SE3.Identity()
     if isinstance(at, pin.SE3):
-        return pin.SE3(at)
-    expected = "a pinocchio.SE3 or 6 finite numbers (x, y, z [m], roll, pitch, yaw [rad])"
+        return _rigid("at", at)
+    expected = (f"a pinocchio.SE3 or 6 finite numbers (x, y, z [m], each within +-{MAX_OFFSET:g}, "
+                f"roll, pitch, yaw [rad], each within +-{MAX_ANGLE:.6g})")
+    if isinstance(at, (str, bytes)):
+        raise ParameterError("at", at, expected)
     try:
-        values = [float(v) for v in at]  # type: ignore[union-attr]
+        values = [float(v) for v in at]
     except (TypeError, ValueError):
         raise ParameterError("at", at, expected) from None
     if len(values) != 6 or not all(math.isfinite(v) for v in values) or any(
-        isinstance(v, (bool, str)) for v in at  # type: ignore[union-attr]
+        isinstance(v, (bool, np.bool_, str)) for v in at
     ):
         raise ParameterError("at", at, expected)
+    bound = [MAX_OFFSET] * 3 + [MAX_ANGLE] * 3
+    for axis, value, most in zip(("x", "y", "z", "roll", "pitch", "yaw"), values, bound):
+        if abs(value) > most:
+            raise ParameterError("at", at, f"{expected}; {axis} = {value:g} is not")
     return pin.SE3(pin.rpy.rpyToMatrix(*values[3:]), np.array(values[:3]))
+
+
+def _rigid(name: str, placement: pin.SE3) -> pin.SE3:
+    """A copy of ``placement``, checked to be a rigid motion of a sensible size."""
+    M = np.array(placement.homogeneous, dtype=float)
+    R, p = M[:3, :3], M[:3, 3]
+    shown = f"SE3 with translation {p.tolist()} and rotation {R.tolist()}"
+    if not np.isfinite(M).all():
+        raise ParameterError(name, shown, "a pinocchio.SE3 of finite numbers")
+    if np.abs(p).max() > MAX_OFFSET:
+        raise ParameterError(name, shown, f"a translation within +-{MAX_OFFSET:g} m per axis")
+    error = max(float(np.abs(R.T @ R - np.eye(3)).max()), abs(float(np.linalg.det(R)) - 1.0))
+    if not error <= ROTATION_TOLERANCE:
+        raise ParameterError(name, shown, f"a rotation: orthonormal with determinant +1 (to "
+                             f"{ROTATION_TOLERANCE:g}; this one is off by {error:.3g})")
+    return pin.SE3(R.copy(), p.copy())
 
 
 def _clash(parallel: pin.Model, arm: pin.Model, prefix: str) -> list[str]:
@@ -296,23 +366,19 @@ def _prefixed(model: pin.Model, prefix: str) -> pin.Model:
 def _add_tool(combined: pin.Model, arm: SerialArm, tool: str | pin.SE3 | None, prefix: str) -> int:
     """Add the tool-tip frame to ``combined`` (edited in place) and return its id."""
     if isinstance(tool, pin.SE3):
-        base, offset = arm.tool_frame, pin.SE3(tool)
+        base, offset = arm.tool_frame, _rigid("tool", tool)
     elif tool is None or isinstance(tool, str):
         base, offset = (arm.tool_frame if tool is None else tool), pin.SE3.Identity()
     else:
         raise ParameterError("tool", tool, "an arm frame's name or a pinocchio.SE3")
+    frames = [f.name for f in arm.model.frames[1:]]
+    if base not in frames:  # the arm's frames only: the parallel model's are not the tool's
+        raise UnknownNameError(f"tool frame (of the arm {arm.name})", base, frames)
     name = prefix + base
-    if not combined.existFrame(name):
-        arm_frames = [f.name for f in combined.frames if f.name.startswith(prefix)]
-        raise UnknownNameError("tool frame", name, [f for f in arm_frames if f in _arm_frames(arm, prefix)])
     parent = combined.frames[combined.getFrameId(name)]
     frame = pin.Frame(prefix + TOOL_FRAME, parent.parentJoint, combined.getFrameId(name),
                       parent.placement * offset, pin.FrameType.OP_FRAME)
     return int(combined.addFrame(frame, False))
-
-
-def _arm_frames(arm: SerialArm, prefix: str) -> set[str]:
-    return {prefix + f.name for f in arm.model.frames[1:]}
 
 
 def _closure(model: pin.Model, name: str) -> pin.PointAnchorConstraintModel:
