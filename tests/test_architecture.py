@@ -21,11 +21,11 @@ RANK = {
     "batch": 6,
     "paper": 6,
     "dynamics": 6,
-    "design": 7,
-    "hybrid": 6,
-    "figures": 7,
-    "viewer": 7,
-    "cli": 8,
+    "design": 8,
+    "hybrid": 7,
+    "figures": 8,
+    "viewer": 8,
+    "cli": 9,
 }
 
 

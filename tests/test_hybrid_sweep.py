@@ -105,7 +105,7 @@ def test_grid_errors(hybrid: hy.HybridRobot) -> None:
         hybrid_grid(hybrid, full | {"J3": [0.0]})
     with pytest.raises(up.ParameterError, match="J2"):
         hybrid_grid(hybrid, {k: v for k, v in full.items() if k != "J2"})
-    with pytest.raises(up.ParameterError, match="at most 4"):
+    with pytest.raises(up.ParameterError, match="the limit is 4"):
         hybrid_grid(hybrid, full | {"J1": np.linspace(0, 1, 5)}, max_poses=4)
 
 

@@ -22,12 +22,14 @@ from __future__ import annotations
 
 import contextlib
 import itertools
+import math
 from collections.abc import Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, fields
 
 import numpy as np
 
+from upspu_pin.batch.budget import check_poses
 from upspu_pin.errors import (
     ConfigurationError,
     JointLimitError,
@@ -48,8 +50,6 @@ from upspu_pin.mechanics.loads import applied_wrench
 #: The masks of a hybrid sweep, in order.
 MASK_KEYS = ("valid", "outside_joint_limits", "outside_strokes", "outside_u_limits",
              "outside_arm_limits", "singular")
-#: The largest number of poses of one sweep unless ``max_poses`` says otherwise.
-MAX_POSES = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -128,6 +128,19 @@ class HybridSweepResult:
         return out
 
 
+def check_size(hybrid: HybridRobot, count: int, *, max_poses: int | None = None) -> None:
+    """Refuse a hybrid sweep (or grid) of ``count`` poses over the sweeps' pose limit.
+
+    The one rule of :func:`upspu_pin.batch.budget.check_poses` (``max_poses``,
+    ``UPSPU_MAX_POSES``, the memory available), with the hybrid's sizes: n
+    coordinates, m legs, and the full (N, 6, 6) compliance it always holds.
+
+    Raises:
+        SizeLimitError: Over the limit.
+    """
+    check_poses(count, n=hybrid.n, m=hybrid.parallel.m, full=True, max_poses=max_poses, what="hybrid poses")
+
+
 def hybrid_grid(
     hybrid: HybridRobot,
     values: Mapping[str, Sequence[float] | np.ndarray],
@@ -140,14 +153,16 @@ def hybrid_grid(
         hybrid: The machine.
         values: Values per coordinate name (``hybrid.coordinates``: passive
             joints and arm joints), every coordinate given; the first varies slowest.
-        max_poses: The largest grid (default :data:`MAX_POSES`).
+        max_poses: The largest grid; None: ``UPSPU_MAX_POSES`` or the default
+            limit of :mod:`upspu_pin.batch.budget` (the sweep's own limit).
 
     Returns:
         ``(q_passive, arm_q)``: (N, n_passive) and (N, n_arm), rows paired.
 
     Raises:
         UnknownNameError: A name that is not a coordinate.
-        ParameterError: A coordinate missing, empty, not finite, or too many poses.
+        ParameterError: A coordinate missing, empty or not finite.
+        SizeLimitError: Too many poses (:func:`check_size`), before any is built.
     """
     names = hybrid.coordinates
     for name in values:
@@ -160,10 +175,8 @@ def hybrid_grid(
     for name, axis in zip(names, axes):
         if axis.ndim != 1 or axis.size == 0 or not np.isfinite(axis).all():
             raise ParameterError(name, axis.tolist(), "one or more finite values")
-    limit = MAX_POSES if max_poses is None else max_poses
-    size = int(np.prod([a.size for a in axes]))
-    if size > limit:
-        raise ParameterError("grid", size, f"at most {limit} poses (max_poses raises the limit)")
+    size = math.prod(a.size for a in axes)
+    check_size(hybrid, size, max_poses=max_poses)
     grid = np.array(list(itertools.product(*axes)), dtype=float).reshape(size, len(names))
     n_p = hybrid.parallel.n
     return grid[:, :n_p].copy(), grid[:, n_p:].copy()
@@ -179,6 +192,7 @@ def hybrid_sweep(
     moment: Sequence[float] | np.ndarray | None = None,
     full: bool = False,
     workers: int = 1,
+    max_poses: int | None = None,
 ) -> HybridSweepResult:
     """The tool-tip compliance at N poses (and the stiffness ratio under a load).
 
@@ -192,12 +206,23 @@ def hybrid_sweep(
         moment: Moment [N·m], world axes.
         full: Also return the full (N, 6, 6) compliance.
         workers: Threads (1: serial).
+        max_poses: The largest N; None: ``UPSPU_MAX_POSES`` or the sweeps' default
+            (:func:`check_size`).
 
     Raises:
         ConfigurationError: The arrays are not (N, n_passive) and (N, n_arm) finite numbers.
         ParameterError: Bad ``k``, load or ``workers``.
+        SizeLimitError: N over the limit, before anything is computed.
     """
+    try:  # before anything is copied or allocated
+        rows: int | None = len(q_passive)
+    except TypeError:
+        rows = None
+    if rows is not None:
+        check_size(hybrid, rows, max_poses=max_poses)
     qp = _poses(q_passive, hybrid.parallel.n, "q_passive", hybrid.parallel.passive_joints)
+    if rows is None:
+        check_size(hybrid, qp.shape[0], max_poses=max_poses)
     qa = _poses(arm_q, hybrid.n_arm, "arm_q", hybrid.arm_joints)
     if qp.shape[0] != qa.shape[0]:
         raise ConfigurationError(f"{qp.shape[0]} and {qa.shape[0]} rows",
