@@ -5,7 +5,13 @@ imported from it. Its files are found through the installed distribution's
 own file list (:func:`importlib.metadata.distribution`), never by trying
 guessed directories: the share folder is the one that holds
 ``share/example-robot-data/package.xml``, and ``package://`` mesh URIs are
-resolved against its parent.
+resolved against its parent. For an arm from a URDF file, ``package://NAME/``
+is resolved as ROS does, through a ``package.xml``: the nearest folder at or
+above the URDF's folder holding a ``package.xml`` whose ``<name>`` is NAME
+(read with defusedxml, at most :data:`PACKAGE_XML_BYTES`) is the package's
+folder; without one, the URDF's own folder. Whether a mesh so found may be
+shown or embedded is the viewer's rule
+(:func:`upspu_pin.viewer.scene.check_mesh_file`).
 
 The registry :data:`ARMS` is data: one frozen :class:`ArmEntry` per arm,
 with its URDF (relative to ``robots/``) and its tool frame. A name is
@@ -23,23 +29,30 @@ joint the same name (z1's ``gripperStator``), the joint's frame is renamed
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.metadata
 import os
+import re
+import stat
 from dataclasses import dataclass, field
 from pathlib import Path
+from xml.etree import ElementTree
 
 import numpy as np
 import pinocchio as pin
 
 from upspu_pin.description.convention import check_numbers, parse_xml
 from upspu_pin.description.geometry import readonly
-from upspu_pin.errors import ConventionError, ModelFileError, UnknownNameError
+from upspu_pin.errors import ConventionError, ModelFileError, ParameterError, UnknownNameError
 
 _DISTRIBUTION = "example-robot-data"
 _PACKAGE_XML = "share/example-robot-data/package.xml"
 _REINSTALL = "the distribution {}; reinstall it: pip install --force-reinstall 'example-robot-data>=6'"
 _ONE_DOF = ("JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned",
             "JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned")
+#: The largest ``package.xml`` read while resolving ``package://`` [bytes].
+PACKAGE_XML_BYTES = 1 << 20
+_PACKAGE_URI = re.compile(r"package://([^/\s\"'<>]+)/")
 
 
 @dataclass(frozen=True)
@@ -93,6 +106,8 @@ class SerialArm:
         tool_frame: Name of the frame at the tool (the arm's default tool).
         locked: Movable joints off the way to the tool, locked at neutral.
         package_dirs: Folders ``package://`` URIs are resolved against.
+        packages: ``(name, folder)`` of each ROS package a ``package://`` URI
+            names, found through its ``package.xml`` (arms from a URDF file).
     """
 
     name: str
@@ -107,6 +122,7 @@ class SerialArm:
     locked: tuple[str, ...]
     package_dirs: tuple[str, ...]
     _model: pin.Model = field(repr=False)
+    packages: tuple[tuple[str, str], ...] = ()
 
     @property
     def model(self) -> pin.Model:
@@ -124,7 +140,8 @@ class SerialArm:
         """
         full = pin.buildModelFromXML(self.urdf)
         try:
-            visual = pin.buildGeomFromUrdfString(full, self.urdf, pin.GeometryType.VISUAL,
+            visual = pin.buildGeomFromUrdfString(full, _with_packages(self.urdf, self.packages),
+                                                 pin.GeometryType.VISUAL,
                                                  package_dirs=list(self.package_dirs))
         except (ValueError, RuntimeError, OSError) as exc:
             reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
@@ -182,6 +199,9 @@ def load_arm(name_or_path: str | os.PathLike[str]) -> SerialArm:
         ConventionError: The arm has closed loops, no movable joint, or a
             joint that is not 1-DOF revolute or prismatic.
     """
+    if not isinstance(name_or_path, (str, os.PathLike)):
+        raise ParameterError("arm", name_or_path, f"an example-robot-data arm name ({', '.join(ARMS)}), "
+                             "a URDF path, or a SerialArm from load_arm(...)")
     text = os.fspath(name_or_path)
     if not isinstance(text, str):
         raise ModelFileError(repr(text), "a path must be text, not bytes")
@@ -220,8 +240,62 @@ def _read(path: Path, *, name: str | None, tool: str | None, package_dirs: tuple
         full = pin.buildModelFromXML(urdf)
     except (ValueError, RuntimeError) as exc:
         raise ModelFileError(source, f"Pinocchio cannot build a model: {exc}") from exc
-    return _reduce(full, urdf=urdf, name=name or full.name, tool=tool, source=source,
-                   package_dirs=package_dirs)
+    arm = _reduce(full, urdf=urdf, name=name or full.name, tool=tool, source=source,
+                  package_dirs=package_dirs)
+    if name is not None:  # example-robot-data: its share folder holds its packages
+        return arm
+    packages = _find_packages(path, sorted(set(_PACKAGE_URI.findall(urdf))), source=source)
+    return dataclasses.replace(arm, packages=packages)
+
+
+def _find_packages(urdf: Path, names: list[str], *, source: str) -> tuple[tuple[str, str], ...]:
+    """``(name, folder)`` for each ROS package in ``names`` that the URDF's folder or one above has.
+
+    A package's folder is the nearest one whose ``package.xml`` has that ``<name>``.
+    """
+    found: dict[str, str] = {}
+    if not names:
+        return ()
+    folder = urdf.resolve().parent
+    for candidate in (folder, *folder.parents):
+        name = _package_name(candidate / "package.xml", source=source)
+        if name in names and name not in found:
+            found[name] = str(candidate)
+    return tuple(sorted(found.items()))
+
+
+def _package_name(path: Path, *, source: str) -> str | None:
+    """The ``<name>`` of a ``package.xml`` (None where there is no regular file)."""
+    try:
+        info = path.stat()
+    except OSError:
+        return None
+    if not stat.S_ISREG(info.st_mode):
+        return None
+    try:
+        with path.open("rb") as f:
+            data = f.read(PACKAGE_XML_BYTES + 1)
+    except OSError as exc:
+        raise ModelFileError(source, f"cannot read {path}: {exc}") from exc
+    if len(data) > PACKAGE_XML_BYTES:
+        raise ModelFileError(source, f"{path} is larger than {PACKAGE_XML_BYTES} bytes; not a package.xml")
+    root = parse_xml(data, source=str(path))
+    element = root.find("name")
+    return element.text.strip() if element is not None and element.text else None
+
+
+def _with_packages(urdf: str, packages: tuple[tuple[str, str], ...]) -> str:
+    """``urdf`` with each ``package://NAME/`` of ``packages`` replaced by its folder (a mesh filename)."""
+    if not packages:
+        return urdf
+    root = parse_xml(urdf, source="urdf")
+    folders = dict(packages)
+    for mesh in root.iter("mesh"):
+        uri = mesh.get("filename", "")
+        match = _PACKAGE_URI.match(uri)
+        if match and match.group(1) in folders:
+            mesh.set("filename", str(Path(folders[match.group(1)]) / uri[match.end():]))
+    return ElementTree.tostring(root, encoding="unicode")
 
 
 def _reduce(full: pin.Model, *, urdf: str, name: str, tool: str | None, source: str,
@@ -247,6 +321,14 @@ def _reduce(full: pin.Model, *, urdf: str, name: str, tool: str | None, source: 
         raise ConventionError(
             f"{source}: arm joints must be 1-DOF revolute or prismatic (continuous and "
             "multi-DOF joints are not supported); not so: " + ", ".join(bad), movable,
+        )
+    reversed_limits = [f"{full.names[j]} [{full.lowerPositionLimit[full.idx_qs[j]]:.6g}, "
+                       f"{full.upperPositionLimit[full.idx_qs[j]]:.6g}]" for j in way
+                       if full.lowerPositionLimit[full.idx_qs[j]] > full.upperPositionLimit[full.idx_qs[j]]]
+    if reversed_limits:
+        raise ConventionError(
+            f"{source}: reversed joint limits (lower > upper; swap them in the URDF): "
+            + ", ".join(reversed_limits), movable,
         )
     locked = [j for j in range(1, full.njoints) if j not in way]
     model = pin.buildReducedModel(full, locked, pin.neutral(full)) if locked else full
