@@ -10,6 +10,8 @@ import pinocchio as pin
 import pytest
 
 import upspu_pin as up
+import upspu_pin.hybrid.sweep as hybrid_module
+from upspu_pin.batch import budget
 from upspu_pin.batch.budget import SizeLimitError
 from upspu_pin.cli import main
 from upspu_pin.hybrid import hybrid_equilibrium, hybrid_grid, hybrid_sweep, load_arm, mount, tool_compliance
@@ -194,7 +196,17 @@ def test_hybrid_sweep_is_refused_over_max_poses(hybrid: up.HybridRobot) -> None:
     with pytest.raises(SizeLimitError) as exc:
         hybrid_sweep(hybrid, qp, qa, max_poses=10)
     assert exc.value.count == 11 and exc.value.limit == 10 and exc.value.keyword == "max_poses"
+    assert exc.value.seconds == pytest.approx(11 * hybrid_module.SECONDS_PER_POSE)  # the hybrid's, not 1 us
     assert len(hybrid_sweep(hybrid, qp[:10], qa[:10], max_poses=10)) == 10
+
+
+def test_hybrid_sweep_is_refused_over_the_memory_available(hybrid: up.HybridRobot,
+                                                           monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(budget, "available_memory", lambda: 1000)
+    monkeypatch.setattr(hybrid_module, "available_memory", lambda: 1000)
+    with pytest.raises(SizeLimitError, match="this system has 1 kB available") as exc:
+        hybrid_sweep(hybrid, np.tile(Q, (11, 1)), np.tile(ARM_Q, (11, 1)))
+    assert exc.value.memory > 1000 and exc.value.seconds == pytest.approx(11 * hybrid_module.SECONDS_PER_POSE)
 
 
 def test_hybrid_sweep_takes_the_environment_limit(

@@ -72,10 +72,11 @@ def add_mount_options(parser: argparse.ArgumentParser, *, loads: bool = True) ->
                        help="arm joint stiffness [N m/rad, N/m if prismatic]: one value, or one "
                             "per joint; required with --mount (there is no default)")
     group.add_argument("--tool", metavar="FRAME",
-                       help="the arm frame at the tool tip (default: the arm's tool frame)")
+                       help="the arm's frame at the tool tip, as named in its URDF (default: the "
+                            "arm's tool frame)")
     group.add_argument("--mount-frame", metavar="FRAME",
-                       help="the parallel model's frame the arm is mounted on (default: the "
-                            "platform centre)")
+                       help="the parallel model's frame the arm is mounted on, one rigidly on the "
+                            "platform such as leg1_socket (default: the platform centre)")
 
 
 def parse_at(items: Sequence[str] | None) -> list[float] | None:

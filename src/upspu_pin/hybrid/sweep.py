@@ -29,7 +29,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from upspu_pin.batch.budget import check_poses
+from upspu_pin.batch.budget import SizeLimitError, available_memory, check_poses, format_bytes
 from upspu_pin.errors import (
     ConfigurationError,
     JointLimitError,
@@ -47,6 +47,8 @@ from upspu_pin.kinematics.validity import outside
 from upspu_pin.mechanics.actuators import DEFAULT_K, per_leg
 from upspu_pin.mechanics.loads import applied_wrench
 
+#: Rough cost of one pose on one core [s]: 3,000-7,000 poses/s measured (docs/hybrid.md, Speed).
+SECONDS_PER_POSE = 3e-4
 #: The masks of a hybrid sweep, in order.
 MASK_KEYS = ("valid", "outside_joint_limits", "outside_strokes", "outside_u_limits",
              "outside_arm_limits", "singular")
@@ -135,10 +137,20 @@ def check_size(hybrid: HybridRobot, count: int, *, max_poses: int | None = None)
     ``UPSPU_MAX_POSES``, the memory available), with the hybrid's sizes: n
     coordinates, m legs, and the full (N, 6, 6) compliance it always holds.
 
+    The time in the message is the hybrid's (:data:`SECONDS_PER_POSE`), not
+    the parallel sweep's.
+
     Raises:
         SizeLimitError: Over the limit.
     """
-    check_poses(count, n=hybrid.n, m=hybrid.parallel.m, full=True, max_poses=max_poses, what="hybrid poses")
+    try:
+        check_poses(count, n=hybrid.n, m=hybrid.parallel.m, full=True, max_poses=max_poses,
+                    what="hybrid poses")
+    except SizeLimitError as exc:  # the same refusal, with the hybrid's time per pose
+        reason = "" if exc.count > exc.limit else (
+            f"this system has {format_bytes(available_memory() or 0)} available")
+        raise SizeLimitError(exc.what, exc.count, exc.limit, keyword=exc.keyword, memory=exc.memory,
+                             seconds=count * SECONDS_PER_POSE, reason=reason) from None
 
 
 def hybrid_grid(
