@@ -304,3 +304,15 @@ def test_missing_options_say_they_are_required(robot: up.Robot, capsys: pytest.C
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert "--arm-q is required" in err and "None" not in err
+
+
+def test_cli_max_poses_reaches_the_hybrid_sweep(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                capsys: pytest.CaptureFixture[str]) -> None:
+    monkeypatch.setenv("UPSPU_MAX_POSES", "3")  # --max-poses overrides it for the grid and the sweep alike
+    out = tmp_path / "h.csv"
+    argv = ["sweep", "3ups_pu", "--mount", "asr_twodof", "--joint-stiffness", "30", "--grid", "z=0.6:0.7:2",
+            "J1=0:0.5:2", "J2=0.6", "--out", str(out)]
+    assert main([*argv, "--max-poses", "4"]) == 0, capsys.readouterr().err
+    assert out.is_file()
+    assert main([*argv, "--max-poses", "3"]) == 2
+    assert "4 hybrid poses is too large" in capsys.readouterr().err

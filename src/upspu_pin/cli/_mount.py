@@ -268,7 +268,7 @@ def run_hybrid_sweep(robot: Robot, hybrid: HybridRobot, args: argparse.Namespace
     loaded = args.force is not None or args.moment is not None
     result = hybrid_sweep(hybrid, qp, qa, k=per_leg(args.k), force=args.force if loaded else None,
                           moment=args.moment if loaded else None, full=args.full,
-                          workers=getattr(args, "workers", None) or 1)
+                          workers=getattr(args, "workers", None) or 1, max_poses=args.max_poses)
     (write_csv if out.endswith(".csv") else write_npz)(result, out)
     home = ("; at the home pose: " + ", ".join(describe(j, v, axis_unit(robot, j)) for j, v in filled.items())
             if filled else "")
