@@ -14,8 +14,15 @@ import upspu_pin.hybrid.sweep as hybrid_module
 from upspu_pin.batch import budget
 from upspu_pin.batch.budget import SizeLimitError
 from upspu_pin.cli import main
-from upspu_pin.hybrid import hybrid_equilibrium, hybrid_grid, hybrid_sweep, load_arm, mount, tool_compliance
-from upspu_pin.hybrid.mount import platform_frames
+from upspu_pin.hybrid import (
+    hybrid_equilibrium,
+    hybrid_grid,
+    hybrid_sweep,
+    load_arm,
+    mount,
+    platform_frames,
+    tool_compliance,
+)
 
 Q = (0.66, 0.1, 0.05)
 ARM_Q = (0.3, 0.6)

@@ -1,7 +1,7 @@
 """Hybrid machines: a serial arm mounted on the parallel module's platform.
 
 * :func:`mount` builds one Pinocchio model of the machine (a
-  :class:`HybridRobot`); arms come from example-robot-data by name
+  :class:`HybridRobot`) on a frame of :func:`platform_frames`; arms come from example-robot-data by name
   (:func:`available_arms`) or from any URDF (:func:`load_arm`);
 * :func:`hybrid_configuration`, :func:`tool_pose`, :func:`tool_jacobian`:
   the machine's kinematics in its independent coordinates (passive, then arm);
@@ -24,7 +24,7 @@ from upspu_pin.hybrid.kinematics import (
     tool_jacobian,
     tool_pose,
 )
-from upspu_pin.hybrid.mount import HybridRobot, mount
+from upspu_pin.hybrid.mount import HybridRobot, mount, platform_frames
 from upspu_pin.hybrid.statics import HybridEquilibrium, hybrid_equilibrium
 from upspu_pin.hybrid.stiffness import (
     ToolCompliance,
@@ -55,6 +55,7 @@ __all__ = [
     "hybrid_sweep",
     "load_arm",
     "mount",
+    "platform_frames",
     "tool_compliance",
     "tool_congruence_stiffness",
     "tool_jacobian",
