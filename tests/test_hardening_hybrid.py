@@ -53,26 +53,25 @@ def _statics_compliance(hybrid: up.HybridRobot, step: float = 1e-3) -> np.ndarra
 # ---------------------------------------------------------------- 1. mount and tool frames
 
 
-@pytest.mark.parametrize("tool", [None, "Link1", "world", OFFSET],
-                         ids=["default", "Link1", "arm-base", "SE3"])
-def test_tool_compliance_equals_the_nonlinear_statics_on_every_allowed_frame(
-    robot: up.Robot, tool: object
-) -> None:
-    frames = platform_frames(robot)
-    assert {"platform", "leg1_socket", "closing_leg2_2"} <= set(frames)
-    for frame in frames:
-        hybrid = mount(robot, "asr_twodof", at=AT, frame=frame, tool=tool, joint_stiffness=30.0)  # type: ignore[arg-type]
-        C = tool_compliance(hybrid, Q, ARM_Q, k=K).C
-        np.testing.assert_allclose(_statics_compliance(hybrid), C, rtol=0, atol=1e-7 * np.abs(C).max(),
-                                   err_msg=f"mount frame {frame}")
+#: 3ups_pu's frames rigidly on its platform (test_platform_frames_are_those_on_the_platform_body).
+PLATFORM_FRAMES = ("passive_ry", "platform", "leg1_socket", "closing_leg1_2", "leg2_socket", "closing_leg2_2",
+                   "leg3_socket", "closing_leg3_2")
+
+
+@pytest.mark.parametrize("frame", PLATFORM_FRAMES)
+@pytest.mark.parametrize("tool", [None, "Link1", "world", OFFSET], ids=["tip", "Link1", "arm-base", "SE3"])
+def test_tool_compliance_equals_the_nonlinear_statics(robot: up.Robot, tool: object, frame: str) -> None:
+    hybrid = mount(robot, "asr_twodof", at=AT, frame=frame, tool=tool, joint_stiffness=30.0)  # type: ignore[arg-type]
+    C = tool_compliance(hybrid, Q, ARM_Q, k=K).C
+    np.testing.assert_allclose(_statics_compliance(hybrid), C, rtol=0, atol=1e-7 * np.abs(C).max())
 
 
 def test_platform_frames_are_those_on_the_platform_body(robot: up.Robot) -> None:
     model = robot.model
     body = model.frames[robot.passive.platform_frame].parentJoint
     frames = platform_frames(robot)
-    assert "platform" in frames and "universe" not in frames and "base_link" not in frames
-    assert all(model.frames[model.getFrameId(f)].parentJoint == body for f in frames)
+    assert frames == PLATFORM_FRAMES
+    assert {f.name for f in model.frames if f.parentJoint == body} == set(frames)
 
 
 @pytest.mark.parametrize("frame", ["universe", "base_link", "leg1_u1", "leg1_housing", "passive_link_rx"])
