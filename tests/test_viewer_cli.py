@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import base64
 import os
 import re
 import signal
@@ -15,6 +14,7 @@ from pathlib import Path
 import pytest
 
 from upspu_pin.cli import main
+from upspu_pin.viewer.offline import page_commands
 
 PAPER = ["--q", "0.66", "0.174533", "0"]
 
@@ -82,10 +82,10 @@ def test_html_page_is_the_servers(robots: dict, tmp_path: Path) -> None:
         with Viewer(robot, offline=offline) as v:
             v.show_ellipsoids((0.66, 0.174533, 0.0), ("kcm", "dsm"))
             pages.append(v.html())
-    blobs = [re.findall(r"base64,([A-Za-z0-9+/=]+)", page) for page in pages]
+    blobs = [page_commands(page) for page in pages]
     assert len(blobs[0]) > 50
     uuid = re.compile(rb"[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}")
-    decoded = [[uuid.sub(b"U", base64.b64decode(b)) for b in page] for page in blobs]
+    decoded = [[uuid.sub(b"U", b) for b in page] for page in blobs]
     assert decoded[0] == decoded[1]
 
 

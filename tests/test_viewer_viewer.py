@@ -6,7 +6,6 @@ server holds (msgpack, base64): what a browser would draw.
 
 from __future__ import annotations
 
-import base64
 import re
 import subprocess
 import sys
@@ -22,6 +21,7 @@ import umsgpack
 import upspu_pin as up
 from upspu_pin.errors import ViewerError
 from upspu_pin.viewer import COLORS, Viewer
+from upspu_pin.viewer.offline import page_commands
 
 PAPER_Q = (0.66, np.radians(10), 0.0)
 
@@ -35,8 +35,7 @@ def viewer(robots: dict[str, up.Robot]) -> Iterator[Viewer]:
 
 
 def commands(html: str) -> list[dict[str, Any]]:
-    blobs = re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", html)
-    return [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
+    return [umsgpack.unpackb(b) for b in page_commands(html)]
 
 
 def transforms(html: str) -> dict[str, np.ndarray]:

@@ -41,6 +41,7 @@ from upspu_pin.viewer.ellipsoids import (
     ellipsoids_from_compliances,
     resolve_scale,
 )
+from upspu_pin.viewer.meshes import TriangleMesh, screen_mesh_files
 from upspu_pin.viewer.scene import Shape, _corners, _urdf_shape, mesh_root
 
 #: The model name of the tool-tip ellipsoids, and their colour (0xRRGGBB).
@@ -73,6 +74,7 @@ class ArmShapes:
         self._model = hybrid.model  # our own copy, read only
         self._data = self._model.createData()
         arm = hybrid.arm
+        screen_mesh_files(arm.urdf, arm.package_dirs, source=arm.source)  # before assimp opens any
         self._geom = arm.visual_model()
         self.root = arm_mesh_root(arm)
         prefix = hybrid.arm_joints[0][: -len(arm.joints[0])] if arm.joints else ""
@@ -83,12 +85,13 @@ class ArmShapes:
         self._mount = self._model.getFrameId(hybrid.mount_frame)
         shapes: list[Shape] = []
         used: set[str] = set()
+        meshes: dict[tuple[str, tuple[float, ...]], TriangleMesh] = {}
         for i, obj in enumerate(self._geom.geometryObjects):
-            shape = _urdf_shape(obj, i, used, root=self.root, source=arm.source)
+            shape = _urdf_shape(obj, i, used, root=self.root, source=arm.source, meshes=meshes)
             if shape is None:
                 continue
             if tuple(round(v, 6) for v in shape.rgba) == _DEFAULT_GREY:
-                shape = Shape(shape.path, shape.geometry, shape.size, ARM_RGBA, shape.index, shape.mesh_file)
+                shape = dataclasses.replace(shape, rgba=ARM_RGBA)
             shapes.append(shape)
             used.add(shape.path)
         self.shapes: tuple[Shape, ...] = tuple(shapes)

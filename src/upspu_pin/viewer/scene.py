@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +37,7 @@ import pinocchio as pin
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ModelFileError
 from upspu_pin.kinematics.inverse import ClosedChainPose
+from upspu_pin.viewer.meshes import TriangleMesh, display_mesh, meshcat_geometry, screen_mesh_files
 from upspu_pin.viewer.telescope import Telescope, telescope
 
 _Y_TO_Z = np.array([[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]])  # Rx(+90 deg)
@@ -103,10 +104,12 @@ class Shape:
         path: Meshcat path under the robot node.
         geometry: ``"cylinder"`` (along its local z), ``"sphere"``, ``"box"`` or ``"mesh"``.
         size: cylinder (radius, length), sphere (radius,), box (x, y, z) lengths,
-            mesh the scale (x, y, z) [m].
+            mesh the URDF's scale (x, y, z), already applied to ``mesh``'s vertices.
         rgba: Colour and opacity, each in [0, 1].
         index: Index in the visual GeometryModel, or -1 for a shape of the viewer's own.
         mesh_file: The mesh file, for ``"mesh"``.
+        mesh: The triangles drawn, for ``"mesh"`` (:func:`upspu_pin.viewer.meshes.display_mesh`;
+            one object for every shape of the same file and scale).
         from_base: For a cylinder, it runs from its node's origin along +z
             (a telescope stage), instead of being centred on it.
     """
@@ -118,6 +121,7 @@ class Shape:
     index: int = -1
     mesh_file: str = ""
     from_base: bool = False
+    mesh: TriangleMesh | None = field(default=None, compare=False, repr=False)
 
     @property
     def color(self) -> int:
@@ -170,6 +174,7 @@ class RobotShapes:
     def _from_urdf(self, radii: dict[str, float]) -> list[Shape]:
         robot = self.robot
         dirs = [str(Path(robot.source).resolve().parent)] if Path(robot.source).is_file() else []
+        screen_mesh_files(robot.urdf, dirs, source=robot.source)  # before assimp opens any
         try:
             geom = pin.buildGeomFromUrdfString(
                 self._model, robot.urdf, pin.GeometryType.VISUAL, package_dirs=dirs
@@ -179,6 +184,7 @@ class RobotShapes:
         replaced = {self._model.names[j] for j, _ in self._columns}
         shapes: list[Shape] = []
         used: set[str] = set()
+        meshes: dict[tuple[str, tuple[float, ...]], TriangleMesh] = {}
         for i, obj in enumerate(geom.geometryObjects):
             link = re.sub(r"_\d+$", "", obj.name)
             joint = self._model.names[obj.parentJoint]
@@ -189,7 +195,8 @@ class RobotShapes:
                     key = "column" if joint in replaced else link.split("_")[1]
                     radii.setdefault(key, float(obj.geometry.radius))
                 continue
-            shape = _urdf_shape(obj, i, used, root=mesh_root(robot.source), source=robot.source)
+            shape = _urdf_shape(obj, i, used, root=mesh_root(robot.source), source=robot.source,
+                                meshes=meshes)
             if shape is not None:
                 shapes.append(shape)
                 used.add(shape.path)
@@ -274,9 +281,7 @@ def local_transform(shape: Shape) -> np.ndarray:
         if shape.from_base:
             M[2, 3] = shape.size[1] / 2
         return M
-    if shape.geometry == "mesh":
-        return np.diag([*shape.size, 1.0])
-    return np.eye(4)
+    return np.eye(4)  # a mesh's vertices are scaled already
 
 
 def meshcat_object(shape: Shape, *, opacity: float | None = None) -> tuple[Any, Any]:
@@ -291,8 +296,9 @@ def meshcat_object(shape: Shape, *, opacity: float | None = None) -> tuple[Any, 
         return g.Sphere(shape.size[0]), material
     if shape.geometry == "box":
         return g.Box(list(shape.size)), material
-    loaders = {".stl": g.StlMeshGeometry, ".obj": g.ObjMeshGeometry, ".dae": g.DaeMeshGeometry}
-    return loaders[Path(shape.mesh_file).suffix.lower()].from_file(shape.mesh_file), material
+    if shape.mesh is None:
+        raise ValueError(f"shape {shape.path!r} is a mesh without triangles")
+    return meshcat_geometry(shape.mesh), material
 
 
 def _node_path(link: str, used: set[str]) -> str:
@@ -347,8 +353,10 @@ def check_mesh_file(mesh: str, *, root: Path | None, source: str) -> Path:
 
 
 def _urdf_shape(
-    obj: Any, index: int, used: set[str], *, root: Path | None = None, source: str = ""
+    obj: Any, index: int, used: set[str], *, root: Path | None = None, source: str = "",
+    meshes: dict[tuple[str, tuple[float, ...]], TriangleMesh] | None = None,
 ) -> Shape | None:
+    """The shape of a visual GeometryObject, or None; ``meshes`` shares one drawn mesh per file and scale."""
     link = re.sub(r"_\d+$", "", obj.name)
     r, g, b, a = (float(v) for v in obj.meshColor)
     geometry = obj.geometry
@@ -363,10 +371,14 @@ def _urdf_shape(
         size = tuple(2.0 * float(v) for v in geometry.halfSide)
         return Shape(path, "box", size, (r, g, b, a), index)
     mesh = str(obj.meshPath)
-    if Path(mesh).suffix.lower() in _MESH_SUFFIXES and Path(mesh).is_file():
+    if kind.startswith("BVHModel") and Path(mesh).suffix.lower() in _MESH_SUFFIXES and Path(mesh).is_file():
         mesh = str(check_mesh_file(mesh, root=root, source=source))
         size = tuple(float(v) for v in obj.meshScale)
-        return Shape(path, "mesh", size, (r, g, b, a), index, mesh)
+        cache = {} if meshes is None else meshes
+        drawn = cache.get((mesh, size))
+        if drawn is None:
+            drawn = cache[(mesh, size)] = display_mesh(geometry)
+        return Shape(path, "mesh", size, (r, g, b, a), index, mesh, mesh=drawn)
     return None
 
 

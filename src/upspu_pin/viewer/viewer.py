@@ -60,7 +60,7 @@ from upspu_pin.viewer.ellipsoids import (
     resolve_scale,
 )
 from upspu_pin.viewer.legend import legend_html, legend_lines
-from upspu_pin.viewer.offline import RecordingWindow
+from upspu_pin.viewer.offline import RecordingWindow, meshcat_page_commands, scene_page
 from upspu_pin.viewer.scene import (
     CAMERA_DIRECTION,
     CameraView,
@@ -370,6 +370,8 @@ class Viewer:
         """The self-contained HTML page of the scene (see :meth:`static_html`)."""
         with self._talking():
             text = str(self._vis.static_html())
+        if not self.offline:  # the server's page embeds each mesh once per node: write ours
+            text = scene_page(meshcat_page_commands(text))
         if legend:
             box = legend_html(self._legend_lines(), self.ellipsoids)
             head, sep, tail = text.rpartition("</body>")
