@@ -9,10 +9,15 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
+import numpy as np
 import pytest
+import umsgpack
 
 import upspu_pin as up
+from upspu_pin.viewer import meshes as mesh_module
 from upspu_pin.viewer.bridge import host_allowed, host_name
+from upspu_pin.viewer.meshes import decimate, screen_mesh_files, vertex_normals
+from upspu_pin.viewer.offline import page_commands, scene_page
 from upspu_pin.viewer.scene import check_mesh_file, mesh_root
 from upspu_pin.viewer.server import MeshcatServer, check_address
 
@@ -187,3 +192,167 @@ def test_a_robot_naming_an_outside_mesh_is_refused_when_drawn(tmp_path: Path) ->
     inside.write_text(secret.read_text())
     shapes = RobotShapes(up.load(str(_urdf_with_mesh(model, inside))))
     assert [s.mesh_file for s in shapes.shapes if s.geometry == "mesh"] == [str(inside.resolve())]
+
+
+# ------------------------------------------------------------ issue 23: meshes read safely, embedded once
+
+_ARM = """<robot name="one">
+  <link name="base"/>
+  <link name="l1"><visual><geometry><mesh filename="{mesh}"/></geometry></visual></link>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+</robot>"""
+
+
+def _arm_urdf(folder: Path, mesh: str) -> Path:
+    urdf = folder / "arm" / "arm.urdf"
+    urdf.parent.mkdir(parents=True, exist_ok=True)
+    urdf.write_text(_ARM.format(mesh=mesh))
+    return urdf
+
+
+def _fifo(folder: Path) -> Path:
+    path = folder / "arm" / "pipe.stl"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    os.mkfifo(path)
+    return path
+
+
+@pytest.mark.parametrize("how", ["dev-zero", "link-to-dev-zero", "fifo", "folder"])
+def test_a_non_regular_mesh_file_is_refused_naming_it(tmp_path: Path, how: str,
+                                                      capsys: pytest.CaptureFixture[str]) -> None:
+    from upspu_pin.cli import main
+
+    if how == "dev-zero":
+        urdf, named = _arm_urdf(tmp_path, "/dev/zero"), "/dev/zero"
+    elif how == "link-to-dev-zero":
+        urdf = _arm_urdf(tmp_path, "zero.stl")
+        (urdf.parent / "zero.stl").symlink_to("/dev/zero")
+        named = str(urdf.parent / "zero.stl")
+    elif how == "fifo":
+        named = str(_fifo(tmp_path))  # assimp would wait for a writer for ever
+        urdf = _arm_urdf(tmp_path, "pipe.stl")
+    else:
+        urdf = _arm_urdf(tmp_path, "meshes.stl")
+        (urdf.parent / "meshes.stl").mkdir()
+        named = str(urdf.parent / "meshes.stl")
+    out = tmp_path / "x.html"
+    start = time.monotonic()
+    code = main(["view", "3ups_pu", "--mount", str(urdf), "--arm-q", "0.1", "--joint-stiffness", "3",
+                 "--html", str(out)])
+    err = capsys.readouterr().err
+    assert code == 1 and time.monotonic() - start < 60
+    assert err.count("\n") == 1 and "refused mesh" in err and named in err, err
+    assert "assimp" not in err and "regular file" in err and not out.exists()
+
+
+def test_a_robot_urdf_naming_dev_zero_is_refused_not_drawn_as_primitives(tmp_path: Path) -> None:
+    from upspu_pin.viewer.scene import RobotShapes
+
+    robot = up.load(str(_urdf_with_mesh(tmp_path, Path("/dev/zero"))))
+    with pytest.raises(up.ModelFileError, match=r"refused mesh '/dev/zero'.*character device") as info:
+        RobotShapes(robot)
+    assert info.value.path == robot.source
+
+
+def test_a_mesh_file_over_the_limit_is_refused_before_it_is_read(tmp_path: Path,
+                                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    urdf = _arm_urdf(tmp_path, "big.stl")
+    (urdf.parent / "big.stl").write_text("solid a\n" + "x" * 300 + "\nendsolid a\n")
+    monkeypatch.setattr(mesh_module, "MAX_MESH_BYTES", 200)
+    with pytest.raises(up.ModelFileError, match=r"big\.stl.*more than the 200") as info:
+        screen_mesh_files(urdf.read_text(), [str(urdf.parent)], source=str(urdf))
+    assert info.value.path == str(urdf)
+    screen_mesh_files(urdf.read_text(), [str(urdf.parent)], source=str(urdf), max_bytes=10_000)
+
+
+def _sphere(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """A UV sphere of radius 0.1 m with about 2 n^2 triangles (outward, counter-clockwise)."""
+    theta, phi = np.meshgrid(np.linspace(0, np.pi, n + 1), np.linspace(0, 2 * np.pi, n + 1), indexing="ij")
+    v = 0.1 * np.stack([np.sin(theta) * np.cos(phi), np.sin(theta) * np.sin(phi), np.cos(theta)], -1)
+    idx = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)
+    a, b, c, d = idx[:-1, :-1], idx[1:, :-1], idx[1:, 1:], idx[:-1, 1:]
+    faces = np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3), np.stack([a, c, d], -1).reshape(-1, 3)])
+    return v.reshape(-1, 3), faces
+
+
+@pytest.mark.parametrize("budget", [50, 500, 5000])
+def test_decimation_keeps_the_shape_within_the_budget(budget: int) -> None:
+    vertices, faces = _sphere(120)  # 28,800 triangles
+    kept_v, kept_f = decimate(vertices, faces, max_triangles=budget)
+    assert 0 < len(kept_f) <= budget
+    assert len(np.unique(kept_f)) == len(kept_v) and kept_f.min() == 0  # every vertex used, none missing
+    a, b, c = kept_f.T
+    assert np.all((a != b) & (b != c) & (a != c))
+    assert len(np.unique(np.sort(kept_f, axis=1), axis=0)) == len(kept_f)
+    radius = np.linalg.norm(kept_v, axis=1)  # a cluster's mean lies just inside the sphere
+    assert radius.max() <= 0.1 + 1e-12 and radius.min() > 0.1 * (0.7 if budget == 50 else 0.95)
+    normals = vertex_normals(kept_v, kept_f)  # still facing outwards
+    assert np.all(np.einsum("ij,ij->i", normals, kept_v / radius[:, None]) > 0.5)
+    again = decimate(vertices, faces, max_triangles=budget)
+    np.testing.assert_array_equal(again[0], kept_v)
+    np.testing.assert_array_equal(again[1], kept_f)
+
+
+def test_a_mesh_within_the_budget_is_drawn_as_loaded() -> None:
+    vertices, faces = _sphere(10)
+    kept_v, kept_f = decimate(vertices, faces, max_triangles=len(faces))
+    np.testing.assert_array_equal(kept_v, vertices)
+    np.testing.assert_array_equal(kept_f, faces)
+
+
+@pytest.fixture(scope="module")
+def head_page() -> tuple[str, list[bytes], object]:
+    import math
+
+    from upspu_pin.viewer.hybrid_viewer import HybridViewer
+
+    head = up.mount(up.load("3ups_pu"), "asr_twodof", at=(0, -0.18, 0, -math.pi / 2, math.pi / 2, 0),
+                    joint_stiffness=30.0)
+    with HybridViewer(head, k=1e5, offline=True) as viewer:
+        viewer.show((0.66, math.radians(10), 0.0), (0.3, 0.6))
+        recorded = viewer.viewer._vis.window.commands()
+        return viewer.html(), recorded, viewer
+
+
+def test_the_hybrid_page_embeds_each_mesh_once_and_is_small(
+        head_page: tuple[str, list[bytes], object]) -> None:
+    """The README's hybrid example: 37 MB before (three meshes embedded twice or three times, undecimated)."""
+    import json
+    import re
+
+    page, recorded, viewer = head_page
+    assert len(page) < 5_000_000
+    assert page_commands(page) == recorded  # the browser gets the recorded bytes, in order
+    shared = json.loads(re.search(r"var upspuShared = (\[[^\]]*\]);", page).group(1))  # type: ignore[union-attr]
+    assert len(set(shared)) == len(shared)
+    meshes = [c for c in map(umsgpack.unpackb, recorded) if c["type"] == "set_object"
+              and c["path"].startswith("/meshcat/arm/")]
+    positions = [c["object"]["geometries"][0]["data"]["attributes"]["position"]["array"].data for c in meshes]
+    assert len(positions) == 7 and len(set(positions)) == 4  # 7 links, 4 mesh files
+    table = {base64.b64decode(p) for p in shared}
+    assert all(p in table for p in positions)
+    shapes = viewer.arm_shapes.shapes  # type: ignore[attr-defined]
+    assert max(len(s.mesh.faces) for s in shapes) <= mesh_module.DISPLAY_TRIANGLES
+    assert any(s.mesh.decimated for s in shapes)
+
+
+def test_a_page_rebuilds_any_commands_exactly() -> None:
+    long = bytes(range(256)) * 20
+    blobs = [umsgpack.packb(c) for c in (
+        {"type": "delete", "path": "/a"},
+        {"type": "set_object", "path": "/b", "data": [long, "é" * 3000, umsgpack.Ext(0x17, long)]},
+        {"type": "set_object", "path": "/c", "data": {"x": long, "y": long + b"z"}},
+    )]
+    page = scene_page(blobs)
+    assert page_commands(page) == blobs
+    assert len(page) < len(scene_page([])) + 2.5 * len(long) + 12_000  # long embedded once, not 4 times
+
+
+def test_view_html_says_how_big_the_page_is(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from upspu_pin.batch.budget import format_bytes
+    from upspu_pin.cli import main
+
+    out = tmp_path / "p.html"
+    assert main(["view", "3ups_pu", "--html", str(out)]) == 0
+    assert capsys.readouterr().out == f"wrote {out} ({format_bytes(out.stat().st_size)})\n"

@@ -17,9 +17,12 @@ import signal
 import sys
 import time
 import warnings
+from collections.abc import Sequence
+from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING
 
+from upspu_pin.batch.budget import format_bytes
 from upspu_pin.cli._mount import add_mount_options, mounted, parse_arm_q
 from upspu_pin.cli.options import add_actuators, add_model, add_pose, load_model, number, parse_list, per_leg
 from upspu_pin.description.axes import home_pose, parse_pose
@@ -35,6 +38,7 @@ MAX_FPS = 1000.0
 
 if TYPE_CHECKING:
     from upspu_pin.hybrid.mount import HybridRobot
+    from upspu_pin.viewer.scene import Shape
     from upspu_pin.viewer.viewer import Viewer
 
 
@@ -113,8 +117,7 @@ def run(args: argparse.Namespace) -> int:
         else:
             viewer.display(q)
         if args.html:
-            written = viewer.static_html(args.html)
-            print(f"wrote {written}")
+            _wrote(viewer.static_html(args.html), viewer.shapes.shapes)
             return 0
         print(viewer.legend)
         _serve(viewer)
@@ -145,12 +148,22 @@ def _run_hybrid(hybrid: HybridRobot, args: argparse.Namespace, q: list[float],
     with viewer:
         viewer.show(q, arm_q, scale=scale)
         if args.html:
-            print(f"wrote {viewer.static_html(args.html)}")
+            _wrote(viewer.static_html(args.html), (*viewer.viewer.shapes.shapes, *viewer.arm_shapes.shapes))
             return 0
         print(viewer.legend)
         _serve(viewer.viewer)
     print("viewer stopped", file=sys.stderr)
     return 0
+
+
+def _wrote(path: Path, shapes: Sequence[Shape]) -> None:
+    """Say what was written, how big it is, and which meshes are drawn decimated."""
+    print(f"wrote {path} ({format_bytes(path.stat().st_size)})")
+    meshes = {s.mesh_file: s.mesh for s in shapes if s.mesh is not None and s.mesh.decimated}
+    if meshes:
+        print(f"upspu-pin view: {len(meshes)} mesh file(s) drawn decimated for display: "
+              + ", ".join(f"{Path(f).name} {m.source_triangles} -> {len(m.faces)} triangles"
+                          for f, m in meshes.items()), file=sys.stderr)
 
 
 def _serve(viewer: Viewer) -> None:

@@ -76,19 +76,20 @@ def mesh_candidates(filename: str, package_dirs: Sequence[str]) -> list[Path]:
 
 
 def screen_mesh_files(urdf: str, package_dirs: Sequence[str], *, source: str,
-                      max_bytes: int = MAX_MESH_BYTES) -> None:
+                      max_bytes: int | None = None) -> None:
     """Refuse a URDF whose visual meshes name a non-regular or oversized file, before anything reads it.
 
     Args:
         urdf: The URDF text.
         package_dirs: The folders its ``package://`` and relative paths are resolved against.
         source: The model, for the error.
-        max_bytes: The largest mesh file [bytes].
+        max_bytes: The largest mesh file [bytes] (None: :data:`MAX_MESH_BYTES`).
 
     Raises:
         ModelFileError: A mesh file is a device, FIFO, socket or folder, or
             larger than ``max_bytes``; the reason names the mesh file.
     """
+    limit = MAX_MESH_BYTES if max_bytes is None else max_bytes
     root = parse_xml(urdf, source=source)
     for mesh in root.iterfind(".//visual/geometry/mesh"):
         filename = (mesh.get("filename") or "").strip()
@@ -101,9 +102,9 @@ def screen_mesh_files(urdf: str, package_dirs: Sequence[str], *, source: str,
                                      f"{problem.replace('model file', 'mesh file')}; a mesh must be a "
                                      "regular file")
             size = os.stat(path).st_size
-            if size > max_bytes:
+            if size > limit:
                 raise ModelFileError(source, f"refused mesh {str(path)!r} (<mesh filename={filename!r}>): "
-                                     f"it has {size} bytes, more than the {max_bytes} a mesh may have")
+                                     f"it has {size} bytes, more than the {limit} a mesh may have")
 
 
 def mesh_arrays(geometry: Any) -> tuple[np.ndarray, np.ndarray]:
