@@ -64,3 +64,46 @@ def test_parse_sweep_and_path(robots: dict[str, up.Robot]) -> None:
 def test_bad_sweeps(robots: dict[str, up.Robot], spec: str) -> None:
     with pytest.raises(up.ParameterError):
         parse_sweep(robots["3ups_pu"], spec)
+
+
+def _summary(html: str) -> str:
+    import re
+
+    match = re.search(r'<summary[^>]*>(.*?)<span|<summary[^>]*>(.*?)</summary>', html)
+    assert match is not None
+    return match.group(1) or match.group(2)
+
+
+@pytest.mark.parametrize(("spec", "shown"), [
+    ("z=0.4:1.0:7", "passive_pz = 0.4 to 1 m"),
+    ("rx=10deg:-10deg:5", "passive_rx = 0.174533 to -0.174533 rad"),
+])
+def test_the_sweep_legend_gives_the_range_not_frame_0(robots: dict[str, up.Robot], spec: str,
+                                                     shown: str) -> None:
+    """The one-line legend of an animation said `passive_pz = 0.4 m`, frame 0's value, for the whole sweep."""
+    from upspu_pin.viewer import Viewer
+
+    robot = robots["3ups_pu"]
+    sweep = parse_sweep(robot, spec)
+    with Viewer(robot, offline=True) as viewer:
+        viewer.animate(sweep.path((0.66, 0.1, 0.0)), models=("kcm",))
+        head = _summary(viewer.html())
+        assert shown in head and shown in viewer.legend.splitlines()[0]
+        first = f"{sweep.joint} = {sweep.values[0]:.6g} {sweep.unit}"
+        assert first not in head  # frame 0's value is not given as the animation's
+        assert f"values below are for frame 0 ({first})" in viewer.legend
+        others = [j for j in robot.passive_joints if j != sweep.joint]
+        assert all(f"{j} = " in head for j in others)  # the coordinates that stay put: their value
+        viewer.display((0.66, 0.1, 0.0))  # no animation any more: one value again
+        assert "passive_pz = 0.66 m" in viewer.legend.splitlines()[0] and "animation" not in viewer.legend
+
+
+def test_a_path_that_goes_back_and_forth_gives_its_bounds(robots: dict[str, up.Robot]) -> None:
+    from upspu_pin.viewer import Viewer
+
+    robot = robots["3ups_pu"]
+    path = np.tile([0.66, 0.1, 0.0], (3, 1))
+    path[:, 0] = (0.5, 0.8, 0.6)
+    with Viewer(robot, offline=True) as viewer:
+        viewer.animate(path)
+        assert "passive_pz between 0.5 and 0.8 m" in viewer.legend.splitlines()[0]

@@ -39,15 +39,26 @@ def legend_lines(
     *,
     frames: int = 0,
     fps: float = 30.0,
+    path: np.ndarray | None = None,
 ) -> list[str]:
-    """The legend as lines of text (``frames`` > 0 for an animation)."""
+    """The legend as lines of text (``frames`` > 0 for an animation).
+
+    For an animation, ``path`` (frames, n) holds its passive coordinates: the
+    first line gives each coordinate that changes as its range over the
+    animation (``passive_pz = 0.2 to 1.2 m``), never one frame's value as if
+    it were the animation's; the eigenvalues are frame 0's, and say so.
+    """
     head = robot_name
+    named = [] if pose is None else list(zip(pose.passive_joints, pose.q_passive, units))
+    changing = [path is not None and np.ptp(path[:, i]) > 0 for i in range(len(named))]
     if pose is not None:
-        head += " at " + ", ".join(
-            f"{j} = {v:.6g} {u}" for j, v, u in zip(pose.passive_joints, pose.q_passive, units))
+        head += " at " + ", ".join(_value(j, v, u, path[:, i] if changing[i] and path is not None else None)
+                                   for i, (j, v, u) in enumerate(named))
     lines = [head]
     if frames:
-        lines.append(f"animation: {frames} frames at {fps:g} fps; the values below are for frame 0")
+        first = ", ".join(f"{j} = {v:.6g} {u}" for (j, v, u), c in zip(named, changing) if c)
+        lines.append(f"animation: {frames} frames at {fps:g} fps; the values below are for frame 0"
+                     + (f" ({first})" if first else ""))
     if not ellipsoids:
         return lines
     thin = 1000 * min(float(e.radii.min()) for e in ellipsoids)
@@ -66,6 +77,16 @@ def legend_lines(
     if same:
         lines.append("TSM and KCM coincide here (KCM = Js C_TSM Js^T when k = 1/c)")
     return lines
+
+
+def _value(joint: str, value: float, unit: str, values: np.ndarray | None) -> str:
+    """``joint = value unit``; over an animation (``values``), ``joint = first to last unit``."""
+    if values is None:
+        return f"{joint} = {value:.6g} {unit}"
+    steps = np.diff(values)
+    if np.all(steps >= 0) or np.all(steps <= 0):
+        return f"{joint} = {values[0]:.6g} to {values[-1]:.6g} {unit}"
+    return f"{joint} between {values.min():.6g} and {values.max():.6g} {unit}"
 
 
 def _coincide(ellipsoids: Sequence[ComplianceEllipsoid], a: str, b: str) -> bool:

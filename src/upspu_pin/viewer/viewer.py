@@ -156,6 +156,7 @@ class Viewer:
         self._framed = False
         self._animated = False
         self._frames, self._fps = 0, 30.0
+        self._path: np.ndarray | None = None
         self.camera: CameraView | None = None
         self.offsets: dict[str, np.ndarray] = {}
         self._see_through = False
@@ -346,6 +347,7 @@ class Viewer:
             self._vis.set_animation(animation, play=play, repetitions=repetitions)
             self._animated = True
             self._frames, self._fps = len(poses), float(fps)
+            self._path = np.array([p.q_passive for p in poses])
         return tuple(poses)
 
     # ------------------------------------------------------------------ export
@@ -410,7 +412,7 @@ class Viewer:
     # ------------------------------------------------------------------ internals
     def _legend_lines(self) -> list[str]:
         return legend_lines(self.robot.name, self.pose, self.ellipsoids, self.robot.passive.units,
-                            frames=self._frames, fps=self._fps)
+                            frames=self._frames, fps=self._fps, path=self._path)
 
     def _legend_block(self) -> str:
         import html
@@ -516,7 +518,7 @@ class Viewer:
 
             self._vis.set_animation(Animation(), play=False)
             self._animated = False
-            self._frames = 0
+            self._frames, self._path = 0, None
 
 
 def _center(pose: ClosedChainPose, viewer: Viewer) -> np.ndarray:
