@@ -356,3 +356,13 @@ def test_view_html_says_how_big_the_page_is(tmp_path: Path, capsys: pytest.Captu
     out = tmp_path / "p.html"
     assert main(["view", "3ups_pu", "--html", str(out)]) == 0
     assert capsys.readouterr().out == f"wrote {out} ({format_bytes(out.stat().st_size)})\n"
+
+
+def test_view_help_gives_each_option_its_own_example(capsys: pytest.CaptureFixture[str]) -> None:
+    from upspu_pin.cli import main
+
+    assert main(["view", "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    k = text[text.index("--k K [K ...] actuator stiffness"):]
+    c = text[text.index("--c C [C ...] actuator compliance"):]
+    assert "(--k 1000 1200 900)" in k[:200] and "(--c " in c[:200] and "--k" not in c[:200]

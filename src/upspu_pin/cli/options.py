@@ -64,12 +64,15 @@ def add_pose(
 
 def add_actuators(parser: argparse.ArgumentParser, *, compliance: bool = True, legs: bool = True) -> None:
     """``--k K [K ...]`` and ``--c C [C ...]``: one value, or one per leg (unless ``legs`` is False)."""
-    each = ", or one per leg (--k 1000 1200 900)" if legs else " (one for every leg)"
+    def each(example: str) -> str:
+        return f", or one per leg ({example})" if legs else " (one for every leg)"
+
     parser.add_argument("--k", type=number, nargs="+", default=[1000.0], metavar="K",
-                        help=f"actuator stiffness [N/m]: one value{each} (default 1000)")
+                        help=f"actuator stiffness [N/m]: one value{each('--k 1000 1200 900')} (default 1000)")
     if compliance:
         parser.add_argument("--c", type=number, nargs="+", default=[1e-3], metavar="C",
-                            help=f"actuator compliance [m/N] (KCM): one value{each} (default 0.001)")
+                            help=f"actuator compliance [m/N] (KCM): one value{each('--c 1e-3 8e-4 1.1e-3')} "
+                            "(default 0.001)")
 
 
 def add_limit(parser: argparse.ArgumentParser, option: str, what: str) -> None:

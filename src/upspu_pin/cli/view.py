@@ -30,6 +30,7 @@ from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ConfigurationError, ParameterError
 from upspu_pin.kinematics.inverse import inverse_kinematics
 from upspu_pin.viewer.ellipsoids import MODELS
+from upspu_pin.viewer.meshes import DISPLAY_TRIANGLES
 from upspu_pin.viewer.server import DEFAULT_HOST, NonLocalHostWarning
 from upspu_pin.viewer.sweep import parse_sweep
 
@@ -67,13 +68,15 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
                    "rotational [N·m/rad]; default: the largest semi-axis of each kind is 0.3 m")
     p.add_argument("--sweep", metavar="AXIS=START:STOP:N",
                    help="animate one passive coordinate, e.g. z=0.2:1.2:51 or theta2=-10deg:10deg:21 "
-                   "(AXIS: passive_pz, pz, z, passive_rx, rx, theta_x, theta2, ...); the others stay at --q")
+                   "(AXIS: passive_pz, pz, z, passive_rx, rx, theta_x, theta2, ...); the others stay at --q; "
+                   "the legend gives its range")
     p.add_argument("--max-frames", type=int, metavar="N",
                    help="raise the frame limit of --sweep on purpose (default 2000, or UPSPU_MAX_FRAMES)")
     p.add_argument("--fps", type=number, default=30.0,
                    help=f"animation frames per second, > 0 and <= {MAX_FPS:g} (default 30)")
     add_actuators(p)
-    p.add_argument("--html", metavar="FILE", help="write a self-contained HTML file and exit")
+    p.add_argument("--html", metavar="FILE", help="write a self-contained HTML file, print its size and exit "
+                   f"(each mesh embedded once; over {DISPLAY_TRIANGLES} triangles decimated for display)")
     p.add_argument("--host", default=DEFAULT_HOST,
                    help="web server address (default 127.0.0.1; another address warns)")
     p.add_argument("--port", type=int,

@@ -354,9 +354,10 @@ class Viewer:
     def static_html(self, path: str | os.PathLike[str], *, legend: bool = True) -> Path:
         """Write a self-contained HTML file of the scene, animation included.
 
-        The file embeds meshcat's JavaScript and every drawing command; it
-        needs no server and no network. With ``legend`` a box at the bottom
-        left says what is drawn.
+        The file embeds meshcat's JavaScript and every drawing command, each
+        long payload (a mesh) once (:mod:`upspu_pin.viewer.offline`); it needs
+        no server and no network. With ``legend`` a box at the top left says
+        what is drawn.
 
         Returns:
             The path written.
