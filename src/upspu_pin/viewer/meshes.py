@@ -98,9 +98,11 @@ def screen_mesh_files(urdf: str, package_dirs: Sequence[str], *, source: str,
                 continue
             problem = model_file_problem(path)
             if problem:
+                reason = problem.replace("model file", "mesh file")
+                if "regular file" not in reason:
+                    reason += "; a mesh must be a regular file"
                 raise ModelFileError(source, f"refused mesh {str(path)!r} (<mesh filename={filename!r}>): "
-                                     f"{problem.replace('model file', 'mesh file')}; a mesh must be a "
-                                     "regular file")
+                                     + reason)
             size = os.stat(path).st_size
             if size > limit:
                 raise ModelFileError(source, f"refused mesh {str(path)!r} (<mesh filename={filename!r}>): "
