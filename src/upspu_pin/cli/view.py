@@ -17,9 +17,12 @@ import signal
 import sys
 import time
 import warnings
+from collections.abc import Sequence
+from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING
 
+from upspu_pin.batch.budget import format_bytes
 from upspu_pin.cli._mount import add_mount_options, mounted, parse_arm_q
 from upspu_pin.cli.options import add_actuators, add_model, add_pose, load_model, number, parse_list, per_leg
 from upspu_pin.description.axes import home_pose, parse_pose
@@ -27,6 +30,7 @@ from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ConfigurationError, ParameterError
 from upspu_pin.kinematics.inverse import inverse_kinematics
 from upspu_pin.viewer.ellipsoids import MODELS
+from upspu_pin.viewer.meshes import DISPLAY_TRIANGLES
 from upspu_pin.viewer.server import DEFAULT_HOST, NonLocalHostWarning
 from upspu_pin.viewer.sweep import parse_sweep
 
@@ -35,6 +39,7 @@ MAX_FPS = 1000.0
 
 if TYPE_CHECKING:
     from upspu_pin.hybrid.mount import HybridRobot
+    from upspu_pin.viewer.scene import Shape
     from upspu_pin.viewer.viewer import Viewer
 
 
@@ -63,13 +68,15 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
                    "rotational [N·m/rad]; default: the largest semi-axis of each kind is 0.3 m")
     p.add_argument("--sweep", metavar="AXIS=START:STOP:N",
                    help="animate one passive coordinate, e.g. z=0.2:1.2:51 or theta2=-10deg:10deg:21 "
-                   "(AXIS: passive_pz, pz, z, passive_rx, rx, theta_x, theta2, ...); the others stay at --q")
+                   "(AXIS: passive_pz, pz, z, passive_rx, rx, theta_x, theta2, ...); the others stay at --q; "
+                   "the legend gives its range")
     p.add_argument("--max-frames", type=int, metavar="N",
                    help="raise the frame limit of --sweep on purpose (default 2000, or UPSPU_MAX_FRAMES)")
     p.add_argument("--fps", type=number, default=30.0,
                    help=f"animation frames per second, > 0 and <= {MAX_FPS:g} (default 30)")
     add_actuators(p)
-    p.add_argument("--html", metavar="FILE", help="write a self-contained HTML file and exit")
+    p.add_argument("--html", metavar="FILE", help="write a self-contained HTML file, print its size and exit "
+                   f"(each mesh embedded once; over {DISPLAY_TRIANGLES} triangles decimated for display)")
     p.add_argument("--host", default=DEFAULT_HOST,
                    help="web server address (default 127.0.0.1; another address warns)")
     p.add_argument("--port", type=int,
@@ -113,8 +120,7 @@ def run(args: argparse.Namespace) -> int:
         else:
             viewer.display(q)
         if args.html:
-            written = viewer.static_html(args.html)
-            print(f"wrote {written}")
+            _wrote(viewer.static_html(args.html), viewer.shapes.shapes)
             return 0
         print(viewer.legend)
         _serve(viewer)
@@ -145,12 +151,22 @@ def _run_hybrid(hybrid: HybridRobot, args: argparse.Namespace, q: list[float],
     with viewer:
         viewer.show(q, arm_q, scale=scale)
         if args.html:
-            print(f"wrote {viewer.static_html(args.html)}")
+            _wrote(viewer.static_html(args.html), (*viewer.viewer.shapes.shapes, *viewer.arm_shapes.shapes))
             return 0
         print(viewer.legend)
         _serve(viewer.viewer)
     print("viewer stopped", file=sys.stderr)
     return 0
+
+
+def _wrote(path: Path, shapes: Sequence[Shape]) -> None:
+    """Say what was written, how big it is, and which meshes are drawn decimated."""
+    print(f"wrote {path} ({format_bytes(path.stat().st_size)})")
+    meshes = {s.mesh_file: s.mesh for s in shapes if s.mesh is not None and s.mesh.decimated}
+    if meshes:
+        print(f"upspu-pin view: {len(meshes)} mesh file(s) drawn decimated for display: "
+              + ", ".join(f"{Path(f).name} {m.source_triangles} -> {len(m.faces)} triangles"
+                          for f, m in meshes.items()), file=sys.stderr)
 
 
 def _serve(viewer: Viewer) -> None:

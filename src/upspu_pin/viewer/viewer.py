@@ -60,7 +60,7 @@ from upspu_pin.viewer.ellipsoids import (
     resolve_scale,
 )
 from upspu_pin.viewer.legend import legend_html, legend_lines
-from upspu_pin.viewer.offline import RecordingWindow
+from upspu_pin.viewer.offline import RecordingWindow, meshcat_page_commands, scene_page
 from upspu_pin.viewer.scene import (
     CAMERA_DIRECTION,
     CameraView,
@@ -156,6 +156,7 @@ class Viewer:
         self._framed = False
         self._animated = False
         self._frames, self._fps = 0, 30.0
+        self._path: np.ndarray | None = None
         self.camera: CameraView | None = None
         self.offsets: dict[str, np.ndarray] = {}
         self._see_through = False
@@ -346,15 +347,17 @@ class Viewer:
             self._vis.set_animation(animation, play=play, repetitions=repetitions)
             self._animated = True
             self._frames, self._fps = len(poses), float(fps)
+            self._path = np.array([p.q_passive for p in poses])
         return tuple(poses)
 
     # ------------------------------------------------------------------ export
     def static_html(self, path: str | os.PathLike[str], *, legend: bool = True) -> Path:
         """Write a self-contained HTML file of the scene, animation included.
 
-        The file embeds meshcat's JavaScript and every drawing command; it
-        needs no server and no network. With ``legend`` a box at the bottom
-        left says what is drawn.
+        The file embeds meshcat's JavaScript and every drawing command, each
+        long payload (a mesh) once (:mod:`upspu_pin.viewer.offline`); it needs
+        no server and no network. With ``legend`` a box at the top left says
+        what is drawn.
 
         Returns:
             The path written.
@@ -370,6 +373,8 @@ class Viewer:
         """The self-contained HTML page of the scene (see :meth:`static_html`)."""
         with self._talking():
             text = str(self._vis.static_html())
+        if not self.offline:  # the server's page embeds each mesh once per node: write ours
+            text = scene_page(meshcat_page_commands(text))
         if legend:
             box = legend_html(self._legend_lines(), self.ellipsoids)
             head, sep, tail = text.rpartition("</body>")
@@ -408,7 +413,7 @@ class Viewer:
     # ------------------------------------------------------------------ internals
     def _legend_lines(self) -> list[str]:
         return legend_lines(self.robot.name, self.pose, self.ellipsoids, self.robot.passive.units,
-                            frames=self._frames, fps=self._fps)
+                            frames=self._frames, fps=self._fps, path=self._path)
 
     def _legend_block(self) -> str:
         import html
@@ -514,7 +519,7 @@ class Viewer:
 
             self._vis.set_animation(Animation(), play=False)
             self._animated = False
-            self._frames = 0
+            self._frames, self._path = 0, None
 
 
 def _center(pose: ClosedChainPose, viewer: Viewer) -> np.ndarray:
