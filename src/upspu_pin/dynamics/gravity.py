@@ -1,4 +1,4 @@
-r"""Self-weight and payload: gravity from the URDF's inertias, and the deflection it causes.
+r"""Self-weight and payload: gravity from the URDF's inertias on the passive coordinates.
 
 **The load.** Pinocchio's :math:`g(q)` (``computeGeneralizedGravity``) is the
 gradient of the open tree's potential energy in all joint coordinates. With
@@ -20,15 +20,7 @@ least Euclidean norm with :math:`J_s^T w_{eq} = Q`; applied as a dead load
 (``up.loaded_equilibrium(force=w[:3], moment=w[3:])``) it does the same
 virtual work as the weights on every link, at the unloaded pose.
 
-**The deflection.** The actuators carry :math:`\tau` with
-:math:`J^T \tau = Q`, and the structure deflects by
-
-.. math:: \delta q = K_{CCT}^{-1} Q, \qquad K_{CCT} = J^T K_q J + \sum_i \tau_i \nabla^2 \rho_i
-
-(the CCT under that load, :func:`upspu_pin.congruence_stiffness`), and the
-platform by :math:`J_s\,\delta q`. It is the linear answer: it neglects terms
-of relative order :math:`\lVert \delta q\rVert / L` (L the robot's size),
-which :func:`upspu_pin.loaded_equilibrium` keeps.
+**The deflection** it causes: :mod:`upspu_pin.dynamics.self_weight`.
 """
 
 from __future__ import annotations
@@ -43,10 +35,8 @@ from upspu_pin.description.robot import Robot
 from upspu_pin.dynamics.mass import velocity_map
 from upspu_pin.errors import ParameterError
 from upspu_pin.kinematics.inverse import inverse_kinematics
-from upspu_pin.kinematics.jacobians import CARTESIAN_FRAME, TWIST_AXES, platform_jacobian
-from upspu_pin.mechanics.actuators import DEFAULT_K
+from upspu_pin.kinematics.jacobians import CARTESIAN_FRAME, TWIST_AXES
 from upspu_pin.mechanics.loads import vector3
-from upspu_pin.stiffness.cct import congruence_stiffness
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -81,36 +71,6 @@ class GravityLoad:
     units: tuple[str, ...]
     wrench_axes: tuple[str, ...] = TWIST_AXES
     frame: str = CARTESIAN_FRAME
-
-
-@dataclass(frozen=True)
-class SelfWeightDeflection:
-    """The deflection under self-weight and payload, by the CCT.
-
-    Attributes:
-        deflection: (n,) passive-coordinate deflection K_CCT^-1 Q [m, rad], ``axes`` order.
-        platform_deflection: (6,) Js @ deflection [m, rad], [linear; angular],
-            ``LOCAL_WORLD_ALIGNED`` at P.
-        load: The gravity load.
-        K: (n, n) K_CCT under that load [N/m, N, N·m/rad].
-        actuator_forces: (m,) tau [N], positive in tension.
-        axes: The passive coordinates' names.
-        units: Their units.
-        cartesian_axes: Labels of ``platform_deflection``.
-        frame: Its frame.
-        k: Actuator stiffness per leg [N/m].
-    """
-
-    deflection: np.ndarray
-    platform_deflection: np.ndarray
-    load: GravityLoad
-    K: np.ndarray
-    actuator_forces: np.ndarray
-    axes: tuple[str, ...]
-    units: tuple[str, ...]
-    cartesian_axes: tuple[str, ...]
-    frame: str
-    k: np.ndarray
 
 
 def gravity_load(
@@ -158,37 +118,3 @@ def gravity_load(
         axes=robot.passive_joints, units=robot.passive.units,
     )
 
-
-def self_weight_deflection(
-    robot: Robot,
-    q: Sequence[float] | np.ndarray,
-    *,
-    payload_mass: float = 0.0,
-    payload_com: Sequence[float] | np.ndarray = (0.0, 0.0, 0.0),
-    k: float | Sequence[float] = DEFAULT_K,
-) -> SelfWeightDeflection:
-    """The deflection under self-weight (and a payload) at unloaded passive coordinates ``q``.
-
-    Args:
-        robot: The robot.
-        q: Unloaded passive coordinates [m, rad] (the actuators rest here).
-        payload_mass: A payload's mass [kg].
-        payload_com: Its centre of mass in the platform frame [m].
-        k: Actuator stiffness [N/m], one value or one per leg.
-
-    Raises:
-        ParameterError: A bad payload or ``k``.
-        JointLimitError, UnreachablePoseError: ``q`` is not a reachable pose.
-        SingularConfigurationError: J_rigid loses rank.
-        LoadCapacityError: The weight buckles the structure (K_CCT not
-            positive definite).
-    """
-    load = gravity_load(robot, q, payload_mass=payload_mass, payload_com=payload_com)
-    cct = congruence_stiffness(robot, load.q, force=load.wrench[:3], moment=load.wrench[3:], k=k)
-    dq = cct.C @ load.generalized_force
-    platform = platform_jacobian(robot, load.q).Js @ dq
-    return SelfWeightDeflection(
-        deflection=dq, platform_deflection=platform, load=load, K=cct.K,
-        actuator_forces=cct.actuator_forces, axes=robot.passive_joints, units=robot.passive.units,
-        cartesian_axes=TWIST_AXES, frame=CARTESIAN_FRAME, k=cct.k,
-    )

@@ -2,7 +2,7 @@ r"""The lowest natural frequency and the self-weight deflection over a workspace
 
 Each pose is evaluated by the per-pose functions
 (:func:`~upspu_pin.dynamics.frequencies.natural_frequencies`,
-:func:`~upspu_pin.dynamics.gravity.self_weight_deflection`), so the values
+:func:`~upspu_pin.dynamics.self_weight.self_weight_deflection`), so the values
 are theirs exactly. A pose that the validity rule rejects (outside a limit,
 a stroke or a U's limits, or singular) or whose load buckles the structure
 is not an error here: its values are NaN and ``valid`` is False, as in
@@ -19,7 +19,7 @@ import numpy as np
 
 from upspu_pin.description.robot import Robot
 from upspu_pin.dynamics.frequencies import FREQUENCY_STIFFNESS, natural_frequencies
-from upspu_pin.dynamics.gravity import self_weight_deflection
+from upspu_pin.dynamics.self_weight import self_weight_deflection
 from upspu_pin.errors import (
     ConfigurationError,
     JointLimitError,
