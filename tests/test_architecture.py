@@ -18,7 +18,7 @@ RANK = {
     "mechanics": 4,
     "stiffness": 5,
     "statics": 5,
-    "batch": 6,
+    "batch": 5,  # below dynamics, whose maps use its size limits (batch/budget.py)
     "paper": 6,
     "dynamics": 6,
     "design": 7,

@@ -43,7 +43,7 @@ def _full_velocity(robot: up.Robot, qp: np.ndarray, rate: np.ndarray, h: float =
 
 
 def _lopsided(robot: up.Robot, seed: int) -> up.Robot:
-    """The robot with every body's centre of mass moved off its axes and products of inertia.
+    """The robot with every body's centre of mass moved off its axes and its principal axes turned.
 
     The family's own bodies are symmetric about their joint axes, so that the
     open tree's M(q) is diagonal; these make it full.
@@ -55,10 +55,8 @@ def _lopsided(robot: up.Robot, seed: int) -> up.Robot:
         if old.mass <= 0:
             continue
         shift = rng.uniform(-0.03, 0.03, 3)
-        products = rng.uniform(-0.2, 0.2, 3) * float(np.trace(old.inertia)) / 3
-        rotational = old.inertia + np.array([[0, products[0], products[1]],
-                                             [products[0], 0, products[2]],
-                                             [products[1], products[2], 0]])
+        turn = pin.exp3(rng.uniform(-1.0, 1.0, 3))  # principal axes turned: still a physical inertia
+        rotational = turn @ old.inertia @ turn.T
         model.inertias[jid] = pin.Inertia(old.mass, old.lever + shift, rotational)
     return robot.with_model(model)
 

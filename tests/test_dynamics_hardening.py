@@ -13,6 +13,10 @@
 
 from __future__ import annotations
 
+import json
+import re
+from pathlib import Path
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -20,8 +24,11 @@ from scipy.optimize import minimize, root
 
 import upspu_pin as up
 from conftest import regular_pose
+from upspu_pin.cli import main
 from upspu_pin.dynamics import (
+    frequency_map,
     gravity_load,
+    natural_frequencies,
     self_weight_deflection,
     self_weight_map,
 )
@@ -103,14 +110,212 @@ def test_a_design_that_collapses_under_its_weight_is_an_error() -> None:
     weight = gravity_load(robot, PAPER).wrench
     with pytest.raises(up.LoadCapacityError):  # the statics under the same weight
         up.loaded_equilibrium(robot, PAPER, force=weight[:3], moment=weight[3:], k=100.0)
-    for nonlinear in (False, True):
-        with pytest.raises(up.LoadCapacityError) as info:
-            self_weight_deflection(robot, PAPER, k=100.0, nonlinear=nonlinear)
-        assert 0 <= info.value.load_fraction < 1 and info.value.iterations > 0
-    swept = self_weight_map(robot, [PAPER], k=100.0)
-    assert not swept.valid.any() and np.isnan(swept.deflection).all()
+    with pytest.raises(up.LoadCapacityError) as info:
+        self_weight_deflection(robot, PAPER, k=100.0)
+    assert 0 <= info.value.load_fraction < 1 and info.value.iterations > 0
+
+
+@pytest.mark.slow
+def test_a_collapsing_design_is_an_error_with_nonlinear_and_invalid_in_a_map() -> None:
+    robot = up.load("3ups_pu")
+    with pytest.raises(up.LoadCapacityError) as info:
+        self_weight_deflection(robot, PAPER, k=100.0, nonlinear=True)
+    assert 0 <= info.value.load_fraction < 1
+    swept = self_weight_map(robot, [PAPER, [0.8, 0.0, 0.0]], k=100.0)
+    assert not swept.valid[0] and np.isnan(swept.deflection[0]).all()
 
 
 def test_nonlinear_must_be_a_bool() -> None:
     with pytest.raises(up.ParameterError, match="nonlinear"):
         self_weight_deflection(up.load("3ups_pu"), PAPER, nonlinear="yes")  # type: ignore[arg-type]
+
+
+# ------------------------------------------------------------ inertias and the mass matrix
+
+
+def _with_inertia(robot: up.Robot, link: str, **moments: float) -> str:
+    """The robot's URDF with ``link``'s <inertia> attributes replaced."""
+    urdf = robot.urdf
+    start = urdf.index(f'<link name="{link}">')
+    at = urdf.index("<inertia ", start)
+    end = urdf.index("/>", at)
+    attributes = dict(re.findall(r'(\w+)="([^"]*)"', urdf[at:end]))
+    attributes |= {name: repr(value) for name, value in moments.items()}
+    text = "<inertia " + " ".join(f'{name}="{value}"' for name, value in attributes.items())
+    return urdf[:at] + text + urdf[end:]
+
+
+@pytest.mark.parametrize(("link", "moments", "rule"), [
+    ("leg2_housing", {"ixx": -1e-3}, "principal moment"),
+    ("platform", {"ixx": 0.01, "iyy": 0.01, "izz": 0.05}, "triangle inequality"),
+])
+def test_a_non_physical_inertia_is_refused_at_load(
+    tmp_path: Path, link: str, moments: dict[str, float], rule: str
+) -> None:
+    robot = up.load("3ups_pu")
+    path = tmp_path / "bad_inertia.urdf"
+    path.write_text(_with_inertia(robot, link, **moments), encoding="utf-8")  # test fixture
+    with pytest.raises(up.ModelFileError, match=rule) as info:
+        up.load(path)
+    assert link in info.value.reason and info.value.path == str(path)
+    code = main(["dynamics", str(path), "--q", "0.66", "10deg", "0"])
+    assert code == 1
+
+
+def test_a_non_physical_inertia_is_refused_by_with_model() -> None:
+    robot = up.load("3ups_pu")
+    model = robot.model
+    jid = model.getJointId("leg1_u2")
+    mass = model.inertias[jid].mass  # pin.Inertia() itself refuses; dynamic parameters do not
+    model.inertias[jid] = pin.Inertia.FromDynamicParameters(
+        np.array([mass, 0, 0, 0, -1e-4, 0, 1e-3, 0, 0, 1e-3]))
+    with pytest.raises(up.ModelFileError, match="leg1_housing"):
+        robot.with_model(model)
+
+
+def test_every_variant_has_physical_inertias() -> None:
+    for name in up.VARIANTS:
+        up.load(name)  # check_inertias runs in assemble: no error
+
+
+def test_massless_bodies_make_the_frequencies_an_error() -> None:
+    robot = up.load("3ups_pu")
+    model = robot.model
+    for jid in range(1, model.njoints):
+        model.inertias[jid] = pin.Inertia.Zero()
+    massless = robot.with_model(model)  # zero masses are physical (virtual links)
+    with pytest.raises(up.SingularMassError) as info:
+        natural_frequencies(massless, PAPER)
+    assert info.value.smallest <= info.value.threshold and info.value.axes == robot.passive_joints
+    with pytest.raises(up.SingularMassError):
+        frequency_map(massless, [PAPER])  # not a pose error: the model is wrong everywhere
+
+
+# ------------------------------------------------------------ the maps' size limit
+
+
+def test_a_map_over_too_many_poses_is_refused_before_any_work() -> None:
+    from upspu_pin.batch.budget import SizeLimitError
+
+    robot = up.load("3ups_pu")
+    many = np.broadcast_to(PAPER, (20_000_000, 3))  # a view: no memory
+    for function, seconds in ((frequency_map, 1e-3), (self_weight_map, 25e-3)):
+        with pytest.raises(SizeLimitError) as info:
+            function(robot, many)
+        assert info.value.count == 20_000_000 and info.value.keyword == "max_poses"
+        assert info.value.seconds == pytest.approx(20_000_000 * seconds)
+    with pytest.raises(SizeLimitError) as info:
+        frequency_map(robot, np.broadcast_to(PAPER, (5, 3)), max_poses=4)
+    assert info.value.limit == 4
+    assert frequency_map(robot, np.broadcast_to(PAPER, (4, 3)), max_poses=4).valid.all()
+
+
+def test_the_map_limit_follows_the_environment(monkeypatch: pytest.MonkeyPatch) -> None:
+    from upspu_pin.batch.budget import SizeLimitError
+
+    robot = up.load("3ups_pu")
+    monkeypatch.setenv("UPSPU_MAX_POSES", "2")
+    with pytest.raises(SizeLimitError, match="UPSPU_MAX_POSES"):
+        self_weight_map(robot, [PAPER, PAPER, PAPER])
+    with pytest.raises(up.ParameterError, match="max_poses"):
+        frequency_map(robot, [PAPER], max_poses=0)
+
+
+# ------------------------------------------------------------ the moving mass and the modes' signs
+
+
+def test_moving_mass_is_every_moving_body_plus_the_payload() -> None:
+    for name in ("3ups_pu", "6ups_ppps"):
+        robot = up.load(name)
+        q = np.array(up.VARIANTS[name].home)
+        model = robot.model
+        # Pinocchio's own sum, and the URDF's <mass> of every link but the base (fixed to the world)
+        total = float(pin.computeTotalMass(model))
+        masses = dict(re.findall(r'<link name="([^"]+)">.*?<mass value="([^"]+)"', robot.urdf, re.S))
+        base = float(masses.pop("base_link"))
+        from_urdf = sum(float(v) for v in masses.values())
+        assert total == pytest.approx(from_urdf, rel=1e-12)
+        assert gravity_load(robot, q).moving_mass == pytest.approx(from_urdf, rel=1e-12)
+        loaded = gravity_load(robot, q, payload_mass=2.5)
+        assert loaded.moving_mass == pytest.approx(from_urdf + 2.5, rel=1e-12)
+        assert base > 0  # the base really is left out
+
+
+@pytest.mark.parametrize("name", ["3ups_pu", "4ups_pu", "6ups_ppps"])
+@pytest.mark.parametrize("stiffness", ["TSM", "VJM"])
+def test_every_mode_has_its_largest_entry_positive(name: str, stiffness: str) -> None:
+    negative_before_the_rule = 0
+    for seed in range(4):
+        robot, q = regular_pose(name, 50 + seed)
+        result = natural_frequencies(robot, q, k=2e3, stiffness=stiffness)
+        for j in range(robot.n):
+            column = result.modes[:, j]
+            assert column[np.argmax(np.abs(column))] > 0, (seed, j)
+            assert max(result.mode(j).values()) == 1.0
+        # the rule did work: eigh's raw modes have negative largest entries somewhere
+        mass = up.reduced_mass_matrix(robot, q).M
+        raw = np.linalg.eigh(np.linalg.inv(np.linalg.cholesky(mass)) @ result.K
+                             @ np.linalg.inv(np.linalg.cholesky(mass)).T)[1]
+        negative_before_the_rule += int((raw[np.argmax(np.abs(raw), axis=0), range(robot.n)] < 0).sum())
+        np.testing.assert_allclose(result.modes.T @ mass @ result.modes, np.eye(robot.n), atol=1e-9)
+    assert negative_before_the_rule > 0
+
+
+# ------------------------------------------------------------ the CLI
+
+CLI_POSE = ["--q", "z=0.66", "theta2=10deg"]
+
+
+def test_cli_json_is_the_api(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["dynamics", "3ups_pu", *CLI_POSE, "--k", "1000", "--payload", "2",
+                 "--payload-com", "0", "0", "0.05", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    robot = up.load("3ups_pu")
+    freq = natural_frequencies(robot, PAPER, k=1000.0)
+    weight = self_weight_deflection(robot, PAPER, k=1000.0, payload_mass=2.0, payload_com=(0, 0, 0.05))
+    np.testing.assert_allclose(out["q"], PAPER, rtol=0, atol=1e-15)
+    assert out["frequencies"]["frequencies_hz"] == freq.frequencies.tolist()
+    assert out["frequencies"]["modes"] == freq.modes.tolist()
+    assert out["self_weight"]["deflection"] == weight.linear_deflection.tolist()
+    assert out["self_weight"]["linear_error"] == weight.linear_error.tolist()
+    assert out["self_weight"]["moving_mass_kg"] == pytest.approx(weight.load.moving_mass)
+    assert out["self_weight"]["nonlinear"] is False and out["payload_kg"] == 2.0
+
+
+def test_cli_text_shows_the_json_content(capsys: pytest.CaptureFixture[str]) -> None:
+    argv = ["dynamics", "3ups_pu", *CLI_POSE, "--nonlinear", "--stiffness", "vjm"]
+    assert main([*argv, "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    assert out["self_weight"]["nonlinear"] is True and out["frequencies"]["stiffness"] == "VJM"
+    assert out["self_weight"]["deflection"] == out["self_weight"]["exact_deflection"]
+    for key in ("frequencies.frequencies_hz:", "frequencies.modes:", "self_weight.linear_error:",
+                "self_weight.exact_deflection:", "self_weight.moving_mass_kg:", "units.frequencies: Hz"):
+        assert key in text
+    line = text.splitlines()[text.splitlines().index("frequencies.frequencies_hz:") + 2]
+    assert [float(v) for v in line.split()] == pytest.approx(out["frequencies"]["frequencies_hz"], rel=1e-5)
+    assert "mode1" in text and "passive_rx" in text
+
+
+def test_cli_parts(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["dynamics", "3ups_pu", *CLI_POSE, "--parts", "frequencies", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert "frequencies" in out and "self_weight" not in out
+    # k = 100: the weights are too much, but the frequencies alone are fine
+    assert main(["dynamics", "3ups_pu", *CLI_POSE, "--k", "100", "--parts", "frequencies"]) == 0
+
+
+@pytest.mark.parametrize(("argv", "code", "message"), [
+    (["--k", "100"], 1, "the load cannot be carried"),
+    (["--payload", "-1"], 2, "payload_mass"),
+    (["--parts", "modes"], 2, "unknown part 'modes'"),
+    (["--stiffness", "ksm"], 2, "invalid choice"),
+    (["--k", "0"], 2, "parameter k="),
+])
+def test_cli_errors_are_one_line(capsys: pytest.CaptureFixture[str], argv: list[str], code: int,
+                                 message: str) -> None:
+    assert main(["dynamics", "3ups_pu", *CLI_POSE, *argv]) == code
+    captured = capsys.readouterr()
+    assert captured.out == "" and len(captured.err.splitlines()) == 1 and message in captured.err
+    assert "Traceback" not in captured.err

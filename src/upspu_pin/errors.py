@@ -327,3 +327,28 @@ class MissingDependencyError(UpspuError, ImportError):
             f"{feature} needs {package}, which is not installed; "
             f"install it with: pip install 'upspu-pin[{extra}]'"
         )
+
+
+class SingularMassError(UpspuError):
+    """The reduced mass matrix is singular: some motion of the closed chain has no inertia.
+
+    Natural frequencies need a positive definite mass matrix; a model whose
+    moving bodies have zero masses (or a massless direction) has none.
+
+    Attributes:
+        smallest: The smallest eigenvalue of M_red [kg, kg·m, kg·m²].
+        largest: The largest eigenvalue of M_red.
+        threshold: The value that ``smallest`` has to exceed.
+        axes: The passive coordinates (rows of M_red).
+    """
+
+    def __init__(self, smallest: float, largest: float, threshold: float, axes: Sequence[str]) -> None:
+        self.smallest = smallest
+        self.largest = largest
+        self.threshold = threshold
+        self.axes = tuple(axes)
+        super().__init__(
+            f"the reduced mass matrix is singular: smallest eigenvalue {smallest:.3e} (largest "
+            f"{largest:.3e}), needs to exceed {threshold:.3e}; give the moving bodies masses and "
+            f"inertias in the URDF (passive coordinates: {', '.join(self.axes)})"
+        )

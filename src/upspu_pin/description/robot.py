@@ -33,7 +33,7 @@ from upspu_pin.description.geometry import (
 )
 from upspu_pin.description.parameters import DesignParameters
 from upspu_pin.description.workspace import WorkspacePool
-from upspu_pin.errors import ConventionError, UnderactuatedError
+from upspu_pin.errors import ConventionError, ModelFileError, UnderactuatedError
 
 _REVOLUTE = ("JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned")
 _PRISMATIC = ("JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned")
@@ -301,6 +301,7 @@ def assemble(
         ConventionError: The model is not an nUPS-passive closed chain, or a
             passive or leg joint lacks finite limits.
         UnderactuatedError: Fewer legs (m) than degrees of freedom (n).
+        ModelFileError: A body's inertia is not physical (:func:`check_inertias`).
     """
     data = model.createData()
     pin.forwardKinematics(model, data, pin.neutral(model))
@@ -339,6 +340,7 @@ def assemble(
             sorted(actuated),
         )
     _check_limits(model, passive, legs, source=source)
+    check_inertias(model, source=source)
     constraints = tuple(_point_anchor(model, leg, leg.name) for leg in legs)
     geometry = _geometry(model, data, passive, legs, source=source)
     chains = (
@@ -370,6 +372,47 @@ def assemble(
         _neutral=readonly(pin.neutral(model)),
         _pool=WorkspacePool(workspace),
     )
+
+
+#: Rounding allowed in the inertia checks, relative to the body's largest principal moment.
+INERTIA_RTOL = 1e-9
+
+
+def check_inertias(model: pin.Model, *, source: str) -> None:
+    """Every body's inertia is physical: mass >= 0, principal moments >= 0, triangle inequality.
+
+    The rotational inertia about the centre of mass has principal moments
+    I1 <= I2 <= I3 that a real mass distribution satisfies with I1 >= 0 and
+    I1 + I2 >= I3 (each up to ``INERTIA_RTOL`` I3). A Pinocchio body is a
+    joint's links lumped together; the error names them.
+
+    Raises:
+        ModelFileError: The first body that breaks a rule, with its links, the
+            moments [kg·m²] and the rule.
+    """
+    for jid in range(1, model.njoints):
+        inertia = model.inertias[jid]
+        mass = float(inertia.mass)
+        rotational = np.array(inertia.inertia)
+        moments = np.linalg.eigvalsh((rotational + rotational.T) / 2)
+        slack = INERTIA_RTOL * max(float(np.abs(moments).max()), 0.0)
+        if not (math.isfinite(mass) and mass >= 0 and np.isfinite(moments).all()):
+            problem = f"mass {mass:.6g} kg; expected a finite mass >= 0"
+        elif moments[0] < -slack:
+            problem = (f"principal moment {moments[0]:.6g} kg·m² (moments {_moments(moments)}); "
+                       "expected every principal moment >= 0")
+        elif moments[0] + moments[1] < moments[2] - slack:
+            problem = (f"principal moments {_moments(moments)} kg·m² break the triangle inequality; "
+                       "expected I1 + I2 >= I3")
+        else:
+            continue
+        links = [f.name for f in model.frames if f.parentJoint == jid and f.type == pin.FrameType.BODY]
+        raise ModelFileError(source, f"link {' + '.join(links) or model.names[jid]} (body of joint "
+                                     f"{model.names[jid]}): non-physical inertia: {problem}")
+
+
+def _moments(moments: np.ndarray) -> str:
+    return "(" + ", ".join(f"{v:.6g}" for v in moments) + ")"
 
 
 def _common_axis(directions: np.ndarray) -> int:

@@ -27,13 +27,16 @@ import numpy as np
 
 from upspu_pin.description.robot import Robot
 from upspu_pin.dynamics.mass import reduced_mass_matrix
-from upspu_pin.errors import UnknownNameError
+from upspu_pin.errors import SingularMassError, UnknownNameError
 from upspu_pin.mechanics.actuators import DEFAULT_K
 from upspu_pin.stiffness.tsm import traditional_stiffness
 from upspu_pin.stiffness.vjm import LinkStiffness, virtual_joint_stiffness
 
 #: Stiffness models the frequencies can use.
 FREQUENCY_STIFFNESS = ("TSM", "VJM")
+#: The reduced mass matrix counts as singular when its smallest eigenvalue is at
+#: most this times its largest (its Cholesky factor would lose every digit).
+MASS_RTOL = 1e-12
 
 
 @dataclass(frozen=True)
@@ -88,6 +91,18 @@ class NaturalFrequencies:
         }
 
 
+def check_mass(M: np.ndarray, axes: Sequence[str]) -> None:
+    """M is positive definite to rounding: its smallest eigenvalue exceeds MASS_RTOL times its largest.
+
+    Raises:
+        SingularMassError: It is not (zero masses, or a motion without inertia).
+    """
+    eig = np.linalg.eigvalsh(M)
+    threshold = MASS_RTOL * float(eig[-1]) if np.isfinite(eig).all() else float("nan")
+    if not (eig[-1] > 0 and eig[0] > threshold):
+        raise SingularMassError(float(eig[0]), float(eig[-1]), max(threshold, 0.0), axes)
+
+
 def generalized_eigh(K: np.ndarray, M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     r"""Solve :math:`K \phi = \lambda M \phi` for symmetric K and positive definite M.
 
@@ -127,6 +142,8 @@ def natural_frequencies(
         UnknownNameError: ``stiffness`` is not one of :data:`FREQUENCY_STIFFNESS`.
         JointLimitError, UnreachablePoseError: ``q`` is not a reachable pose.
         SingularConfigurationError: J_rigid loses rank; carries sigma_min.
+        SingularMassError: The reduced mass matrix is singular (massless
+            bodies); carries its smallest eigenvalue.
     """
     name = stiffness.upper() if isinstance(stiffness, str) else stiffness
     if name not in FREQUENCY_STIFFNESS:
@@ -138,6 +155,7 @@ def natural_frequencies(
         vjm = virtual_joint_stiffness(robot, q, k=k, links=links if links is not None else LinkStiffness())
         K, kq = vjm.K, vjm.k
     mass = reduced_mass_matrix(robot, q)
+    check_mass(mass.M, mass.axes)
     eig, modes = generalized_eigh(K, mass.M)
     signs = np.sign(modes[np.argmax(np.abs(modes), axis=0), np.arange(modes.shape[1])])
     modes = modes * signs

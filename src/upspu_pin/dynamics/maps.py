@@ -6,8 +6,17 @@ Each pose is evaluated by the per-pose functions
 are theirs exactly. A pose that the validity rule rejects (outside a limit,
 a stroke or a U's limits, or singular) or whose load buckles the structure
 is not an error here: its values are NaN and ``valid`` is False, as in
-:class:`upspu_pin.SweepResult`. About 0.7 ms per pose for the frequencies
-and 1 ms for the deflection (3ups_pu, one core).
+:class:`upspu_pin.SweepResult`. About 0.75 ms per pose for the frequencies
+and 20 ms for the deflection (which solves the exact equilibrium too; 3ups_pu,
+one core).
+
+**Size.** A map over more poses than its limit is refused before any pose is
+evaluated, with :class:`~upspu_pin.batch.budget.SizeLimitError` and the
+estimate of its time and memory. The limits are those of the sweeps
+(:mod:`upspu_pin.batch.budget`: ``max_poses=``, ``UPSPU_MAX_POSES``), but
+without one raised on purpose a map takes at most the poses of about ten
+minutes (:data:`MAP_POSES`), as it is a thousand times slower per pose than
+a sweep.
 """
 
 from __future__ import annotations
@@ -17,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from upspu_pin.batch.budget import SizeLimitError, available_memory, format_bytes, limit
 from upspu_pin.description.robot import Robot
 from upspu_pin.dynamics.frequencies import FREQUENCY_STIFFNESS, natural_frequencies
 from upspu_pin.dynamics.self_weight import self_weight_deflection
@@ -34,6 +44,11 @@ from upspu_pin.stiffness.vjm import LinkStiffness
 
 #: The errors that make a pose invalid in a map (not a bad argument).
 _POSE_ERRORS = (JointLimitError, UnreachablePoseError, SingularConfigurationError, LoadCapacityError)
+#: Time per pose of each map on one core [s] (3ups_pu: 0.75 ms and 20 ms measured; rounded up).
+SECONDS_PER_POSE = {"frequency_map": 1e-3, "self_weight_map": 25e-3}
+#: Default pose limit of each map (about ten minutes), unless ``max_poses`` or
+#: ``UPSPU_MAX_POSES`` sets one on purpose.
+MAP_POSES = {"frequency_map": 600_000, "self_weight_map": 25_000}
 
 
 @dataclass(frozen=True)
@@ -89,6 +104,31 @@ class SelfWeightMap:
     valid: np.ndarray
 
 
+def _check_size(robot: Robot, q: object, *, kind: str, max_poses: int | None) -> None:
+    """Refuse a map over more poses than its limit, before ``q`` is even converted.
+
+    Raises:
+        SizeLimitError: Over the limit, or (no limit set on purpose) more
+            memory than the system has available.
+        ParameterError: ``max_poses`` is not a whole number >= 1.
+    """
+    cap, on_purpose = limit("max_poses", max_poses)
+    cap = cap if on_purpose else min(cap, MAP_POSES[kind])
+    try:
+        count = len(q)  # type: ignore[arg-type]
+    except TypeError:
+        return  # not a sequence: _poses says what is wrong
+    memory = float(count) * 8 * (3 * robot.n + 7)  # q, its copy, the outputs
+    seconds = float(count) * SECONDS_PER_POSE[kind]
+    if count > cap:
+        raise SizeLimitError("poses", count, cap, keyword="max_poses", memory=memory, seconds=seconds,
+                             reason=f"the limit of {kind} is {cap:,} poses")
+    available = available_memory()
+    if not on_purpose and available is not None and memory > available:
+        raise SizeLimitError("poses", count, cap, keyword="max_poses", memory=memory, seconds=seconds,
+                             reason=f"this system has {format_bytes(available)} available")
+
+
 def _poses(robot: Robot, q: Sequence[Sequence[float]] | np.ndarray) -> np.ndarray:
     try:
         arr = np.asarray(q, dtype=float)
@@ -108,6 +148,7 @@ def frequency_map(
     k: float | Sequence[float] = DEFAULT_K,
     stiffness: str = "TSM",
     links: LinkStiffness | None = None,
+    max_poses: int | None = None,
 ) -> FrequencyMap:
     """Natural frequencies at every pose of ``q`` (see the module).
 
@@ -117,11 +158,15 @@ def frequency_map(
         k: Actuator stiffness [N/m], one value or one per leg.
         stiffness: ``"TSM"`` or ``"VJM"``.
         links: The links for the VJM.
+        max_poses: The pose limit (default: ``UPSPU_MAX_POSES``, else
+            :data:`MAP_POSES`); see the module.
 
     Raises:
+        SizeLimitError: More poses than the limit (before any pose).
         ConfigurationError: ``q`` is not (N, n) finite coordinates.
         UnknownNameError, ParameterError: A bad ``stiffness`` or ``k`` (before any pose).
     """
+    _check_size(robot, q, kind="frequency_map", max_poses=max_poses)
     poses = _poses(robot, q)
     name = stiffness.upper() if isinstance(stiffness, str) else stiffness
     if name not in FREQUENCY_STIFFNESS:
@@ -145,6 +190,8 @@ def self_weight_map(
     payload_mass: float = 0.0,
     payload_com: Sequence[float] | np.ndarray = (0.0, 0.0, 0.0),
     k: float | Sequence[float] = DEFAULT_K,
+    nonlinear: bool = False,
+    max_poses: int | None = None,
 ) -> SelfWeightMap:
     """Self-weight deflection at every pose of ``q`` (see the module).
 
@@ -154,20 +201,28 @@ def self_weight_map(
         payload_mass: A payload's mass [kg].
         payload_com: Its centre of mass in the platform frame [m].
         k: Actuator stiffness [N/m], one value or one per leg.
+        nonlinear: The exact deflection rather than the linear one (see
+            :func:`~upspu_pin.dynamics.self_weight.self_weight_deflection`).
+        max_poses: The pose limit (default: ``UPSPU_MAX_POSES``, else
+            :data:`MAP_POSES`); see the module.
 
     Raises:
+        SizeLimitError: More poses than the limit (before any pose).
         ConfigurationError: ``q`` is not (N, n) finite coordinates.
-        ParameterError: A bad payload or ``k`` (before any pose).
+        ParameterError: A bad payload, ``k`` or ``nonlinear`` (before any pose).
     """
+    _check_size(robot, q, kind="self_weight_map", max_poses=max_poses)
     poses = _poses(robot, q)
     per_leg("k", k, robot.m)
+    if not isinstance(nonlinear, bool):
+        raise ParameterError("nonlinear", nonlinear, "True or False")
     deflection = np.full(poses.shape, np.nan)
     platform = np.full((len(poses), 6), np.nan)
     valid = np.zeros(len(poses), dtype=bool)
     for i, pose in enumerate(poses):
         try:
             result = self_weight_deflection(robot, pose, payload_mass=payload_mass,
-                                            payload_com=payload_com, k=k)
+                                            payload_com=payload_com, k=k, nonlinear=nonlinear)
         except _POSE_ERRORS:
             continue
         deflection[i], platform[i], valid[i] = result.deflection, result.platform_deflection, True

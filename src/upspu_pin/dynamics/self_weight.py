@@ -131,7 +131,7 @@ class SelfWeightDeflection:
             "linear_relative_error": self.linear_relative_error.tolist(),
             "q": self.load.q.tolist(), "q_loaded": self.q_loaded.tolist(),
             "generalized_force": self.load.generalized_force.tolist(),
-            "wrench": self.load.wrench.tolist(), "moving_mass": self.load.moving_mass,
+            "wrench": self.load.wrench.tolist(), "moving_mass_kg": self.load.moving_mass,
             "actuator_forces": self.actuator_forces.tolist(),
             "exact_actuator_forces": self.exact_actuator_forces.tolist(),
             "K_CCT": self.K.tolist(), "K_tangent": self.K_tangent.tolist(),
