@@ -146,7 +146,7 @@ def _with_inertia(robot: up.Robot, link: str, **moments: float) -> str:
 
 
 @pytest.mark.parametrize(("link", "moments", "rule"), [
-    ("leg2_housing", {"ixx": -1e-3}, "principal moment"),
+    ("leg2_housing", {"ixx": -1e-3}, "expected every principal moment >= 0"),
     ("platform", {"ixx": 0.01, "iyy": 0.01, "izz": 0.05}, "triangle inequality"),
 ])
 def test_a_non_physical_inertia_is_refused_at_load(
@@ -208,6 +208,20 @@ def test_a_map_over_too_many_poses_is_refused_before_any_work() -> None:
         frequency_map(robot, np.broadcast_to(PAPER, (5, 3)), max_poses=4)
     assert info.value.limit == 4
     assert frequency_map(robot, np.broadcast_to(PAPER, (4, 3)), max_poses=4).valid.all()
+
+
+def test_a_map_has_its_own_default_limit(monkeypatch: pytest.MonkeyPatch) -> None:
+    from upspu_pin.batch.budget import SizeLimitError
+    from upspu_pin.dynamics.maps import MAP_POSES
+
+    monkeypatch.delenv("UPSPU_MAX_POSES", raising=False)
+    robot = up.load("3ups_pu")
+    count = MAP_POSES["self_weight_map"] + 1  # ten minutes' worth: far below a sweep's 10,000,000
+    with pytest.raises(SizeLimitError, match="the limit of self_weight_map") as info:
+        self_weight_map(robot, np.broadcast_to(PAPER, (count, 3)))
+    assert info.value.limit == MAP_POSES["self_weight_map"]
+    with pytest.raises(SizeLimitError):
+        frequency_map(robot, np.broadcast_to(PAPER, (MAP_POSES["frequency_map"] + 1, 3)))
 
 
 def test_the_map_limit_follows_the_environment(monkeypatch: pytest.MonkeyPatch) -> None:
