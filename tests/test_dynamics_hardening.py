@@ -67,9 +67,12 @@ def _energy_minimum(robot: up.Robot, q: np.ndarray, k: float, mass: float = 0.0,
     return out
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize(("name", "k"), [("paper", 300.0), ("paper", 1000.0), ("paper", 1e4),
-                                         ("4ups_pu", 3000.0), ("5ups_pppu", 1e5)])
+@pytest.mark.parametrize(("name", "k"), [
+    pytest.param("paper", 300.0, marks=pytest.mark.slow), ("paper", 1000.0),
+    pytest.param("paper", 1e4, marks=pytest.mark.slow),
+    pytest.param("4ups_pu", 3000.0, marks=pytest.mark.slow),
+    pytest.param("5ups_pppu", 1e5, marks=pytest.mark.slow),
+])
 def test_exact_self_weight_is_the_energy_minimum(name: str, k: float) -> None:
     if name == "paper":
         robot, q, mass, com = up.load("3ups_pu"), PAPER, 0.0, None
@@ -333,3 +336,16 @@ def test_cli_errors_are_one_line(capsys: pytest.CaptureFixture[str], argv: list[
     captured = capsys.readouterr()
     assert captured.out == "" and len(captured.err.splitlines()) == 1 and message in captured.err
     assert "Traceback" not in captured.err
+
+
+def test_the_exact_self_weight_is_thread_safe() -> None:
+    from concurrent.futures import ThreadPoolExecutor
+
+    robot = up.load("3ups_pu")
+    poses = PAPER + np.random.default_rng(60).uniform(-0.05, 0.05, (8, 3))
+    serial = [self_weight_deflection(robot, q, k=2e3, nonlinear=True).deflection for q in poses]
+    with ThreadPoolExecutor(4) as pool:
+        parallel = list(pool.map(lambda q: self_weight_deflection(robot, q, k=2e3, nonlinear=True).deflection,
+                                 poses))
+    for a, b in zip(serial, parallel):
+        np.testing.assert_array_equal(a, b)

@@ -32,7 +32,9 @@ what decides whether the structure carries its weight, and it gives the
 linear answer's error (``linear_error``). The linear answer neglects terms of
 relative order :math:`\lVert \delta q\rVert / L` and the weights' own
 stiffness :math:`-\partial Q/\partial q`: at the paper's pose with k = 1000
-N/m it is 0.07 % off in z and 5.5 % in theta2 (``docs/dynamics.md``).
+N/m it is 0.11 % off in z, 5.6 % in theta2 and 1.1 % in theta3
+(``docs/dynamics.md``). About 20 ms per call (3ups_pu, one core), against
+0.7 ms for the linear answer alone.
 """
 
 from __future__ import annotations
