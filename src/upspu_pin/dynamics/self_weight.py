@@ -238,7 +238,7 @@ def _capacity_error(outcome: _Outcome, done: float, iterations: int, lowest: flo
     )
 
 
-def weight_equilibrium(
+def _weight_equilibrium(
     problem: _Weights, *, tol: float = 1e-12, max_iterations: int = 400
 ) -> tuple[np.ndarray, np.ndarray, float, int]:
     """The exact equilibrium under the weights, by load continuation (see the module).
@@ -315,7 +315,7 @@ def self_weight_deflection(
     linear = cct.C @ load.generalized_force
     problem = _Weights(robot, elastic_system(robot, load.q, k=k), float(payload_mass),
                        np.asarray(payload_com, dtype=float))
-    x, K_t, norm, iterations = weight_equilibrium(problem)
+    x, K_t, norm, iterations = _weight_equilibrium(problem)
     chain = problem.system.chain
     q_loaded = x[chain.real]
     exact = q_loaded - load.q
