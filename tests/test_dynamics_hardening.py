@@ -349,3 +349,14 @@ def test_the_exact_self_weight_is_thread_safe() -> None:
                                  poses))
     for a, b in zip(serial, parallel):
         np.testing.assert_array_equal(a, b)
+
+
+def test_a_pose_within_a_difference_step_of_a_limit_is_solved() -> None:
+    robot = up.load("3ups_pu")
+    q = np.array([0.66, robot.passive.upper[1] - 5e-7, 0.0])  # dQ/dq's step (1e-6) crosses the limit
+    # the payload turns the platform back from the limit, so the weights can be carried
+    load = {"k": 1e5, "payload_mass": 5.0, "payload_com": (0, 0.1, 0), "nonlinear": True}
+    result = self_weight_deflection(robot, q, **load)  # type: ignore[arg-type]
+    assert result.deflection[1] < -1e-3 and result.q_loaded[1] < robot.passive.upper[1]
+    inside = self_weight_deflection(robot, q - [0, 1e-4, 0], **load)  # type: ignore[arg-type]
+    np.testing.assert_allclose(result.deflection, inside.deflection, rtol=1e-2)

@@ -163,10 +163,36 @@ class _Weights:
         kin = chain_kinematics(self.system.chain, x)
         return residual(self.system, kin) - fraction * Q, kin, Q
 
-    def gravity_stiffness(self, x: np.ndarray) -> np.ndarray:
-        """-dQ/dx by central differences (symmetric: the Hessian of V_g) [N/m, N, N·m/rad]."""
-        cols = [(self.gravity(x - _H * e).generalized_force - self.gravity(x + _H * e).generalized_force)
-                / (2 * _H) for e in np.eye(len(x))]
+    def gravity_stiffness(self, x: np.ndarray, Q: np.ndarray) -> np.ndarray:
+        """-dQ/dx (symmetric: the Hessian of V_g) [N/m, N, N·m/rad]; ``Q`` is Q(x).
+
+        Central differences; one-sided on the side that stays a valid pose
+        when x is within a step of a limit.
+
+        Raises:
+            JointLimitError, UnreachablePoseError, SingularConfigurationError:
+                Neither side is a valid pose.
+        """
+        cols = []
+        for e in np.eye(len(x)):
+            sides: list[np.ndarray | None] = []
+            error: Exception | None = None
+            for sign in (1.0, -1.0):
+                try:
+                    sides.append(self.gravity(x + sign * _H * e).generalized_force)
+                except _POSE_ERRORS as exc:
+                    sides.append(None)
+                    error = exc
+            plus, minus = sides
+            if plus is not None and minus is not None:
+                cols.append((minus - plus) / (2 * _H))
+            elif plus is not None:
+                cols.append((Q - plus) / _H)
+            elif minus is not None:
+                cols.append((minus - Q) / _H)
+            else:
+                assert error is not None
+                raise error
         D = np.column_stack(cols)
         out: np.ndarray = (D + D.T) / 2
         return out
@@ -192,7 +218,7 @@ def _newton(problem: _Weights, x: np.ndarray, fraction: float, tol: float, budge
     """Newton on r = J^T tau - fraction Q, dQ/dx taken once at the start (the elastic part exact)."""
     try:
         r, kin, Q = problem.state(x, fraction)
-        Kg = problem.gravity_stiffness(x)
+        Kg = problem.gravity_stiffness(x, Q)
     except _POSE_ERRORS as exc:
         return _Outcome(None, float("inf"), 0, exc)
     norm = float(np.abs(r).max())
@@ -267,7 +293,11 @@ def _weight_equilibrium(
             continue
         x, norm = outcome.x, outcome.norm
         kin = chain_kinematics(system.chain, x)
-        K = tangent(system, kin) + target * problem.gravity_stiffness(x)
+        try:
+            Kg = problem.gravity_stiffness(x, problem.gravity(x).generalized_force)
+        except _POSE_ERRORS as exc:
+            raise _capacity_error(_Outcome(None, norm, 0, exc), done, iterations, float("nan")) from exc
+        K = tangent(system, kin) + target * Kg
         K = (K + K.T) / 2
         lowest = float(np.linalg.eigvalsh(K)[0])
         if not lowest > 0:
