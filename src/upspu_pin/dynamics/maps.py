@@ -15,8 +15,8 @@ evaluated, with :class:`~upspu_pin.batch.budget.SizeLimitError` and the
 estimate of its time and memory. The limits are those of the sweeps
 (:mod:`upspu_pin.batch.budget`: ``max_poses=``, ``UPSPU_MAX_POSES``), but
 without one raised on purpose a map takes at most the poses of about ten
-minutes (:data:`MAP_POSES`), as it is a thousand times slower per pose than
-a sweep.
+minutes (:data:`MAP_POSES`): a pose costs it 750 (frequencies) to 20,000
+(self-weight) times what it costs a sweep.
 """
 
 from __future__ import annotations
