@@ -255,8 +255,9 @@ class LoadCapacityError(UpspuError):
     Attributes:
         reason: ``"divergence"`` (Newton did not converge), ``"joint limit"``
             (the equilibrium leaves a passive joint's limits), ``"stroke"`` (a
-            leg leaves its stroke) or ``"unstable"`` (the tangent stiffness is
-            not positive definite: buckling).
+            leg leaves its stroke), ``"singular"`` (the loaded pose is
+            singular) or ``"unstable"`` (the tangent stiffness is not
+            positive definite: buckling).
         load_fraction: The fraction of the load that was carried [1]; NaN
             when no equilibrium was solved (a linear model refused the load).
         residual: The norm of the final residual [N, N·m]; NaN likewise.

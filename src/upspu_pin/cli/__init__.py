@@ -61,10 +61,12 @@ class _Parser(argparse.ArgumentParser):
     Subparsers are made with the parent's class, so every subcommand's parser
     is one of these too. Negative numbers in scientific notation (``-1e-3``)
     and ``-inf`` are values, not options (argparse before 3.13 takes
-    ``--force 0 0 -1e3`` for an unknown option ``-1e3``).
+    ``--force 0 0 -1e3`` for an unknown option ``-1e3``). Options are never
+    abbreviated: ``--c`` is ``--c`` or an error, never ``--compliant-passive``.
     """
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs["allow_abbrev"] = False  # a prefix of an option is not that option
         super().__init__(*args, **kwargs)
         self._negative_number_matcher = NEGATIVE_VALUE  # the pose grammar's rule
 

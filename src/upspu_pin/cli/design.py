@@ -16,7 +16,6 @@ import csv
 import dataclasses
 import io
 import itertools
-import json
 import math
 import sys
 from collections.abc import Sequence
@@ -27,7 +26,7 @@ from upspu_pin.batch.design import SUMMARY_KEYS, DesignSummary, design_sweep
 from upspu_pin.batch.kernels import KERNELS
 from upspu_pin.batch.progress import ProgressBar
 from upspu_pin.cli.options import accept_negative_values, add_actuators, add_limit, number, per_leg
-from upspu_pin.cli.text import table
+from upspu_pin.cli.text import json_text, table
 from upspu_pin.description import axes
 from upspu_pin.description.parameters import PASSIVE_CODES, DesignParameters, parse_parameters
 from upspu_pin.description.registry import VARIANTS, get_variant
@@ -178,7 +177,7 @@ def run(args: argparse.Namespace) -> int:
     payload = {"variant": args.variant, "grid": q_grid, "k": k, "c": c, "kcm_axes": list(TWIST_AXES),
                "designs": rows}
     if args.json:
-        print(json.dumps(payload))
+        print(json_text(payload))
     else:
         print(_text(rows), end="")
     failed = sum(1 for r in rows if r.get("error"))

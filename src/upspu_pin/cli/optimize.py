@@ -33,6 +33,7 @@ import numpy as np
 
 from upspu_pin.batch.progress import ProgressBar
 from upspu_pin.cli.options import make_folder
+from upspu_pin.cli.text import json_text
 from upspu_pin.design.optimize import OptimizationResult, check_options, optimize
 from upspu_pin.design.problem_file import read_problem
 from upspu_pin.errors import ModelFileError, ParameterError
@@ -110,8 +111,9 @@ def write_results(result: OptimizationResult, out: Path, *, plots: bool = True) 
         "constraints": [{"name": c.name, "bound": c.bound} for c in result.problem.constraints],
         "front": [dict(row, view=_view_command(result, row["params"])) for row in front],
     }
-    atomic_write_text(out / "front.json", json.dumps(_finite(payload), indent=1) + "\n")
-    atomic_write_text(out / "history.json", json.dumps(_finite(list(result.history)), indent=1) + "\n")
+    for name, data in (("front.json", payload), ("history.json", list(result.history))):
+        path = out / name
+        atomic_write_text(path, json_text(_finite(data), where=str(path), indent=1) + "\n")
     if plots:
         from upspu_pin.figures.design_plots import save_design_plots
 

@@ -62,14 +62,25 @@ def add_pose(
     )
 
 
+#: Why ``--c`` is no input of a command without the KCM (``add_actuators(compliance=False)``).
+NO_COMPLIANCE = ("--c is the KCM's actuator compliance [m/N], which this command does not use: "
+                 "its actuators are springs of stiffness --k [N/m] (for a compliance c, give --k 1/c)")
+
+
 def add_actuators(parser: argparse.ArgumentParser, *, compliance: bool = True, legs: bool = True) -> None:
-    """``--k K [K ...]`` and ``--c C [C ...]``: one value, or one per leg (unless ``legs`` is False)."""
+    """``--k K [K ...]`` and ``--c C [C ...]``: one value, or one per leg (unless ``legs`` is False).
+
+    Without ``compliance`` the parser still knows ``--c``, as a usage error
+    that says why (:data:`NO_COMPLIANCE`), not as an unknown option.
+    """
     each = ", or one per leg (--k 1000 1200 900)" if legs else " (one for every leg)"
     parser.add_argument("--k", type=number, nargs="+", default=[1000.0], metavar="K",
                         help=f"actuator stiffness [N/m]: one value{each} (default 1000)")
     if compliance:
         parser.add_argument("--c", type=number, nargs="+", default=[1e-3], metavar="C",
                             help=f"actuator compliance [m/N] (KCM): one value{each} (default 0.001)")
+    else:
+        parser.add_argument("--c", action=Refused, nargs="*", reason=NO_COMPLIANCE, help=argparse.SUPPRESS)
 
 
 def add_limit(parser: argparse.ArgumentParser, option: str, what: str) -> None:
@@ -189,3 +200,20 @@ class DeprecatedAlias(argparse.Action):
         print(f"{parser.prog}: warning: {option_string} is deprecated; use {self.new_option}",
               file=sys.stderr)
         setattr(namespace, self.dest, values)
+
+
+class Refused(argparse.Action):
+    """An option a command knows but refuses, saying why: a usage error (exit 2) when given.
+
+    Use as ``parser.add_argument("--c", action=Refused, nargs="*", reason="...",
+    help=argparse.SUPPRESS)``.
+    """
+
+    def __init__(self, option_strings: Sequence[str], dest: str, *, reason: str, **kwargs: Any) -> None:
+        self.reason = reason
+        super().__init__(option_strings, dest, **kwargs)
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
+                 values: Any, option_string: str | None = None) -> None:
+        """Fail with the reason (argparse's usage error: one line, exit 2)."""
+        parser.error(self.reason)

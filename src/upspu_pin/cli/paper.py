@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import json
 
+from upspu_pin.cli.text import json_text
 from upspu_pin.paper.compare import reproduce_section4
 
 
@@ -26,7 +26,7 @@ def run(args: argparse.Namespace) -> int:
     """Reproduce and print."""
     entries = reproduce_section4()
     if args.json:
-        print(json.dumps([e.__dict__ | {"ok": e.ok} for e in entries], indent=1))
+        print(json_text([e.__dict__ | {"ok": e.ok} for e in entries], indent=1))
         return 0 if all(e.ok for e in entries) else 1
     print("Zhang and Wei (2014), section 4, reproduced by upspu_pin on 3ups_pu")
     print("pose z = 0.66 m, theta2 = 10 deg, theta3 = 0; k = 1000 N/m, c = 0.001 m/N")

@@ -10,7 +10,6 @@ block with the equilibrium of the whole chain
 from __future__ import annotations
 
 import argparse
-import json
 
 from upspu_pin.cli._extra_models import add_load_options, add_passive_option, parse_passive_stiffness
 from upspu_pin.cli._mount import (
@@ -22,7 +21,7 @@ from upspu_pin.cli._mount import (
     tool_labels,
 )
 from upspu_pin.cli.options import add_actuators, add_model, add_pose, design_payload, load_model, per_leg
-from upspu_pin.cli.text import pose_labels, render
+from upspu_pin.cli.text import json_text, pose_labels, render
 from upspu_pin.description.axes import parse_pose
 from upspu_pin.errors import ParameterError
 from upspu_pin.hybrid.statics import hybrid_equilibrium
@@ -69,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
         payload = design_payload(robot) | {"passive_joints": list(robot.passive_joints),
                                            "passive_leg": "rigid", "tool": tool}
         if args.json:
-            print(json.dumps(payload))
+            print(json_text(payload))
         else:
             labels = pose_labels(robot.passive_joints, robot.m) | tool_labels(hybrid)
             print(render(payload, labels=labels), end="")
@@ -81,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
                                        "passive_leg": passive.as_dict() if passive else "rigid"}
     payload |= eq.as_dict()
     if args.json:
-        print(json.dumps(payload))
+        print(json_text(payload))
     else:
         labels = pose_labels(robot.passive_joints, robot.m) | {"x_loaded": list(eq.coordinates)}
         print(render(payload, labels=labels), end="")

@@ -14,7 +14,6 @@ at the tool tip when asked for.
 from __future__ import annotations
 
 import argparse
-import json
 
 from upspu_pin.cli._extra_models import (
     add_extra_model_options,
@@ -40,7 +39,7 @@ from upspu_pin.cli.options import (
     load_model,
     per_leg,
 )
-from upspu_pin.cli.text import pose_labels, render
+from upspu_pin.cli.text import json_text, pose_labels, render
 from upspu_pin.description.axes import parse_pose
 from upspu_pin.stiffness.models import stiffness_models
 
@@ -113,7 +112,7 @@ def run(args: argparse.Namespace) -> int:
         payload["tool"] = tool
         labels |= tool_labels(hybrid)
     if args.json:
-        print(json.dumps(payload))
+        print(json_text(payload))
     else:
         print(render(payload, labels=labels), end="")
     return 0

@@ -48,6 +48,7 @@ from upspu_pin.kinematics.jacobians import TWIST_AXES
 from upspu_pin.mechanics.actuators import DEFAULT_K, per_leg
 from upspu_pin.mechanics.chain_kinematics import ChainKinematics, chain_kinematics
 from upspu_pin.mechanics.loads import applied_wrench
+from upspu_pin.statics.equilibrium import capacity_error
 
 _EPS = float(np.finfo(float).eps)
 _STEP_ITERATIONS = 40
@@ -285,9 +286,8 @@ def _check_capacity(s: _System, x: np.ndarray, fraction: float, norm: float, ite
     try:  # the validity rule at the loaded pose: passive limits, strokes, U limits; arm limits
         inverse_kinematics(hybrid.parallel, x[:n_p])
         check_arm(hybrid, x[n_p:])
-    except UpspuError as exc:
-        raise LoadCapacityError("joint limit or stroke", load_fraction=fraction, residual=norm,
-                                iterations=iterations, joint=str(exc)) from exc
+    except UpspuError as exc:  # the joint at fault and its value, never "= nan"
+        raise capacity_error(exc, load_fraction=fraction, residual=norm, iterations=iterations) from exc
     _, legs, tool, tau = _state(s, x)
     K = tangent_stiffness(hybrid, legs, tool, k=s.k, tau=tau, wrench=s.wrench)[0]
     lowest = (float(np.linalg.eigvalsh((K + K.T) / 2)[0]) if not np.any(s.wrench[3:])

@@ -3,8 +3,12 @@ r"""The command line's standard streams, warnings and termination signals.
 * A closed standard output (``upspu-pin urdf >&-``: Python then has
   ``sys.stdout is None``, and ``print`` would drop the text silently) is
   replaced by :class:`ClosedOutput`, whose first write raises
-  :class:`~upspu_pin.errors.OutputError`; a full one (``>/dev/full``) fails
-  at the final flush. Either way the command fails with one error line.
+  :class:`~upspu_pin.errors.OutputError`. Standard output is wrapped in
+  :class:`GuardedOutput`, so that a full one (``>/dev/full``), or any other
+  ``OSError`` in a write or a flush, is an ``OutputError`` too ("cannot write
+  standard output: No space left on device"), wherever the write happens
+  (a print, ``--help``, the final flush). Either way the command fails with
+  one error line.
 * Text that the output encoding cannot show (``PYTHONIOENCODING=ascii``) is
   written with backslash escapes (``\xb7``), as Python writes standard error.
 * Warnings are shown as one line each; numerical ``RuntimeWarning`` lines are
@@ -22,7 +26,7 @@ import signal
 import sys
 import threading
 import warnings
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from types import FrameType
 from typing import Any, TextIO
 
@@ -72,8 +76,61 @@ class ClosedOutput:
         raise OSError("standard output is closed")
 
 
+class GuardedOutput:
+    """Standard output whose write errors are :class:`OutputError`, not a raw ``[Errno 28]``.
+
+    Everything else (``encoding``, ``fileno``, ``buffer``, ...) is the wrapped
+    stream's. A :class:`BrokenPipeError` (the reader went away) passes
+    through: it is no error of ours.
+
+    Attributes:
+        stream: The wrapped stream.
+    """
+
+    def __init__(self, stream: TextIO) -> None:
+        self.stream = stream
+
+    def write(self, text: str) -> int:
+        """Write ``text``.
+
+        Raises:
+            OutputError: The stream cannot be written (full disk, I/O error...).
+        """
+        try:
+            return self.stream.write(text)
+        except BrokenPipeError:
+            raise
+        except OSError as exc:
+            raise _output_error(exc) from exc
+
+    def writelines(self, lines: Iterable[str]) -> None:
+        """Write each of ``lines``."""
+        for line in lines:
+            self.write(line)
+
+    def flush(self) -> None:
+        """Flush the stream.
+
+        Raises:
+            OutputError: It cannot be written.
+        """
+        try:
+            self.stream.flush()
+        except BrokenPipeError:
+            raise
+        except OSError as exc:
+            raise _output_error(exc) from exc
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.stream, name)
+
+
+def _output_error(exc: OSError) -> OutputError:
+    return OutputError("standard output", exc.strerror or str(exc))
+
+
 def prepare_streams() -> None:
-    """Replace a closed stdout, and make both streams escape what their encoding cannot show."""
+    """Replace a closed stdout, guard an open one, and make both escape what their encoding cannot show."""
     if sys.stdout is None:
         sys.stdout = ClosedOutput()  # type: ignore[assignment]
     if sys.stderr is None:
@@ -83,6 +140,8 @@ def prepare_streams() -> None:
         if reconfigure is not None and getattr(stream, "errors", "strict") == "strict":
             with contextlib.suppress(ValueError, OSError):
                 reconfigure(errors="backslashreplace")
+    if not isinstance(sys.stdout, (ClosedOutput, GuardedOutput)):
+        sys.stdout = GuardedOutput(sys.stdout)  # type: ignore[assignment]
 
 
 def finish_output() -> None:
@@ -100,7 +159,7 @@ def finish_output() -> None:
     except BrokenPipeError:
         raise
     except OSError as exc:
-        raise OutputError("standard output", exc.strerror or str(exc)) from exc
+        raise _output_error(exc) from exc
 
 
 def silence_stdout() -> None:

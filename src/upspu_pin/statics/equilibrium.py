@@ -33,7 +33,13 @@ import numpy as np
 import pinocchio as pin
 
 from upspu_pin.description.robot import Robot
-from upspu_pin.errors import JointLimitError, LoadCapacityError, UnreachablePoseError
+from upspu_pin.errors import (
+    JointLimitError,
+    LoadCapacityError,
+    SingularConfigurationError,
+    UnreachablePoseError,
+    UpspuError,
+)
 from upspu_pin.kinematics.coordinates import check_passive
 from upspu_pin.kinematics.jacobians import CARTESIAN_FRAME, TWIST_AXES
 from upspu_pin.kinematics.validity import check_legs, check_passive_limits, check_pose, check_regular
@@ -308,20 +314,43 @@ def _check_capacity(
 ) -> None:
     try:  # the validity rule at the loaded pose (parts 1-3; part 4 is the tangent below)
         check_passive_limits(robot, kin.x[system.chain.real])
-    except JointLimitError as exc:
-        raise LoadCapacityError("joint limit", load_fraction=fraction, residual=norm,
-                                iterations=iterations, joint=exc.joint, value=exc.value) from exc
-    try:
         check_legs(robot, kin.lengths, kin.vectors)
-    except UnreachablePoseError as exc:
-        raise LoadCapacityError("stroke", load_fraction=fraction, residual=norm,
-                                iterations=iterations, joint=f"{exc.leg} {exc.quantity}",
-                                value=exc.value) from exc
+    except (JointLimitError, UnreachablePoseError) as exc:
+        raise capacity_error(exc, load_fraction=fraction, residual=norm, iterations=iterations) from exc
     lowest = _lowest_eigenvalue(system, kin)
     if not lowest > 0:
         raise LoadCapacityError("unstable", load_fraction=fraction, residual=norm,
                                 iterations=iterations, joint="lowest tangent eigenvalue",
                                 value=lowest)
+
+
+def capacity_error(
+    exc: UpspuError, *, load_fraction: float, residual: float, iterations: int
+) -> LoadCapacityError:
+    """The :class:`LoadCapacityError` for a loaded pose that the validity rule refuses.
+
+    The joint or leg at fault and the number that shows it come from ``exc``:
+    a passive or arm joint's value (``"joint limit"``), a leg's length or U
+    angle (``"stroke"``), the smallest singular value of J (``"singular"``).
+    Any other error is the reason itself, with no joint and no number (never
+    ``= nan``).
+
+    Args:
+        exc: The validity rule's error at the loaded pose.
+        load_fraction: The fraction of the load carried before it [1].
+        residual: The residual there [N, N·m].
+        iterations: Newton iterations run.
+    """
+    if isinstance(exc, JointLimitError):
+        reason, joint, value = "joint limit", exc.joint, exc.value
+    elif isinstance(exc, UnreachablePoseError):
+        reason, joint, value = "stroke", f"{exc.leg} {exc.quantity}", exc.value
+    elif isinstance(exc, SingularConfigurationError):
+        reason, joint, value = "singular", "smallest singular value of J", exc.sigma_min
+    else:
+        reason, joint, value = f"invalid loaded pose: {exc}", "", float("nan")
+    return LoadCapacityError(reason, load_fraction=load_fraction, residual=residual,
+                             iterations=iterations, joint=joint, value=value)
 
 
 def _lowest_eigenvalue(system: ElasticSystem, kin: ChainKinematics) -> float:
