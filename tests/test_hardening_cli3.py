@@ -261,3 +261,34 @@ def test_statics_tangent_compliance_is_labelled_by_the_twist_axes(capsys: pytest
     lines = text.split("tangent_C_cartesian:\n", 1)[1].splitlines()
     assert lines[0].split() == ["x", "y", "z", "theta_x", "theta_y", "theta_z"]
     assert [row.split()[0] for row in lines[1:7]] == ["x", "y", "z", "theta_x", "theta_y", "theta_z"]
+
+
+def _matrices(node: Any, path: str = "") -> list[str]:
+    """The key paths of every matrix (list of lists of numbers) in a JSON payload."""
+    if isinstance(node, dict):
+        return [m for k, v in node.items() for m in _matrices(v, f"{path}{k}" if not path else f"{path}.{k}")]
+    if (isinstance(node, list) and node and all(isinstance(r, list) and r for r in node)
+            and all(isinstance(v, (int, float)) for r in node for v in r)):
+        return [path]
+    return []
+
+
+def test_every_matrix_of_stiffness_has_its_units(capsys: pytest.CaptureFixture[str]) -> None:
+    argv = ["stiffness", "3ups_pu", "--q", *Q, "--models", "all", "--force", "0", "0", "-100", "--json"]
+    assert main(argv) == 0
+    out = json.loads(capsys.readouterr().out)
+    matrices = _matrices({k: v for k, v in out.items() if k != "units"})
+    assert {"J", "tsm.K", "kcm.C", "ksm.K", "cct.K_load", "vjm.C_cartesian"} <= set(matrices)
+    assert [m for m in matrices if m not in out["units"]] == []
+    assert out["units"]["tsm.K"] == "N/m [m, m]; N [m, rad], [rad, m]; N·m/rad [rad, rad]"
+    assert out["units"]["kcm.C"] == "m/N [m, m]; 1/N [m, rad]; rad/N [rad, m]; rad/(N·m) [rad, rad]"
+
+
+@pytest.mark.parametrize("extra", [[], ["--compliant-passive"]])
+def test_every_matrix_of_statics_has_its_units(extra: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["statics", "3ups_pu", "--q", *Q, "--force", "0", "0", "-10", *extra, "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    matrices = _matrices(out)
+    assert set(matrices) == {"tangent_K", "tangent_C_cartesian"}
+    assert all(isinstance(out[f"{m}_units"], str) for m in matrices)
+    assert out["tangent_C_cartesian_units"].startswith("m/N [m, m]")

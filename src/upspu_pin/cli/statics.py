@@ -21,7 +21,7 @@ from upspu_pin.cli._mount import (
     tool_labels,
 )
 from upspu_pin.cli.options import add_actuators, add_model, add_pose, design_payload, load_model, per_leg
-from upspu_pin.cli.text import json_text, pose_labels, render
+from upspu_pin.cli.text import TWIST_UNITS, block_units, json_text, pose_labels, render
 from upspu_pin.description.axes import parse_pose
 from upspu_pin.errors import ParameterError
 from upspu_pin.hybrid.statics import hybrid_equilibrium
@@ -78,7 +78,12 @@ def run(args: argparse.Namespace) -> int:
                             passive=passive)
     payload = design_payload(robot) | {"passive_joints": list(robot.passive_joints),
                                        "passive_leg": passive.as_dict() if passive else "rigid"}
-    payload |= eq.as_dict()
+    for key, value in eq.as_dict().items():
+        payload[key] = value
+        if key == "tangent_K_axes":
+            payload["tangent_K_units"] = block_units("stiffness", list(eq.units))
+        elif key == "tangent_C_cartesian":
+            payload["tangent_C_cartesian_units"] = block_units("compliance", list(TWIST_UNITS))
     if args.json:
         print(json_text(payload))
     else:

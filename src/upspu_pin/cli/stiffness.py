@@ -14,6 +14,7 @@ at the tool tip when asked for.
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
 from upspu_pin.cli._extra_models import (
     add_extra_model_options,
@@ -39,7 +40,7 @@ from upspu_pin.cli.options import (
     load_model,
     per_leg,
 )
-from upspu_pin.cli.text import json_text, pose_labels, render
+from upspu_pin.cli.text import TWIST_UNITS, block_units, json_text, pose_labels, render
 from upspu_pin.description.axes import parse_pose
 from upspu_pin.stiffness.models import stiffness_models
 
@@ -107,6 +108,7 @@ def run(args: argparse.Namespace) -> int:
                 "axes": list(models.dsm.axes), "k_prime": (models.dsm.scale * models.dsm.k).tolist()},
     }
     payload |= extra_model_payload(robot, q, args, k=k)
+    payload["units"] = model_units(payload, list(robot.passive.units))
     labels = pose_labels(robot.passive_joints, robot.m)
     if hybrid is not None:
         payload["tool"] = tool
@@ -116,3 +118,28 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(render(payload, labels=labels), end="")
     return 0
+
+
+def model_units(payload: dict[str, Any], q_units: list[str]) -> dict[str, Any]:
+    """The ``units`` entry: q, the leg lengths, and every vector and matrix of the models present."""
+    twist = list(TWIST_UNITS)
+    stiffness, compliance = block_units("stiffness", q_units), block_units("compliance", q_units)
+    cartesian = block_units("compliance", twist)
+    units: dict[str, Any] = {
+        "q": q_units, "leg_lengths": "m", "J": block_units("jacobian", ["m"], q_units),
+        "sigma": "J's units (mixed where q mixes m and rad)",
+        "tsm.K": stiffness, "tsm.C": compliance, "tsm.k": "N/m", "kcm.C": cartesian, "kcm.c": "m/N",
+        "dsm.K": "tsm.K's units / sum(sigma^2) (J's units squared)",
+        "dsm.C": "tsm.C's units * sum(sigma^2) (J's units squared)", "dsm.k_prime": "N/m / sum(sigma^2)",
+    }
+    if "ksm" in payload:
+        units |= {"ksm.K": block_units("stiffness", twist), "ksm.C": cartesian,
+                  "ksm.K_passive": block_units("stiffness", twist), "ksm.k": "N/m"}
+    if "cct" in payload:
+        units |= {"cct.K": stiffness, "cct.C": compliance, "cct.K_g": stiffness, "cct.K_load": stiffness,
+                  "cct.C_cartesian": cartesian, "cct.actuator_forces": "N", "cct.wrench": "N, N·m",
+                  "cct.k": "N/m"}
+    if "vjm" in payload:
+        units |= {"vjm.K": stiffness, "vjm.C": compliance, "vjm.C_cartesian": cartesian,
+                  "vjm.effective_k": "N/m", "vjm.k": "N/m"}
+    return units

@@ -10,6 +10,11 @@ that ``--json`` prints, so the two always show the same content:
   section's ``axes``, else with 1, 2, ...;
 * a mapping of anything else is a section, its title the key path.
 
+The units of a matrix are a string beside it (``tangent_K_units``) or in the
+payload's ``units`` mapping (``units.tsm.K``), from :func:`block_units`: the
+unit of each block, named by the units of its row and column coordinates
+(``N [m, rad]``: a row in m, a column in rad).
+
 Numbers are printed with 6 significant digits (``.6g``; ``-0`` as ``0``). In
 a table every column is as wide as its widest cell (header included) and
 right-aligned, with two blanks between columns, so no signs or exponents run
@@ -181,6 +186,36 @@ def _is_matrix(value: Any) -> bool:
 
 def _numbers(n: int) -> list[str]:
     return [str(i + 1) for i in range(n)]
+
+
+#: The unit of a matrix entry by the units of its row and column coordinates
+#: (m or rad; a column of a compliance is the force or moment conjugate to its
+#: coordinate, N or N·m), as the models define them (docs/models.md).
+BLOCK_UNITS: dict[str, dict[tuple[str, str], str]] = {
+    "stiffness": {("m", "m"): "N/m", ("m", "rad"): "N", ("rad", "m"): "N", ("rad", "rad"): "N·m/rad"},
+    "compliance": {("m", "m"): "m/N", ("m", "rad"): "1/N", ("rad", "m"): "rad/N",
+                   ("rad", "rad"): "rad/(N·m)"},
+    "jacobian": {("m", "m"): "1", ("m", "rad"): "m/rad", ("rad", "m"): "rad/m", ("rad", "rad"): "1"},
+}
+#: The units of the Cartesian axes (:data:`~upspu_pin.kinematics.jacobians.TWIST_AXES`).
+TWIST_UNITS = ("m", "m", "m", "rad", "rad", "rad")
+
+
+def block_units(kind: str, rows: Sequence[str], cols: Sequence[str] | None = None) -> str:
+    """The units of a matrix's blocks, e.g. ``N/m [m, m]; N [m, rad], [rad, m]; N·m/rad [rad, rad]``.
+
+    Args:
+        kind: ``"stiffness"`` (force per displacement), ``"compliance"``
+            (displacement per force) or ``"jacobian"`` (row rate per column rate).
+        rows: The unit (m or rad) of each row's coordinate.
+        cols: The same for the columns (default: ``rows``).
+    """
+    table = BLOCK_UNITS[kind]
+    groups: dict[str, list[str]] = {}
+    pairs = dict.fromkeys((r, c) for r in rows for c in (rows if cols is None else cols))
+    for pair in pairs:
+        groups.setdefault(table[pair], []).append(f"[{pair[0]}, {pair[1]}]")
+    return "; ".join(f"{unit} {', '.join(blocks)}" for unit, blocks in groups.items())
 
 
 def pose_labels(passive_joints: Sequence[str], m: int) -> dict[str, Any]:
