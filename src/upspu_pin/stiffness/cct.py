@@ -11,7 +11,7 @@ derivative of :math:`J^T` contracted with them adds a geometric stiffness
 
 with :math:`J = \partial\rho/\partial q` (the paper's :math:`J_{rigid}`),
 :math:`\nabla^2\rho_i` from Pinocchio's kinematic Hessians
-(:mod:`upspu_pin.statics.hessians`) and :math:`\tau` (positive in tension)
+(:func:`upspu_pin.mechanics.chain_kinematics.kinematic_hessian`) and :math:`\tau` (positive in tension)
 balancing the applied wrench :math:`w`: :math:`J^T \tau = J_s^T w`.
 With m = n legs :math:`\tau` is unique; with m > n (4ups_pu) statics alone do
 not fix it, and unless given, :math:`\tau = K_q J (J^T K_q J)^{-1} J_s^T w`
