@@ -169,9 +169,7 @@ def test_no_json_is_made_outside_json_text() -> None:
 def test_statics_json_with_a_nan_result_fails_naming_it(
     monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    import upspu_pin.cli.statics as statics_cli
-
-    real = statics_cli.loaded_equilibrium
+    from upspu_pin.statics.equilibrium import loaded_equilibrium as real
 
     def poisoned(*args: Any, **kwargs: Any) -> Any:
         eq = real(*args, **kwargs)
@@ -179,7 +177,7 @@ def test_statics_json_with_a_nan_result_fails_naming_it(
         K[1, 2] = math.nan
         return dataclasses.replace(eq, K_tangent=K)
 
-    monkeypatch.setattr(statics_cli, "loaded_equilibrium", poisoned)
+    monkeypatch.setattr("upspu_pin.cli.statics.loaded_equilibrium", poisoned)
     assert main(["statics", "3ups_pu", "--q", *Q, "--force", "0", "0", "-10", "--json"]) == 1
     captured = capsys.readouterr()
     assert captured.out == ""
@@ -190,15 +188,13 @@ def test_statics_json_with_a_nan_result_fails_naming_it(
 def test_stiffness_json_with_an_infinite_result_fails_naming_it(
     monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    import upspu_pin.cli.stiffness as stiffness_cli
-
-    real = stiffness_cli.stiffness_models
+    from upspu_pin.stiffness.models import stiffness_models as real
 
     def poisoned(*args: Any, **kwargs: Any) -> Any:
         models = real(*args, **kwargs)
         return dataclasses.replace(models, sigma=np.array([math.inf, *models.sigma[1:]]))
 
-    monkeypatch.setattr(stiffness_cli, "stiffness_models", poisoned)
+    monkeypatch.setattr("upspu_pin.cli.stiffness.stiffness_models", poisoned)
     assert main(["stiffness", "3ups_pu", "--q", *Q, "--json"]) == 1
     captured = capsys.readouterr()
     assert captured.out == ""
