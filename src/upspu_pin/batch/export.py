@@ -102,15 +102,15 @@ def write_csv_rows(result: SweepResult, handle: IO[bytes]) -> None:
         handle.write(text.getvalue().encode("utf-8"))
 
 
+#: The names of :func:`metadata`'s members (also the attributes of a Zarr store).
+METADATA_KEYS = ("passive_joints", "units", "kcm_axes", "k", "c")
+
+
 def metadata(result: SweepResult) -> dict[str, np.ndarray]:
     """The NPZ members beside the arrays: axis labels, units, ``k`` and ``c``."""
-    return {
-        "passive_joints": np.array(result.passive_joints),
-        "units": np.array(result.units),
-        "kcm_axes": np.array(result.kcm_axes),
-        "k": result.k,
-        "c": result.c,
-    }
+    values = (np.array(result.passive_joints), np.array(result.units), np.array(result.kcm_axes),
+              result.k, result.c)
+    return dict(zip(METADATA_KEYS, values, strict=True))
 
 
 def write_npz(result: SweepResult, path: str | os.PathLike[str]) -> None:

@@ -15,8 +15,16 @@ number of poses. What is written equals what the in-memory writers of
 * Zarr (a folder ending in ``.zarr``, the ``zarr`` extra): a group with one
   chunked array per key (chunks of the sweep's chunk size along the poses)
   and the labels in its attributes; written to a hidden folder beside the
-  destination and renamed onto it at the end, so a reader sees the old store
-  or the new one. ``zarr.open`` (and Dask, xarray) read it.
+  destination that takes its place at the end
+  (:func:`upspu_pin.io.atomic.atomic_folder`), so a reader sees the old store
+  or the new one. ``zarr.open`` (and Dask's ``from_zarr``) read it. Only a
+  store this writer wrote (:func:`zarr_store_problem`) or an empty folder is
+  replaced; a link is followed to its target; anything else is refused
+  untouched.
+
+The spool and the staging folder are named and locked as the temporary files
+of atomic writes (:mod:`upspu_pin.io.tempname`): those a killed writer left
+are removed by the next write to the same destination.
 
 The Zarr layout (:func:`zarr_layout`: array names, dtypes, shapes, chunks,
 attributes), the writing of one chunk's region (:func:`write_zarr_chunk`) and
@@ -29,9 +37,10 @@ from __future__ import annotations
 
 import contextlib
 import io
+import json
 import os
 import shutil
-import tempfile
+import stat
 import zipfile
 from collections.abc import Iterator, Mapping
 from pathlib import Path
@@ -40,16 +49,23 @@ from typing import IO, Any
 
 import numpy as np
 
-from upspu_pin.batch.export import csv_header, metadata, write_csv_rows
+from upspu_pin.batch.export import METADATA_KEYS, csv_header, metadata, write_csv_rows
 from upspu_pin.batch.result import SweepResult
 from upspu_pin.batch.stream import ChunkStream
 from upspu_pin.errors import MissingDependencyError, OutputError
-from upspu_pin.io.atomic import atomic_write_with
+from upspu_pin.io import tempname
+from upspu_pin.io.atomic import atomic_folder, atomic_write_with
+from upspu_pin.io.target import os_reason, resolve_target
 
 #: File name endings of the streamed outputs.
 SUFFIXES = (".csv", ".npz", ".zarr")
 #: The root metadata document of a Zarr (v3) store.
 ZARR_METADATA = "zarr.json"
+#: What :func:`staged_folder` may replace, in words.
+ZARR_ACCEPTED = ("a Zarr store written by upspu-pin (a folder whose zarr.json is a zarr v3 group "
+                 "with the sweep's attributes, and which holds only its arrays)")
+#: The most bytes of a ``zarr.json`` read to recognise a store.
+_METADATA_MAX = 1 << 20
 _COPY_BLOCK = 1 << 22
 
 
@@ -119,11 +135,12 @@ def write_csv_stream(stream: ChunkStream, path: str | os.PathLike[str]) -> Summa
 def write_npz_stream(stream: ChunkStream, path: str | os.PathLike[str]) -> Summary:
     """The NPZ of :func:`upspu_pin.batch.export.write_npz`, chunk by chunk (see the module)."""
     summary = Summary()
-    dest = Path(os.fspath(path))
+    dest, _ = resolve_target(path)
+    tempname.remove_stale(dest)
     try:
-        spool = Path(tempfile.mkdtemp(prefix=f".{dest.name}.spool-", dir=dest.parent or "."))
+        lock, spool = tempname.create_folder(dest)
     except OSError as exc:
-        raise OutputError(os.fspath(path), exc.strerror or str(exc)) from exc
+        raise OutputError(os.fspath(path), os_reason(exc)) from exc
     try:
         files: dict[str, IO[bytes]] = {}
         last: SweepResult | None = None
@@ -158,8 +175,9 @@ def write_npz_stream(stream: ChunkStream, path: str | os.PathLike[str]) -> Summa
 
         atomic_write_with(path, writer)
     except OSError as exc:
-        raise OutputError(os.fspath(path), exc.strerror or str(exc)) from exc
+        raise OutputError(os.fspath(path), os_reason(exc)) from exc
     finally:
+        os.close(lock)
         shutil.rmtree(spool, ignore_errors=True)
     return summary
 
@@ -231,34 +249,105 @@ def write_zarr_chunk(arrays: Mapping[str, Any], start: int, chunk: SweepResult) 
 
 @contextlib.contextmanager
 def staged_folder(path: str | os.PathLike[str]) -> Iterator[Path]:
-    """A new hidden folder beside ``path``, renamed onto ``path`` when the block ends well.
+    """A new hidden folder beside ``path``, put in its place when the block ends well.
 
-    A reader sees the old ``path`` or the new one, never a part. The folder is
-    removed in any case; when the block raises, ``path`` is left as it was.
+    :func:`upspu_pin.io.atomic.atomic_folder` with the rule of this writer:
+    an existing ``path`` is replaced only if it is a Zarr store this writer
+    wrote (:func:`zarr_store_problem`) or an empty folder; a link is followed.
 
     Raises:
-        OutputError: The folder cannot be made or renamed (or the block raised an OSError).
+        OutputError: ``path`` is something else (nothing is touched), or the
+            folder cannot be made or renamed (or the block raised an OSError).
     """
-    dest = Path(os.fspath(path))
-    try:
-        tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.tmp-", dir=dest.parent or "."))
-    except OSError as exc:
-        raise OutputError(os.fspath(path), exc.strerror or str(exc)) from exc
-    try:
+    with atomic_folder(path, problem=zarr_store_problem, accepted=ZARR_ACCEPTED) as tmp:
         yield tmp
-        old = None
-        if dest.exists():
-            old = dest.with_name(f".{dest.name}.old-{os.getpid()}")
-            os.replace(dest, old)
-        os.replace(tmp, dest)
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
+
+
+def zarr_store_problem(folder: Path) -> str | None:
+    """Why the non-empty ``folder`` is not a Zarr store of this writer, or None if it is one.
+
+    A store of this writer has a ``zarr.json`` at its root that is a zarr v3
+    group with the attributes of :func:`~upspu_pin.batch.export.metadata`, and
+    holds nothing but arrays: folders with their own ``zarr.json`` and their
+    chunks (``c/`` and folders and files named by numbers below it). Nothing
+    is followed (a link is foreign) and only ``zarr.json`` files are read
+    (at most 1 MB each).
+    """
+    try:
+        return _store_problem(folder)
     except OSError as exc:
-        raise OutputError(os.fspath(path), exc.strerror or str(exc)) from exc
-    finally:
-        with contextlib.suppress(OSError):
-            if tmp.exists():
-                shutil.rmtree(tmp)
+        return f"it cannot be read to check that it is a Zarr store ({os_reason(exc)})"
+
+
+def _store_problem(folder: Path) -> str | None:
+    root = _zarr_json(folder / ZARR_METADATA)
+    if isinstance(root, str):
+        names = sorted(os.listdir(folder))
+        shown = ", ".join(repr(name) for name in names[:3]) + (", ..." if len(names) > 3 else "")
+        return f"{root}; it holds {shown}"
+    wanted = set(METADATA_KEYS)
+    attrs = root.get("attributes")
+    if root.get("zarr_format") != 3 or root.get("node_type") != "group" or not (
+            isinstance(attrs, dict) and wanted <= set(attrs)):
+        return f"its {ZARR_METADATA} is not that of a sweep's Zarr store"
+    for entry in sorted(os.listdir(folder)):
+        if entry == ZARR_METADATA:
+            continue
+        node = folder / entry
+        array = _zarr_json(node / ZARR_METADATA) if _is_folder(node) else f"it holds {entry!r}"
+        if isinstance(array, str) or array.get("node_type") != "array":
+            return f"it holds {entry!r}, which is not an array of a Zarr store"
+        for name in sorted(os.listdir(node)):
+            if name == ZARR_METADATA:
+                continue
+            foreign = _foreign_chunk(node / name) if name == "c" else f"{entry}/{name}"
+            if foreign is not None:
+                return f"it holds {foreign!r}, which a Zarr store does not"
+    return None
+
+
+def _is_folder(path: Path) -> bool:
+    """A real folder (not a link to one)."""
+    try:
+        return stat.S_ISDIR(os.lstat(path).st_mode)
+    except OSError:
+        return False
+
+
+def _zarr_json(path: Path) -> dict[str, Any] | str:
+    """The parsed metadata document ``path``, or why it is not one (never follows a link)."""
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
+    except OSError:
+        return f"it has no {ZARR_METADATA} (a Zarr store's metadata)"
+    with os.fdopen(fd, "rb") as handle:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            return f"its {ZARR_METADATA} is not a regular file"
+        text = handle.read(_METADATA_MAX + 1)
+    try:
+        document = json.loads(text) if len(text) <= _METADATA_MAX else None
+    except ValueError:
+        document = None
+    if not isinstance(document, dict):
+        return f"its {ZARR_METADATA} is not a Zarr store's metadata"
+    return document
+
+
+def _foreign_chunk(top: Path) -> str | None:
+    """The first entry under an array's ``c/`` that is not a chunk (a folder or file named by a number)."""
+    pending = [top]
+    while pending:
+        folder = pending.pop()
+        if not _is_folder(folder):
+            return str(folder)
+        for name in os.listdir(folder):
+            path = folder / name
+            kind = os.lstat(path).st_mode
+            if not name.isdigit() or not (stat.S_ISDIR(kind) or stat.S_ISREG(kind)):
+                return str(path.relative_to(top.parent.parent))
+            if stat.S_ISDIR(kind):
+                pending.append(path)
+    return None
 
 
 def _npy_start(path: Path, array: np.ndarray, count: int) -> IO[bytes]:

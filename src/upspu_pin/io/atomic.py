@@ -14,19 +14,30 @@ replaces; a new file gets ``0o666`` minus the umask. A hard link is broken, as
 by every rename-based tool (``sed -i``, ``rsync``, ``git``): the other names of
 the old file keep the old content. Temporary files left by a killed writer are
 removed by the next write to the same destination (:mod:`upspu_pin.io.tempname`).
+
+A folder (a Zarr store) is written the same way by :func:`atomic_folder`: into
+a hidden, locked staging folder beside the destination, which then takes the
+destination's place in one step (Linux's ``renameat2(RENAME_EXCHANGE)``; where
+that is missing, two renames). Only a folder the caller recognises, or an
+empty one, is replaced; a link is followed to its target.
 """
 
 from __future__ import annotations
 
 import contextlib
+import ctypes
+import errno
 import os
+import shutil
 import stat
+import tempfile
 from collections.abc import Callable, Iterator
+from pathlib import Path
 from typing import IO
 
 from upspu_pin.errors import OutputError
 from upspu_pin.io import tempname
-from upspu_pin.io.target import resolve_target
+from upspu_pin.io.target import os_reason, resolve_folder, resolve_target
 
 
 @contextlib.contextmanager
@@ -52,7 +63,7 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[IO[b
     try:
         fd, tmp = tempname.create(dest)
     except OSError as exc:
-        raise OutputError(shown, exc.strerror or str(exc)) from exc
+        raise OutputError(shown, os_reason(exc)) from exc
     try:
         _copy_metadata(fd, old)
         with tempname.handle_of(fd, mode) as handle:
@@ -64,8 +75,79 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[IO[b
         with contextlib.suppress(OSError):
             os.unlink(tmp)
         if isinstance(exc, OSError):
-            raise OutputError(shown, exc.strerror or str(exc)) from exc
+            raise OutputError(shown, os_reason(exc)) from exc
         raise
+
+
+@contextlib.contextmanager
+def atomic_folder(
+    path: str | os.PathLike[str], *, problem: Callable[[Path], str | None], accepted: str
+) -> Iterator[Path]:
+    """A new staging folder beside ``path``, put in ``path``'s place when the block ends well.
+
+    A reader sees the old folder or the new one, never a part. The staging
+    folder (and, after the swap, the old folder) is removed in any case; when
+    the block raises, ``path`` is left as it was. A staging folder left by a
+    killed writer is removed by the next write to the same destination.
+
+    Args:
+        path: The destination (a symbolic link is followed to its target).
+        problem: Why an existing, non-empty folder at ``path`` may not be
+            replaced, or None if it may (checked before and again just before
+            the swap).
+        accepted: What may be replaced, for the messages.
+
+    Raises:
+        OutputError: ``path`` is not a folder, a folder ``problem`` refuses, a
+            dangling link..., or the folder cannot be made or renamed (or the
+            block raised an OSError).
+    """
+    shown = os.fspath(path)
+    dest, _ = resolve_folder(path, problem=problem, accepted=accepted)
+    tempname.remove_stale(dest)
+    try:
+        fd, tmp = tempname.create_folder(dest)
+    except OSError as exc:
+        raise OutputError(shown, os_reason(exc)) from exc
+    try:
+        yield tmp
+        dest, exists = resolve_folder(path, problem=problem, accepted=accepted)  # again, just before
+        if exists:
+            _swap(tmp, dest)  # tmp now holds the old folder, removed below
+        else:
+            os.rename(tmp, dest)
+    except OSError as exc:
+        raise OutputError(shown, os_reason(exc)) from exc
+    finally:
+        os.close(fd)
+        with contextlib.suppress(OSError):
+            if tmp.is_dir() and not tmp.is_symlink():
+                shutil.rmtree(tmp)
+
+
+_RENAME_EXCHANGE = 2
+_AT_FDCWD = -100
+
+
+def _swap(new: Path, old: Path) -> None:
+    """Exchange the folders ``new`` and ``old`` atomically (two renames where Linux's exchange is missing)."""
+    libc = ctypes.CDLL(None, use_errno=True)
+    renameat2 = getattr(libc, "renameat2", None)
+    if renameat2 is not None:
+        if renameat2(_AT_FDCWD, os.fsencode(new), _AT_FDCWD, os.fsencode(old), _RENAME_EXCHANGE) == 0:
+            return
+        code = ctypes.get_errno()
+        if code not in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP):
+            raise OSError(code, os.strerror(code), os.fspath(old))
+    aside = Path(tempfile.mkdtemp(prefix=f".{tempname.stem_for(old.name)}.{os.getpid()}.",
+                                  suffix=tempname.SUFFIX, dir=old.parent))
+    os.replace(old, aside)  # a folder onto an empty folder
+    try:
+        os.rename(new, old)
+    except OSError:
+        os.replace(aside, old)
+        raise
+    os.rename(aside, new)  # the old folder where the caller removes it
 
 
 def _copy_metadata(fd: int, old: os.stat_result | None) -> None:

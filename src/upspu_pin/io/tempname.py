@@ -1,15 +1,17 @@
-"""Temporary files of atomic writes: names that fit, that say whose they are, and clean-up.
+"""Temporary files and folders of atomic writes: names that fit, that say whose they are, clean-up.
 
-A temporary file is named ``.<name>.<pid>.<random>.upspu.tmp`` beside its
+A temporary file (or folder: the staging folder of a Zarr store, the spool of
+an NPZ file) is named ``.<name>.<pid>.<random>.upspu.tmp`` beside its
 destination ``<name>``, with ``<name>`` shortened (on a UTF-8 character
 boundary) so that the whole name fits the usual limit of 255 bytes. While it
 is written, the writer holds an exclusive :func:`fcntl.flock` on it.
 
-A writer killed by SIGKILL (or a power cut) cannot remove its temporary file.
-The next atomic write to the same destination removes such leftovers: a
-temporary file of that destination whose lock is free and whose writer (the
-``<pid>`` in its name) is gone, or that is older than :data:`STALE_AFTER`. A
-live writer's file is never touched: it holds the lock.
+A writer killed by SIGKILL (or a power cut) cannot remove its temporary file
+or folder. The next atomic write to the same destination removes such
+leftovers (one rule for files and folders): a temporary of that destination
+whose lock is free and whose writer (the ``<pid>`` in its name) is gone, or
+that is older than :data:`STALE_AFTER`. A live writer's file is never
+touched: it holds the lock.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from __future__ import annotations
 import contextlib
 import os
 import re
+import shutil
 import stat
 import tempfile
 import time
@@ -63,8 +66,27 @@ def create(dest: Path) -> tuple[int, str]:
     return fd, tmp
 
 
+def create_folder(dest: Path) -> tuple[int, Path]:
+    """Create and lock a new temporary folder for ``dest``; return its locked descriptor and path.
+
+    The caller closes the descriptor (which frees the lock) when it is done.
+    """
+    prefix = f".{stem_for(dest.name)}.{os.getpid()}."
+    path = Path(tempfile.mkdtemp(prefix=prefix, suffix=SUFFIX, dir=dest.parent))
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_DIRECTORY)
+    except OSError:
+        with contextlib.suppress(OSError):
+            os.rmdir(path)
+        raise
+    if fcntl is not None:
+        with contextlib.suppress(OSError):
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    return fd, path
+
+
 def remove_stale(dest: Path) -> list[str]:
-    """Remove the temporary files that dead writers left for ``dest``; return their names."""
+    """Remove the temporary files and folders that dead writers left for ``dest``; return their names."""
     if fcntl is None:
         return []
     pattern = re.compile(
@@ -80,27 +102,35 @@ def remove_stale(dest: Path) -> list[str]:
         if match is None or int(match.group(1)) == os.getpid():
             continue
         path = dest.parent / name
-        if _is_stale(path, int(match.group(1))):
+        kind = _stale_kind(path, int(match.group(1)))
+        if kind is not None:
             with contextlib.suppress(OSError):
-                os.unlink(path)
+                if kind == "folder":
+                    shutil.rmtree(path)  # never follows a link inside
+                else:
+                    os.unlink(path)
                 removed.append(name)
     return removed
 
 
-def _is_stale(path: Path, pid: int) -> bool:
+def _stale_kind(path: Path, pid: int) -> str | None:
+    """``"file"`` or ``"folder"`` if ``path`` is a stale temporary (see the module), else None."""
     try:
         fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
     except OSError:
-        return False
+        return None
     try:
-        if not stat.S_ISREG(os.fstat(fd).st_mode):
-            return False
+        mode = os.fstat(fd).st_mode
+        if not (stat.S_ISREG(mode) or stat.S_ISDIR(mode)):
+            return None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
-            return False  # a live writer holds it
+            return None  # a live writer holds it
         old = time.time() - os.fstat(fd).st_mtime > STALE_AFTER
-        return old or not _alive(pid)
+        if not (old or not _alive(pid)):
+            return None
+        return "folder" if stat.S_ISDIR(mode) else "file"
     finally:
         os.close(fd)
 
