@@ -140,7 +140,8 @@ def connect(scheduler: str, *, workers: int | None = None) -> Iterator[Any]:
     """A client of the Dask scheduler at ``scheduler``, closed at the end of the block.
 
     Args:
-        scheduler: A scheduler's address (``tcp://host:8786``), or ``"local"``
+        scheduler: A scheduler's address (``tcp://host:8786`` or ``host:8786``;
+            other schemes such as ``tls://`` and ``ucx://`` are refused), or ``"local"``
             for a new ``distributed.LocalCluster`` on this machine, closed with
             the client.
         workers: With ``"local"``: worker processes of one thread each (None:
@@ -164,6 +165,11 @@ def connect(scheduler: str, *, workers: int | None = None) -> Iterator[Any]:
         ) as cluster, distributed.Client(cluster) as client:  # type: ignore[no-untyped-call]
             yield client
     else:
+        scheme = scheduler.partition("://")[0] if "://" in scheduler else "tcp"
+        if scheme.lower() != "tcp":  # tls needs certificates, ucx its own packages: neither is set up here
+            raise ParameterError("scheduler", scheduler,
+                                 f"a Dask scheduler's address tcp://host:port (or host:port) or 'local'; "
+                                 f"the {scheme}:// scheme is not supported")
         try:
             client = distributed.Client(scheduler)  # type: ignore[no-untyped-call]
         except ValueError as exc:  # not an address (no port, an unknown protocol...)

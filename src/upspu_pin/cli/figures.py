@@ -5,8 +5,6 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from upspu_pin.cli.options import make_folder
-
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Register the subcommand."""
@@ -34,8 +32,7 @@ def run(args: argparse.Namespace) -> int:
     """Draw and write the figures; print one path a line."""
     from upspu_pin.figures.paper_figures import write_paper_figures
 
-    folder = Path(args.out)
-    make_folder(folder)
+    folder = Path(args.out)  # created by write_paper_figures if missing
     kcm_axes = "physical" if args.kcm_axes == "pinocchio" else args.kcm_axes
     for path in write_paper_figures(folder, kcm_axes=kcm_axes, paper_ylim=not args.auto_ylim):
         print(path)

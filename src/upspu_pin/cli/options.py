@@ -12,13 +12,13 @@ import math
 import re
 import sys
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
 
 from upspu_pin.description.axes import NEGATIVE_VALUE
 from upspu_pin.description.load import load
 from upspu_pin.description.robot import Robot
-from upspu_pin.errors import OutputError, ParameterError, UnknownNameError
+from upspu_pin.errors import ParameterError, UnknownNameError
+from upspu_pin.io.target import make_folder as make_folder  # the subcommands import it from here
 
 _NUMBER = re.compile(r"^\s*[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?\s*$", re.ASCII)
 
@@ -153,18 +153,6 @@ def design_payload(robot: Robot) -> dict[str, Any]:
     params = robot.params
     return {"model": robot.name,
             "params": dataclasses.asdict(params) if params is not None else None}
-
-
-def make_folder(folder: Path) -> None:
-    """Create ``folder`` and its parents if missing.
-
-    Raises:
-        OutputError: It cannot be created (or is a file).
-    """
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise OutputError(str(folder), exc.strerror or str(exc)) from exc
 
 
 def warn(command: str, message: str) -> None:

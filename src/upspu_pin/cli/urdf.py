@@ -7,11 +7,12 @@ import os
 import sys
 from pathlib import Path
 
-from upspu_pin.cli.options import make_folder, parse_params
+from upspu_pin.cli.options import parse_params
 from upspu_pin.description.generate import generate_urdf
 from upspu_pin.description.parameters import parse_parameters
 from upspu_pin.description.registry import VARIANTS, get_variant
 from upspu_pin.errors import OutputError
+from upspu_pin.io.target import make_folder
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:

@@ -27,9 +27,10 @@ from typing import Any
 
 from upspu_pin.description.load import load
 from upspu_pin.description.robot import Robot
-from upspu_pin.errors import OutputError, UnknownNameError
+from upspu_pin.errors import UnknownNameError
 from upspu_pin.figures.curves import PaperCurves, paper_curves
 from upspu_pin.figures.style import FIGSIZE, pyplot, save_png
+from upspu_pin.io.target import make_folder
 
 
 @dataclass(frozen=True)
@@ -209,7 +210,8 @@ def write_paper_figures(
     """Write Figures 2-8 as ``fig2.png`` ... ``fig8.png`` into ``out_dir``.
 
     Args:
-        out_dir: An existing folder.
+        out_dir: The folder, created (with its parents) if missing, as by
+            ``upspu-pin figures --out``.
         robot: The robot; default the paper's ``3ups_pu``.
         kcm_axes: ``"paper"`` (the paper's KCM axis mapping) or ``"physical"``.
         paper_ylim: Use the paper's y ranges.
@@ -218,11 +220,11 @@ def write_paper_figures(
         The seven paths written, in figure order.
 
     Raises:
-        OutputError: ``out_dir`` is not a folder, or matplotlib is missing.
+        OutputError: ``out_dir`` is not a folder (a file, a device, a dangling
+            link...) or cannot be created, or matplotlib is missing.
     """
     folder = Path(out_dir)
-    if not folder.is_dir():
-        raise OutputError(str(folder), "not an existing folder")
+    make_folder(folder)
     curves = figure_curves(robot if robot is not None else load("3ups_pu"), kcm_axes=kcm_axes)
     paths = []
     for number, spec in PAPER_FIGURES.items():

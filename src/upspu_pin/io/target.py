@@ -183,7 +183,7 @@ def make_folder(path: str | os.PathLike[str]) -> Path:
     folder = _follow(given)
     try:
         status = os.stat(folder)
-    except FileNotFoundError:
+    except (FileNotFoundError, NotADirectoryError):
         status = None
     except OSError as exc:
         raise OutputError(given, os_reason(exc)) from exc
@@ -194,5 +194,19 @@ def make_folder(path: str | os.PathLike[str]) -> Path:
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
+        if exc.errno in (errno.ENOTDIR, errno.EEXIST):
+            for parent in folder.parents:
+                with_kind = _kind_if_not_folder(parent)
+                if with_kind is not None:
+                    raise OutputError(given, f"{str(parent)!r} is {with_kind}, not a folder") from exc
         raise OutputError(given, os_reason(exc)) from exc
     return folder
+
+
+def _kind_if_not_folder(path: Path) -> str | None:
+    """What ``path`` is if it exists and is not a folder (links followed), else None."""
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return None
+    return None if stat.S_ISDIR(mode) else file_kind(mode)
