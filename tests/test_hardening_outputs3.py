@@ -18,7 +18,7 @@ import upspu_pin as up
 from upspu_pin.batch.cluster import connect, sweep_to_zarr
 from upspu_pin.batch.writers import zarr_store_problem
 from upspu_pin.cli import main
-from upspu_pin.io import target, tempname
+from upspu_pin.io import tempname
 from upspu_pin.io.atomic import atomic_write_text
 from upspu_pin.io.target import make_folder
 
@@ -248,8 +248,8 @@ def test_a_read_only_file_system_is_named(tmp_path: Path, monkeypatch: pytest.Mo
     class ReadOnly:
         f_flag = os.ST_RDONLY
 
-    monkeypatch.setattr(target.os, "access", lambda *args, **kwargs: False)
-    monkeypatch.setattr(target.os, "statvfs", lambda *args: ReadOnly())
+    monkeypatch.setattr(os, "access", lambda *args, **kwargs: False)
+    monkeypatch.setattr(os, "statvfs", lambda *args: ReadOnly())
     with pytest.raises(up.OutputError, match=r"the file system is read-only \(EROFS\)"):
         atomic_write_text(path, "y")
     monkeypatch.undo()
