@@ -154,8 +154,11 @@ def test_write_paper_figures(tmp_path: Path, robot: up.Robot) -> None:
 
 
 def test_write_paper_figures_needs_a_folder(tmp_path: Path) -> None:
-    with pytest.raises(up.OutputError):
-        write_paper_figures(tmp_path / "missing")
+    """A missing folder is created (test_hardening_outputs3.py); a file is refused, untouched."""
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(up.OutputError, match="it is not a folder"):
+        write_paper_figures(tmp_path / "file")
+    assert (tmp_path / "file").read_text() == "x"
 
 
 def test_cli_writes_exactly_seven_pngs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -28,6 +28,7 @@ def robot() -> up.Robot:
 
 @pytest.mark.parametrize("count", ["100000000", "1000000000000", "99999999999999999999999999"])
 def test_a_huge_grid_is_refused_before_any_allocation(robot: up.Robot, count: str) -> None:
+    budget.sweep_kernel("auto", 1)  # imports numba (if installed) to resolve "auto": not counted
     tracemalloc.start()
     try:
         with pytest.raises(SizeLimitError) as info:

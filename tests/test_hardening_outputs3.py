@@ -294,3 +294,85 @@ def test_an_unsupported_scheduler_scheme_is_a_clear_error(
     assert _sweep(tmp_path / "s.zarr", "--scheduler", address) == 2
     err = capsys.readouterr().err
     assert len(err.splitlines()) == 1 and "tcp://host:port" in err and "internal error" not in err
+
+
+# ------------------------------------------------------------ item 6: the time, per kernel and writer
+
+
+def test_the_estimate_is_per_kernel_and_per_writer() -> None:
+    from upspu_pin.batch import budget
+
+    count = 10**7
+    numpy_s = budget.sweep_estimate(count, n=3, m=3, kernel="numpy").seconds
+    numba_s = budget.sweep_estimate(count, n=3, m=3, kernel="numba").seconds
+    assert numpy_s > 10 * numba_s  # measured: about 2.5 us against 0.2 us a pose (3ups_pu)
+    assert 10 < numpy_s < 100  # 10^7 poses of 3ups_pu on one core: 20-30 s, not 10 s
+    zarr_s = budget.sweep_estimate(count, n=3, m=3, kernel="numba", output="zarr").seconds
+    csv_s = budget.sweep_estimate(count, n=3, m=3, kernel="numba", output="csv").seconds
+    assert zarr_s == pytest.approx(count * (budget.seconds_per_pose("numba", n=3, m=3)
+                                            + budget.SECONDS_PER_POSE_WRITTEN["zarr"]))
+    assert csv_s > zarr_s > numba_s
+    assert budget.sweep_estimate(count, n=6, m=6, kernel="numpy").seconds > 3 * numpy_s
+
+
+def test_auto_is_estimated_with_the_kernel_auto_picks(monkeypatch: pytest.MonkeyPatch) -> None:
+    from upspu_pin.batch import budget, kernels
+
+    for picked in ("numpy", "numba"):
+        monkeypatch.setattr(kernels, "auto_kernel", lambda count, *args, picked=picked: picked)
+        assert budget.sweep_kernel("auto", 10**7) == picked
+        assert budget.sweep_estimate(10**7, n=3, m=3).seconds == \
+            budget.sweep_estimate(10**7, n=3, m=3, kernel=picked).seconds
+    assert budget.sweep_kernel("numpy", 10**9) == "numpy"
+
+
+def test_a_refused_cli_sweep_gives_the_time_of_its_kernel_and_writer(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from upspu_pin.batch import budget
+
+    grid = ["--grid", "z=0.2:1.2:1000", "theta2=-0.3:0.3:100", "theta3=-0.3:0.3:1000"]
+    for out in ("a.csv", "a.zarr"):
+        assert main(["sweep", "3ups_pu", *grid, "--kernel", "numpy", "--out", str(tmp_path / out)]) == 2
+        err = capsys.readouterr().err
+        seconds = budget.check_poses(10**8, n=3, m=3, max_poses=10**8, stored=False, kernel="numpy",
+                                     output=out[2:]).seconds
+        assert f"and {budget.format_seconds(seconds)};" in err, err
+    assert not list(tmp_path.iterdir())
+
+
+def test_numpy_for_a_large_sweep_without_numba_says_what_fast_would_gain(
+    monkeypatch: pytest.MonkeyPatch, robot: up.Robot
+) -> None:
+    from upspu_pin.batch import kernels, stream
+    from upspu_pin.batch.grid import pose_grid
+
+    monkeypatch.setattr(kernels, "numba_available", lambda: False)
+    monkeypatch.setattr(stream, "numba_available", lambda: False)
+    said: list[str] = []
+    big = pose_grid(robot, {"z": "0.3:1.0:1000", "theta2": "-0.2:0.2:1000", "theta3": "0"}, stored=False)
+    assert stream.sweep_chunks(robot, big, notify=said.append).kernel == "numpy"
+    assert len(said) == 1 and "upspu-pin[fast]" in said[0] and "1,000,000 poses" in said[0]
+    assert "x faster" in said[0]
+    said.clear()
+    stream.sweep_chunks(robot, pose_grid(robot, {"z": "0.3:1.0:1000"}), notify=said.append)
+    stream.sweep_chunks(robot, big, kernel="numpy", notify=said.append)  # chosen: nothing to say
+    assert said == []
+
+
+def test_the_progress_bar_shows_an_eta(monkeypatch: pytest.MonkeyPatch) -> None:
+    import io
+
+    from upspu_pin.batch import progress
+
+    now = [100.0]
+    monkeypatch.setattr(progress.time, "perf_counter", lambda: now[0])
+    out = io.StringIO()
+    bar = progress.ProgressBar("sweep", stream=out, force=True, interval=0.0, width=10)
+    now[0] = 110.0
+    bar(25, 100)  # 10 s for a quarter: 30 s left
+    now[0] = 140.0
+    bar(100, 100)
+    bar.close()
+    first, last = out.getvalue().split("\r")[1:]
+    assert "ETA 30 s" in first and "ETA" not in last and last.endswith("\n")

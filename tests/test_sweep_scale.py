@@ -123,8 +123,7 @@ def test_zarr_store_is_chunked_and_equal_to_the_in_memory_sweep(
     grid = grid_of(robot)
     ref = sweep(robot, grid.q, kernel="numpy", full=True, workers=1)
     store = tmp_path / "out.zarr"
-    store.mkdir()
-    (store / "stale").write_text("replaced")
+    write_stream(sweep_chunks(robot, grid.q[:3], kernel="numpy", workers=1), store)  # an old store
     write_stream(sweep_chunks(robot, grid, kernel="numpy", full=True, chunk_size=128, workers=2),
                  store)
     opened = zarr.open(str(store), mode="r")
@@ -134,8 +133,7 @@ def test_zarr_store_is_chunked_and_equal_to_the_in_memory_sweep(
         np.testing.assert_array_equal(array[:], value, err_msg=key)
     assert opened.attrs["passive_joints"] == list(robot.passive_joints)
     assert opened.attrs["k"] == ref.k.tolist()
-    assert not (store / "stale").exists()
-    assert [p.name for p in tmp_path.iterdir()] == ["out.zarr"]
+    assert [p.name for p in tmp_path.iterdir()] == ["out.zarr"]  # the old store replaced, no litter
 
 
 def test_streamed_memory_does_not_grow_with_the_poses(tmp_path: Path) -> None:

@@ -37,9 +37,20 @@ DEFAULT_LIMITS = {"max_poses": 10_000_000, "max_designs": 10_000, "max_frames": 
 #: Environment variables that raise (or lower) each limit.
 ENV_VARS = {"max_poses": "UPSPU_MAX_POSES", "max_designs": "UPSPU_MAX_DESIGNS",
             "max_frames": "UPSPU_MAX_FRAMES"}
-#: Rough costs per item on one core [s]: a pose of a 3-DOF sweep took 0.2 us (numba)
-#: to 1 us (numpy); loading one design 0.1-0.8 s; a frame of an animation 5 ms.
-SECONDS_PER_POSE = 1e-6
+#: Rough cost of one pose on one core, per kernel, divided by n * m (degrees of freedom times
+#: legs) [s]. Measured (issue 23) as CPU time of one-thread streamed sweeps of 2e5 (numpy) and
+#: 5e5 (numba, loaded from its cache) poses of 3ups_pu, and 1e5 (numpy) of 6ups_ppps, on the
+#: shared 2-core test machine, and extrapolated linearly: numpy took 2.0-2.7 us a pose on
+#: 3ups_pu (n * m = 9) and 12-13.5 us on 6ups_ppps (36), numba 0.17-0.22 us on 3ups_pu (numba on
+#: 6ups_ppps is scaled, not measured). With 8 other jobs on the 2 cores, wall time was 3.5-4x
+#: the CPU time.
+SECONDS_PER_POSE_NM = {"numpy": 0.3e-6, "numba": 0.022e-6}
+#: Rough cost of writing one pose, per output format [s] (streamed writers, 3ups_pu, CPU time
+#: measured as above, less the kernel's): CSV 13-16 us, NPZ 0.7-1.5 us, Zarr (zstd) 3.6-7.3 us
+#: (12 us on 6ups_ppps).
+SECONDS_PER_POSE_WRITTEN = {"csv": 15e-6, "npz": 1e-6, "zarr": 8e-6}
+#: A pose of the numpy kernel on a 6 x 6 robot, for the design sweep's rough estimate [s].
+SECONDS_PER_POSE = SECONDS_PER_POSE_NM["numpy"] * 36
 SECONDS_PER_DESIGN = 0.3
 SECONDS_PER_FRAME = 5e-3
 #: Poses whose results a streamed sweep (results written chunk by chunk, or reduced) holds
@@ -119,23 +130,54 @@ def limit(keyword: str, given: int | None = None) -> tuple[int, bool]:
     return DEFAULT_LIMITS[keyword], False
 
 
+def sweep_kernel(kernel: str, count: int) -> str:
+    """The kernel a sweep of ``count`` poses runs: ``kernel``, or for ``"auto"`` the one it picks.
+
+    ``"auto"`` is resolved by :func:`upspu_pin.batch.kernels.auto_kernel`, the
+    rule the sweep itself follows.
+    """
+    if kernel != "auto":
+        return kernel
+    from upspu_pin.batch.kernels import auto_kernel
+
+    return auto_kernel(count)
+
+
+def seconds_per_pose(kernel: str, *, n: int, m: int, output: str | None = None) -> float:
+    """The rough time of one pose on one core [s]: kernel ``"numpy"`` or ``"numba"``, plus the writer.
+
+    Args:
+        kernel: The kernel that runs (``"auto"`` counts as numpy).
+        n: Degrees of freedom.
+        m: Legs.
+        output: ``"csv"``, ``"npz"``, ``"zarr"`` or None (nothing written).
+    """
+    compute = SECONDS_PER_POSE_NM.get(kernel, SECONDS_PER_POSE_NM["numpy"]) * n * m
+    return compute + (SECONDS_PER_POSE_WRITTEN.get(output, 0.0) if output else 0.0)
+
+
 def sweep_estimate(
-    count: int, *, n: int = 6, m: int = 6, full: bool = False, stored: bool = True
+    count: int, *, n: int = 6, m: int = 6, full: bool = False, stored: bool = True,
+    kernel: str = "auto", output: str | None = None,
 ) -> Estimate:
     """Memory and time of a sweep of ``count`` poses (grid, outputs, masks, temporaries).
 
     ``stored=False``: the results are streamed (written or reduced chunk by
-    chunk), so at most :data:`STREAMED_POSES` poses are held at once.
+    chunk), so at most :data:`STREAMED_POSES` poses are held at once. The time
+    is that of one core with the kernel the sweep runs (:func:`sweep_kernel`)
+    and, with ``output`` (``"csv"``, ``"npz"`` or ``"zarr"``), its writer
+    (:func:`seconds_per_pose`).
     """
     # q, leg lengths, diagonals, traces, sigma_min, condition, sigma_sq_sum, masks, temporaries
     per_pose = 8 * (4 * n + m + 13) + 8 + (8 * (4 * n * n + 36) if full else 0)
     held = count if stored else min(count, STREAMED_POSES)
-    return Estimate(float(held) * per_pose, float(count) * SECONDS_PER_POSE)
+    seconds = seconds_per_pose(sweep_kernel(kernel, count), n=n, m=m, output=output)
+    return Estimate(float(held) * per_pose, float(count) * seconds)
 
 
 def check_poses(
     count: int, *, n: int = 6, m: int = 6, full: bool = False, max_poses: int | None = None,
-    what: str = "poses", stored: bool = True,
+    stored: bool = True, kernel: str = "auto", output: str | None = None,
 ) -> Estimate:
     """Refuse a sweep of ``count`` poses over the limit; return its estimate.
 
@@ -148,22 +190,23 @@ def check_poses(
         m: Legs.
         full: Whether full matrices are kept.
         max_poses: The limit; None takes ``UPSPU_MAX_POSES`` or the default.
-        what: What the count is of, for the message.
         stored: Whether all results are held in memory (False: streamed to
             disk or reduced; the memory estimate does not grow with ``count``).
+        kernel: The ``kernel=`` of the sweep, for the time (``"auto"``: the one it picks).
+        output: The format written (``"csv"``, ``"npz"``, ``"zarr"``), for the time.
 
     Raises:
         SizeLimitError: Over the limit, or (limit not raised) more memory than available.
     """
     cap, on_purpose = limit("max_poses", max_poses)
-    estimate = sweep_estimate(count, n=n, m=m, full=full, stored=stored)
+    estimate = sweep_estimate(count, n=n, m=m, full=full, stored=stored, kernel=kernel, output=output)
     if count > cap:
-        raise SizeLimitError(what, count, cap, keyword="max_poses",
+        raise SizeLimitError("poses", count, cap, keyword="max_poses",
                              memory=estimate.memory, seconds=estimate.seconds)
     available = available_memory()
     if not on_purpose and available is not None and estimate.memory > available:
         raise SizeLimitError(
-            what, count, cap, keyword="max_poses", memory=estimate.memory,
+            "poses", count, cap, keyword="max_poses", memory=estimate.memory,
             seconds=estimate.seconds,
             reason=f"this system has {format_bytes(available)} available",
         )

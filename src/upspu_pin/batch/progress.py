@@ -6,9 +6,11 @@ import sys
 import time
 from typing import TextIO
 
+from upspu_pin.batch.budget import format_seconds
+
 
 class ProgressBar:
-    """Call as ``bar(done, total)``; draws ``label [#####.....] 52% 1.2e6 poses/s`` on one line.
+    """Call as ``bar(done, total)``; draws ``label [#####.....] 52% 1.2e+06/s ETA 3.1 s`` on one line.
 
     It draws at most every ``interval`` seconds, and only when ``stream``
     is a terminal unless ``force`` is True. :meth:`close` ends the line.
@@ -31,6 +33,7 @@ class ProgressBar:
         self._start = time.perf_counter()
         self._last = -float("inf")
         self._drawn = False
+        self._length = 0
 
     def __call__(self, done: int, total: int) -> None:
         """Report that ``done`` of ``total`` items are finished."""
@@ -42,7 +45,9 @@ class ProgressBar:
         filled = round(self.width * fraction)
         rate = done / max(now - self._start, 1e-9)
         bar = "#" * filled + "." * (self.width - filled)
-        self.stream.write(f"\r{self.label} [{bar}] {100 * fraction:3.0f}% {rate:.3g}/s")
+        line = f"{self.label} [{bar}] {100 * fraction:3.0f}% {rate:.3g}/s{eta(done, total, rate)}"
+        self.stream.write("\r" + line.ljust(self._length))  # blanks over a longer last line
+        self._length = len(line)
         self.stream.flush()
         self._drawn = True
 
@@ -52,3 +57,12 @@ class ProgressBar:
             self.stream.write("\n")
             self.stream.flush()
             self._drawn = False
+
+
+
+def eta(done: int, total: int, rate: float) -> str:
+    """`` ETA 1.2 min``: the time left at ``rate`` items a second (``""`` when done or not yet known)."""
+    if done >= total or done <= 0 or rate <= 0:
+        return ""
+    left = (total - done) / rate
+    return f" ETA {format_seconds(left)}" if left >= 1 else " ETA <1 s"

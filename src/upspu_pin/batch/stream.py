@@ -20,6 +20,7 @@ import numpy as np
 
 from upspu_pin.batch import budget
 from upspu_pin.batch.grid import PoseGrid
+from upspu_pin.batch.kernels import numba_available
 from upspu_pin.batch.pipeline import Pipeline, chunk_bounds, ordered_map, resolve_workers
 from upspu_pin.batch.poses import Notify, Progress, assemble, check_poses, prepare
 from upspu_pin.batch.result import SweepResult
@@ -145,8 +146,33 @@ def sweep_chunks(
     else:
         rows = check_poses(robot, poses)
         count = rows.shape[0]
-    budget.check_poses(count, n=robot.n, m=robot.m, full=full, max_poses=max_poses, stored=False)
+    budget.check_poses(count, n=robot.n, m=robot.m, full=full, max_poses=max_poses, stored=False,
+                       kernel=kernel)
     pipe, step = prepare(robot, count, k=k, c=c, full=full, kernel=kernel, limits=limits,
                          chunk_size=chunk_size, notify=notify)
+    if notify is not None and kernel == "auto":
+        hint = fast_hint(robot, count, pipe.kernel)
+        if hint:
+            notify(hint)
     threads = min(resolve_workers(workers), max(1, -(-count // step)))
     return ChunkStream(robot, count, pipe, step, threads, rows, progress)
+
+
+#: From this many poses, a sweep that runs numpy because numba is missing says what numba would gain.
+FAST_HINT_POSES = 1_000_000
+
+
+def fast_hint(robot: Robot, count: int, kernel: str) -> str:
+    """The line saying that the ``fast`` extra would speed up this sweep, or ``""``.
+
+    Said when ``kernel`` is numpy for :data:`FAST_HINT_POSES` poses or more
+    because numba is not installed; the times are the size guard's estimates
+    (:func:`upspu_pin.batch.budget.seconds_per_pose`).
+    """
+    if kernel != "numpy" or count < FAST_HINT_POSES or numba_available():
+        return ""
+    numpy_s = budget.seconds_per_pose("numpy", n=robot.n, m=robot.m)
+    numba_s = budget.seconds_per_pose("numba", n=robot.n, m=robot.m)
+    return (f"numba is not installed, so the numpy kernel computes these {count:,} poses "
+            f"(about {budget.format_seconds(count * numpy_s)} on one core); pip install "
+            f"'upspu-pin[fast]' would make it about {numpy_s / numba_s:.0f}x faster")

@@ -16,6 +16,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from upspu_pin.batch import budget
+from upspu_pin.batch.budget import SizeLimitError
 from upspu_pin.batch.cluster import connect, write_zarr_on
 from upspu_pin.batch.grid import pose_grid
 from upspu_pin.batch.kernels import KERNELS
@@ -89,14 +91,22 @@ def run(args: argparse.Namespace) -> int:
     refuse_tool_loads(args)
     given = parse_assignments(robot, args.grid, option="--grid")
     filled = fill_unset(robot, given, option="--grid")
-    grid = pose_grid(robot, given, max_poses=args.max_poses, stored=False)
+    output = out.rstrip("/").rsplit(".", 1)[-1]
+    try:
+        grid = pose_grid(robot, given, max_poses=args.max_poses, stored=False)
+    except SizeLimitError as exc:  # refused: say it again with the time of this kernel and writer
+        budget.check_poses(exc.count, n=robot.n, m=robot.m, full=args.full, max_poses=args.max_poses,
+                           stored=False, kernel=args.kernel, output=output)
+        raise
     bar = ProgressBar(f"sweep {robot.name}")
     show = not args.no_progress and grid.size >= PROGRESS_MIN_POSES
     stream = sweep_chunks(robot, grid, k=per_leg(args.k), c=per_leg(args.c), full=args.full,
                           kernel=args.kernel, progress=bar if show else None,
                           max_poses=args.max_poses, workers=args.workers, notify=_say)
     if show:
-        print(f"writing {grid.size} poses to {out} ...", file=sys.stderr, flush=True)
+        seconds = grid.size * budget.seconds_per_pose(stream.kernel, n=robot.n, m=robot.m, output=output)
+        print(f"writing {grid.size} poses to {out} ... (about {budget.format_seconds(seconds)} on one "
+              f"core, kernel {stream.kernel})", file=sys.stderr, flush=True)
     try:
         if args.scheduler is None:
             summary = write_stream(stream, out)
