@@ -376,3 +376,44 @@ def test_the_progress_bar_shows_an_eta(monkeypatch: pytest.MonkeyPatch) -> None:
     bar.close()
     first, last = out.getvalue().split("\r")[1:]
     assert "ETA 30 s" in first and "ETA" not in last and last.endswith("\n")
+
+
+def test_without_renameat2_the_store_is_replaced_by_two_renames(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import upspu_pin.io.atomic as atomic
+
+    store = tmp_path / "d.zarr"
+    assert _sweep(store) == 0
+
+    class NoExchange:  # a C library without renameat2 (old glibc, another system)
+        def __init__(self, *args: Any, **kwargs: Any) -> None:
+            pass
+
+    monkeypatch.setattr(atomic.ctypes, "CDLL", NoExchange)
+    assert main([*SWEEP[:2], "--grid", "z=0.5:0.9:2", "--kernel", "numpy", "--out", str(store)]) == 0
+    assert zarr.open_group(str(store), mode="r")["q"].shape == (2, 3)
+    assert _hidden(tmp_path) == []
+
+
+def test_the_swap_is_one_exchange_where_linux_has_it(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import ctypes
+
+    import upspu_pin.io.atomic as atomic
+
+    if getattr(ctypes.CDLL(None), "renameat2", None) is None:
+        pytest.skip("no renameat2 in this C library")
+
+    def no_rename(*args: Any) -> None:
+        raise AssertionError("renamed in two steps")
+
+    monkeypatch.setattr(atomic.os, "replace", no_rename)
+    monkeypatch.setattr(atomic.os, "rename", no_rename)
+    new, old = tmp_path / "new", tmp_path / "old"
+    new.mkdir()
+    (new / "n").write_text("new")
+    old.mkdir()
+    (old / "o").write_text("old")
+    atomic._swap(new, old)
+    monkeypatch.undo()
+    assert (old / "n").read_text() == "new" and (new / "o").read_text() == "old"
