@@ -417,3 +417,19 @@ def test_the_swap_is_one_exchange_where_linux_has_it(tmp_path: Path, monkeypatch
     atomic._swap(new, old)
     monkeypatch.undo()
     assert (old / "n").read_text() == "new" and (new / "o").read_text() == "old"
+
+
+def test_the_cli_refuses_a_foreign_folder_before_starting_a_cluster(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from upspu_pin.cli import sweep as sweep_cli
+
+    def no_cluster(*args: Any, **kwargs: Any) -> None:
+        raise AssertionError("a cluster was started")
+
+    monkeypatch.setattr(sweep_cli, "connect", no_cluster)
+    folder = tmp_path / "d.zarr"
+    folder.mkdir()
+    (folder / "thesis.tex").write_text("x")
+    assert _sweep(folder, "--scheduler", "local") == 1
+    assert "thesis.tex" in capsys.readouterr().err and _files(folder) == {"thesis.tex": b"x"}

@@ -55,7 +55,7 @@ from upspu_pin.batch.stream import ChunkStream
 from upspu_pin.errors import MissingDependencyError, OutputError
 from upspu_pin.io import tempname
 from upspu_pin.io.atomic import atomic_folder, atomic_write_with
-from upspu_pin.io.target import os_reason, resolve_target
+from upspu_pin.io.target import os_reason, resolve_folder, resolve_target
 
 #: File name endings of the streamed outputs.
 SUFFIXES = (".csv", ".npz", ".zarr")
@@ -261,6 +261,15 @@ def staged_folder(path: str | os.PathLike[str]) -> Iterator[Path]:
     """
     with atomic_folder(path, problem=zarr_store_problem, accepted=ZARR_ACCEPTED) as tmp:
         yield tmp
+
+
+def check_zarr_output(path: str | os.PathLike[str]) -> None:
+    """Refuse ``path`` now if :func:`staged_folder` would (before a cluster is started, say).
+
+    Raises:
+        OutputError: ``path`` may not be replaced by a Zarr store.
+    """
+    resolve_folder(path, problem=zarr_store_problem, accepted=ZARR_ACCEPTED)
 
 
 def zarr_store_problem(folder: Path) -> str | None:

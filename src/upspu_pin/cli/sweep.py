@@ -23,7 +23,7 @@ from upspu_pin.batch.grid import pose_grid
 from upspu_pin.batch.kernels import KERNELS
 from upspu_pin.batch.progress import ProgressBar
 from upspu_pin.batch.stream import sweep_chunks
-from upspu_pin.batch.writers import write_stream
+from upspu_pin.batch.writers import check_zarr_output, write_stream
 from upspu_pin.cli._mount import add_hybrid_sweep_options, mounted, refuse_tool_loads, run_hybrid_sweep
 from upspu_pin.cli.options import add_actuators, add_limit, add_model, count, load_model, per_leg
 from upspu_pin.description.axes import axis_unit, describe, fill_unset, parse_assignments
@@ -111,6 +111,7 @@ def run(args: argparse.Namespace) -> int:
         if args.scheduler is None:
             summary = write_stream(stream, out)
         else:
+            check_zarr_output(out.rstrip("/"))  # before a cluster is started
             with connect(args.scheduler, workers=args.workers) as client:
                 summary = write_zarr_on(client, stream, out.rstrip("/"))
     finally:
