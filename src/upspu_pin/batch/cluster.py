@@ -15,9 +15,11 @@ pose grid when the poses come from one, else the slice of the pose array),
 computes them on its worker exactly as the local stream does
 (:meth:`ChunkStream.chunk`, one thread) and writes their regions straight
 into the store. The Zarr chunks are the sweep's chunks, so no two tasks write
-one. When every task has succeeded the folder is renamed onto the destination;
-so the store is the one :func:`~upspu_pin.batch.writers.write_zarr_stream`
-writes locally, file for file. When a task fails, the store is abandoned:
+one. When every task has succeeded the folder takes the destination's place
+(:func:`~upspu_pin.batch.writers.staged_folder`: only a store of this writer,
+or an empty folder, is replaced; a link is followed); so the store is the
+one :func:`~upspu_pin.batch.writers.write_zarr_stream` writes locally, file
+for file. When a task fails, the store is abandoned:
 the tasks still running write nothing more, the client waits for them, the
 folder is removed, the destination is left as it was and the task's error is
 raised.
