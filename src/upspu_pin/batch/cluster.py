@@ -15,9 +15,11 @@ pose grid when the poses come from one, else the slice of the pose array),
 computes them on its worker exactly as the local stream does
 (:meth:`ChunkStream.chunk`, one thread) and writes their regions straight
 into the store. The Zarr chunks are the sweep's chunks, so no two tasks write
-one. When every task has succeeded the folder is renamed onto the destination;
-so the store is the one :func:`~upspu_pin.batch.writers.write_zarr_stream`
-writes locally, file for file. When a task fails, the store is abandoned:
+one. When every task has succeeded the folder takes the destination's place
+(:func:`~upspu_pin.batch.writers.staged_folder`: only a store of this writer,
+or an empty folder, is replaced; a link is followed); so the store is the
+one :func:`~upspu_pin.batch.writers.write_zarr_stream` writes locally, file
+for file. When a task fails, the store is abandoned:
 the tasks still running write nothing more, the client waits for them, the
 folder is removed, the destination is left as it was and the task's error is
 raised.
@@ -140,7 +142,8 @@ def connect(scheduler: str, *, workers: int | None = None) -> Iterator[Any]:
     """A client of the Dask scheduler at ``scheduler``, closed at the end of the block.
 
     Args:
-        scheduler: A scheduler's address (``tcp://host:8786``), or ``"local"``
+        scheduler: A scheduler's address (``tcp://host:8786`` or ``host:8786``;
+            other schemes such as ``tls://`` and ``ucx://`` are refused), or ``"local"``
             for a new ``distributed.LocalCluster`` on this machine, closed with
             the client.
         workers: With ``"local"``: worker processes of one thread each (None:
@@ -164,6 +167,11 @@ def connect(scheduler: str, *, workers: int | None = None) -> Iterator[Any]:
         ) as cluster, distributed.Client(cluster) as client:  # type: ignore[no-untyped-call]
             yield client
     else:
+        scheme = scheduler.partition("://")[0] if "://" in scheduler else "tcp"
+        if scheme.lower() != "tcp":  # tls needs certificates, ucx its own packages: neither is set up here
+            raise ParameterError("scheduler", scheduler,
+                                 f"a Dask scheduler's address tcp://host:port (or host:port) or 'local'; "
+                                 f"the {scheme}:// scheme is not supported")
         try:
             client = distributed.Client(scheduler)  # type: ignore[no-untyped-call]
         except ValueError as exc:  # not an address (no port, an unknown protocol...)
