@@ -209,7 +209,6 @@ def test_hybrid_sweep_is_refused_over_max_poses(hybrid: up.HybridRobot) -> None:
 def test_hybrid_sweep_is_refused_over_the_memory_available(hybrid: up.HybridRobot,
                                                            monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(budget, "available_memory", lambda: 1000)
-    monkeypatch.setattr(hybrid_module, "available_memory", lambda: 1000)
     with pytest.raises(SizeLimitError, match="this system has 1 kB available") as exc:
         hybrid_sweep(hybrid, np.tile(Q, (11, 1)), np.tile(ARM_Q, (11, 1)))
     assert exc.value.memory > 1000 and exc.value.seconds == pytest.approx(11 * hybrid_module.SECONDS_PER_POSE)

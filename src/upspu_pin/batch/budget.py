@@ -198,38 +198,52 @@ def check_poses(
     Raises:
         SizeLimitError: Over the limit, or (limit not raised) more memory than available.
     """
-    cap, on_purpose = limit("max_poses", max_poses)
     estimate = sweep_estimate(count, n=n, m=m, full=full, stored=stored, kernel=kernel, output=output)
-    if count > cap:
-        raise SizeLimitError("poses", count, cap, keyword="max_poses",
-                             memory=estimate.memory, seconds=estimate.seconds)
-    available = available_memory()
-    if not on_purpose and available is not None and estimate.memory > available:
-        raise SizeLimitError(
-            "poses", count, cap, keyword="max_poses", memory=estimate.memory,
-            seconds=estimate.seconds,
-            reason=f"this system has {format_bytes(available)} available",
-        )
-    return estimate
+    return check_count("poses", count, keyword="max_poses", given=max_poses, estimate=estimate)
 
 
 def check_designs(count: int, *, poses: int, max_designs: int | None = None) -> Estimate:
     """Refuse a design sweep of ``count`` designs (``poses`` poses in all) over the limit."""
-    cap, _ = limit("max_designs", max_designs)
     estimate = Estimate(float(poses) * 8 * 40, count * SECONDS_PER_DESIGN + poses * SECONDS_PER_POSE)
-    if count > cap:
-        raise SizeLimitError("designs", count, cap, keyword="max_designs",
-                             memory=estimate.memory, seconds=estimate.seconds)
-    return estimate
+    return check_count("designs", count, keyword="max_designs", given=max_designs, estimate=estimate)
 
 
 def check_frames(count: int, *, max_frames: int | None = None) -> Estimate:
     """Refuse an animation of ``count`` frames over the limit; return its estimate."""
-    cap, _ = limit("max_frames", max_frames)
     estimate = Estimate(float(count) * BYTES_PER_FRAME, float(count) * SECONDS_PER_FRAME)
-    if count > cap:
-        raise SizeLimitError("frames", count, cap, keyword="max_frames",
-                             memory=estimate.memory, seconds=estimate.seconds)
+    return check_count("frames", count, keyword="max_frames", given=max_frames, estimate=estimate)
+
+
+def check_count(
+    what: str, count: int, *, keyword: str, given: int | None, estimate: Estimate,
+    cap: tuple[str, int] | None = None,
+) -> Estimate:
+    """The one size rule of every batch job: refuse ``count`` items over the limit in force.
+
+    The limit is :func:`limit` of ``keyword`` and ``given``; without one set on
+    purpose, ``cap`` (a job's own ``(name, default)``, for example
+    ``("frequency_map", 600_000)``) lowers it, and an ``estimate`` of more
+    memory than the system has available is refused too.
+
+    Returns:
+        ``estimate``.
+
+    Raises:
+        SizeLimitError: Over the limit, or more memory than available.
+        ParameterError: ``given`` or the environment variable is not a whole number >= 1.
+    """
+    limit_in_force, on_purpose = limit(keyword, given)
+    reason = ""
+    if cap is not None and not on_purpose and cap[1] < limit_in_force:
+        limit_in_force, reason = cap[1], f"the limit of {cap[0]} is {cap[1]:,} {what}"
+    if count > limit_in_force:
+        raise SizeLimitError(what, count, limit_in_force, keyword=keyword, memory=estimate.memory,
+                             seconds=estimate.seconds, reason=reason)
+    available = available_memory()
+    if not on_purpose and available is not None and estimate.memory > available:
+        raise SizeLimitError(what, count, limit_in_force, keyword=keyword, memory=estimate.memory,
+                             seconds=estimate.seconds,
+                             reason=f"this system has {format_bytes(available)} available")
     return estimate
 
 

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from upspu_pin.batch.budget import SizeLimitError, available_memory, format_bytes, limit
+from upspu_pin.batch.budget import Estimate, check_count
 from upspu_pin.description.robot import Robot
 from upspu_pin.dynamics.frequencies import FREQUENCY_STIFFNESS, natural_frequencies
 from upspu_pin.dynamics.self_weight import self_weight_deflection
@@ -112,21 +112,14 @@ def _check_size(robot: Robot, q: object, *, kind: str, max_poses: int | None) ->
             memory than the system has available.
         ParameterError: ``max_poses`` is not a whole number >= 1.
     """
-    cap, on_purpose = limit("max_poses", max_poses)
-    cap = cap if on_purpose else min(cap, MAP_POSES[kind])
     try:
         count = len(q)  # type: ignore[arg-type]
     except TypeError:
         return  # not a sequence: _poses says what is wrong
     memory = float(count) * 8 * (3 * robot.n + 7)  # q, its copy, the outputs
-    seconds = float(count) * SECONDS_PER_POSE[kind]
-    if count > cap:
-        raise SizeLimitError("poses", count, cap, keyword="max_poses", memory=memory, seconds=seconds,
-                             reason=f"the limit of {kind} is {cap:,} poses")
-    available = available_memory()
-    if not on_purpose and available is not None and memory > available:
-        raise SizeLimitError("poses", count, cap, keyword="max_poses", memory=memory, seconds=seconds,
-                             reason=f"this system has {format_bytes(available)} available")
+    check_count("poses", count, keyword="max_poses", given=max_poses,
+                estimate=Estimate(memory, float(count) * SECONDS_PER_POSE[kind]),
+                cap=(kind, MAP_POSES[kind]))
 
 
 def _poses(robot: Robot, q: Sequence[Sequence[float]] | np.ndarray) -> np.ndarray:

@@ -29,7 +29,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from upspu_pin.batch.budget import SizeLimitError, available_memory, check_poses, format_bytes
+from upspu_pin.batch.budget import Estimate, check_count, sweep_estimate
 from upspu_pin.errors import (
     ConfigurationError,
     JointLimitError,
@@ -133,7 +133,7 @@ class HybridSweepResult:
 def check_size(hybrid: HybridRobot, count: int, *, max_poses: int | None = None) -> None:
     """Refuse a hybrid sweep (or grid) of ``count`` poses over the sweeps' pose limit.
 
-    The one rule of :func:`upspu_pin.batch.budget.check_poses` (``max_poses``,
+    The one rule of :func:`upspu_pin.batch.budget.check_count` (``max_poses``,
     ``UPSPU_MAX_POSES``, the memory available), with the hybrid's sizes: n
     coordinates, m legs, and the full (N, 6, 6) compliance it always holds.
 
@@ -143,14 +143,9 @@ def check_size(hybrid: HybridRobot, count: int, *, max_poses: int | None = None)
     Raises:
         SizeLimitError: Over the limit.
     """
-    try:
-        check_poses(count, n=hybrid.n, m=hybrid.parallel.m, full=True, max_poses=max_poses,
-                    what="hybrid poses")
-    except SizeLimitError as exc:  # the same refusal, with the hybrid's time per pose
-        reason = "" if exc.count > exc.limit else (
-            f"this system has {format_bytes(available_memory() or 0)} available")
-        raise SizeLimitError(exc.what, exc.count, exc.limit, keyword=exc.keyword, memory=exc.memory,
-                             seconds=count * SECONDS_PER_POSE, reason=reason) from None
+    memory = sweep_estimate(count, n=hybrid.n, m=hybrid.parallel.m, full=True).memory
+    check_count("hybrid poses", count, keyword="max_poses", given=max_poses,
+                estimate=Estimate(memory, float(count) * SECONDS_PER_POSE))
 
 
 def hybrid_grid(
