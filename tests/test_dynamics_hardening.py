@@ -198,7 +198,7 @@ def test_massless_bodies_make_the_frequencies_an_error() -> None:
 
 
 def test_a_map_over_too_many_poses_is_refused_before_any_work() -> None:
-    from upspu_pin.batch.budget import SizeLimitError
+    from upspu_pin.errors import SizeLimitError
 
     robot = up.load("3ups_pu")
     many = np.broadcast_to(PAPER, (20_000_000, 3))  # a view: no memory
@@ -214,8 +214,8 @@ def test_a_map_over_too_many_poses_is_refused_before_any_work() -> None:
 
 
 def test_a_map_has_its_own_default_limit(monkeypatch: pytest.MonkeyPatch) -> None:
-    from upspu_pin.batch.budget import SizeLimitError
     from upspu_pin.dynamics.maps import MAP_POSES
+    from upspu_pin.errors import SizeLimitError
 
     monkeypatch.delenv("UPSPU_MAX_POSES", raising=False)
     robot = up.load("3ups_pu")
@@ -228,7 +228,7 @@ def test_a_map_has_its_own_default_limit(monkeypatch: pytest.MonkeyPatch) -> Non
 
 
 def test_the_map_limit_follows_the_environment(monkeypatch: pytest.MonkeyPatch) -> None:
-    from upspu_pin.batch.budget import SizeLimitError
+    from upspu_pin.errors import SizeLimitError
 
     robot = up.load("3ups_pu")
     monkeypatch.setenv("UPSPU_MAX_POSES", "2")

@@ -12,8 +12,8 @@ import pytest
 import upspu_pin as up
 import upspu_pin.hybrid.sweep as hybrid_module
 from upspu_pin.batch import budget
-from upspu_pin.batch.budget import SizeLimitError
 from upspu_pin.cli import main
+from upspu_pin.errors import SizeLimitError
 from upspu_pin.hybrid import (
     hybrid_equilibrium,
     hybrid_grid,

@@ -18,6 +18,7 @@ import upspu_pin as up
 from upspu_pin.batch.cluster import connect, sweep_to_zarr
 from upspu_pin.batch.writers import zarr_store_problem
 from upspu_pin.cli import main
+from upspu_pin.errors import format_seconds
 from upspu_pin.io import tempname
 from upspu_pin.io.atomic import atomic_write_text
 from upspu_pin.io.target import make_folder
@@ -337,7 +338,7 @@ def test_a_refused_cli_sweep_gives_the_time_of_its_kernel_and_writer(
         err = capsys.readouterr().err
         seconds = budget.check_poses(10**8, n=3, m=3, max_poses=10**8, stored=False, kernel="numpy",
                                      output=out[2:]).seconds
-        assert f"and {budget.format_seconds(seconds)};" in err, err
+        assert f"and {format_seconds(seconds)};" in err, err
     assert not list(tmp_path.iterdir())
 
 

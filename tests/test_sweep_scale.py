@@ -206,10 +206,10 @@ def test_the_size_guard_counts_streamed_results_as_not_held() -> None:
     assert streamed.memory == budget.sweep_estimate(budget.STREAMED_POSES, n=3, m=3).memory
     assert streamed.memory < 1e9 < held.memory
     assert budget.check_poses(10**9, n=3, m=3, max_poses=10**9, stored=False).memory < 1e9
-    with pytest.raises(budget.SizeLimitError, match="max_poses"):
+    with pytest.raises(up.SizeLimitError, match="max_poses"):
         budget.check_poses(10**9, n=3, m=3, stored=False)  # the pose limit still holds
     robot = up.load("3ups_pu")
-    with pytest.raises(budget.SizeLimitError):
+    with pytest.raises(up.SizeLimitError):
         sweep_chunks(robot, pose_grid(robot, {"z": "0.3:1.0:20"}), max_poses=10)
     with pytest.raises(up.ConfigurationError):
         sweep_chunks(robot, grid_of(up.load("4ups_ps")))

@@ -38,6 +38,7 @@ from upspu_pin.batch import (
     DesignSweepResult,
     SweepReduction,
     SweepResult,
+    WriteSummary,
     design_sweep,
     sweep,
     sweep_reduce,
@@ -90,6 +91,7 @@ from upspu_pin.errors import (
     PrecisionError,
     SingularConfigurationError,
     SingularMassError,
+    SizeLimitError,
     UnderactuatedError,
     UnknownNameError,
     UnreachablePoseError,
@@ -121,11 +123,13 @@ from upspu_pin.hybrid import (
     TOOL_FRAME,
     ArmComparison,
     HybridEquilibrium,
+    HybridPose,
     HybridRobot,
     HybridSweepResult,
     SerialArm,
     ToolCompliance,
     ToolCongruenceStiffness,
+    ToolJacobian,
     available_arms,
     compare_with_arm_alone,
     hybrid_configuration,
@@ -153,14 +157,14 @@ from upspu_pin.kinematics.jacobians import (
     platform_jacobian,
 )
 from upspu_pin.statics import Equilibrium, PassiveLegStiffness, loaded_equilibrium
-from upspu_pin.stiffness.cct import congruence_stiffness
+from upspu_pin.stiffness.cct import CongruenceStiffness, congruence_stiffness
 from upspu_pin.stiffness.dsm import dexterous_stiffness
 from upspu_pin.stiffness.kcm import AXIS_ORDERS, kinetostatic_compliance
-from upspu_pin.stiffness.ksm import kinetostatic_stiffness, ksm_compliance
+from upspu_pin.stiffness.ksm import KinetostaticStiffness, kinetostatic_stiffness, ksm_compliance
 from upspu_pin.stiffness.models import stiffness_models
 from upspu_pin.stiffness.results import CartesianCompliance, JointStiffness, StiffnessModels
 from upspu_pin.stiffness.tsm import traditional_stiffness
-from upspu_pin.stiffness.vjm import LinkStiffness, virtual_joint_stiffness
+from upspu_pin.stiffness.vjm import LinkStiffness, VirtualJointStiffness, virtual_joint_stiffness
 from upspu_pin.viewer.hybrid_viewer import HybridViewer
 from upspu_pin.viewer.viewer import Viewer
 
@@ -179,6 +183,7 @@ __all__ = [
     "Clearance",
     "ClosedChainPose",
     "ConfigurationError",
+    "CongruenceStiffness",
     "Constraint",
     "ConventionError",
     "ConvergenceError",
@@ -191,12 +196,14 @@ __all__ = [
     "FrequencyMap",
     "GravityLoad",
     "HybridEquilibrium",
+    "HybridPose",
     "HybridRobot",
     "HybridStiffnessMap",
     "HybridSweepResult",
     "HybridViewer",
     "JointLimitError",
     "JointStiffness",
+    "KinetostaticStiffness",
     "Leg",
     "LinkStiffness",
     "LoadCapacityError",
@@ -224,12 +231,14 @@ __all__ = [
     "SerialArm",
     "SingularConfigurationError",
     "SingularMassError",
+    "SizeLimitError",
     "StiffnessMap",
     "StiffnessModels",
     "SweepReduction",
     "SweepResult",
     "ToolCompliance",
     "ToolCongruenceStiffness",
+    "ToolJacobian",
     "UnderactuatedError",
     "UnknownNameError",
     "UnreachablePoseError",
@@ -237,7 +246,9 @@ __all__ = [
     "Variant",
     "Viewer",
     "ViewerError",
+    "VirtualJointStiffness",
     "WorkspaceIndices",
+    "WriteSummary",
     "__version__",
     "available_arms",
     "clearances",

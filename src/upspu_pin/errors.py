@@ -8,6 +8,7 @@ act on it and the CLI can print one clear line.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 
@@ -369,3 +370,65 @@ class SingularMassError(UpspuError):
             f"{largest:.3e}), needs to exceed {threshold:.3e}; give the moving bodies masses and "
             f"inertias in the URDF (passive coordinates: {', '.join(self.axes)})"
         )
+
+
+class SizeLimitError(ParameterError):
+    """A batch job is larger than its limit: refused before any work is done.
+
+    Attributes:
+        what: What is counted, for example ``"poses"``.
+        count: How many were asked for.
+        limit: The limit in force.
+        keyword: The keyword (and option) that raises it, for example ``"max_poses"``.
+        env_var: The environment variable that raises it.
+        memory: Estimated memory [bytes].
+        seconds: Estimated time [s].
+    """
+
+    def __init__(
+        self, what: str, count: int, limit: int, *, keyword: str, memory: float, seconds: float,
+        reason: str = "",
+    ) -> None:
+        self.what = what
+        self.count = count
+        self.limit = limit
+        self.keyword = keyword
+        self.env_var = limit_variable(keyword)
+        self.memory = memory
+        self.seconds = seconds
+        option = "--" + keyword.replace("_", "-")
+        why = reason or f"the limit is {limit:,} {what}"
+        self.name, self.value = keyword, count
+        self.expected = f"at most {limit:,} {what}"
+        Exception.__init__(
+            self,
+            f"{count:,} {what} is too large: about {format_bytes(memory)} of memory and "
+            f"{format_seconds(seconds)}; {why} (raise it on purpose with {keyword}= in Python, "
+            f"{option} on the command line, or {self.env_var}=N)",
+        )
+
+
+def limit_variable(keyword: str) -> str:
+    """The environment variable that sets the limit of ``keyword``: ``max_poses`` -> ``UPSPU_MAX_POSES``."""
+    return "UPSPU_" + keyword.upper()
+
+
+def format_bytes(value: float) -> str:
+    """``value`` bytes as ``"25.6 GB"`` (powers of 1000)."""
+    if not math.isfinite(value):
+        return "an unbounded amount"
+    for unit in ("B", "kB", "MB", "GB", "TB", "PB"):
+        if value < 1000 or unit == "PB":
+            return f"{value:.3g} {unit}" if unit != "B" else f"{value:.0f} B"
+        value /= 1000
+    return f"{value:.3g} PB"  # pragma: no cover
+
+
+def format_seconds(value: float) -> str:
+    """``value`` seconds as ``"3.3 min"``, ``"2.1 h"`` or ``"4.5 years"``."""
+    if not math.isfinite(value):
+        return "forever"
+    for unit, size in (("years", 365.25 * 86400), ("days", 86400), ("h", 3600), ("min", 60)):
+        if value >= size:
+            return f"{value / size:.3g} {unit}"
+    return f"{value:.2g} s"

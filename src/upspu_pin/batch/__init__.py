@@ -19,7 +19,7 @@ from upspu_pin.batch.poses import sweep
 from upspu_pin.batch.reduce import QuantityStats, SweepReduction, sweep_reduce
 from upspu_pin.batch.result import SweepResult
 from upspu_pin.batch.stream import ChunkStream, sweep_chunks
-from upspu_pin.batch.writers import write_stream
+from upspu_pin.batch.writers import WriteSummary, write_stream
 
 __all__ = [
     "ChunkStream",
@@ -29,6 +29,7 @@ __all__ = [
     "QuantityStats",
     "SweepReduction",
     "SweepResult",
+    "WriteSummary",
     "design_sweep",
     "parse_grid",
     "pose_grid",

@@ -26,17 +26,15 @@ whatever the count, while the pose limit still applies.
 
 from __future__ import annotations
 
-import math
 import os
 from dataclasses import dataclass
 
-from upspu_pin.errors import ParameterError
+from upspu_pin.errors import ParameterError, SizeLimitError, format_bytes, limit_variable
 
 #: Default limits, by the name of their keyword.
 DEFAULT_LIMITS = {"max_poses": 10_000_000, "max_designs": 10_000, "max_frames": 2_000}
 #: Environment variables that raise (or lower) each limit.
-ENV_VARS = {"max_poses": "UPSPU_MAX_POSES", "max_designs": "UPSPU_MAX_DESIGNS",
-            "max_frames": "UPSPU_MAX_FRAMES"}
+ENV_VARS = {keyword: limit_variable(keyword) for keyword in DEFAULT_LIMITS}
 #: Rough cost of one pose on one core, per kernel, divided by n * m (degrees of freedom times
 #: legs) [s]. Measured (issue 23) as CPU time of one-thread streamed sweeps of 2e5 (numpy) and
 #: 5e5 (numba, loaded from its cache) poses of 3ups_pu, and 1e5 (numpy) of 6ups_ppps, on the
@@ -58,42 +56,6 @@ SECONDS_PER_FRAME = 5e-3
 STREAMED_POSES = 1 << 20
 #: Bytes per frame of an animation (transforms of every shape, as sent) [B].
 BYTES_PER_FRAME = 4_200
-
-
-class SizeLimitError(ParameterError):
-    """A batch job is larger than its limit: refused before any work is done.
-
-    Attributes:
-        what: What is counted, for example ``"poses"``.
-        count: How many were asked for.
-        limit: The limit in force.
-        keyword: The keyword (and option) that raises it, for example ``"max_poses"``.
-        env_var: The environment variable that raises it.
-        memory: Estimated memory [bytes].
-        seconds: Estimated time [s].
-    """
-
-    def __init__(
-        self, what: str, count: int, limit: int, *, keyword: str, memory: float, seconds: float,
-        reason: str = "",
-    ) -> None:
-        self.what = what
-        self.count = count
-        self.limit = limit
-        self.keyword = keyword
-        self.env_var = ENV_VARS[keyword]
-        self.memory = memory
-        self.seconds = seconds
-        option = "--" + keyword.replace("_", "-")
-        why = reason or f"the limit is {limit:,} {what}"
-        self.name, self.value = keyword, count
-        self.expected = f"at most {limit:,} {what}"
-        Exception.__init__(
-            self,
-            f"{count:,} {what} is too large: about {format_bytes(memory)} of memory and "
-            f"{format_seconds(seconds)}; {why} (raise it on purpose with {keyword}= in Python, "
-            f"{option} on the command line, or {self.env_var}=N)",
-        )
 
 
 @dataclass(frozen=True)
@@ -257,24 +219,3 @@ def available_memory() -> int | None:
     except (OSError, ValueError, IndexError):
         return None
     return None
-
-
-def format_bytes(value: float) -> str:
-    """``value`` bytes as ``"25.6 GB"`` (powers of 1000)."""
-    if not math.isfinite(value):
-        return "an unbounded amount"
-    for unit in ("B", "kB", "MB", "GB", "TB", "PB"):
-        if value < 1000 or unit == "PB":
-            return f"{value:.3g} {unit}" if unit != "B" else f"{value:.0f} B"
-        value /= 1000
-    return f"{value:.3g} PB"  # pragma: no cover
-
-
-def format_seconds(value: float) -> str:
-    """``value`` seconds as ``"3.3 min"``, ``"2.1 h"`` or ``"4.5 years"``."""
-    if not math.isfinite(value):
-        return "forever"
-    for unit, size in (("years", 365.25 * 86400), ("days", 86400), ("h", 3600), ("min", 60)):
-        if value >= size:
-            return f"{value / size:.3g} {unit}"
-    return f"{value:.2g} s"

@@ -46,7 +46,7 @@ from upspu_pin.batch.poses import Notify, Progress
 from upspu_pin.batch.stream import ChunkStream, Poses, sweep_chunks
 from upspu_pin.batch.writers import (
     ZARR_METADATA,
-    Summary,
+    WriteSummary,
     open_zarr_arrays,
     staged_folder,
     write_zarr_chunk,
@@ -198,7 +198,7 @@ def sweep_to_zarr(
     max_poses: int | None = None,
     workers: int | None = None,
     notify: Notify | None = None,
-) -> Summary:
+) -> WriteSummary:
     """Sweep ``poses`` into the Zarr store ``path``, here or on a Dask cluster: the same store.
 
     Args:
@@ -246,7 +246,7 @@ def sweep_to_zarr(
 
 def write_zarr_on(
     client: Any, stream: ChunkStream, path: str | os.PathLike[str], *, chunks_per_task: int | None = None
-) -> Summary:
+) -> WriteSummary:
     """Write the Zarr store of ``stream`` to ``path`` with the workers of ``client`` (see the module).
 
     The store equals the one :func:`~upspu_pin.batch.writers.write_zarr_stream`
@@ -273,7 +273,7 @@ def write_zarr_on(
     bounds = chunk_bounds(stream.count, stream.chunk_size)
     parts = [_part(stream, tuple(bounds[i:i + per_task])) for i in range(0, len(bounds), per_task)]
     recipe = _Recipe.of(stream)
-    summary = Summary()
+    summary = WriteSummary()
     with staged_folder(path) as tmp:
         zarr_layout(zarr.open_group(str(tmp), mode="w"), stream)
         store = os.fspath(tmp.resolve())
@@ -364,14 +364,14 @@ def _part(stream: ChunkStream, spans: tuple[tuple[int, int], ...]) -> _Part:
     return _Part(spans, stream.poses(start, stop), start)
 
 
-def _write_part(part: _Part, *, recipe: _Recipe, store: str) -> Summary:
+def _write_part(part: _Part, *, recipe: _Recipe, store: str) -> WriteSummary:
     """The task: compute the chunks of ``part`` on this worker and write them into ``store``."""
     robot = recipe.robot
     count = part.rows.size if isinstance(part.rows, PoseGrid) else part.rows.shape[0]
     stream = sweep_chunks(robot, part.rows, k=recipe.k, c=recipe.c, full=recipe.full,
                           kernel=recipe.kernel, limits=recipe.limits, chunk_size=recipe.chunk_size,
                           workers=1, max_poses=max(1, count))  # the client checked the size
-    summary = Summary()
+    summary = WriteSummary()
     if _abandoned(store):
         return summary
     arrays = open_zarr_arrays(store)

@@ -6,7 +6,7 @@ import sys
 import time
 from typing import TextIO
 
-from upspu_pin.batch.budget import format_seconds
+from upspu_pin.errors import format_seconds
 
 
 class ProgressBar:

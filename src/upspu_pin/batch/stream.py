@@ -25,7 +25,7 @@ from upspu_pin.batch.pipeline import Pipeline, chunk_bounds, ordered_map, resolv
 from upspu_pin.batch.poses import Notify, Progress, assemble, check_poses, prepare
 from upspu_pin.batch.result import SweepResult
 from upspu_pin.description.robot import Robot
-from upspu_pin.errors import ConfigurationError
+from upspu_pin.errors import ConfigurationError, format_seconds
 from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K
 
 Poses = PoseGrid | Sequence[Sequence[float]] | np.ndarray
@@ -174,5 +174,5 @@ def fast_hint(robot: Robot, count: int, kernel: str) -> str:
     numpy_s = budget.seconds_per_pose("numpy", n=robot.n, m=robot.m)
     numba_s = budget.seconds_per_pose("numba", n=robot.n, m=robot.m)
     return (f"numba is not installed, so the numpy kernel computes these {count:,} poses "
-            f"(about {budget.format_seconds(count * numpy_s)} on one core); pip install "
+            f"(about {format_seconds(count * numpy_s)} on one core); pip install "
             f"'upspu-pin[fast]' would make it about {numpy_s / numba_s:.0f}x faster")

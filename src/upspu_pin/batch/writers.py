@@ -69,7 +69,7 @@ _METADATA_MAX = 1 << 20
 _COPY_BLOCK = 1 << 22
 
 
-class Summary:
+class WriteSummary:
     """Counts over the poses written (the CLI's summary line), gathered chunk by chunk.
 
     Attributes:
@@ -90,7 +90,7 @@ class Summary:
         self.out_of_limits += int((chunk.outside_joint_limits | chunk.outside_strokes
                                    | chunk.outside_u_limits).sum())
 
-    def merge(self, other: Summary) -> None:
+    def merge(self, other: WriteSummary) -> None:
         """Add the counts of ``other`` (the summary of other chunks)."""
         self.poses += other.poses
         self.valid += other.valid
@@ -98,7 +98,7 @@ class Summary:
         self.out_of_limits += other.out_of_limits
 
 
-def write_stream(stream: ChunkStream, path: str | os.PathLike[str]) -> Summary:
+def write_stream(stream: ChunkStream, path: str | os.PathLike[str]) -> WriteSummary:
     """Compute ``stream`` and write it to ``path`` (by its ending: ``.csv``, ``.npz`` or ``.zarr``).
 
     Raises:
@@ -115,9 +115,9 @@ def write_stream(stream: ChunkStream, path: str | os.PathLike[str]) -> Summary:
     raise OutputError(name, "the name must end in " + ", ".join(SUFFIXES))
 
 
-def write_csv_stream(stream: ChunkStream, path: str | os.PathLike[str]) -> Summary:
+def write_csv_stream(stream: ChunkStream, path: str | os.PathLike[str]) -> WriteSummary:
     """The CSV of :func:`upspu_pin.batch.export.write_csv`, chunk by chunk."""
-    summary = Summary()
+    summary = WriteSummary()
 
     def writer(handle: IO[bytes]) -> None:
         for i, chunk in enumerate(stream):
@@ -132,9 +132,9 @@ def write_csv_stream(stream: ChunkStream, path: str | os.PathLike[str]) -> Summa
     return summary
 
 
-def write_npz_stream(stream: ChunkStream, path: str | os.PathLike[str]) -> Summary:
+def write_npz_stream(stream: ChunkStream, path: str | os.PathLike[str]) -> WriteSummary:
     """The NPZ of :func:`upspu_pin.batch.export.write_npz`, chunk by chunk (see the module)."""
-    summary = Summary()
+    summary = WriteSummary()
     dest, _ = resolve_target(path)
     tempname.remove_stale(dest)
     try:
@@ -182,7 +182,7 @@ def write_npz_stream(stream: ChunkStream, path: str | os.PathLike[str]) -> Summa
     return summary
 
 
-def write_zarr_stream(stream: ChunkStream, path: str | os.PathLike[str]) -> Summary:
+def write_zarr_stream(stream: ChunkStream, path: str | os.PathLike[str]) -> WriteSummary:
     """A Zarr store (a folder) of the arrays of ``as_arrays()``, chunk by chunk (see the module).
 
     Raises:
@@ -190,7 +190,7 @@ def write_zarr_stream(stream: ChunkStream, path: str | os.PathLike[str]) -> Summ
         OutputError: The store cannot be written.
     """
     zarr = zarr_module()
-    summary = Summary()
+    summary = WriteSummary()
     with staged_folder(path) as tmp:
         arrays = zarr_layout(zarr.open_group(str(tmp), mode="w"), stream)
         start = 0

@@ -17,7 +17,6 @@ import argparse
 import sys
 
 from upspu_pin.batch import budget
-from upspu_pin.batch.budget import SizeLimitError
 from upspu_pin.batch.cluster import connect, write_zarr_on
 from upspu_pin.batch.grid import pose_grid
 from upspu_pin.batch.kernels import KERNELS
@@ -27,7 +26,7 @@ from upspu_pin.batch.writers import check_zarr_output, write_stream
 from upspu_pin.cli._mount import add_hybrid_sweep_options, mounted, refuse_tool_loads, run_hybrid_sweep
 from upspu_pin.cli.options import add_actuators, add_limit, add_model, count, load_model, per_leg
 from upspu_pin.description.axes import axis_unit, describe, fill_unset, parse_assignments
-from upspu_pin.errors import ParameterError
+from upspu_pin.errors import ParameterError, SizeLimitError, format_seconds
 
 #: Sweeps with at least this many poses show a progress bar (on a terminal).
 PROGRESS_MIN_POSES = 200_000
@@ -105,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
                           max_poses=args.max_poses, workers=args.workers, notify=_say)
     if show:
         seconds = grid.size * budget.seconds_per_pose(stream.kernel, n=robot.n, m=robot.m, output=output)
-        print(f"writing {grid.size} poses to {out} ... (about {budget.format_seconds(seconds)} on one "
+        print(f"writing {grid.size} poses to {out} ... (about {format_seconds(seconds)} on one "
               f"core, kernel {stream.kernel})", file=sys.stderr, flush=True)
     try:
         if args.scheduler is None:

@@ -22,12 +22,11 @@ from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING
 
-from upspu_pin.batch.budget import format_bytes
 from upspu_pin.cli._mount import add_mount_options, mounted, parse_arm_q
 from upspu_pin.cli.options import add_actuators, add_model, add_pose, load_model, number, parse_list, per_leg
 from upspu_pin.description.axes import home_pose, parse_pose
 from upspu_pin.description.robot import Robot
-from upspu_pin.errors import ConfigurationError, ParameterError
+from upspu_pin.errors import ConfigurationError, ParameterError, format_bytes
 from upspu_pin.kinematics.inverse import inverse_kinematics
 from upspu_pin.viewer.ellipsoids import MODELS
 from upspu_pin.viewer.meshes import DISPLAY_TRIANGLES

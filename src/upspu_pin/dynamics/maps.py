@@ -11,7 +11,7 @@ and 20 ms for the deflection (which solves the exact equilibrium too; 3ups_pu,
 one core).
 
 **Size.** A map over more poses than its limit is refused before any pose is
-evaluated, with :class:`~upspu_pin.batch.budget.SizeLimitError` and the
+evaluated, with :class:`~upspu_pin.errors.SizeLimitError` and the
 estimate of its time and memory. The limits are those of the sweeps
 (:mod:`upspu_pin.batch.budget`: ``max_poses=``, ``UPSPU_MAX_POSES``), but
 without one raised on purpose a map takes at most the poses of about ten
