@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from upspu_pin.design.evaluate import DesignEvaluation
+from upspu_pin.design.polish import polish_budget, polish_front
 from upspu_pin.design.problem import DesignProblem
 from upspu_pin.errors import (
     ConfigurationError,
@@ -138,22 +139,23 @@ def _pymoo(name: str, population: int, offspring: int | None) -> tuple[Any, Any]
     """The algorithm and our pymoo problem class, imported lazily (pymoo is optional)."""
     try:
         from upspu_pin.design.pymoo_problem import PymooProblem
+        from upspu_pin.design.pymoo_repair import BoundRepair
 
         if name == "nsga2":
             from pymoo.algorithms.moo.nsga2 import NSGA2  # type: ignore[import-untyped]
 
-            return NSGA2(pop_size=population, n_offsprings=offspring), PymooProblem
+            return NSGA2(pop_size=population, n_offsprings=offspring, repair=BoundRepair()), PymooProblem
         if name == "smsemoa":
             from pymoo.algorithms.moo.sms import SMSEMOA  # type: ignore[import-untyped]
 
-            return SMSEMOA(pop_size=population, n_offsprings=offspring), PymooProblem
+            return SMSEMOA(pop_size=population, n_offsprings=offspring, repair=BoundRepair()), PymooProblem
         if name == "de":
             from pymoo.algorithms.soo.nonconvex.de import DE  # type: ignore[import-untyped]
 
-            return DE(pop_size=population, n_offsprings=offspring), PymooProblem
+            return DE(pop_size=population, n_offsprings=offspring, repair=BoundRepair()), PymooProblem
         from pymoo.algorithms.soo.nonconvex.ga import GA  # type: ignore[import-untyped]
 
-        return GA(pop_size=population, n_offsprings=offspring), PymooProblem
+        return GA(pop_size=population, n_offsprings=offspring, repair=BoundRepair()), PymooProblem
     except ImportError as exc:
         raise MissingDependencyError("pymoo", "design", "the design optimiser") from exc
 
@@ -211,17 +213,18 @@ def optimize(
                          seed=seed, algorithm=algorithm)
     key = _fingerprint(problem, seed, population, evaluations, offspring, name)
     path = Path(checkpoint) if checkpoint is not None else None
+    reserve = polish_budget(evaluations, population=population, objectives=len(problem.objectives))
     if resume and path is not None and path.exists():
         solver, archive, history = _load(path, key)
     else:
         solver, PymooProblem = _pymoo(name, population, offspring)
-        solver.setup(PymooProblem(problem), termination=("n_evals", evaluations), seed=seed)
+        solver.setup(PymooProblem(problem), termination=("n_evals", evaluations - reserve), seed=seed)
         archive, history = [], []
     adapter = solver.problem
     adapter.client = client
     while solver.has_next():
         pop = solver.ask()
-        pop = pop[: evaluations - len(archive)]  # never more than ``evaluations`` in all
+        pop = pop[: evaluations - reserve - len(archive)]  # never more than ``evaluations`` in all
         solver.evaluator.eval(adapter, pop)
         solver.tell(infills=pop)
         archive.extend(adapter.evaluated)
@@ -229,6 +232,11 @@ def optimize(
         if path is not None:
             atomic_write_bytes(path, pickle.dumps({"format": _FORMAT, "key": key, "algorithm": solver,
                                                    "archive": archive, "history": history}))
+        if progress is not None:
+            progress(len(archive), evaluations)
+    if reserve:  # a pure function of the search's archive: the same after a resume
+        archive = [*archive, *polish_front(problem, archive, evaluations=reserve, client=client)]
+        history.append(_summary(problem, archive))
         if progress is not None:
             progress(len(archive), evaluations)
     return _result(problem, archive, history, seed, name)
