@@ -90,11 +90,7 @@ def test_a_polished_run_repeats_and_resumes_to_the_same_bits(tmp_path: Path) -> 
     problem = _problem(PROBLEMS["bound"])
     options = {"evaluations": 60, "population": 4, "seed": 3}
     assert polish_budget(60, population=4, objectives=2) == 12
-    # A first run in a process may switch from the numpy to the numba kernel midway (kernel="auto"
-    # once numba's kernel is loaded), which changes the objectives' last bits, not the designs.
-    first = optimize(problem, **options)  # type: ignore[arg-type]
     whole = optimize(problem, **options)  # type: ignore[arg-type]
-    np.testing.assert_array_equal(first.X, whole.X)
     assert len(whole.X) == 60 and whole.history[-1]["evaluations"] == 60
     assert whole.history[-2]["evaluations"] == 48
     again = optimize(problem, **options)  # type: ignore[arg-type]
@@ -176,7 +172,6 @@ def test_a_dask_client_gives_the_same_polished_run() -> None:
     distributed = pytest.importorskip("distributed")
     problem = _problem(PROBLEMS["bound"])
     options = {"evaluations": 60, "population": 4, "seed": 7}
-    optimize(problem, **options)  # type: ignore[arg-type]  # the kernel settles (see above)
     here = optimize(problem, **options)  # type: ignore[arg-type]
     with distributed.Client(processes=False, n_workers=2, threads_per_worker=1,
                             dashboard_address=None) as client:

@@ -13,7 +13,10 @@ one generation at a time (pymoo's ask and tell):
 * ``"ga"``, pymoo's single-objective genetic algorithm.
 
 Whatever the algorithm, the result's front is the non-dominated set of
-*every* design evaluated (an archive), not only the last population's. Each generation's designs are
+*every* design evaluated (an archive), not only the last population's. With two objectives or
+more and a budget of at least 12.5 generations, the search snaps parameters near a bound onto it
+and the last fifth of the evaluations polish the front (:mod:`~upspu_pin.design.polish`, a pure
+function of the search's archive, so a resumed run polishes the same). Each generation's designs are
 evaluated by :func:`~upspu_pin.design.evaluate.evaluate_designs`, in-process
 or on a Dask client. After every generation the whole state (the algorithm
 with its random generator, every evaluated design, the history) is pickled
@@ -68,8 +71,8 @@ class OptimizationResult:
         feasible: (E,) built and within every constraint.
         errors: (E,) why a design failed, or ``""``.
         front: Indices (into X) of the feasible non-dominated designs, sorted by the first objective.
-        history: Per generation: evaluations so far, the front's size and each
-            objective's best feasible value.
+        history: Per generation (and one for the polish, when it ran): evaluations so
+            far, the front's size and each objective's best feasible value.
         seed: The seed.
         parameter_names: Names of the columns of X.
         objective_names: Names of the columns of ``objectives``.
@@ -185,7 +188,8 @@ def optimize(
 
     Args:
         problem: The problem.
-        evaluations: Design evaluations in all (the last generation is cut to fit).
+        evaluations: Design evaluations in all (the last generation is cut to fit), the
+            polish's included (:func:`~upspu_pin.design.polish.polish_budget`).
         population: The population size. 16 is a good size for 2 parameters
             and budgets of some 1000 evaluations (``tests/test_design_front.py``).
         offspring: Designs per generation (default: pymoo's, the population
@@ -211,9 +215,9 @@ def optimize(
         raise ParameterError("resume", resume, "a checkpoint file to resume from")
     name = check_options(problem, evaluations=evaluations, population=population, offspring=offspring,
                          seed=seed, algorithm=algorithm)
-    key = _fingerprint(problem, seed, population, evaluations, offspring, name)
-    path = Path(checkpoint) if checkpoint is not None else None
     reserve = polish_budget(evaluations, population=population, objectives=len(problem.objectives))
+    key = _fingerprint(problem, seed, population, evaluations, offspring, name, "bound repair", reserve)
+    path = Path(checkpoint) if checkpoint is not None else None
     if resume and path is not None and path.exists():
         solver, archive, history = _load(path, key)
     else:
@@ -224,7 +228,7 @@ def optimize(
     adapter.client = client
     while solver.has_next():
         pop = solver.ask()
-        pop = pop[: evaluations - reserve - len(archive)]  # never more than ``evaluations`` in all
+        pop = pop[: max(evaluations - reserve - len(archive), 0)]  # never more than ``evaluations``
         solver.evaluator.eval(adapter, pop)
         solver.tell(infills=pop)
         archive.extend(adapter.evaluated)
