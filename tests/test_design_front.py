@@ -55,7 +55,7 @@ def test_the_front_matches_a_brute_force_grid_at_ten_times_fewer_evaluations(
     grid-front point to the nearest point of the found front is at most 0.01.
     This is a plain distance: a found point better than the grid's by more than
     1 % would fail it too. Measured on seeds 0-11: the largest distance is
-    0.0048-0.0080.
+    0.0048-0.0080; with the bound repair and the polish (issue 23), 0.0021-0.0042.
     """
     problem, _, objectives = grid
     reference = objectives[pareto_front(objectives)]

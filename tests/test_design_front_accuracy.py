@@ -15,7 +15,8 @@ by its range over the grid's front, the largest distance from a grid-front
 point to the nearest found point. Measured (seeds 0-9): before the bound
 repair and the polish (:mod:`upspu_pin.design.polish`), max 0.0106 and
 median 0.0075 (``bound``), max 0.0103 and median 0.0074 (``interior``);
-after, see the test's docstring.
+after, max 0.0032 and median 0.0024 (``bound``), max 0.0028 and median
+0.0026 (``interior``).
 """
 
 from __future__ import annotations
