@@ -14,6 +14,8 @@
 * :mod:`~upspu_pin.design.optimize`: NSGA-II, SMS-EMOA, differential evolution
   or a GA (pymoo, the ``design`` extra), seeded, checkpointed and resumable
   (:func:`optimize`);
+* :mod:`~upspu_pin.design.polish`: the optimiser's bound repair and the local
+  polish of its front (:func:`~upspu_pin.design.polish.polish_front`);
 * :mod:`~upspu_pin.design.problem_file`: a problem from a TOML file (:func:`read_problem`).
 
 See ``docs/design.md`` for what each index means and its source.
