@@ -80,7 +80,6 @@ def test_the_front_matches_the_grid_on_every_seed(name: str) -> None:
     assert max(distances) <= 0.005, np.round(distances, 4).tolist()
 
 
-@pytest.mark.slow
 def test_a_polished_run_repeats_and_resumes_to_the_same_bits(tmp_path: Path) -> None:
     """The polish is a pure function of the search's archive: rerun and resume give the same bits.
 
@@ -167,7 +166,6 @@ def test_the_polish_leaves_categorical_parameters_alone() -> None:
     assert all(float(e.x[2]).is_integer() for e in new)
 
 
-@pytest.mark.slow
 def test_a_dask_client_gives_the_same_polished_run() -> None:
     """The polish evaluates on the client too, with the same designs and figures as in-process."""
     distributed = pytest.importorskip("distributed")
