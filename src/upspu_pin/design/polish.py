@@ -5,8 +5,8 @@ An evolutionary search samples the interior of the search box: its operators
 bound, and its front thins out where the front is long. A front that lies
 along a bound (for example the smallest base radius ``rb``, the usual trade-off
 of compliance against installation radius) is then found a little inside the
-box, and its ends and gaps are sampled unevenly (issue 23: 0.8–3.3 % off a
-brute-force grid's front at 1000 evaluations). Two measures fix it:
+box, and its ends and gaps are sampled unevenly (issue 23: up to 1.06 % off a
+brute-force grid's front at 1000 evaluations, ten seeds). Two measures fix it:
 
 * the search snaps a parameter within :data:`SNAP` of its range to the bound
   (:class:`~upspu_pin.design.pymoo_repair.BoundRepair`, a pymoo repair), so that
