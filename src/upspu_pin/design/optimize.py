@@ -13,7 +13,10 @@ one generation at a time (pymoo's ask and tell):
 * ``"ga"``, pymoo's single-objective genetic algorithm.
 
 Whatever the algorithm, the result's front is the non-dominated set of
-*every* design evaluated (an archive), not only the last population's. Each generation's designs are
+*every* design evaluated (an archive), not only the last population's. With two objectives or
+more and a budget of at least 12.5 generations, the search snaps parameters near a bound onto it
+and the last fifth of the evaluations polish the front (:mod:`~upspu_pin.design.polish`, a pure
+function of the search's archive, so a resumed run polishes the same). Each generation's designs are
 evaluated by :func:`~upspu_pin.design.evaluate.evaluate_designs`, in-process
 or on a Dask client. After every generation the whole state (the algorithm
 with its random generator, every evaluated design, the history) is pickled
@@ -35,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from upspu_pin.design.evaluate import DesignEvaluation
+from upspu_pin.design.polish import polish_budget, polish_front
 from upspu_pin.design.problem import DesignProblem
 from upspu_pin.errors import (
     ConfigurationError,
@@ -67,8 +71,8 @@ class OptimizationResult:
         feasible: (E,) built and within every constraint.
         errors: (E,) why a design failed, or ``""``.
         front: Indices (into X) of the feasible non-dominated designs, sorted by the first objective.
-        history: Per generation: evaluations so far, the front's size and each
-            objective's best feasible value.
+        history: Per generation (and one for the polish, when it ran): evaluations so
+            far, the front's size and each objective's best feasible value.
         seed: The seed.
         parameter_names: Names of the columns of X.
         objective_names: Names of the columns of ``objectives``.
@@ -138,22 +142,23 @@ def _pymoo(name: str, population: int, offspring: int | None) -> tuple[Any, Any]
     """The algorithm and our pymoo problem class, imported lazily (pymoo is optional)."""
     try:
         from upspu_pin.design.pymoo_problem import PymooProblem
+        from upspu_pin.design.pymoo_repair import BoundRepair
 
         if name == "nsga2":
             from pymoo.algorithms.moo.nsga2 import NSGA2  # type: ignore[import-untyped]
 
-            return NSGA2(pop_size=population, n_offsprings=offspring), PymooProblem
+            return NSGA2(pop_size=population, n_offsprings=offspring, repair=BoundRepair()), PymooProblem
         if name == "smsemoa":
             from pymoo.algorithms.moo.sms import SMSEMOA  # type: ignore[import-untyped]
 
-            return SMSEMOA(pop_size=population, n_offsprings=offspring), PymooProblem
+            return SMSEMOA(pop_size=population, n_offsprings=offspring, repair=BoundRepair()), PymooProblem
         if name == "de":
             from pymoo.algorithms.soo.nonconvex.de import DE  # type: ignore[import-untyped]
 
-            return DE(pop_size=population, n_offsprings=offspring), PymooProblem
+            return DE(pop_size=population, n_offsprings=offspring, repair=BoundRepair()), PymooProblem
         from pymoo.algorithms.soo.nonconvex.ga import GA  # type: ignore[import-untyped]
 
-        return GA(pop_size=population, n_offsprings=offspring), PymooProblem
+        return GA(pop_size=population, n_offsprings=offspring, repair=BoundRepair()), PymooProblem
     except ImportError as exc:
         raise MissingDependencyError("pymoo", "design", "the design optimiser") from exc
 
@@ -183,7 +188,8 @@ def optimize(
 
     Args:
         problem: The problem.
-        evaluations: Design evaluations in all (the last generation is cut to fit).
+        evaluations: Design evaluations in all (the last generation is cut to fit), the
+            polish's included (:func:`~upspu_pin.design.polish.polish_budget`).
         population: The population size. 16 is a good size for 2 parameters
             and budgets of some 1000 evaluations (``tests/test_design_front.py``).
         offspring: Designs per generation (default: pymoo's, the population
@@ -209,19 +215,20 @@ def optimize(
         raise ParameterError("resume", resume, "a checkpoint file to resume from")
     name = check_options(problem, evaluations=evaluations, population=population, offspring=offspring,
                          seed=seed, algorithm=algorithm)
-    key = _fingerprint(problem, seed, population, evaluations, offspring, name)
+    reserve = polish_budget(evaluations, population=population, objectives=len(problem.objectives))
+    key = _fingerprint(problem, seed, population, evaluations, offspring, name, "bound repair", reserve)
     path = Path(checkpoint) if checkpoint is not None else None
     if resume and path is not None and path.exists():
         solver, archive, history = _load(path, key)
     else:
         solver, PymooProblem = _pymoo(name, population, offspring)
-        solver.setup(PymooProblem(problem), termination=("n_evals", evaluations), seed=seed)
+        solver.setup(PymooProblem(problem), termination=("n_evals", evaluations - reserve), seed=seed)
         archive, history = [], []
     adapter = solver.problem
     adapter.client = client
     while solver.has_next():
         pop = solver.ask()
-        pop = pop[: evaluations - len(archive)]  # never more than ``evaluations`` in all
+        pop = pop[: max(evaluations - reserve - len(archive), 0)]  # never more than ``evaluations``
         solver.evaluator.eval(adapter, pop)
         solver.tell(infills=pop)
         archive.extend(adapter.evaluated)
@@ -229,6 +236,11 @@ def optimize(
         if path is not None:
             atomic_write_bytes(path, pickle.dumps({"format": _FORMAT, "key": key, "algorithm": solver,
                                                    "archive": archive, "history": history}))
+        if progress is not None:
+            progress(len(archive), evaluations)
+    if reserve:  # a pure function of the search's archive: the same after a resume
+        archive = [*archive, *polish_front(problem, archive, evaluations=reserve, client=client)]
+        history.append(_summary(problem, archive))
         if progress is not None:
             progress(len(archive), evaluations)
     return _result(problem, archive, history, seed, name)
