@@ -105,11 +105,9 @@ def _figures(problem: DesignProblem, x: np.ndarray) -> tuple[list[float], list[f
     design = problem.design(x)
     robot = design_robot(problem.variant, design, fast=problem.fast_build)
     leg_radius = problem.base.replace(**design).leg_radius
-    # numpy always: "auto" switches to numba once a background thread has loaded it, and the two
-    # kernels differ in the last bits, so a seeded run's figures would depend on timing. A design's
-    # build (some 2-7 ms) outweighs numpy's 1.1 us a pose against numba's 0.15 us.
-    result = sweep(robot, problem.workspace_of(design), k=problem.k, c=problem.c, limits=True,
-                   kernel="numpy")
+    # The default kernel: "auto" picks by the workspace's size alone (batch/kernels.py), so a
+    # seeded run's figures never depend on what happens to be compiled or loaded.
+    result = sweep(robot, problem.workspace_of(design), k=problem.k, c=problem.c, limits=True)
     cache: dict[str, Any] = {}
 
     def valid_poses() -> np.ndarray:
