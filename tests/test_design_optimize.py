@@ -54,11 +54,45 @@ def _problem(**changes: object) -> DesignProblem:
     ({"constraints": (Constraint("clearance", 0.0),)}, up.UnknownNameError, "constraint"),
     ({"constraints": (Constraint("leg_clearance", float("nan")),)}, up.ParameterError, "finite"),
     ({"workspace": np.zeros((4, 2))}, up.ConfigurationError, "task poses"),
-    ({"k": -1.0}, up.ParameterError, "positive"),
+    ({"k": -1.0}, up.ParameterError, "1e-100"),
+    # Issue 23: checked when built, not after a whole run of failed designs.
+    ({"k": 1e300}, up.ParameterError, "1e-100"),
+    ({"c": True}, up.ParameterError, "1e-100"),
+    ({"objectives": (Objective("worst_compliance", measure="bogus"),)}, up.UnknownNameError,
+     "passive_pz"),
+    ({"objectives": (Objective("worst_compliance", measure=3),)}, up.UnknownNameError,  # type: ignore[arg-type]
+     "measure"),
+    ({"objectives": (Objective("mean_compliance", measure="theta_x"),)}, up.UnknownNameError,
+     "passive_rx"),
+    ({"objectives": (Objective("worst_compliance", model="kcm", measure="passive_pz"),)},
+     up.UnknownNameError, "theta_z"),
+    ({"objectives": (Objective(["gci"]),)}, up.UnknownNameError, "objective"),  # type: ignore[arg-type]
+    ({"objectives": (Objective("gci", model={"a": 1}),)}, up.UnknownNameError, "model"),  # type: ignore[arg-type]
+    ({"constraints": (Constraint(["leg_clearance"], 0.0),)}, up.UnknownNameError, "constraint"),  # type: ignore[arg-type]
+    ({"workspace": [[0.8, True, 0.0]]}, up.ConfigurationError, "no booleans"),
+    ({"workspace": [[0.8, 0.1j, 0.0]]}, up.ConfigurationError, "complex"),
+    ({"workspace": np.array([[0.8, 0.0, 0.0]], dtype=complex)}, up.ConfigurationError, "complex"),
+    ({"workspace": np.array([[True, False, False]])}, up.ConfigurationError, "booleans"),
+    ({"workspace": "0.8 0 0"}, up.ConfigurationError, "task poses"),
+    ({"workspace": []}, up.ConfigurationError, "task poses"),
 ])
 def test_a_bad_problem_fails_when_built(changes: dict[str, object], error: type, match: str) -> None:
     with pytest.raises(error, match=match):
         _problem(**changes)
+
+
+def test_good_measures_and_workspaces_are_kept() -> None:
+    for measure in ("passive_pz", "passive_rx", "trace"):
+        assert _problem(objectives=(Objective("worst_compliance", measure=measure),)).objectives[0].measure \
+            == measure
+    problem = _problem(objectives=(Objective("gci", measure="anything"),
+                                   Objective("valid_fraction", measure=3)))  # type: ignore[arg-type]
+    got = evaluate_design(problem, [0.18, 0.09])  # neither reads a measure
+    assert got.error == "" and 0 < got.objectives[0] <= 1 and got.objectives[1] > 0
+    rows = [[0.8, 0.0, 0.0], [0.7, 0.1, -0.1]]
+    np.testing.assert_array_equal(_problem(workspace=rows).workspace, rows)
+    np.testing.assert_array_equal(_problem(workspace=np.array(rows, dtype=np.float32)).workspace,
+                                  np.array(rows, dtype=np.float32))
 
 
 def test_bad_run_options_fail_before_any_work(tmp_path: Path) -> None:

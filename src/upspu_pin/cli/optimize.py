@@ -1,10 +1,14 @@
 """``upspu-pin optimize PROBLEM.toml --out DIR``: design optimisation from a problem file.
 
-The problem file (:mod:`upspu_pin.design.problem_file`) is read and checked
-whole, and DIR made, before any design is evaluated. The run
+The problem file (:mod:`upspu_pin.design.problem_file`), the run options,
+their size (the design limit, ``--max-designs``) and DIR are checked before
+anything is made: a bad input is one error line, exit 2, and DIR is not
+created. Without ``--resume``, DIR must not hold an earlier run's files (its
+checkpoint or results): they are never replaced or mixed with a new run's;
+pass ``--resume`` to continue that run, or choose another folder. The run
 (:func:`upspu_pin.design.optimize`) shows a progress bar on standard error,
-checkpoints to ``DIR/checkpoint.pkl`` after every generation (``--resume``
-continues from it) and writes, each file atomically:
+checkpoints to ``DIR/checkpoint.json`` after every generation (data only;
+``--resume`` continues from it) and writes, each file atomically:
 
 * ``front.csv`` and ``front.json``: the Pareto-optimal designs, with their
   index into the evaluations, generator parameters, objectives and
@@ -12,8 +16,12 @@ continues from it) and writes, each file atomically:
   ``upspu-pin view`` command that shows it);
 * ``evaluations.csv``: every evaluated design, feasible or not, and why not;
 * ``history.json``: per generation, evaluations, front size and best values;
-* ``front.png`` and ``traces.png``: the Pareto front and the parameter traces
-  (unless ``--no-plots``; matplotlib needed).
+* ``front.png`` and ``traces.png``: the Pareto front and the parameter traces,
+  and ``chosen_map.png``, the compliance map of the chosen design (when the
+  front is not empty), unless ``--no-plots`` (matplotlib needed).
+
+Column names carry their units (``worst_compliance [sum of m/N and rad/(N·m)]``,
+``rb [m]``): :func:`column_label`.
 
 :func:`front_design` reads a design of a written front back by its index.
 """
@@ -25,6 +33,7 @@ import csv
 import io
 import json
 import math
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -32,14 +41,20 @@ from typing import Any
 import numpy as np
 
 from upspu_pin.batch.progress import ProgressBar
-from upspu_pin.cli.options import make_folder
+from upspu_pin.cli.options import add_limit, make_folder
+from upspu_pin.design.files import FRONT_FILE_LIMIT, read_regular_file
 from upspu_pin.design.optimize import OptimizationResult, check_options, optimize
 from upspu_pin.design.problem_file import read_problem
-from upspu_pin.errors import ModelFileError, ParameterError
+from upspu_pin.errors import ModelFileError, OutputError, ParameterError
 from upspu_pin.io.atomic import atomic_write_text
 
 #: The checkpoint's file name in DIR.
-CHECKPOINT = "checkpoint.pkl"
+CHECKPOINT = "checkpoint.json"
+#: The pickled checkpoint of older versions: never read (a pickle can run code), never replaced.
+OLD_CHECKPOINT = "checkpoint.pkl"
+#: The results a run writes into DIR.
+OUTPUTS = ("front.csv", "front.json", "evaluations.csv", "history.json", "front.png", "traces.png",
+           "chosen_map.png")
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -49,13 +64,17 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         help="optimise a design (NSGA-II, DE, ...) from a TOML problem file; write the front and plots",
         description="Read the problem (variant, parameters with bounds or choices, objectives, "
         "constraints, task workspace, [run] options) from PROBLEM.toml, optimise it and write "
-        "front.csv, front.json, evaluations.csv, history.json, front.png and traces.png into "
-        "DIR. See docs/design.md for the file's format.",
+        "front.csv, front.json, evaluations.csv, history.json, front.png, traces.png and "
+        f"chosen_map.png (the chosen design's compliance map), and {CHECKPOINT}, into DIR. "
+        "See docs/design.md for the file's format.",
     )
     p.add_argument("problem", metavar="PROBLEM.toml", help="the problem file")
-    p.add_argument("--out", required=True, metavar="DIR", help="folder for the results (created)")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="folder for the results (created; it must not hold an earlier run's files "
+                   "unless --resume)")
     p.add_argument("--resume", action="store_true",
-                   help=f"continue from DIR/{CHECKPOINT} (written after every generation)")
+                   help=f"continue the run of DIR/{CHECKPOINT} (written after every generation)")
+    add_limit(p, "--max-designs", "designs evaluated (evaluations, population)")
     p.add_argument("--evaluations", type=int, metavar="N", help="override [run] evaluations")
     p.add_argument("--seed", type=int, metavar="S", help="override [run] seed")
     p.add_argument("--no-plots", action="store_true", help="do not draw front.png and traces.png")
@@ -65,15 +84,18 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
 def run(args: argparse.Namespace) -> int:
     """Check everything, optimise with a progress bar, write the results."""
+    if not args.out.strip():
+        raise ParameterError("--out", args.out, "a folder name (an empty one would write into the "
+                             "current folder; give . for that on purpose)")
     problem, options = read_problem(args.problem)
     evaluations = options.evaluations if args.evaluations is None else args.evaluations
     seed = options.seed if args.seed is None else args.seed
     check_options(problem, evaluations=evaluations, population=options.population,
-                  offspring=options.offspring, seed=seed, algorithm=options.algorithm)
+                  offspring=options.offspring, seed=seed, algorithm=options.algorithm,
+                  max_designs=args.max_designs)
     out = Path(args.out)
     checkpoint = out / CHECKPOINT
-    if args.resume and not checkpoint.exists():
-        raise ParameterError("--resume", str(out), f"a folder holding {CHECKPOINT} from an earlier run")
+    check_folder(out, resume=args.resume)
     if not args.no_plots:
         from upspu_pin.figures.style import pyplot
 
@@ -84,13 +106,36 @@ def run(args: argparse.Namespace) -> int:
         result = optimize(problem, evaluations=evaluations, population=options.population,
                           offspring=options.offspring, algorithm=options.algorithm, seed=seed,
                           checkpoint=checkpoint, resume=args.resume,
-                          progress=None if args.no_progress else bar)
+                          progress=None if args.no_progress else bar, max_designs=args.max_designs)
     finally:
         bar.close()
     write_results(result, out, plots=not args.no_plots)
     print(f"{out}: {len(result.X)} designs evaluated, {int(result.feasible.sum())} feasible, "
           f"{len(result.front)} on the front", file=sys.stderr)
     return 0 if len(result.front) else 1
+
+
+def check_folder(out: Path, *, resume: bool) -> None:
+    """Refuse a DIR that would mix or lose runs (see the module); nothing is made.
+
+    Raises:
+        ParameterError: ``resume`` without a checkpoint in ``out``, or an earlier
+            run's files in ``out`` without ``resume``.
+        OutputError: ``out`` exists and is not a folder.
+    """
+    if os.path.lexists(out) and not out.is_dir():
+        raise OutputError(str(out), "it exists and is not a folder")
+    if resume:
+        if os.path.lexists(out / CHECKPOINT):
+            return
+        old = f" ({OLD_CHECKPOINT} of an older version is a pickle, which upspu-pin never reads: it could " \
+            "run code; start a new run in another folder)" if os.path.lexists(out / OLD_CHECKPOINT) else ""
+        raise ParameterError("--resume", str(out), f"a folder holding {CHECKPOINT} from an earlier run{old}")
+    found = [name for name in (CHECKPOINT, OLD_CHECKPOINT, *OUTPUTS) if os.path.lexists(out / name)]
+    if found:
+        raise ParameterError("--out", str(out), f"a folder without an earlier run's files (it holds "
+                             f"{', '.join(found)}): pass --resume to continue that run, or choose "
+                             "another folder, or remove them yourself")
 
 
 def write_results(result: OptimizationResult, out: Path, *, plots: bool = True) -> None:
@@ -166,19 +211,35 @@ def front_design(path: str | Path, index: int) -> tuple[str, dict[str, object]]:
     """The variant and generator parameters of design ``index`` of a written front (``front.json``).
 
     ``index`` counts the front's designs (0 is the first row of front.csv).
+    The file is read as :func:`~upspu_pin.design.files.read_regular_file`
+    reads (a regular file, bounded) and its shape checked.
 
     Raises:
-        ModelFileError: The file cannot be read or is not a front.
+        ModelFileError: The file cannot be read, is not a regular file, is too
+            large, or is not a front (not JSON, nested too deep, another shape).
         ParameterError: No such index.
     """
+    data = read_regular_file(path, limit=FRONT_FILE_LIMIT, what="a front.json")
+    shape = 'an object {"variant": NAME, "front": [{"params": {NAME: VALUE, ...}}, ...]}'
     try:
-        data = json.loads(Path(path).read_text(encoding="utf-8"))
-        front, variant = data["front"], data["variant"]
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise ModelFileError(str(path), f"not a front.json of upspu-pin optimize ({exc})") from exc
-    if not (isinstance(index, int) and 0 <= index < len(front)):
-        raise ParameterError("index", index, f"a design of the front, 0 to {len(front) - 1}")
-    return str(variant), dict(front[index]["params"])
+        doc = json.loads(data.decode("utf-8"))
+    except (UnicodeDecodeError, ValueError, RecursionError) as exc:
+        reason = "it is nested too deep" if isinstance(exc, RecursionError) else f"not JSON: {exc}"
+        raise ModelFileError(str(path), f"not a front.json of upspu-pin optimize ({reason})") from None
+    front = doc.get("front") if isinstance(doc, dict) else None
+    variant = doc.get("variant") if isinstance(doc, dict) else None
+    if not (isinstance(variant, str) and isinstance(front, list)
+            and all(isinstance(d, dict) and isinstance(d.get("params"), dict) for d in front)):
+        raise ModelFileError(str(path), f"not a front.json of upspu-pin optimize (expected {shape})")
+    if isinstance(index, bool) or not (isinstance(index, int) and 0 <= index < len(front)):
+        raise ParameterError("index", index, f"a design of the front, 0 to {len(front) - 1}"
+                             if front else "a design of the front (it is empty)")
+    params = front[index]["params"]
+    for name, value in params.items():
+        if not (isinstance(value, (str, int, float)) and not isinstance(value, bool)):
+            raise ModelFileError(str(path), f"not a front.json of upspu-pin optimize (design {index}'s "
+                                 f"parameter {name} is {value!r}, expected a number or a code)")
+    return variant, dict(params)
 
 
 def _row(result: OptimizationResult, i: int) -> dict[str, Any]:

@@ -15,7 +15,7 @@ pose, is *failed*: it carries the error's text and counts as infeasible.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -25,9 +25,9 @@ from upspu_pin.batch import sweep
 from upspu_pin.design.builder import design_robot
 from upspu_pin.design.clearance import clearances
 from upspu_pin.design.indices import indices_from_sweep
-from upspu_pin.design.problem import CONSTRAINTS, DesignProblem
+from upspu_pin.design.problem import COMPLIANCE_OBJECTIVES, CONSTRAINTS, DesignProblem
 from upspu_pin.dynamics.maps import frequency_map
-from upspu_pin.errors import UpspuError
+from upspu_pin.errors import UnknownNameError, UpspuError
 
 #: Objective value given to a failed design (minimisation form): worse than any real one.
 FAILED = 1e30
@@ -67,22 +67,50 @@ def evaluate_design(problem: DesignProblem, x: Sequence[float] | np.ndarray) -> 
         problem: The problem.
         x: (d,) search values, in ``problem.parameters`` order (see
             :meth:`~upspu_pin.design.problem.Parameter.decode` for categorical ones).
+
+    Raises:
+        UnknownNameError: An objective or constraint that no figure computes
+            (a problem built around its checks); a design that fails is not an error.
     """
     x = problem.canonical(np.array(x, dtype=float))
+    for o in problem.objectives:
+        if o.name not in _OBJECTIVE_FIGURES:
+            raise UnknownNameError("objective", str(o.name), tuple(_OBJECTIVE_FIGURES))
+    for con in problem.constraints:
+        if con.name not in _CONSTRAINT_FIGURES:
+            raise UnknownNameError("constraint", str(con.name), tuple(_CONSTRAINT_FIGURES))
     try:
         values, limits = _figures(problem, x)
     except UpspuError as exc:
         k, c = len(problem.objectives), len(problem.constraints)
-        return DesignEvaluation(
-            x=x, objectives=np.full(k, np.nan), constraints=np.full(c, np.nan),
-            F=np.full(k, FAILED), G=np.concatenate([[1.0], np.full(c, FAILED)]), error=str(exc),
-        )
-    F = np.array([-v if o.sense == "max" else v for o, v in zip(problem.objectives, values)])
+        return evaluation_of(problem, x, np.full(k, np.nan), np.full(c, np.nan), error=str(exc))
+    return evaluation_of(problem, x, np.array(values), np.array(limits))
+
+
+def evaluation_of(problem: DesignProblem, x: np.ndarray, objectives: np.ndarray, constraints: np.ndarray,
+                  *, error: str = "") -> DesignEvaluation:
+    """The evaluation of design ``x`` with these figures (its F and G derived), or a failed one.
+
+    The one rule for F and G: :func:`evaluate_design` and a resumed run
+    (:mod:`upspu_pin.design.optimize`) both build evaluations here.
+
+    Args:
+        problem: The problem.
+        x: (d,) the design (categorical values as choice indices).
+        objectives: (k,) objective values in their own sense (NaN if failed).
+        constraints: (c,) constraint values (NaN if failed).
+        error: Why the design failed, or ``""``.
+    """
+    if error:
+        k, c = len(problem.objectives), len(problem.constraints)
+        return DesignEvaluation(x=x, objectives=objectives, constraints=constraints, F=np.full(k, FAILED),
+                                G=np.concatenate([[1.0], np.full(c, FAILED)]), error=error)
+    F = np.array([-v if o.sense == "max" else v for o, v in zip(problem.objectives, objectives)])
     G = np.array([0.0] + [
         (con.bound - v) if CONSTRAINTS[con.name][0] == "min" else (v - con.bound)
-        for con, v in zip(problem.constraints, limits)
+        for con, v in zip(problem.constraints, constraints)
     ])
-    return DesignEvaluation(x=x, objectives=np.array(values), constraints=np.array(limits), F=F, G=G)
+    return DesignEvaluation(x=x, objectives=objectives, constraints=constraints, F=F, G=G)
 
 
 def evaluate_designs(problem: DesignProblem, X: np.ndarray, *, client: Any = None) -> list[DesignEvaluation]:
@@ -101,45 +129,62 @@ def evaluate_designs(problem: DesignProblem, X: np.ndarray, *, client: Any = Non
     return list(client.gather(futures))
 
 
+class _Figures:
+    """What one design's figures are computed from, each computed once when first asked for."""
+
+    def __init__(self, problem: DesignProblem, x: np.ndarray) -> None:
+        design = problem.design(x)
+        self.problem = problem
+        self.robot = design_robot(problem.variant, design, fast=problem.fast_build)
+        self.leg_radius = problem.base.replace(**design).leg_radius
+        self.result = sweep(self.robot, problem.workspace_of(design), k=problem.k, c=problem.c, limits=True)
+        self._valid: np.ndarray | None = None
+        self._clearance: Any = None
+
+    def valid_poses(self) -> np.ndarray:
+        """The valid poses (an error if there is none)."""
+        if self._valid is None:
+            indices_from_sweep(self.result)  # raises if no pose is valid
+            self._valid = np.asarray(self.result.q)[np.asarray(self.result.valid)]
+        return self._valid
+
+    def geometry(self) -> Any:
+        """The clearances at the valid poses."""
+        if self._clearance is None:
+            self._clearance = clearances(self.robot, self.valid_poses(), leg_radius=self.leg_radius)
+        return self._clearance
+
+
+def _index(key: str) -> Callable[[_Figures, Any], float]:
+    def figure(f: _Figures, o: Any) -> float:
+        measure = o.measure if o.name in COMPLIANCE_OBJECTIVES else "trace"  # the others read no measure
+        ix = indices_from_sweep(f.result, model=o.model, measure=measure, percentile=o.percentile)
+        return float(getattr(ix, key))
+    return figure
+
+
+#: How each objective of :data:`~upspu_pin.design.problem.OBJECTIVES` is computed.
+_OBJECTIVE_FIGURES: dict[str, Callable[[_Figures, Any], float]] = {
+    "worst_compliance": _index("worst"),
+    "mean_compliance": _index("mean"),
+    "percentile_compliance": _index("percentile"),
+    "gci": _index("gci"),
+    "valid_fraction": _index("valid_fraction"),
+    "installation_radius": lambda f, o: float(f.geometry().max_installation_radius),
+    "lowest_frequency": lambda f, o: float(
+        frequency_map(f.robot, f.valid_poses(), k=f.problem.k).lowest_over_workspace),
+}
+#: How each constraint of :data:`~upspu_pin.design.problem.CONSTRAINTS` is computed.
+_CONSTRAINT_FIGURES: dict[str, Callable[[_Figures], float]] = {
+    "valid_fraction": lambda f: float(np.mean(f.result.valid)),
+    "leg_clearance": lambda f: float(f.geometry().min_leg_leg),
+    "column_clearance": lambda f: float(f.geometry().min_leg_column),
+    "installation_radius": lambda f: float(f.geometry().max_installation_radius),
+}
+
+
 def _figures(problem: DesignProblem, x: np.ndarray) -> tuple[list[float], list[float]]:
-    design = problem.design(x)
-    robot = design_robot(problem.variant, design, fast=problem.fast_build)
-    leg_radius = problem.base.replace(**design).leg_radius
-    result = sweep(robot, problem.workspace_of(design), k=problem.k, c=problem.c, limits=True)
-    cache: dict[str, Any] = {}
-
-    def valid_poses() -> np.ndarray:
-        if "valid" not in cache:
-            indices_from_sweep(result)  # raises if no pose is valid
-            cache["valid"] = np.asarray(result.q)[np.asarray(result.valid)]
-        out: np.ndarray = cache["valid"]
-        return out
-
-    def geometry() -> Any:
-        if "clearance" not in cache:
-            cache["clearance"] = clearances(robot, valid_poses(), leg_radius=leg_radius)
-        return cache["clearance"]
-
-    values = []
-    for o in problem.objectives:
-        if o.name in ("worst_compliance", "mean_compliance", "percentile_compliance", "gci",
-                      "valid_fraction"):
-            ix = indices_from_sweep(result, model=o.model, measure=o.measure, percentile=o.percentile)
-            key = {"worst_compliance": "worst", "mean_compliance": "mean",
-                   "percentile_compliance": "percentile"}.get(o.name, o.name)
-            values.append(float(getattr(ix, key)))
-        elif o.name == "installation_radius":
-            values.append(geometry().max_installation_radius)
-        else:  # lowest_frequency
-            values.append(frequency_map(robot, valid_poses(), k=problem.k).lowest_over_workspace)
-    limits = []
-    for con in problem.constraints:
-        if con.name == "valid_fraction":
-            limits.append(float(np.mean(result.valid)))
-        elif con.name == "leg_clearance":
-            limits.append(geometry().min_leg_leg)
-        elif con.name == "column_clearance":
-            limits.append(geometry().min_leg_column)
-        else:  # installation_radius
-            limits.append(geometry().max_installation_radius)
+    figures = _Figures(problem, x)
+    values = [_OBJECTIVE_FIGURES[o.name](figures, o) for o in problem.objectives]
+    limits = [_CONSTRAINT_FIGURES[c.name](figures) for c in problem.constraints]
     return values, limits

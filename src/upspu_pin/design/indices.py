@@ -47,6 +47,8 @@ from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K
 
 #: Models whose compliance the indices can read from a sweep.
 COMPLIANCE_MODELS = ("tsm", "kcm", "dsm")
+#: The unit of a compliance trace (the paper's "sum of the compliance": mixed units).
+TRACE_UNIT = "sum of m/N and rad/(N·m)"
 #: The KCM's axes, the columns of ``kcm_C_diag`` ([linear; angular]).
 _KCM_AXES = ("x", "y", "z", "theta_x", "theta_y", "theta_z")
 
@@ -93,15 +95,24 @@ class WorkspaceIndices:
         }
 
 
+def compliance_measures(model: str, passive_joints: Sequence[str]) -> tuple[str, ...]:
+    """The measures of ``model``'s compliance: ``"trace"`` and its axes.
+
+    The axes are the passive joints (TSM, DSM) or x ... theta_z (KCM).
+    """
+    return ("trace", *(_KCM_AXES if model == "kcm" else tuple(passive_joints)))
+
+
 def _column(result: SweepResult, model: str, measure: str) -> tuple[np.ndarray, str]:
     """The compliance values of ``model`` in ``measure`` over every pose, and their unit."""
     if model not in COMPLIANCE_MODELS:
         raise UnknownNameError("compliance model", str(model), COMPLIANCE_MODELS)
-    axes = _KCM_AXES if model == "kcm" else result.passive_joints
+    choices = compliance_measures(model, result.passive_joints)
+    axes = choices[1:]
     if measure == "trace":
-        return np.asarray(getattr(result, f"{model}_C_trace")), "sum of m/N and rad/(N·m)"
-    if measure not in axes:
-        raise UnknownNameError(f"{model} compliance measure", str(measure), ("trace", *axes))
+        return np.asarray(getattr(result, f"{model}_C_trace")), TRACE_UNIT
+    if not isinstance(measure, str) or measure not in axes:
+        raise UnknownNameError(f"{model} compliance measure", str(measure), choices)
     j = axes.index(measure)
     linear = measure in ("x", "y", "z") if model == "kcm" else result.units[j] == "m"
     unit = "m/N" if linear else "rad/(N·m)"

@@ -15,18 +15,37 @@ one generation at a time (pymoo's ask and tell):
 Whatever the algorithm, the result's front is the non-dominated set of
 *every* design evaluated (an archive), not only the last population's. Each generation's designs are
 evaluated by :func:`~upspu_pin.design.evaluate.evaluate_designs`, in-process
-or on a Dask client. After every generation the whole state (the algorithm
-with its random generator, every evaluated design, the history) is pickled
-atomically to ``checkpoint``; a later call with ``resume=True`` continues
-from there, and gives the same result as an uninterrupted run with the same
-seed. pymoo is an optional dependency (``pip install 'upspu-pin[design]'``).
+or on a Dask client.
+
+**Checkpoints are data.** After every generation the designs pymoo asked
+for and their figures are written atomically to ``checkpoint``, as JSON text
+(:func:`write_checkpoint`): a first line with the format and the SHA-256 of
+the rest, then the run's fingerprint (problem, seed, population, evaluations,
+algorithm) and the arrays. Nothing in it is code, and nothing in it is run:
+it is read with :func:`json.loads`, bounded in size, its checksum and every
+field's type and shape checked (:func:`read_checkpoint`). A later call with
+``resume=True`` rebuilds the algorithm from the seed and *replays* the run:
+pymoo asks again, generation by generation, and is handed the stored
+figures instead of new evaluations, each asked design checked against the
+stored one bit for bit; then the run goes on. Since pymoo's steps are
+deterministic given the seed, a resumed run gives the same bits as an
+uninterrupted one, whether the first was stopped by an exception, Ctrl-C,
+SIGTERM or SIGKILL (the file is whole either way, at most the generation in
+flight is lost).
+
+**Limits.** A run's designs (``evaluations``, and the ``population`` and
+``offspring`` pymoo allocates at once) count against the design limit of
+:mod:`upspu_pin.batch.budget` (``max_designs``, ``UPSPU_MAX_DESIGNS``),
+checked with the other options before any work. pymoo is an optional
+dependency (``pip install 'upspu-pin[design]'``).
 """
 
 from __future__ import annotations
 
 import hashlib
+import json
+import math
 import os
-import pickle
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,7 +53,9 @@ from typing import Any
 
 import numpy as np
 
-from upspu_pin.design.evaluate import DesignEvaluation
+from upspu_pin.batch.budget import check_designs
+from upspu_pin.design.evaluate import DesignEvaluation, evaluation_of
+from upspu_pin.design.files import read_regular_file
 from upspu_pin.design.problem import DesignProblem
 from upspu_pin.errors import (
     ConfigurationError,
@@ -45,7 +66,10 @@ from upspu_pin.errors import (
 )
 from upspu_pin.io.atomic import atomic_write_bytes
 
-_FORMAT = "upspu-pin design checkpoint 2"
+#: The first field of a checkpoint's first line.
+CHECKPOINT_FORMAT = "upspu-pin design checkpoint 3"
+#: The fields of a checkpoint's body.
+_FIELDS = ("key", "asked", "objectives", "constraints", "errors")
 #: Algorithms: name -> (objectives it takes: "multi", "single" or "any", what it is).
 ALGORITHMS: dict[str, tuple[str, str]] = {
     "nsga2": ("any", "NSGA-II (Deb et al. 2002)"),
@@ -178,6 +202,7 @@ def optimize(
     resume: bool = False,
     client: Any = None,
     progress: Callable[[int, int], None] | None = None,
+    max_designs: int | None = None,
 ) -> OptimizationResult:
     """Optimise ``problem`` (see the module).
 
@@ -191,56 +216,80 @@ def optimize(
         algorithm: One of :data:`ALGORITHMS`, or ``"auto"``: ``"nsga2"`` for two
             objectives or more, ``"de"`` for one.
         seed: The random seed; the same seed gives the same run.
-        checkpoint: A file for the state after each generation, or None.
+        checkpoint: A file for the state after each generation, or None. It
+            must not exist yet unless ``resume`` (an earlier run's file is
+            never replaced).
         resume: Continue from ``checkpoint`` if it exists (it must be of this
             problem, seed, population and evaluations).
         client: A Dask ``distributed.Client`` to evaluate each generation on, or None.
         progress: Called as ``progress(evaluations_done, evaluations)`` after each generation.
+        max_designs: The design limit (None: ``UPSPU_MAX_DESIGNS`` or 10,000;
+            see :mod:`upspu_pin.batch.budget`).
 
     Raises:
         MissingDependencyError: pymoo is not installed.
         UnknownNameError: An unknown ``algorithm``.
         ParameterError: Bad ``evaluations``, ``population``, ``offspring`` or
             ``seed``, an algorithm for another number of objectives, or
-            ``resume`` without ``checkpoint``, or a checkpoint of another run.
-        ModelFileError: The checkpoint cannot be read.
+            ``resume`` without ``checkpoint``, a checkpoint that exists without
+            ``resume``, or a checkpoint of another run.
+        SizeLimitError: More designs than the limit.
+        ModelFileError: The checkpoint cannot be read, is not one, is damaged,
+            or does not replay.
     """
     if resume and checkpoint is None:
         raise ParameterError("resume", resume, "a checkpoint file to resume from")
     name = check_options(problem, evaluations=evaluations, population=population, offspring=offspring,
-                         seed=seed, algorithm=algorithm)
+                         seed=seed, algorithm=algorithm, max_designs=max_designs)
     key = _fingerprint(problem, seed, population, evaluations, offspring, name)
     path = Path(checkpoint) if checkpoint is not None else None
-    if resume and path is not None and path.exists():
-        solver, archive, history = _load(path, key)
-    else:
-        solver, PymooProblem = _pymoo(name, population, offspring)
-        solver.setup(PymooProblem(problem), termination=("n_evals", evaluations), seed=seed)
-        archive, history = [], []
+    if path is not None and not resume and os.path.lexists(path):
+        raise ParameterError("checkpoint", str(path), "a file that does not exist yet, or resume=True to "
+                             "continue the run it holds (an earlier run's checkpoint is never replaced)")
+    stored = read_checkpoint(path, problem, key=key, evaluations=evaluations) \
+        if resume and path is not None and os.path.lexists(path) else []
+    solver, PymooProblem = _pymoo(name, population, offspring)
+    from upspu_pin.design.pymoo_problem import ReplayMismatchError
+
+    solver.setup(PymooProblem(problem), termination=("n_evals", evaluations), seed=seed)
     adapter = solver.problem
     adapter.client = client
+    adapter.replay = stored
+    archive: list[DesignEvaluation] = []
+    asked: list[np.ndarray] = []
+    history: list[dict[str, object]] = []
     while solver.has_next():
         pop = solver.ask()
         pop = pop[: evaluations - len(archive)]  # never more than ``evaluations`` in all
-        solver.evaluator.eval(adapter, pop)
+        replaying = adapter.replayed < len(stored)
+        try:
+            solver.evaluator.eval(adapter, pop)
+        except ReplayMismatchError as exc:
+            raise ModelFileError(str(path), f"the checkpoint does not replay: design {exc.index} differs "
+                                 "from the one asked for again (another pymoo version, or an edited "
+                                 "file?); start a new run in another place") from None
         solver.tell(infills=pop)
         archive.extend(adapter.evaluated)
+        asked.extend(adapter.asked)
         history.append(_summary(problem, archive))
-        if path is not None:
-            atomic_write_bytes(path, pickle.dumps({"format": _FORMAT, "key": key, "algorithm": solver,
-                                                   "archive": archive, "history": history}))
+        if path is not None and not (replaying and adapter.replayed < len(stored)):
+            write_checkpoint(path, key=key, asked=asked, archive=archive)
         if progress is not None:
             progress(len(archive), evaluations)
+    if adapter.replayed < len(stored):
+        raise ModelFileError(str(path), f"the checkpoint holds {len(stored)} evaluations, more than the "
+                             f"run replayed ({adapter.replayed})")
     return _result(problem, archive, history, seed, name)
 
 
 def check_options(problem: DesignProblem, *, evaluations: object, population: object, offspring: object,
-                  seed: object, algorithm: object) -> str:
+                  seed: object, algorithm: object, max_designs: int | None = None) -> str:
     """Check :func:`optimize`'s options before any work; return the algorithm's name.
 
     Raises:
         ParameterError: A bad count or seed, or an algorithm for another number of objectives.
         UnknownNameError: An unknown algorithm.
+        SizeLimitError: ``evaluations``, ``population`` or ``offspring`` over the design limit.
     """
     for name, value, least in (("evaluations", evaluations, 1), ("population", population, 2),
                                ("seed", seed, 0)):
@@ -249,7 +298,18 @@ def check_options(problem: DesignProblem, *, evaluations: object, population: ob
     if offspring is not None and not (isinstance(offspring, int) and not isinstance(offspring, bool)
                                       and offspring >= 1):
         raise ParameterError("offspring", offspring, "an integer >= 1, or None")
-    return check_algorithm(algorithm, len(problem.objectives))
+    poses = max(len(w) for w in problem.workspaces.values())
+    for what, count in (("evaluations", evaluations), ("population", population), ("offspring", offspring)):
+        if isinstance(count, int):
+            try:
+                check_designs(count, poses=count * poses, max_designs=max_designs)
+            except ParameterError as exc:
+                exc.add_note(f"{what} = {count:,}")
+                raise
+    name = check_algorithm(algorithm, len(problem.objectives))
+    if name not in ALGORITHMS:  # pragma: no cover - check_algorithm's own rule
+        raise UnknownNameError("algorithm", name, tuple(ALGORITHMS))
+    return name
 
 
 def check_algorithm(algorithm: object, objectives: int) -> str:
@@ -261,7 +321,7 @@ def check_algorithm(algorithm: object, objectives: int) -> str:
     """
     if algorithm == "auto":
         return "nsga2" if objectives > 1 else "de"
-    if algorithm not in ALGORITHMS:
+    if not isinstance(algorithm, str) or algorithm not in ALGORITHMS:
         raise UnknownNameError("algorithm", str(algorithm), ("auto", *ALGORITHMS))
     kind = ALGORITHMS[algorithm][0]
     if (kind == "single" and objectives > 1) or (kind == "multi" and objectives == 1):
@@ -272,17 +332,109 @@ def check_algorithm(algorithm: object, objectives: int) -> str:
     return algorithm
 
 
-def _load(path: Path, key: str) -> tuple[Any, list[DesignEvaluation], list[dict[str, object]]]:
+def checkpoint_limit(evaluations: int) -> int:
+    """The largest checkpoint of a run of ``evaluations`` designs read [bytes]."""
+    return (1 << 20) + 16384 * evaluations
+
+
+def write_checkpoint(path: Path, *, key: str, asked: list[np.ndarray],
+                     archive: list[DesignEvaluation]) -> None:
+    """Write a checkpoint (see the module) atomically.
+
+    Args:
+        path: The file.
+        key: The run's fingerprint.
+        asked: The designs pymoo asked for, in evaluation order (search values).
+        archive: Their evaluations.
+
+    Raises:
+        OutputError: It cannot be written.
+    """
+    body = json.dumps({
+        "key": key,
+        "asked": [[float(v) for v in row] for row in asked],
+        "objectives": [[float(v) for v in e.objectives] for e in archive],
+        "constraints": [[float(v) for v in e.constraints] for e in archive],
+        "errors": [e.error for e in archive],
+    }, separators=(",", ":")).encode("utf-8")
+    head = json.dumps({"format": CHECKPOINT_FORMAT, "sha256": hashlib.sha256(body).hexdigest()})
+    atomic_write_bytes(path, head.encode("ascii") + b"\n" + body)
+
+
+def read_checkpoint(path: str | os.PathLike[str], problem: DesignProblem, *, key: str,
+                    evaluations: int) -> list[tuple[np.ndarray, DesignEvaluation]]:
+    """The designs and evaluations a checkpoint of this run holds (see the module).
+
+    Args:
+        path: The checkpoint.
+        problem: The run's problem.
+        key: The run's fingerprint.
+        evaluations: The run's evaluations (bounds the file's size and content).
+
+    Raises:
+        ModelFileError: Not a regular file, too large, not a checkpoint (a
+            pickle of an older version is refused unread), damaged (its
+            checksum does not match), or a field of the wrong type or shape.
+        ParameterError: A checkpoint of another run.
+    """
+    shown = os.fspath(path)
+    data = read_regular_file(path, limit=checkpoint_limit(evaluations), what="a design checkpoint")
+    line, _, body = data.partition(b"\n")
+
+    def bad(reason: str) -> ModelFileError:
+        return ModelFileError(shown, f"not a usable upspu-pin design checkpoint: {reason}")
+
     try:
-        state = pickle.loads(path.read_bytes())  # our own checkpoint file
-    except (OSError, pickle.UnpicklingError, EOFError, AttributeError) as exc:
-        raise ModelFileError(str(path), f"cannot read the checkpoint: {exc}") from exc
-    if not isinstance(state, dict) or state.get("format") != _FORMAT:
-        raise ModelFileError(str(path), "not a upspu-pin design checkpoint")
+        head = json.loads(line.decode("ascii"))
+    except (UnicodeDecodeError, ValueError, RecursionError):
+        raise bad("its first line is not the JSON header of one (a checkpoint.pkl of an older version is "
+                  "a pickle, which upspu-pin never reads: it could run code)") from None
+    if not isinstance(head, dict) or head.get("format") != CHECKPOINT_FORMAT or set(head) != {"format",
+                                                                                          "sha256"}:
+        raise bad(f"its header is not {{\"format\": \"{CHECKPOINT_FORMAT}\", \"sha256\": ...}}")
+    if hashlib.sha256(body).hexdigest() != head["sha256"]:
+        raise bad("it is damaged (the SHA-256 of its content does not match its header)")
+    try:
+        state = json.loads(body.decode("utf-8"))
+    except (UnicodeDecodeError, ValueError, RecursionError) as exc:
+        raise bad(f"its content is not JSON ({exc})") from None
+    if not isinstance(state, dict) or set(state) != set(_FIELDS):
+        raise bad(f"its content is not an object with the fields {', '.join(_FIELDS)}")
     if state["key"] != key:
-        raise ParameterError("checkpoint", str(path), "a checkpoint of this problem, seed, population "
+        raise ParameterError("checkpoint", shown, "a checkpoint of this problem, seed, population "
                              "and evaluations (it is of another run)")
-    return state["algorithm"], state["archive"], state["history"]
+    errors = state["errors"]
+    if not (isinstance(errors, list) and len(errors) <= evaluations
+            and all(isinstance(e, str) for e in errors)):
+        raise bad(f"errors is not a list of at most {evaluations} strings")
+    count = len(errors)
+    asked = _rows(state["asked"], count, len(problem.parameters), finite=True, bad=bad, name="asked")
+    objectives = _rows(state["objectives"], count, len(problem.objectives), finite=False, bad=bad,
+                       name="objectives")
+    constraints = _rows(state["constraints"], count, len(problem.constraints), finite=False, bad=bad,
+                        name="constraints")
+    out = []
+    for row, obj, con, error in zip(asked, objectives, constraints, errors):
+        if error and not (np.isnan(obj).all() and np.isnan(con).all()):
+            raise bad("a failed design has figures (a failed design's figures are NaN)")
+        x = problem.canonical(row)
+        out.append((row, evaluation_of(problem, x, obj, con, error=error)))
+    return out
+
+
+def _rows(value: object, count: int, width: int, *, finite: bool, bad: Callable[[str], ModelFileError],
+          name: str) -> list[np.ndarray]:
+    """``value`` as ``count`` rows of ``width`` floats (JSON numbers), or a clear error."""
+    shape = f"{name} is not {count} rows of {width} {'finite ' if finite else ''}numbers"
+    if not (isinstance(value, list) and len(value) == count):
+        raise bad(shape)
+    out = []
+    for row in value:
+        if not (isinstance(row, list) and len(row) == width
+                and all(isinstance(v, float) and (math.isfinite(v) or not finite) for v in row)):
+            raise bad(shape)
+        out.append(np.array(row, dtype=float))
+    return out
 
 
 def _minimised(problem: DesignProblem, objectives: np.ndarray) -> np.ndarray:

@@ -8,16 +8,17 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from upspu_pin.description.parameters import PASSIVE_CODES, DesignParameters
 from upspu_pin.description.registry import VARIANTS
-from upspu_pin.design.indices import COMPLIANCE_MODELS
+from upspu_pin.design.indices import COMPLIANCE_MODELS, compliance_measures
 from upspu_pin.errors import ConfigurationError, ParameterError, UnknownNameError
-from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K
+from upspu_pin.kinematics.coordinates import real_vector
+from upspu_pin.mechanics.actuators import ACTUATOR_RANGE, DEFAULT_C, DEFAULT_K
 
 #: Objectives: name -> (``"min"`` or ``"max"``, what it is).
 OBJECTIVES: dict[str, tuple[str, str]] = {
@@ -29,6 +30,8 @@ OBJECTIVES: dict[str, tuple[str, str]] = {
     "installation_radius": ("min", "radius of the vertical cylinder around legs and column [m]"),
     "lowest_frequency": ("max", "lowest natural frequency over the valid poses [Hz] (TSM)"),
 }
+#: Objectives that read a compliance model's ``measure`` (the others ignore it).
+COMPLIANCE_OBJECTIVES = ("worst_compliance", "mean_compliance", "percentile_compliance")
 #: Constraints: name -> (``"min"`` (value >= bound) or ``"max"`` (value <= bound), what it is).
 CONSTRAINTS: dict[str, tuple[str, str]] = {
     "valid_fraction": ("min", "share of the task poses that are reachable and regular"),
@@ -181,23 +184,25 @@ class DesignProblem:
             base.replace(**{p.name: v for p, v in zip(categorical, combo)})  # m with passive, ...
         if not self.objectives:
             raise ParameterError("objectives", (), "at least one objective")
+        codes = self._passive_codes()
         for o in self.objectives:
-            if o.name not in OBJECTIVES:
-                raise UnknownNameError("objective", str(o.name), tuple(OBJECTIVES))
-            if o.model not in COMPLIANCE_MODELS:
+            if not isinstance(o, Objective) or not isinstance(o.name, str) or o.name not in OBJECTIVES:
+                raise UnknownNameError("objective", str(getattr(o, "name", o)), tuple(OBJECTIVES))
+            if not isinstance(o.model, str) or o.model not in COMPLIANCE_MODELS:
                 raise UnknownNameError("compliance model", str(o.model), COMPLIANCE_MODELS)
             if not (_real(o.percentile) and 0 <= o.percentile <= 100):
                 raise ParameterError("percentile", o.percentile, "a level in [0, 100] [%]")
+            _check_measure(o, self.variant, base, codes)
         for c in self.constraints:
-            if c.name not in CONSTRAINTS:
-                raise UnknownNameError("constraint", str(c.name), tuple(CONSTRAINTS))
+            if not isinstance(c, Constraint) or not isinstance(c.name, str) or c.name not in CONSTRAINTS:
+                raise UnknownNameError("constraint", str(getattr(c, "name", c)), tuple(CONSTRAINTS))
             if not _real(c.bound):
                 raise ParameterError(c.name, c.bound, "a finite bound")
+        lo, hi = ACTUATOR_RANGE
         for name in ("k", "c"):
             value = getattr(self, name)
-            if not (_real(value) and value > 0):
-                raise ParameterError(name, value, "a positive number (one value for every leg)")
-        codes = self._passive_codes()
+            if not (_real(value) and lo <= value <= hi):
+                raise ParameterError(name, value, f"a number in [{lo:g}, {hi:g}] (one value for every leg)")
         if isinstance(self.workspace, Mapping):
             missing = [c for c in codes if c not in self.workspace]
             if missing:
@@ -286,14 +291,38 @@ def _product(lists: list[tuple[object, ...]]) -> list[tuple[object, ...]]:
     return out
 
 
+def _check_measure(o: Objective, variant: str, base: DesignParameters, codes: tuple[str, ...]) -> None:
+    """Refuse an objective's ``measure`` that its model does not have, for any passive code."""
+    if o.name not in COMPLIANCE_OBJECTIVES:
+        return
+    if not isinstance(o.measure, str):
+        raise UnknownNameError(f"{o.model} compliance measure", str(o.measure), ("trace", "an axis"))
+    if o.measure == "trace" or (o.model == "kcm" and o.measure in compliance_measures("kcm", ())):
+        return
+    from upspu_pin.description.load import load
+
+    for code in codes:  # the passive joints: the sweep's axes of the TSM and DSM
+        joints = () if o.model == "kcm" else load(
+            variant, passive=code, m=max(base.m, len(PASSIVE_CODES[code]))).passive_joints
+        choices = compliance_measures(o.model, joints)
+        if o.measure not in choices:
+            raise UnknownNameError(f"{o.model} compliance measure", o.measure, choices)
+
+
 def _poses(value: object, n: int) -> np.ndarray:
-    try:
+    expected = f"(N, {n}) finite task poses: N >= 1 rows of {n} real numbers [m, rad] (no booleans, " \
+        "complex numbers or strings)"
+    if isinstance(value, np.ndarray):
+        if isinstance(value, np.ma.MaskedArray) or value.dtype.kind not in "iuf" or value.ndim != 2 \
+                or value.shape[1] != n:
+            raise ConfigurationError(value, expected)
         workspace = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ConfigurationError(value, f"(N, {n}) task poses") from None
-    if workspace.ndim != 2 or workspace.shape[1] != n or not len(workspace) \
-            or not np.isfinite(workspace).all():
-        raise ConfigurationError(value, f"(N, {n}) finite task poses")
+    elif isinstance(value, (str, bytes, Mapping)) or not isinstance(value, Sequence):
+        raise ConfigurationError(value, expected)
+    else:  # rows checked one by one: numpy would turn True into 1.0
+        workspace = np.array([real_vector(row, n, expected) for row in value], dtype=float).reshape(-1, n)
+    if not len(workspace) or not np.isfinite(workspace).all():
+        raise ConfigurationError(value, expected)
     workspace.flags.writeable = False
     return workspace
 

@@ -46,7 +46,6 @@ import os
 import sys
 from collections.abc import Mapping
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -55,6 +54,7 @@ from upspu_pin.batch.grid import parse_grid
 from upspu_pin.description.load import load
 from upspu_pin.description.parameters import PASSIVE_CODES
 from upspu_pin.description.registry import VARIANTS
+from upspu_pin.design.files import PROBLEM_FILE_LIMIT, read_regular_file
 from upspu_pin.design.problem import Constraint, DesignProblem, Objective, Parameter
 from upspu_pin.errors import ModelFileError, ParameterError, UnknownNameError
 
@@ -69,6 +69,8 @@ _PARAMETER = ("name", "lower", "upper", "choices")
 _OBJECTIVE = ("name", "model", "measure", "percentile")
 _CONSTRAINT = ("name", "bound")
 _WORKSPACE = ("grid", "poses")
+#: Keys an entry must have besides its name.
+_REQUIRED = {"constraints": ("bound",)}
 
 
 @dataclass(frozen=True)
@@ -85,20 +87,28 @@ class RunOptions:
 def read_problem(path: str | os.PathLike[str]) -> tuple[DesignProblem, RunOptions]:
     """Read and check a problem file (see the module).
 
+    The file must be a regular file of at most
+    :data:`~upspu_pin.design.files.PROBLEM_FILE_LIMIT` bytes (a FIFO or a
+    device is refused before it is opened).
+
     Raises:
-        ModelFileError: The file cannot be read.
+        ModelFileError: The file cannot be read, is not a regular file, or is too large.
         ParameterError: Not TOML, or a key or value is bad.
         UnknownNameError: An unknown key, variant, parameter, objective, constraint or axis.
         ConfigurationError: Bad task poses.
     """
+    raw = read_regular_file(path, limit=PROBLEM_FILE_LIMIT, what="a problem file")
     try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ModelFileError(str(path), f"cannot read: {exc}") from exc
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ModelFileError(str(path), f"cannot read: not UTF-8 text ({exc})") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError("problem file", str(path), f"a TOML file ({exc})") from None
+    except RecursionError:
+        raise ParameterError("problem file", str(path), "a TOML file of a problem (its arrays or tables "
+                             "are nested too deep)") from None
     return problem_from_dict(data)
 
 
@@ -146,8 +156,14 @@ def _array(name: str, value: object, *, empty: bool = False) -> list[Mapping[str
 def _entry(where: str, item: Mapping[str, Any], known: tuple[str, ...], kind: Any,
            tuples: tuple[str, ...] = ()) -> Any:
     _keys(f"[[{where}]]", item, known)
-    if "name" not in item:
-        raise ParameterError(where, dict(item), "a name")
+    if not isinstance(item.get("name"), str):
+        raise ParameterError(f"[[{where}]] name", item.get("name"), "a name (a string)")
+    for key in _REQUIRED.get(where, ()):
+        if key not in item:
+            raise ParameterError(f"[[{where}]] {item['name']}", dict(item), f"a {key} = ... key")
+    for key in ("model", "measure"):
+        if key in item and not isinstance(item[key], str):
+            raise ParameterError(f"[[{where}]] {item['name']} {key}", item[key], "a string")
     values = {k: tuple(v) if k in tuples and isinstance(v, list) else v for k, v in item.items()}
     return kind(**values)
 
@@ -179,16 +195,8 @@ def _poses(variant: str, params: dict[str, object], table: Mapping[str, Any], *,
         raise ParameterError(where, dict(table),
                              "either grid = [\"z=0.6:1.0:5\", ...] or poses = [[...], ...]")
     if "poses" in table:
-        return np.asarray(table["poses"], dtype=float) if _numeric(table["poses"]) else table["poses"]
+        return table["poses"]  # type: ignore[no-any-return]  # DesignProblem checks them (no booleans)
     grid = table["grid"]
     if not isinstance(grid, list) or not all(isinstance(g, str) for g in grid):
         raise ParameterError(f"{where} grid", grid, "a list of AXIS=VALUES strings, e.g. [\"z=0.6:1.0:5\"]")
     return parse_grid(load(variant, **params), grid).q
-
-
-def _numeric(value: object) -> bool:
-    try:
-        np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        return False
-    return True
