@@ -60,7 +60,7 @@ def test_a_run_writes_the_front_every_evaluation_and_the_plots(tmp_path: Path,
     assert main(["optimize", str(_file(tmp_path)), "--out", str(out)]) == 0
     assert "on the front" in capsys.readouterr().err
     for name in ("front.csv", "front.json", "evaluations.csv", "history.json", "front.png", "traces.png",
-                 "checkpoint.pkl"):
+                 "checkpoint.json"):
         assert (out / name).stat().st_size > 0, name
     assert (out / "front.png").read_bytes()[:4] == b"\x89PNG"
     assert (out / "chosen_map.png").read_bytes()[:4] == b"\x89PNG"  # the chosen design's stiffness map
@@ -121,7 +121,7 @@ def test_a_missing_file_and_resume_without_a_checkpoint(tmp_path: Path,
     assert main(["optimize", str(tmp_path / "none.toml"), "--out", str(tmp_path / "out")]) == 1
     assert capsys.readouterr().err.startswith("upspu-pin optimize: error: ")
     assert main(["optimize", str(_file(tmp_path)), "--out", str(tmp_path / "out"), "--resume"]) == 2
-    assert "checkpoint.pkl" in capsys.readouterr().err
+    assert "checkpoint.json" in capsys.readouterr().err
 
 
 class _StopError(Exception):
@@ -141,7 +141,7 @@ def test_resume_continues_an_interrupted_run_to_the_same_front(tmp_path: Path) -
     part.mkdir()
     with pytest.raises(_StopError):
         optimize(problem, evaluations=run.evaluations, population=run.population, seed=run.seed,
-                 checkpoint=part / "checkpoint.pkl", progress=stop)
+                 checkpoint=part / "checkpoint.json", progress=stop)
     assert main(["optimize", str(path), "--out", str(part), "--resume", "--no-plots", "--no-progress"]) == 0
     assert (part / "front.csv").read_text() == (whole / "front.csv").read_text()
     assert (part / "evaluations.csv").read_text() == (whole / "evaluations.csv").read_text()

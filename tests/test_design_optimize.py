@@ -157,7 +157,7 @@ def test_a_seeded_run_repeats_and_resumes_after_an_interruption(tmp_path: Path) 
         if done >= 24:
             raise _InterruptedError
 
-    checkpoint = tmp_path / "run.pkl"
+    checkpoint = tmp_path / "run.json"
     with pytest.raises(_InterruptedError):
         optimize(problem, checkpoint=checkpoint, progress=interrupt, **options)  # type: ignore[arg-type]
     resumed = optimize(problem, checkpoint=checkpoint, resume=True, **options)  # type: ignore[arg-type]
