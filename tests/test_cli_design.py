@@ -49,7 +49,9 @@ def test_text_table_and_csv(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     assert main([*ARGV, "--out", str(out)]) == 0
     captured = capsys.readouterr()
     lines = captured.out.splitlines()
-    assert lines[0].split() == ["rb", "rp", *command.TEXT_COLUMNS] and len(lines) == 5
+    assert lines[0].split() == command.text_header(["rb", "rp"]) and len(lines) == 5
+    assert lines[0].split()[:4] == ["rb[m]", "rp[m]", "n_poses", "n_valid"]  # issue 23: units
+    assert "tsm_C_trace_max[mixed]" in lines[0] and "condition_max[1]" in lines[0]
     assert all(len(line.split()) == 2 + len(command.TEXT_COLUMNS) for line in lines[1:])
     assert f"{out}: 4 designs (0 failed)" in captured.err
     with out.open() as handle:

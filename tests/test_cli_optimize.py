@@ -69,7 +69,10 @@ def test_a_run_writes_the_front_every_evaluation_and_the_plots(tmp_path: Path,
     assert len(every) == 48 and 0 < len(front) < 48
     # The front, checked from the written evaluations alone: feasible and non-dominated, and
     # every feasible non-dominated row is in it.
-    F = np.array([[float(r["worst_compliance"]), float(r["installation_radius"])] for r in every])
+    worst, radius = "worst_compliance [sum of m/N and rad/(N·m)]", "installation_radius [m]"
+    assert list(every[0])[:5] == ["index", "rb [m]", "rp [m]", worst, radius]  # every column's unit
+    assert list(every[0])[5:] == ["constraint_leg_clearance [m]", "feasible", "error"]
+    F = np.array([[float(r[worst]), float(r[radius])] for r in every])
     ok = np.array([r["feasible"] == "1" for r in every])
     assert 0 < ok.sum() < 48  # the clearance bound cuts some designs
     dominated = [bool(((F[ok] <= f).all(axis=1) & (F[ok] < f).any(axis=1)).any()) for f in F]
@@ -82,12 +85,14 @@ def test_a_run_writes_the_front_every_evaluation_and_the_plots(tmp_path: Path,
     problem, _ = read_problem(_file(tmp_path))
     for i, row in enumerate(front):
         assert data["front"][i]["index"] == int(row["index"])
-        assert float(row["rb"]) == data["front"][i]["params"]["rb"]
+        assert float(row["rb [m]"]) == data["front"][i]["params"]["rb"]
     variant, params = front_design(out / "front.json", 0)
     assert variant == "3ups_pu" and data["front"][0]["view"].startswith("upspu-pin view 3ups_pu --param rb=")
     again = evaluate_design(problem, [params["rb"], params["rp"]])
-    np.testing.assert_allclose(again.objectives, [float(front[0]["worst_compliance"]),
-                                                  float(front[0]["installation_radius"])], rtol=1e-12)
+    np.testing.assert_allclose(again.objectives, [float(front[0][worst]), float(front[0][radius])],
+                               rtol=1e-12)
+    assert [o["unit"] for o in data["objectives"]] == ["sum of m/N and rad/(N·m)", "m"]
+    assert data["parameter_units"] == {"rb": "m", "rp": "m"}
     history = json.loads((out / "history.json").read_text())
     assert [h["evaluations"] for h in history] == [16, 32, 48]
 
@@ -182,3 +187,77 @@ def test_the_chosen_design_is_the_front_point_nearest_the_ideal() -> None:
     assert chosen_design(result) == 2  # type: ignore[arg-type]
     result.front = np.array([0, 1])
     assert chosen_design(result) in (0, 1)  # type: ignore[arg-type]
+
+
+def test_help_lists_every_file_written(capsys: pytest.CaptureFixture[str]) -> None:
+    from upspu_pin.cli.optimize import CHECKPOINT, OUTPUTS
+
+    assert main(["optimize", "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    for name in (*OUTPUTS, CHECKPOINT):
+        assert name in text, name
+
+
+def test_front_labels_are_few_and_apart() -> None:
+    from upspu_pin.figures.design_plots import LABEL_SPACING, MAX_LABELS, labelled_points
+
+    rng = np.random.default_rng(23)
+    for trial in range(40):
+        n = int(rng.integers(1, 300))
+        x = np.sort(rng.random(n) ** int(rng.integers(1, 6)))  # dense clusters near 0
+        y = 1.0 / (x + 0.01) + rng.random(n) * 0.01
+        chosen = labelled_points(x, y)
+        assert 1 <= len(chosen) <= MAX_LABELS and chosen[0] == 0, trial
+        scaled = np.column_stack([(v - v.min()) / (np.ptp(v) or 1.0) for v in (x, y)])
+        for a in chosen:
+            for b in chosen:
+                if a < b:
+                    assert np.hypot(*(scaled[a] - scaled[b])) >= LABEL_SPACING, (trial, a, b)
+    assert labelled_points(np.arange(5.0), np.arange(5.0)) == [0, 1, 2, 3, 4]
+    assert labelled_points(np.array([]), np.array([])) == []
+
+
+def test_front_plot_axes_carry_units_and_few_labels() -> None:
+    pytest.importorskip("matplotlib")
+    from upspu_pin.figures.design_plots import MAX_LABELS, plot_pareto_front
+
+    F = np.column_stack([np.linspace(0, 1, 200) ** 4, 1 - np.linspace(0, 1, 200) ** 0.25])
+    fig = plot_pareto_front(F, np.ones(200, bool), np.arange(200),
+                            ["worst_compliance [m/N]", "installation_radius [m]"])
+    ax = fig.axes[0]
+    assert ax.get_xlabel() == "worst_compliance [m/N]" and ax.get_ylabel() == "installation_radius [m]"
+    assert 2 <= len(ax.texts) <= MAX_LABELS
+
+
+def test_the_chosen_map_says_what_it_is(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    pytest.importorskip("matplotlib")
+    import upspu_pin.figures.design_plots as design_plots
+    from upspu_pin.cli.optimize import save_chosen_map
+
+    problem, _ = read_problem(_file(tmp_path))
+    result = optimize(problem, evaluations=16, population=8, seed=2)
+    titles: list[str] = []
+    monkeypatch.setattr(design_plots, "save_png", lambda fig, path: titles.append(fig.axes[0].get_title()))
+    save_chosen_map(result, tmp_path / "chosen_map.png")
+    title = titles[0]
+    assert title.startswith("Chosen design (the front's design nearest the ideal point; evaluation "), title
+    assert "\nrb = " in title and " m, rp = " in title and "TSM compliance" in title, title
+    assert "3ups_pu+" not in title  # not the generated design name
+
+
+def test_objective_units_agree_with_the_indices() -> None:
+    import upspu_pin as up
+    from upspu_pin.description.axes import home_pose
+    from upspu_pin.design.indices import _column
+    from upspu_pin.design.problem import Objective
+
+    for variant in ("3ups_pu", "6ups_ppps"):
+        robot = up.load(variant)
+        home = home_pose(robot)
+        assert home is not None
+        result = up.sweep(robot, [[home[j] for j in robot.passive_joints]], kernel="numpy")
+        for model, axes in (("tsm", robot.passive_joints), ("dsm", robot.passive_joints),
+                            ("kcm", ("x", "y", "z", "theta_x", "theta_y", "theta_z"))):
+            for measure in ("trace", *axes):  # the unit the indices give it, from the robot's joints
+                assert Objective("worst_compliance", model=model, measure=measure).unit \
+                    == _column(result, model, measure)[1], (variant, model, measure)

@@ -31,6 +31,7 @@ from upspu_pin.cli.text import table
 from upspu_pin.description import axes
 from upspu_pin.description.parameters import PASSIVE_CODES, DesignParameters, parse_parameters
 from upspu_pin.description.registry import VARIANTS, get_variant
+from upspu_pin.design.problem import parameter_label
 from upspu_pin.errors import ParameterError, UnknownNameError, UpspuError
 from upspu_pin.io.atomic import atomic_write_text
 from upspu_pin.kinematics.jacobians import TWIST_AXES
@@ -38,6 +39,20 @@ from upspu_pin.kinematics.jacobians import TWIST_AXES
 #: The columns of the text table, after the varied parameters.
 TEXT_COLUMNS = ("n_poses", "n_valid", "tsm_C_trace_max", "kcm_C_trace_max", "dsm_C_trace_max",
                 "sigma_min_min", "condition_max")
+#: Their units in the table's header, as in sweep CSVs: "mixed" for the traces (sums of m/N
+#: and rad/(N·m)) and for sigma_min (1, m/rad or both, by the passive joints' kinds).
+TEXT_UNITS = {"tsm_C_trace_max": "mixed", "kcm_C_trace_max": "mixed", "dsm_C_trace_max": "mixed",
+              "sigma_min_min": "mixed", "condition_max": "1"}
+
+
+def text_header(names: Sequence[str]) -> list[str]:
+    """The text table's header: the varied parameters and :data:`TEXT_COLUMNS` with their units.
+
+    Units are attached without blanks (``rb[m]``, ``tsm_C_trace_max[mixed]``),
+    so that each header stays one word.
+    """
+    return [*(parameter_label(n).replace(" ", "") for n in names),
+            *(f"{c}[{TEXT_UNITS[c]}]" if c in TEXT_UNITS else c for c in TEXT_COLUMNS)]
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -233,7 +248,7 @@ def _finite(value: Any) -> Any:
 
 def _text(rows: list[dict[str, Any]]) -> str:
     names = list(dict.fromkeys(n for r in rows for n in r["params"]))
-    header = [*names, *TEXT_COLUMNS, "error"]
+    header = [*text_header(names), "error"]
     body = [[r["params"].get(n, "") for n in names]
             + [r.get(key, math.nan) if not r.get("error") else "-" for key in TEXT_COLUMNS]
             + [r.get("error") or ""] for r in rows]

@@ -44,6 +44,7 @@ from upspu_pin.batch.progress import ProgressBar
 from upspu_pin.cli.options import add_limit, make_folder
 from upspu_pin.design.files import FRONT_FILE_LIMIT, read_regular_file
 from upspu_pin.design.optimize import OptimizationResult, check_options, optimize
+from upspu_pin.design.problem import PARAMETER_UNITS, parameter_label
 from upspu_pin.design.problem_file import read_problem
 from upspu_pin.errors import ModelFileError, OutputError, ParameterError
 from upspu_pin.io.atomic import atomic_write_text
@@ -142,17 +143,19 @@ def write_results(result: OptimizationResult, out: Path, *, plots: bool = True) 
     """Write the files of the module's list into ``out`` (which exists), each atomically."""
     rows = [_row(result, int(i)) for i in range(len(result.X))]
     front = [rows[int(i)] for i in result.front]
-    atomic_write_text(out / "front.csv", _csv(front))
-    atomic_write_text(out / "evaluations.csv", _csv(rows))
+    atomic_write_text(out / "front.csv", _csv(result, front))
+    atomic_write_text(out / "evaluations.csv", _csv(result, rows))
     payload = {
         "variant": result.problem.variant,
         "algorithm": result.algorithm,
         "seed": result.seed,
         "evaluations": len(result.X),
         "parameters": list(result.parameter_names),
-        "objectives": [{"name": o.name, "sense": o.sense, "model": o.model, "measure": o.measure}
-                       for o in result.problem.objectives],
-        "constraints": [{"name": c.name, "bound": c.bound} for c in result.problem.constraints],
+        "parameter_units": {n: PARAMETER_UNITS.get(n, "") for n in result.parameter_names},
+        "objectives": [{"name": o.name, "sense": o.sense, "model": o.model, "measure": o.measure,
+                        "unit": o.unit} for o in result.problem.objectives],
+        "constraints": [{"name": c.name, "bound": c.bound, "unit": c.unit}
+                        for c in result.problem.constraints],
         "front": [dict(row, view=_view_command(result, row["params"])) for row in front],
     }
     atomic_write_text(out / "front.json", json.dumps(_finite(payload), indent=1) + "\n")
@@ -161,8 +164,9 @@ def write_results(result: OptimizationResult, out: Path, *, plots: bool = True) 
         from upspu_pin.figures.design_plots import save_design_plots
 
         save_design_plots(out, X=result.X, objectives=result.objectives, feasible=result.feasible,
-                          front=result.front, parameter_names=result.parameter_names,
-                          objective_names=result.objective_names)
+                          front=result.front,
+                          parameter_names=[parameter_label(n) for n in result.parameter_names],
+                          objective_names=[o.label for o in result.problem.objectives])
         if len(result.front):
             save_chosen_map(result, out / "chosen_map.png")
 
@@ -186,10 +190,12 @@ def save_chosen_map(result: OptimizationResult, path: Path) -> None:
     The other passive coordinates are fixed at their median over the workspace.
     """
     from upspu_pin.description.load import load
-    from upspu_pin.figures.map_plot import save_stiffness_map
+    from upspu_pin.figures.design_plots import save_chosen_map as save
     from upspu_pin.figures.maps import stiffness_map
 
-    robot = load(result.problem.variant, **result.design(chosen_design(result)))
+    chosen = chosen_design(result)
+    params = result.design(chosen)
+    robot = load(result.problem.variant, **params)
     workspace = result.problem.workspace
     if not isinstance(workspace, np.ndarray):
         workspace = np.asarray(workspace[robot.params.passive if robot.params else next(iter(workspace))])
@@ -204,7 +210,12 @@ def save_chosen_map(result: OptimizationResult, path: Path) -> None:
     result_map = stiffness_map(robot, x=(joints[x], float(lo[x]), float(hi[x]), 41),
                                y=(joints[y], float(lo[y]), float(hi[y]), 41), fixed=fixed,
                                quantity="tsm_C_trace")
-    save_stiffness_map(result_map, path)
+    values = ", ".join(f"{k} = {v:.4g} {PARAMETER_UNITS.get(k, '')}".rstrip() if isinstance(v, float)
+                       else f"{k} = {v}" for k, v in params.items())
+    what = "the best design" if len(result.problem.objectives) == 1 else \
+        "the front's design nearest the ideal point"
+    save(result_map, path, title=f"Chosen design ({what}; evaluation {chosen}) of "
+         f"{result.problem.variant}:\n{values}")
 
 
 def front_design(path: str | Path, index: int) -> tuple[str, dict[str, object]]:
@@ -254,13 +265,18 @@ def _row(result: OptimizationResult, i: int) -> dict[str, Any]:
     }
 
 
-def _csv(rows: list[dict[str, Any]]) -> str:
+def column_labels(result: OptimizationResult) -> list[str]:
+    """The header of front.csv and evaluations.csv: every name with its unit (see the module)."""
+    problem = result.problem
+    return ["index", *(parameter_label(n) for n in result.parameter_names),
+            *(o.label for o in problem.objectives),
+            *(f"constraint_{c.label}" for c in problem.constraints), "feasible", "error"]
+
+
+def _csv(result: OptimizationResult, rows: list[dict[str, Any]]) -> str:
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
-    if rows:
-        first = rows[0]
-        writer.writerow(["index", *first["params"], *first["objectives"],
-                         *(f"constraint_{c}" for c in first["constraints"]), "feasible", "error"])
+    writer.writerow(column_labels(result))
     for r in rows:
         writer.writerow([r["index"], *r["params"].values(), *(repr(v) for v in r["objectives"].values()),
                          *(repr(v) for v in r["constraints"].values()), int(r["feasible"]), r["error"]])

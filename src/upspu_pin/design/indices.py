@@ -41,6 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from upspu_pin.batch import SweepResult, sweep
+from upspu_pin.description.axes import joint_code
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ParameterError, UnknownNameError
 from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K
@@ -101,6 +102,18 @@ def compliance_measures(model: str, passive_joints: Sequence[str]) -> tuple[str,
     The axes are the passive joints (TSM, DSM) or x ... theta_z (KCM).
     """
     return ("trace", *(_KCM_AXES if model == "kcm" else tuple(passive_joints)))
+
+
+def compliance_unit(model: str, measure: str) -> str:
+    """The unit of ``model``'s compliance in ``measure`` (``"trace"`` or an axis name).
+
+    A KCM axis x, y, z and a prismatic passive joint (``passive_pz``) are
+    translational (m/N), the others rotational (rad/(N·m)).
+    """
+    if measure == "trace":
+        return TRACE_UNIT
+    linear = measure in _KCM_AXES[:3] if model == "kcm" else joint_code(measure) in ("px", "py", "pz")
+    return "m/N" if linear else "rad/(N·m)"
 
 
 def _column(result: SweepResult, model: str, measure: str) -> tuple[np.ndarray, str]:

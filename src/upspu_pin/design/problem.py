@@ -15,7 +15,7 @@ import numpy as np
 
 from upspu_pin.description.parameters import PASSIVE_CODES, DesignParameters
 from upspu_pin.description.registry import VARIANTS
-from upspu_pin.design.indices import COMPLIANCE_MODELS, compliance_measures
+from upspu_pin.design.indices import COMPLIANCE_MODELS, compliance_measures, compliance_unit
 from upspu_pin.errors import ConfigurationError, ParameterError, UnknownNameError
 from upspu_pin.kinematics.coordinates import real_vector
 from upspu_pin.mechanics.actuators import ACTUATOR_RANGE, DEFAULT_C, DEFAULT_K
@@ -38,6 +38,21 @@ CONSTRAINTS: dict[str, tuple[str, str]] = {
     "leg_clearance": ("min", "smallest leg-leg clearance over the valid poses [m]"),
     "column_clearance": ("min", "smallest leg-column clearance over the valid poses [m]"),
     "installation_radius": ("max", "installation-space radius over the valid poses [m]"),
+}
+#: Units of the figures that have one fixed unit ("1": a ratio); compliance units
+#: follow the model and measure (:attr:`Objective.unit`).
+FIGURE_UNITS: dict[str, str] = {
+    "gci": "1", "valid_fraction": "1", "installation_radius": "m", "lowest_frequency": "Hz",
+    "leg_clearance": "m", "column_clearance": "m",
+}
+#: Units of the generator parameters (:class:`~upspu_pin.DesignParameters`' fields);
+#: ``m`` (a count) and ``passive`` (a code) have none.
+PARAMETER_UNITS: dict[str, str] = {
+    **dict.fromkeys(("rb", "rp", "leg_min", "leg_max", "leg_radius", "housing_length", "rod_length",
+                     "lateral_limit", "z_min", "z_max"), "m"),
+    **dict.fromkeys(("base_angle", "platform_angle", "base_stagger", "platform_stagger", "u_limit",
+                     "tilt_limit"), "deg"),
+    "density": "kg/m³", "actuator_effort": "N", "m": "", "passive": "",
 }
 #: Generator parameters that can only be categorical (given by their ``choices``).
 CATEGORICAL_ONLY = ("m", "passive")
@@ -109,6 +124,18 @@ class Objective:
         """``"min"`` or ``"max"``."""
         return OBJECTIVES[self.name][0]
 
+    @property
+    def unit(self) -> str:
+        """The unit of its values (a compliance's follows ``model`` and ``measure``)."""
+        if self.name in COMPLIANCE_OBJECTIVES:
+            return compliance_unit(self.model, self.measure)
+        return FIGURE_UNITS[self.name]
+
+    @property
+    def label(self) -> str:
+        """Its name and unit, as column headers and axes show it: ``"installation_radius [m]"``."""
+        return f"{self.name} [{self.unit}]"
+
 
 @dataclass(frozen=True)
 class Constraint:
@@ -121,6 +148,22 @@ class Constraint:
 
     name: str
     bound: float
+
+    @property
+    def unit(self) -> str:
+        """The unit of its values and bound."""
+        return FIGURE_UNITS[self.name]
+
+    @property
+    def label(self) -> str:
+        """Its name and unit: ``"leg_clearance [m]"``."""
+        return f"{self.name} [{self.unit}]"
+
+
+def parameter_label(name: str) -> str:
+    """A generator parameter's name and unit: ``"rb [m]"``, ``"base_angle [deg]"``, ``"m"``."""
+    unit = PARAMETER_UNITS.get(name, "")
+    return f"{name} [{unit}]" if unit else name
 
 
 @dataclass(frozen=True, eq=False)

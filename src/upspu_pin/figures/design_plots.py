@@ -8,7 +8,15 @@ figures need nothing of the design package:
   infeasible; light: feasible; dark line and points: the Pareto front), with
   the front's indices, for two objectives or more (the first two drawn);
 * :func:`plot_parameter_traces`: each parameter against the evaluation number,
-  the front's designs marked: how the search narrowed.
+  the front's designs marked: how the search narrowed;
+* :func:`save_chosen_map`: the chosen design's stiffness map, titled with
+  what it is (its parameters), not its generated name.
+
+Axis labels are the names given (the CLI passes names with units,
+``worst_compliance [m/N]``). The front's points are labelled with their
+evaluation index, at most :data:`MAX_LABELS` of them, spread along the front
+and never two closer than :data:`LABEL_SPACING` of the axes: labels do not
+pile up on a dense front.
 
 matplotlib is imported lazily (the ``plots`` extra).
 """
@@ -22,6 +30,11 @@ from typing import Any
 import numpy as np
 
 from upspu_pin.figures.style import pyplot, save_png
+
+#: The most points of a front labelled with their index.
+MAX_LABELS = 8
+#: The least distance between two labelled points, as a fraction of the axes.
+LABEL_SPACING = 0.08
 
 
 def plot_pareto_front(
@@ -72,15 +85,34 @@ def plot_pareto_front(
     order = front[np.argsort(x_all[front], kind="stable")]
     ax.plot(x_all[order], y_all[order], "o-", color="#08519c", markersize=3.5, linewidth=1,
             label=f"Pareto front ({len(front)})")
-    for rank, i in enumerate(order):
-        if len(order) <= 12 or rank % max(1, len(order) // 8) == 0:
-            ax.annotate(str(int(i)), (x_all[i], y_all[i]), fontsize=6, xytext=(3, 3),
-                        textcoords="offset points")
+    for n, i in enumerate(labelled_points(x_all[order], y_all[order])):
+        ax.annotate(str(int(order[i])), (x_all[order[i]], y_all[order[i]]), fontsize=6,
+                    xytext=(4, 4) if n % 2 == 0 else (4, -9), textcoords="offset points")
     for label, point in (reference or {}).items():
         ax.plot(*point[:2], "*", color="#d62728", markersize=10, label=label)
     ax.legend(fontsize=7, frameon=False)
-    ax.set_title(f"{len(F)} designs evaluated", fontsize=9)
+    ax.set_title(f"{len(F)} designs evaluated (labels: evaluation index)", fontsize=9)
     return fig
+
+
+def labelled_points(x: np.ndarray, y: np.ndarray) -> list[int]:
+    """Which of the points (x, y) (a front, in order) get a label: few, spread, none too close.
+
+    At most :data:`MAX_LABELS`, taken evenly along the order (the first and the
+    last included), skipping any within :data:`LABEL_SPACING` (in the axes'
+    fractions, each axis scaled to the points' range) of one already labelled.
+    """
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if not len(x):
+        return []
+    span = [float(np.ptp(v[np.isfinite(v)])) if np.isfinite(v).any() else 0.0 for v in (x, y)]
+    scaled = np.column_stack([(v - np.nanmin(v)) / (s if s > 0 else 1.0) for v, s in zip((x, y), span)])
+    candidates = np.unique(np.linspace(0, len(x) - 1, min(len(x), MAX_LABELS)).round().astype(int))
+    chosen: list[int] = []
+    for i in candidates:
+        if all(np.hypot(*(scaled[i] - scaled[j])) >= LABEL_SPACING for j in chosen):
+            chosen.append(int(i))
+    return chosen
 
 
 def plot_parameter_traces(
@@ -138,3 +170,21 @@ def save_design_plots(
     save_png(plot_pareto_front(objectives, feasible, front, objective_names), paths[0])
     save_png(plot_parameter_traces(X, feasible, front, parameter_names), paths[1])
     return paths
+
+
+def save_chosen_map(result: Any, path: str | os.PathLike[str], *, title: str) -> None:
+    """Draw a stiffness map (:func:`upspu_pin.figures.maps.stiffness_map`) titled ``title``; write a PNG.
+
+    ``title`` says which design it is; the map's quantity and fixed axes follow
+    on the next lines (the generated design name is dropped).
+
+    Raises:
+        OutputError: The folder cannot be written, or matplotlib is missing.
+    """
+    from upspu_pin.figures.map_plot import plot_stiffness_map
+
+    fig = plot_stiffness_map(result)
+    ax = fig.axes[0]
+    rest = ax.get_title().split("\n")[1:]  # the fixed axes, a note on the contour levels
+    ax.set_title("\n".join([title, f"{result.label} [{result.unit}]", *rest]), fontsize=8)
+    save_png(fig, path)
