@@ -488,3 +488,46 @@ def test_view_refuses_a_front_of_the_wrong_shape(tmp_path: Path, capsys: pytest.
     assert code == 1 and words in err.replace(str(tmp_path), "TMP"), err
     _one_line(err)
     assert not (tmp_path / "x.html").exists()
+
+
+SIGNAL_PROBLEM = OPT_PROBLEM.replace("evaluations = 16", "evaluations = 64").replace(
+    'name = "rp"\nlower = 0.04\nupper = 0.15', 'name = "leg_radius"\nlower = 0.01\nupper = 0.03')
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("signame", ["SIGTERM", "SIGINT", "SIGKILL"])
+def test_a_run_stopped_by_a_signal_resumes_to_the_same_bits(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], signame: str
+) -> None:
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    pytest.importorskip("pymoo")
+    path = _problem_file(tmp_path, SIGNAL_PROBLEM)  # leg_radius: xacro builds, some 2 s in all
+    whole, part = tmp_path / "whole", tmp_path / "part"
+    code, err = _optimize([str(path), "--out", str(whole), "--no-plots"], capsys)
+    assert code == 0, err
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1] / "src")}
+    proc = subprocess.Popen([sys.executable, "-m", "upspu_pin", "optimize", str(path), "--out", str(part),
+                             "--no-plots", "--no-progress"], env=env, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not (part / "checkpoint.json").exists() and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.005)
+        proc.send_signal(getattr(signal, signame))
+        _, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    expected = {"SIGTERM": 128 + signal.SIGTERM, "SIGINT": 130, "SIGKILL": -signal.SIGKILL}[signame]
+    assert proc.returncode == expected, stderr  # stopped mid-run, not finished
+    assert not (part / "front.csv").exists()
+    code, err = _optimize([str(path), "--out", str(part), "--resume", "--no-plots"], capsys)
+    assert code == 0, err
+    for name in ("front.csv", "evaluations.csv", "history.json", "front.json"):
+        assert (part / name).read_bytes() == (whole / name).read_bytes(), name
+    assert (part / "checkpoint.json").read_bytes() == (whole / "checkpoint.json").read_bytes()
+    assert not [p.name for p in part.iterdir() if p.name.endswith(".upspu.tmp")]

@@ -4,7 +4,7 @@ A design is built from the family xacro (:func:`upspu_pin.load` with the
 variant's parameters and the design's), or fast by moving a template's
 attachment points when the problem allows it
 (:func:`upspu_pin.design.builder.design_robot`), swept once over the task workspace
-(:func:`upspu_pin.sweep`, the batch kernels), and reduced to the figures the
+(:func:`upspu_pin.sweep`, always the numpy kernel: :data:`DESIGN_KERNEL`), and reduced to the figures the
 problem asks for: the compliance indices and the GCI from that sweep
 (:mod:`upspu_pin.design.indices`), the clearances and the installation radius
 at its valid poses (:mod:`upspu_pin.design.clearance`), the lowest natural
@@ -29,6 +29,10 @@ from upspu_pin.design.problem import COMPLIANCE_OBJECTIVES, CONSTRAINTS, DesignP
 from upspu_pin.dynamics.maps import frequency_map
 from upspu_pin.errors import UnknownNameError, UpspuError
 
+#: The batch kernel of every design's sweep. Not ``"auto"``: auto switches to numba once
+#: numba's kernel has loaded in the background, mid-run, and the two kernels differ in the
+#: last bits, so that a run (and a resumed one, or one on Dask workers) would depend on timing.
+DESIGN_KERNEL = "numpy"
 #: Objective value given to a failed design (minimisation form): worse than any real one.
 FAILED = 1e30
 
@@ -137,7 +141,8 @@ class _Figures:
         self.problem = problem
         self.robot = design_robot(problem.variant, design, fast=problem.fast_build)
         self.leg_radius = problem.base.replace(**design).leg_radius
-        self.result = sweep(self.robot, problem.workspace_of(design), k=problem.k, c=problem.c, limits=True)
+        self.result = sweep(self.robot, problem.workspace_of(design), k=problem.k, c=problem.c, limits=True,
+                            kernel=DESIGN_KERNEL)
         self._valid: np.ndarray | None = None
         self._clearance: Any = None
 
