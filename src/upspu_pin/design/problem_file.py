@@ -48,8 +48,6 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
 from upspu_pin.batch.grid import parse_grid
 from upspu_pin.description.load import load
 from upspu_pin.description.parameters import PASSIVE_CODES
@@ -169,7 +167,7 @@ def _entry(where: str, item: Mapping[str, Any], known: tuple[str, ...], kind: An
 
 
 def _workspace(variant: str, parameters: tuple[Parameter, ...],
-               table: Mapping[str, Any]) -> np.ndarray | dict[str, np.ndarray]:
+               table: Mapping[str, Any]) -> Any:
     base = VARIANTS[variant].params
     codes = next((tuple(str(c) for c in p.choices) for p in parameters if p.name == "passive"), None)
     if codes is None:
@@ -189,13 +187,14 @@ def _workspace(variant: str, parameters: tuple[Parameter, ...],
     return out
 
 
-def _poses(variant: str, params: dict[str, object], table: Mapping[str, Any], *, where: str) -> np.ndarray:
+def _poses(variant: str, params: dict[str, object], table: Mapping[str, Any], *, where: str) -> Any:
+    """The poses of a workspace table: a grid's, or the file's list as it is (DesignProblem checks it)."""
     _keys(where, table, _WORKSPACE)
     if ("grid" in table) == ("poses" in table):
         raise ParameterError(where, dict(table),
                              "either grid = [\"z=0.6:1.0:5\", ...] or poses = [[...], ...]")
     if "poses" in table:
-        return table["poses"]  # type: ignore[no-any-return]  # DesignProblem checks them (no booleans)
+        return table["poses"]
     grid = table["grid"]
     if not isinstance(grid, list) or not all(isinstance(g, str) for g in grid):
         raise ParameterError(f"{where} grid", grid, "a list of AXIS=VALUES strings, e.g. [\"z=0.6:1.0:5\"]")
