@@ -64,7 +64,7 @@ def plot_pareto_front(
     """
     plt = pyplot()
     if ax is None:
-        fig, ax = plt.subplots(figsize=(5.5, 4.2))
+        fig, ax = plt.subplots(figsize=(5.5, 4.2), layout="constrained")
     else:
         fig = ax.figure
     F = np.asarray(objectives, dtype=float)
@@ -85,7 +85,8 @@ def plot_pareto_front(
     order = front[np.argsort(x_all[front], kind="stable")]
     ax.plot(x_all[order], y_all[order], "o-", color="#08519c", markersize=3.5, linewidth=1,
             label=f"Pareto front ({len(front)})")
-    for n, i in enumerate(labelled_points(x_all[order], y_all[order])):
+    extent = (ax.get_xlim(), ax.get_ylim())  # the axes, with every evaluated design drawn
+    for n, i in enumerate(labelled_points(x_all[order], y_all[order], extent=extent)):
         ax.annotate(str(int(order[i])), (x_all[order[i]], y_all[order[i]]), fontsize=6,
                     xytext=(4, 4) if n % 2 == 0 else (4, -9), textcoords="offset points")
     for label, point in (reference or {}).items():
@@ -95,18 +96,22 @@ def plot_pareto_front(
     return fig
 
 
-def labelled_points(x: np.ndarray, y: np.ndarray) -> list[int]:
+def labelled_points(x: np.ndarray, y: np.ndarray, *,
+                    extent: tuple[tuple[float, float], tuple[float, float]] | None = None) -> list[int]:
     """Which of the points (x, y) (a front, in order) get a label: few, spread, none too close.
 
     At most :data:`MAX_LABELS`, taken evenly along the order (the first and the
-    last included), skipping any within :data:`LABEL_SPACING` (in the axes'
-    fractions, each axis scaled to the points' range) of one already labelled.
+    last included), skipping any within :data:`LABEL_SPACING` of one already
+    labelled, as fractions of ``extent`` (the axes' ``(xlim, ylim)``; default
+    the points' own ranges).
     """
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     if not len(x):
         return []
-    span = [float(np.ptp(v[np.isfinite(v)])) if np.isfinite(v).any() else 0.0 for v in (x, y)]
-    scaled = np.column_stack([(v - np.nanmin(v)) / (s if s > 0 else 1.0) for v, s in zip((x, y), span)])
+    limits = extent or tuple((float(np.nanmin(v)), float(np.nanmax(v))) if np.isfinite(v).any()
+                             else (0.0, 1.0) for v in (x, y))
+    scaled = np.column_stack([(v - lo) / ((hi - lo) if hi > lo else 1.0)
+                              for v, (lo, hi) in zip((x, y), limits)])
     candidates = np.unique(np.linspace(0, len(x) - 1, min(len(x), MAX_LABELS)).round().astype(int))
     chosen: list[int] = []
     for i in candidates:
