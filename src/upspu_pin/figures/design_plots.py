@@ -25,11 +25,14 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from upspu_pin.figures.style import pyplot, save_png
+
+if TYPE_CHECKING:
+    from upspu_pin.figures.maps import StiffnessMap
 
 #: The most points of a front labelled with their index.
 MAX_LABELS = 8
@@ -177,7 +180,7 @@ def save_design_plots(
     return paths
 
 
-def save_chosen_map(result: Any, path: str | os.PathLike[str], *, title: str) -> None:
+def save_chosen_map(result: StiffnessMap, path: str | os.PathLike[str], *, title: str) -> None:
     """Draw a stiffness map (:func:`upspu_pin.figures.maps.stiffness_map`) titled ``title``; write a PNG.
 
     ``title`` says which design it is; the map's quantity and fixed axes follow
