@@ -262,6 +262,7 @@ def optimize(
         pop = solver.ask()
         pop = pop[: evaluations - len(archive)]  # never more than ``evaluations`` in all
         replaying = adapter.replayed < len(stored)
+        adapter.asked, adapter.evaluated = adapter.asked[:0], []  # pymoo may skip evaluated designs
         try:
             solver.evaluator.eval(adapter, pop)
         except ReplayMismatchError as exc:
@@ -306,10 +307,7 @@ def check_options(problem: DesignProblem, *, evaluations: object, population: ob
             except ParameterError as exc:
                 exc.add_note(f"{what} = {count:,}")
                 raise
-    name = check_algorithm(algorithm, len(problem.objectives))
-    if name not in ALGORITHMS:  # pragma: no cover - check_algorithm's own rule
-        raise UnknownNameError("algorithm", name, tuple(ALGORITHMS))
-    return name
+    return check_algorithm(algorithm, len(problem.objectives))
 
 
 def check_algorithm(algorithm: object, objectives: int) -> str:
