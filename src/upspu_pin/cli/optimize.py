@@ -21,7 +21,7 @@ checkpoints to ``DIR/checkpoint.json`` after every generation (data only;
   front is not empty), unless ``--no-plots`` (matplotlib needed).
 
 Column names carry their units (``worst_compliance [sum of m/N and rad/(N·m)]``,
-``rb [m]``): :func:`column_label`.
+``rb [m]``): :func:`column_labels`.
 
 :func:`front_design` reads a design of a written front back by its index.
 """
@@ -249,7 +249,8 @@ def front_design(path: str | Path, index: int) -> tuple[str, dict[str, object]]:
     for name, value in params.items():
         if not (isinstance(value, (str, int, float)) and not isinstance(value, bool)):
             raise ModelFileError(str(path), f"not a front.json of upspu-pin optimize (design {index}'s "
-                                 f"parameter {name} is {value!r}, expected a number or a code)")
+                                 f"parameter {name} is a {type(value).__name__}, expected a number or "
+                                 "a code)")
     return variant, dict(params)
 
 
