@@ -531,3 +531,52 @@ def test_a_run_stopped_by_a_signal_resumes_to_the_same_bits(
         assert (part / name).read_bytes() == (whole / name).read_bytes(), name
     assert (part / "checkpoint.json").read_bytes() == (whole / "checkpoint.json").read_bytes()
     assert not [p.name for p in part.iterdir() if p.name.endswith(".upspu.tmp")]
+
+
+def test_any_flipped_bit_or_signed_json_is_a_clear_checkpoint_error(tmp_path: Path) -> None:
+    import json
+
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+
+    pytest.importorskip("pymoo")
+    import tomllib
+
+    from upspu_pin.design.optimize import _fingerprint, read_checkpoint
+    from upspu_pin.design.problem_file import problem_from_dict
+
+    _, checkpoint = _checkpoint(tmp_path)
+    good = checkpoint.read_bytes()
+    problem, run = problem_from_dict(tomllib.loads(OPT_PROBLEM))
+    key = json.loads(good.partition(b"\n")[2])["key"]
+    assert key == _fingerprint(problem, run.seed, run.population, run.evaluations, None, "nsga2")
+    assert len(read_checkpoint(checkpoint, problem, key=key, evaluations=16)) == 16
+    target = tmp_path / "fuzzed.json"
+
+    def refused(data: bytes) -> None:
+        target.write_bytes(data)
+        with pytest.raises((up.ModelFileError, up.ParameterError)):
+            read_checkpoint(target, problem, key=key, evaluations=16)
+
+    @settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck))
+    @given(st.integers(0, 8 * len(good) - 1))
+    def flipped(bit: int) -> None:
+        data = bytearray(good)
+        data[bit // 8] ^= 1 << (bit % 8)
+        refused(bytes(data))
+
+    json_values = st.recursive(
+        st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=5),
+        lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=5), inner, max_size=4),
+        max_leaves=20)
+    body = json.loads(good.partition(b"\n")[2])
+
+    @settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck))
+    @given(st.sampled_from(sorted(body)), json_values)
+    def edited(field: str, value: object) -> None:
+        if value == body[field]:
+            return
+        refused(_signed(json.dumps({**body, field: value}).encode()))
+
+    flipped()
+    edited()
