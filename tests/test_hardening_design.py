@@ -543,13 +543,16 @@ def test_any_flipped_bit_or_signed_json_is_a_clear_checkpoint_error(tmp_path: Pa
     import tomllib
 
     from upspu_pin.design.optimize import _fingerprint, read_checkpoint
+    from upspu_pin.design.polish import polish_budget
     from upspu_pin.design.problem_file import problem_from_dict
 
     _, checkpoint = _checkpoint(tmp_path)
     good = checkpoint.read_bytes()
     problem, run = problem_from_dict(tomllib.loads(OPT_PROBLEM))
     key = json.loads(good.partition(b"\n")[2])["key"]
-    assert key == _fingerprint(problem, run.seed, run.population, run.evaluations, None, "nsga2")
+    reserve = polish_budget(run.evaluations, population=run.population, objectives=len(problem.objectives))
+    assert key == _fingerprint(problem, run.seed, run.population, run.evaluations, None, "nsga2",
+                               "bound repair", reserve)
     assert len(read_checkpoint(checkpoint, problem, key=key, evaluations=16)) == 16
     target = tmp_path / "fuzzed.json"
 
