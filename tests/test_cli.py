@@ -187,8 +187,12 @@ class FakeViewer:
     def display(self, q: object) -> None:
         FakeViewer.calls.append(("display", np.array(q)))
 
-    def static_html(self, path: str) -> str:
-        return path
+    def static_html(self, path: str) -> Path:
+        Path(path).write_text("<html></html>")
+        return Path(path)
+
+    def decimated_meshes(self) -> dict[str, tuple[int, int]]:
+        return {}
 
 
 @pytest.fixture

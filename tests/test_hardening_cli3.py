@@ -159,11 +159,19 @@ def test_json_text_refuses_a_non_finite_number_and_names_it(payload: Any, bad: f
     assert info.value.reason.startswith(f"result.{key}[1][1] is {bad!r}, not a finite number")
 
 
+#: Files that make JSON of their own, and why: not a result a user reads.
+OWN_JSON = {
+    "cli/text.py": "json_text itself",
+    "design/optimize.py": "the checkpoint, read back only by read_checkpoint (NaN marks a failed design)",
+    "viewer/offline.py": "JavaScript literals of strings and integers in the viewer's page",
+}
+
+
 def test_no_json_is_made_outside_json_text() -> None:
     """Every subcommand's JSON (printed or written) goes through ``cli.text.json_text``."""
     offenders = [str(p.relative_to(SRC)) for p in SRC.rglob("*.py")
-                 if p.name != "text.py" and re.search(r"\bjson\.dumps?\(", p.read_text(encoding="utf-8"))]
-    assert offenders == []
+                 if re.search(r"\bjson\.dumps?\(", p.read_text(encoding="utf-8"))]
+    assert sorted(set(offenders) - set(OWN_JSON)) == []
 
 
 def test_statics_json_with_a_nan_result_fails_naming_it(

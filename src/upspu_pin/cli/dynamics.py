@@ -14,7 +14,6 @@ that cannot carry its weight is a failure (exit 1), as in ``statics``.
 from __future__ import annotations
 
 import argparse
-import json
 
 from upspu_pin.cli._extra_models import parse_links
 from upspu_pin.cli.options import (
@@ -27,7 +26,7 @@ from upspu_pin.cli.options import (
     parse_list,
     per_leg,
 )
-from upspu_pin.cli.text import Labels, pose_labels, render
+from upspu_pin.cli.text import Labels, json_text, pose_labels, render
 from upspu_pin.description.axes import parse_pose
 from upspu_pin.dynamics.frequencies import FREQUENCY_STIFFNESS, natural_frequencies
 from upspu_pin.dynamics.self_weight import self_weight_deflection
@@ -91,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
             robot, q, payload_mass=float(args.payload), payload_com=args.payload_com, k=k,
             nonlinear=bool(args.nonlinear)).as_dict()
     if args.json:
-        print(json.dumps(payload))
+        print(json_text(payload))
     else:
         print(render(payload, labels=dynamics_labels(robot.passive_joints, robot.m)), end="")
     return 0

@@ -17,7 +17,6 @@ import signal
 import sys
 import time
 import warnings
-from collections.abc import Sequence
 from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING
@@ -38,7 +37,6 @@ MAX_FPS = 1000.0
 
 if TYPE_CHECKING:
     from upspu_pin.hybrid.mount import HybridRobot
-    from upspu_pin.viewer.scene import Shape
     from upspu_pin.viewer.viewer import Viewer
 
 
@@ -119,7 +117,7 @@ def run(args: argparse.Namespace) -> int:
         else:
             viewer.display(q)
         if args.html:
-            _wrote(viewer.static_html(args.html), viewer.shapes.shapes)
+            _wrote(viewer.static_html(args.html), viewer.decimated_meshes())
             return 0
         print(viewer.legend)
         _serve(viewer)
@@ -150,7 +148,7 @@ def _run_hybrid(hybrid: HybridRobot, args: argparse.Namespace, q: list[float],
     with viewer:
         viewer.show(q, arm_q, scale=scale)
         if args.html:
-            _wrote(viewer.static_html(args.html), (*viewer.viewer.shapes.shapes, *viewer.arm_shapes.shapes))
+            _wrote(viewer.static_html(args.html), viewer.decimated_meshes())
             return 0
         print(viewer.legend)
         _serve(viewer.viewer)
@@ -158,14 +156,13 @@ def _run_hybrid(hybrid: HybridRobot, args: argparse.Namespace, q: list[float],
     return 0
 
 
-def _wrote(path: Path, shapes: Sequence[Shape]) -> None:
+def _wrote(path: Path, decimated: dict[str, tuple[int, int]]) -> None:
     """Say what was written, how big it is, and which meshes are drawn decimated."""
     print(f"wrote {path} ({format_bytes(path.stat().st_size)})")
-    meshes = {s.mesh_file: s.mesh for s in shapes if s.mesh is not None and s.mesh.decimated}
-    if meshes:
-        print(f"upspu-pin view: {len(meshes)} mesh file(s) drawn decimated for display: "
-              + ", ".join(f"{Path(f).name} {m.source_triangles} -> {len(m.faces)} triangles"
-                          for f, m in meshes.items()), file=sys.stderr)
+    if decimated:
+        print(f"upspu-pin view: {len(decimated)} mesh file(s) drawn decimated for display: "
+              + ", ".join(f"{Path(f).name} {loaded} -> {drawn} triangles"
+                          for f, (loaded, drawn) in decimated.items()), file=sys.stderr)
 
 
 def _serve(viewer: Viewer) -> None:

@@ -30,6 +30,7 @@ from upspu_pin.mechanics.actuators import DEFAULT_K, per_leg
 from upspu_pin.viewer.ellipsoids import SCALE_UNITS, ComplianceEllipsoid, Scale
 from upspu_pin.viewer.hybrid_scene import TOOL_COLOR, ArmShapes, tool_ellipsoids
 from upspu_pin.viewer.legend import legend_html
+from upspu_pin.viewer.meshes import decimated_meshes
 from upspu_pin.viewer.scene import local_transform, meshcat_object, points_of
 from upspu_pin.viewer.server import DEFAULT_HOST, TIMEOUT
 from upspu_pin.viewer.viewer import OPACITY, SEGMENTS, Viewer, _extent, _WireSphere
@@ -150,6 +151,10 @@ class HybridViewer:
             viewer._frame_view(np.vstack(extent))
         self.compliance, self.ellipsoids, self.arm_q = tc, drawn, pose.arm_q
         return tc
+
+    def decimated_meshes(self) -> dict[str, tuple[int, int]]:
+        """The mesh files drawn decimated for display (the module's and the arm's; see :class:`Viewer`)."""
+        return self.viewer.decimated_meshes() | decimated_meshes(self.arm_shapes.shapes)
 
     def static_html(self, path: str | os.PathLike[str], *, legend: bool = True) -> Path:
         """Write a self-contained HTML file of the scene (no server, no network needed).

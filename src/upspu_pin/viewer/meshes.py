@@ -201,3 +201,9 @@ def meshcat_geometry(mesh: TriangleMesh) -> Any:
             return data
 
     return BufferMesh(mesh.vertices, mesh.faces)
+
+
+def decimated_meshes(shapes: Sequence[Any]) -> dict[str, tuple[int, int]]:
+    """The mesh files of ``shapes`` drawn decimated: ``{file: (triangles loaded, triangles drawn)}``."""
+    return {s.mesh_file: (s.mesh.source_triangles, len(s.mesh.faces))
+            for s in shapes if s.mesh is not None and s.mesh.decimated}

@@ -60,6 +60,7 @@ from upspu_pin.viewer.ellipsoids import (
     resolve_scale,
 )
 from upspu_pin.viewer.legend import legend_html, legend_lines
+from upspu_pin.viewer.meshes import decimated_meshes
 from upspu_pin.viewer.offline import RecordingWindow, meshcat_page_commands, scene_page
 from upspu_pin.viewer.scene import (
     CAMERA_DIRECTION,
@@ -368,6 +369,10 @@ class Viewer:
         text = self.html(legend=legend)
         atomic_write_text(path, text)
         return Path(path)
+
+    def decimated_meshes(self) -> dict[str, tuple[int, int]]:
+        """The mesh files drawn decimated for display: ``{file: (triangles loaded, triangles drawn)}``."""
+        return decimated_meshes(self.shapes.shapes)
 
     def html(self, *, legend: bool = True) -> str:
         """The self-contained HTML page of the scene (see :meth:`static_html`)."""
