@@ -17,6 +17,9 @@ from upspu_pin.batch.pipeline import Pipeline
 from upspu_pin.batch.poses import default_chunk
 from upspu_pin.cli import main
 
+#: Every test here starts a Dask cluster (worker threads or processes).
+pytestmark = pytest.mark.slow
+
 distributed = pytest.importorskip("distributed")
 zarr = pytest.importorskip("zarr")
 

@@ -191,6 +191,7 @@ def test_both_rotations_leave_an_orthogonal_pair_exactly_as_it_is() -> None:
         assert np.array_equal(rx, x) and np.array_equal(ry, y) and (n0, n1, tg) == (5.0, 14.0, 0.0)
 
 
+@pytest.mark.slow
 @needs_numba
 @pytest.mark.parametrize(("kinds", "m", "general", "placed"), [
     ([REVOLUTE, PRISMATIC, REVOLUTE], 4, True, True),

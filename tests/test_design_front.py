@@ -12,6 +12,9 @@ from upspu_pin.design.evaluate import evaluate_design
 from upspu_pin.design.optimize import optimize, pareto_front
 from upspu_pin.design.problem import DesignProblem, Objective, Parameter
 
+#: A brute-force grid and full optimiser runs: a minute and more.
+pytestmark = pytest.mark.slow
+
 pytest.importorskip("pymoo")
 
 #: Grid points per parameter: 100 x 100 = 10 000 brute-force designs.

@@ -166,6 +166,7 @@ def test_the_polish_leaves_categorical_parameters_alone() -> None:
     assert all(float(e.x[2]).is_integer() for e in new)
 
 
+@pytest.mark.slow
 def test_a_dask_client_gives_the_same_polished_run() -> None:
     """The polish evaluates on the client too, with the same designs and figures as in-process."""
     distributed = pytest.importorskip("distributed")

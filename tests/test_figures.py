@@ -161,6 +161,7 @@ def test_write_paper_figures_needs_a_folder(tmp_path: Path) -> None:
     assert (tmp_path / "file").read_text() == "x"
 
 
+@pytest.mark.slow
 def test_cli_writes_exactly_seven_pngs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     pytest.importorskip("matplotlib")
     out = tmp_path / "figs"

@@ -122,6 +122,7 @@ def test_a_full_stdout_is_the_documented_message_not_the_raw_errno(
     assert line.endswith("error: cannot write standard output: No space left on device"), line
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full")
 def test_dev_full_through_a_real_process() -> None:
     command = f"{shlex.quote(sys.executable)} -m upspu_pin stiffness 3ups_pu --q 0.66 0.17 0 >/dev/full"

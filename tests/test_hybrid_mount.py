@@ -33,6 +33,7 @@ def test_registry_urdfs_are_the_distributions_files() -> None:
         assert any(f.endswith("/robots/" + ARMS[name].urdf) for f in files), name
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(EXPECTED_DOF))
 def test_each_arm_mounts(robot: up.Robot, name: str) -> None:
     hybrid = mount(robot, name, at=(0, 0, 0.02, 0, 0, 0), joint_stiffness=50.0)

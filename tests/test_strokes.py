@@ -159,7 +159,7 @@ def test_the_independent_geometry_is_the_models(robots: dict[str, up.Robot]) -> 
                 np.testing.assert_allclose(pose.q[list(leg.idx_q[:2])], (t1, t2), rtol=0, atol=1e-10)
 
 
-@pytest.mark.parametrize("kernel", ["numba", "numpy"])
+@pytest.mark.parametrize("kernel", [pytest.param("numba", marks=pytest.mark.slow), "numpy"])
 @pytest.mark.parametrize("name", list(up.VARIANTS))
 def test_sweep_flags_each_leg_out_of_its_stroke(name: str, kernel: str) -> None:
     robot, q, which = stroke_cases(name)

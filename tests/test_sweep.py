@@ -30,7 +30,8 @@ from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K
 _NO_NUMBA = not numba_available() and not os.environ.get("CI")
 KERNELS = [
     "numpy",
-    pytest.param("numba", marks=pytest.mark.skipif(_NO_NUMBA, reason="no numba")),
+    # slow: the first numba call of a structure compiles its kernel (seconds to a minute under load)
+    pytest.param("numba", marks=[pytest.mark.skipif(_NO_NUMBA, reason="no numba"), pytest.mark.slow]),
 ]
 RTOL = 1e-10
 _MASKS = ("outside_joint_limits", "outside_strokes", "outside_u_limits", "singular")
@@ -767,6 +768,7 @@ def test_the_compile_is_announced_once_through_notify(
     assert said == [kernels.COMPILE_MESSAGE]
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(_NO_NUMBA, reason="no numba")
 def test_a_small_sweep_with_an_empty_cache_does_not_compile(tmp_path: object) -> None:
     import subprocess

@@ -31,9 +31,9 @@ from upspu_pin.viewer.scene import CameraView
 from upspu_pin.viewer.telescope import Telescope
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-pytestmark = pytest.mark.skipif(
+pytestmark = [pytest.mark.slow, pytest.mark.skipif(
     CHROMIUM is None, reason="headless Chromium is not installed (Debian: apt-get install chromium)"
-)
+)]
 W, H = 1024, 768
 PAPER_Q = (0.66, 0.174533, 0.0)
 LEGEND = (360, 60)  # the corner the collapsed legend may take (x, y) [px]

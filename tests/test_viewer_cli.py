@@ -97,6 +97,7 @@ def test_non_local_host_warns(monkeypatch: pytest.MonkeyPatch, capsys: pytest.Ca
     assert "warning: the meshcat viewer listens on 127.0.0.1" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_busy_port(capsys: pytest.CaptureFixture[str]) -> None:
     with socket.socket() as busy:
         busy.bind(("127.0.0.1", 0))
@@ -106,6 +107,7 @@ def test_busy_port(capsys: pytest.CaptureFixture[str]) -> None:
     assert f"port {port} is already in use" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_serves_until_interrupted(sig: signal.Signals) -> None:
     proc = subprocess.Popen([sys.executable, "-m", "upspu_pin", "view", "3ups_pu", "--ellipsoid", "kcm"],

@@ -25,6 +25,7 @@ def hybrid() -> hy.HybridRobot:
     return hy.mount(up.load("3ups_pu"), "asr_twodof", at=AT, joint_stiffness=30.0)
 
 
+@pytest.mark.slow
 def test_last_link_shapes_move_with_the_tool(hybrid: hy.HybridRobot) -> None:
     shapes = ArmShapes(hybrid)
     last = [i for i, s in enumerate(shapes.shapes) if s.path.startswith("parts/Link2")]
@@ -39,6 +40,7 @@ def test_last_link_shapes_move_with_the_tool(hybrid: hy.HybridRobot) -> None:
         np.testing.assert_allclose(a, b, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_base_shapes_sit_at_the_mount(hybrid: hy.HybridRobot) -> None:
     """A visual on the arm's base is placed by the platform frame times ``at`` (not by an arm joint)."""
     shapes = ArmShapes(hybrid)
@@ -67,6 +69,7 @@ def test_tool_ellipsoids_are_the_tool_compliance(hybrid: hy.HybridRobot) -> None
         assert e.scale == s and "tool tip" in e.frame
 
 
+@pytest.mark.slow
 def test_registry_arm_root_is_its_description_folder(hybrid: hy.HybridRobot) -> None:
     root = arm_mesh_root(hybrid.arm)
     assert root == (example_robot_data_share() / "robots" / "asr_twodof_description").resolve()
@@ -85,6 +88,7 @@ def _urdf_arm(tmp_path: Path, mesh: str) -> Path:
     return urdf
 
 
+@pytest.mark.slow
 def test_a_urdf_arm_may_embed_its_own_meshes(tmp_path: Path, hybrid: hy.HybridRobot) -> None:
     source = next(Path(s.mesh_file) for s in ArmShapes(hybrid).shapes)
     urdf = _urdf_arm(tmp_path, "part.dae")
@@ -94,6 +98,7 @@ def test_a_urdf_arm_may_embed_its_own_meshes(tmp_path: Path, hybrid: hy.HybridRo
     assert [Path(s.mesh_file) for s in shapes.shapes] == [(urdf.parent / "part.dae").resolve()]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("how", ["absolute", "symlink"])
 def test_a_urdf_arm_may_not_embed_files_outside_its_folder(tmp_path: Path, hybrid: hy.HybridRobot,
                                                            how: str) -> None:
@@ -109,6 +114,7 @@ def test_a_urdf_arm_may_not_embed_files_outside_its_folder(tmp_path: Path, hybri
         HybridViewer(arm, offline=True)
 
 
+@pytest.mark.slow
 def test_a_bad_pose_draws_nothing(hybrid: hy.HybridRobot) -> None:
     with HybridViewer(hybrid, offline=True) as viewer:
         viewer.show(Q, (0.3, 0.6))

@@ -23,7 +23,8 @@ from upspu_pin.cli import main
 from upspu_pin.viewer import Viewer
 from upspu_pin.viewer.hybrid_viewer import HybridViewer
 
-pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="headless Chromium is not installed")
+pytestmark = [pytest.mark.slow,
+              pytest.mark.skipif(CHROMIUM is None, reason="headless Chromium is not installed")]
 AT = (0.0, -0.18, 0.0, -math.pi / 2, math.pi / 2, 0.0)
 Q, ARM_Q = (0.66, math.radians(10), 0.0), (0.3, 0.6)
 ARGV = ["view", "3ups_pu", "--q", "z=0.66", "theta2=10deg", "--mount", "asr_twodof",

@@ -14,6 +14,7 @@ pytest.importorskip("ipykernel")
 NOTEBOOK = Path(__file__).resolve().parent.parent / "notebooks" / "02_viewer.ipynb"
 
 
+@pytest.mark.slow
 def test_notebook_runs_and_cleans_up() -> None:
     nb = nbformat.read(NOTEBOOK, as_version=4)
     assert all(c.outputs == [] for c in nb.cells if c.cell_type == "code"), "commit it with outputs cleared"

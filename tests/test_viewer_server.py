@@ -114,6 +114,7 @@ def test_close_frees_the_ports() -> None:
             socket.create_connection(("127.0.0.1", port), timeout=2).close()
 
 
+@pytest.mark.slow
 def test_server_dies_with_its_parent() -> None:
     code = ("import os, sys; from upspu_pin.viewer.server import MeshcatServer; "
             "s = MeshcatServer(); print(s.pid, flush=True); os._exit(0)")  # no clean-up at all

@@ -47,6 +47,7 @@ def objects(html: str) -> dict[str, dict[str, Any]]:
     return {c["path"]: c["object"] for c in commands(html) if c["type"] == "set_object"}
 
 
+@pytest.mark.slow
 def test_import_does_not_import_meshcat() -> None:
     code = "import sys, upspu_pin, upspu_pin.viewer; print('meshcat' in sys.modules, 'zmq' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
@@ -292,6 +293,7 @@ def check_link(segments: list[tuple[np.ndarray, np.ndarray, float]], base: np.nd
     return {"length": length, "least_overlap": float(least)}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", tuple(up.VARIANTS))
 def test_telescopes_hold_together_over_the_stroke(robots: dict[str, up.Robot], name: str) -> None:
     """Scene data: at z = 0.2, z = 1.2 and seeded random poses within the limits, with leg lengths
