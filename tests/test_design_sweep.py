@@ -7,8 +7,8 @@ import pytest
 
 import upspu_pin as up
 from upspu_pin.batch import sweep
-from upspu_pin.batch.design import design_sweep
 from upspu_pin.batch.grid import pose_grid
+from upspu_pin.design.sweep import design_sweep
 
 PARAMS = {"rb": [0.14, 0.18], "rp": [0.06, 0.09]}
 Q_GRID = {"z": "0.4:1.0:9", "theta2": "-15:15:5deg", "theta3": [-0.2, 0.0, 0.2]}

@@ -14,9 +14,9 @@ import pinocchio as pin
 import pytest
 
 import upspu_pin as up
-from upspu_pin.batch.design import design_sweep
 from upspu_pin.batch.grid import pose_grid
 from upspu_pin.design.clearance import clearances, leg_segments
+from upspu_pin.design.sweep import design_sweep
 from upspu_pin.kinematics.validity import SINGULAR_RTOL
 
 

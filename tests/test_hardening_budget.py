@@ -11,8 +11,8 @@ import pytest
 import upspu_pin as up
 from upspu_pin.batch import budget
 from upspu_pin.batch.budget import check_frames, check_poses, limit
-from upspu_pin.batch.design import design_sweep
 from upspu_pin.batch.grid import parse_grid, pose_grid
+from upspu_pin.design.sweep import design_sweep
 from upspu_pin.errors import SizeLimitError
 
 

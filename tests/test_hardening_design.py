@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import upspu_pin as up
-import upspu_pin.batch.design as design_module
-from upspu_pin.batch.design import design_sweep
+import upspu_pin.design.sweep as design_module
+from upspu_pin.design.sweep import design_sweep
 
 Q = {"z": [0.6, 0.7]}
 

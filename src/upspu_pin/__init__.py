@@ -35,11 +35,9 @@ expressed in ``LOCAL_WORLD_ALIGNED`` at the platform centre.
 """
 
 from upspu_pin.batch import (
-    DesignSweepResult,
     SweepReduction,
     SweepResult,
     WriteSummary,
-    design_sweep,
     sweep,
     sweep_reduce,
     sweep_to_zarr,
@@ -53,11 +51,13 @@ from upspu_pin.design import (
     Clearance,
     Constraint,
     DesignProblem,
+    DesignSweepResult,
     Objective,
     OptimizationResult,
     Parameter,
     WorkspaceIndices,
     clearances,
+    design_sweep,
     indices_from_sweep,
     optimize,
     workspace_indices,

@@ -1,9 +1,8 @@
-"""Batch sweeps: the stiffness models at many poses, and over many designs.
+"""Batch sweeps: the stiffness models at many poses of one robot.
 
 * :func:`sweep` evaluates TSM, KCM and DSM figures at N poses of one robot
-  (:class:`SweepResult`);
-* :func:`design_sweep` reduces a grid of designs, each over a pose grid, to
-  summary figures (:class:`DesignSweepResult`), in-process or on a Dask cluster;
+  (:class:`SweepResult`); sweeps over many designs are
+  :func:`upspu_pin.design.sweep.design_sweep`, built on these;
 * :func:`parse_grid` and :func:`pose_grid` build pose grids over named axes;
 * :func:`sweep_chunks` streams a sweep chunk by chunk, :func:`write_stream`
   writes it to CSV, NPZ or Zarr as it is computed, and :func:`sweep_reduce`
@@ -13,7 +12,6 @@
 """
 
 from upspu_pin.batch.cluster import sweep_to_zarr
-from upspu_pin.batch.design import DesignSummary, DesignSweepResult, design_sweep
 from upspu_pin.batch.grid import PoseGrid, parse_grid, pose_grid
 from upspu_pin.batch.poses import sweep
 from upspu_pin.batch.reduce import QuantityStats, SweepReduction, sweep_reduce
@@ -23,14 +21,11 @@ from upspu_pin.batch.writers import WriteSummary, write_stream
 
 __all__ = [
     "ChunkStream",
-    "DesignSummary",
-    "DesignSweepResult",
     "PoseGrid",
     "QuantityStats",
     "SweepReduction",
     "SweepResult",
     "WriteSummary",
-    "design_sweep",
     "parse_grid",
     "pose_grid",
     "sweep",

@@ -3,7 +3,7 @@
 :func:`map_ordered` is the one place that maps work onto a client: one task
 per item, the outcomes gathered in item order (a failed task is an outcome,
 not the end), progress reported after each. :func:`design_sweep
-<upspu_pin.batch.design.design_sweep>` sends its chunks of designs through
+<upspu_pin.design.sweep.design_sweep>` sends its chunks of designs through
 it, and so does the workspace sweep to a Zarr store:
 
 :func:`write_zarr_on` writes the store of a :class:`ChunkStream` with the

@@ -22,7 +22,6 @@ from collections.abc import Sequence
 from typing import Any
 
 from upspu_pin.batch.budget import check_designs, check_poses
-from upspu_pin.batch.design import SUMMARY_KEYS, DesignSummary, design_sweep
 from upspu_pin.batch.kernels import KERNELS
 from upspu_pin.batch.progress import ProgressBar
 from upspu_pin.cli.options import accept_negative_values, add_actuators, add_limit, number, per_leg
@@ -31,6 +30,7 @@ from upspu_pin.description import axes
 from upspu_pin.description.parameters import PASSIVE_CODES, DesignParameters, parse_parameters
 from upspu_pin.description.registry import VARIANTS, get_variant
 from upspu_pin.design.problem import parameter_label
+from upspu_pin.design.sweep import SUMMARY_KEYS, DesignSummary, design_sweep
 from upspu_pin.errors import ParameterError, UnknownNameError, UpspuError
 from upspu_pin.io.atomic import atomic_write_text
 from upspu_pin.kinematics.jacobians import TWIST_AXES

@@ -16,7 +16,10 @@
   (:func:`optimize`);
 * :mod:`~upspu_pin.design.polish`: the optimiser's bound repair and the local
   polish of its front (:func:`~upspu_pin.design.polish.polish_front`);
-* :mod:`~upspu_pin.design.problem_file`: a problem from a TOML file (:func:`read_problem`).
+* :mod:`~upspu_pin.design.problem_file`: a problem from a TOML file (:func:`read_problem`);
+* :mod:`~upspu_pin.design.sweep`: design sweeps, a grid of designs each over a
+  pose grid reduced to summary figures (:func:`design_sweep`,
+  :class:`DesignSweepResult`), in-process or on a Dask cluster.
 
 See ``docs/design.md`` for what each index means and its source.
 """
@@ -33,6 +36,7 @@ from upspu_pin.design.indices import (
 from upspu_pin.design.optimize import ALGORITHMS, OptimizationResult, optimize, pareto_front
 from upspu_pin.design.problem import CONSTRAINTS, OBJECTIVES, Constraint, DesignProblem, Objective, Parameter
 from upspu_pin.design.problem_file import RunOptions, read_problem
+from upspu_pin.design.sweep import DesignSummary, DesignSweepResult, design_sweep
 
 __all__ = [
     "ALGORITHMS",
@@ -44,6 +48,8 @@ __all__ = [
     "Constraint",
     "DesignEvaluation",
     "DesignProblem",
+    "DesignSummary",
+    "DesignSweepResult",
     "Objective",
     "OptimizationResult",
     "Parameter",
@@ -51,6 +57,7 @@ __all__ = [
     "WorkspaceIndices",
     "clearances",
     "design_robot",
+    "design_sweep",
     "evaluate_design",
     "evaluate_designs",
     "indices_from_sweep",

@@ -248,9 +248,9 @@ def design_sweep(
     chunks = [indexed[i : i + chunk_designs] for i in range(0, len(indexed), chunk_designs)]
     options: dict[str, Any] = {"variant": variant, "q_grid": dict(q_grid), "k": k, "c": c, "kernel": kernel}
     if client is None:
-        parts = [evaluate_designs([d for _, d in chunk], **options) for chunk in chunks]
+        parts = [summarize_designs([d for _, d in chunk], **options) for chunk in chunks]
     else:
-        outcomes = map_ordered(client, evaluate_designs, [[d for _, d in chunk] for chunk in chunks],
+        outcomes = map_ordered(client, summarize_designs, [[d for _, d in chunk] for chunk in chunks],
                                **options)
         parts = [_gathered(outcome, chunk, parsed) for outcome, chunk in zip(outcomes, chunks)]
     summaries = tuple(s for part in parts for s in part)
@@ -334,7 +334,7 @@ def _design_count(params_grid: ParamsGrid) -> int:
     return len(params_grid) if isinstance(params_grid, Sequence) else 0
 
 
-def evaluate_designs(
+def summarize_designs(
     designs: Sequence[dict[str, object]],
     *,
     variant: str,
