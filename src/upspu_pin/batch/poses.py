@@ -223,7 +223,7 @@ def assemble(robot: Robot, pipe: Pipeline, q: np.ndarray, out: Outputs) -> Sweep
     )
 
 
-def check_poses(robot: Robot, q: Sequence[Sequence[float]] | np.ndarray) -> np.ndarray:
+def checked_poses(robot: Robot, q: Sequence[Sequence[float]] | np.ndarray) -> np.ndarray:
     """``q`` as a new C-contiguous (N, n) float array, checked.
 
     Raises:

@@ -22,7 +22,7 @@ from upspu_pin.batch import budget
 from upspu_pin.batch.grid import PoseGrid
 from upspu_pin.batch.kernels import numba_available
 from upspu_pin.batch.pipeline import Pipeline, chunk_bounds, ordered_map, resolve_workers
-from upspu_pin.batch.poses import Notify, Progress, assemble, check_poses, prepare
+from upspu_pin.batch.poses import Notify, Progress, assemble, checked_poses, prepare
 from upspu_pin.batch.result import SweepResult
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ConfigurationError, format_seconds
@@ -144,7 +144,7 @@ def sweep_chunks(
                                      f"a grid over {', '.join(robot.passive_joints)}")
         rows, count = poses, poses.size
     else:
-        rows = check_poses(robot, poses)
+        rows = checked_poses(robot, poses)
         count = rows.shape[0]
     budget.check_poses(count, n=robot.n, m=robot.m, full=full, max_poses=max_poses, stored=False,
                        kernel=kernel)
