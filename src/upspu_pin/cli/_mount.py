@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from upspu_pin.cli.options import number, per_leg
+from upspu_pin.cli.options import number, scalar_or_list
 from upspu_pin.description.axes import (
     axis_unit,
     describe,
@@ -106,7 +106,7 @@ def mounted(robot: Robot, args: argparse.Namespace) -> HybridRobot | None:
                 shown = " ".join(str(v) for v in value) if isinstance(value, list) else value
                 raise ParameterError(option, shown, "an arm to go with it: --mount NAME_OR_URDF")
         return None
-    stiffness = per_leg(args.joint_stiffness) if args.joint_stiffness else None
+    stiffness = scalar_or_list(args.joint_stiffness) if args.joint_stiffness else None
     try:
         return mount(robot, args.mount, at=parse_at(args.at), joint_stiffness=stiffness,
                      tool=args.tool, frame=args.mount_frame)
@@ -266,7 +266,7 @@ def run_hybrid_sweep(robot: Robot, hybrid: HybridRobot, args: argparse.Namespace
         values |= {j: [float(arm_q[hybrid.arm_joints.index(j)])] for j in unset}
     qp, qa = hybrid_grid(hybrid, values, max_poses=args.max_poses)
     loaded = args.force is not None or args.moment is not None
-    result = hybrid_sweep(hybrid, qp, qa, k=per_leg(args.k), force=args.force if loaded else None,
+    result = hybrid_sweep(hybrid, qp, qa, k=scalar_or_list(args.k), force=args.force if loaded else None,
                           moment=args.moment if loaded else None, full=args.full,
                           workers=getattr(args, "workers", None) or 1, max_poses=args.max_poses)
     (write_csv if out.endswith(".csv") else write_npz)(result, out)

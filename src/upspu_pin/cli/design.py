@@ -24,7 +24,7 @@ from typing import Any
 from upspu_pin.batch.budget import check_designs, check_poses
 from upspu_pin.batch.kernels import KERNELS
 from upspu_pin.batch.progress import ProgressBar
-from upspu_pin.cli.options import accept_negative_values, add_actuators, add_limit, number, per_leg
+from upspu_pin.cli.options import accept_negative_values, add_actuators, add_limit, number, scalar_or_list
 from upspu_pin.cli.text import json_text, table
 from upspu_pin.description import axes
 from upspu_pin.description.parameters import PASSIVE_CODES, DesignParameters, parse_parameters
@@ -154,7 +154,7 @@ def run(args: argparse.Namespace) -> int:
     base = get_variant(args.variant)
     designs = parse_vary(args.vary, base.params)
     q_grid = parse_design_grid(args.grid, designs, base.params)
-    k, c = per_leg(args.k), per_leg(args.c)
+    k, c = scalar_or_list(args.k), scalar_or_list(args.c)
     for name, value in (("--k", k), ("--c", c)):
         if isinstance(value, list):
             for design in designs:

@@ -24,7 +24,7 @@ from upspu_pin.cli.options import (
     load_model,
     number,
     parse_list,
-    per_leg,
+    scalar_or_list,
 )
 from upspu_pin.cli.text import Labels, json_text, pose_labels, render
 from upspu_pin.description.axes import parse_pose
@@ -73,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
     robot = load_model(args)
     q = parse_pose(robot, args.q)
     parts = parse_list(args.parts or ["all"], PARTS, kind="part")
-    k = per_leg(args.k)
+    k = scalar_or_list(args.k)
     payload = design_payload(robot) | {
         "passive_joints": list(robot.passive_joints),
         "units": {"q": list(robot.passive.units), "frequencies": "Hz", "omega": "rad/s",

@@ -100,8 +100,13 @@ def count(text: str) -> int:
     return int(text)
 
 
-def per_leg(values: Sequence[float]) -> float | list[float]:
-    """``--k``/``--c`` as the API takes them: one float, or a list with one value per leg."""
+def scalar_or_list(values: Sequence[float]) -> float | list[float]:
+    """A repeated float option (``--k``, ``--c``, ``--joint-stiffness``) as the API takes it.
+
+    One value gives one float; more give the list (one value per leg or joint,
+    checked by the API). Not :func:`upspu_pin.mechanics.actuators.per_leg`,
+    which checks a value and spreads it over the legs.
+    """
     return float(values[0]) if len(values) == 1 else [float(v) for v in values]
 
 

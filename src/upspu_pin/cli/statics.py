@@ -20,7 +20,14 @@ from upspu_pin.cli._mount import (
     statics_tool_block,
     tool_labels,
 )
-from upspu_pin.cli.options import add_actuators, add_model, add_pose, design_payload, load_model, per_leg
+from upspu_pin.cli.options import (
+    add_actuators,
+    add_model,
+    add_pose,
+    design_payload,
+    load_model,
+    scalar_or_list,
+)
 from upspu_pin.cli.text import TWIST_UNITS, block_units, json_text, pose_labels, render
 from upspu_pin.description.axes import parse_pose
 from upspu_pin.errors import ParameterError
@@ -63,7 +70,8 @@ def run(args: argparse.Namespace) -> int:
             raise ParameterError("--mount", args.mount, "a rigid passive leg (no --compliant-passive "
                                  "or --passive-stiffness with --mount)")
         arm_q = parse_arm_q(hybrid, args.arm_q)
-        heq = hybrid_equilibrium(hybrid, q, arm_q, force=args.force, moment=args.moment, k=per_leg(args.k))
+        heq = hybrid_equilibrium(hybrid, q, arm_q, force=args.force, moment=args.moment,
+                                 k=scalar_or_list(args.k))
         tool = statics_tool_block(hybrid, q, arm_q, heq, at=parse_at(args.at))
         payload = design_payload(robot) | {"passive_joints": list(robot.passive_joints),
                                            "passive_leg": "rigid", "tool": tool}
@@ -74,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
             print(render(payload, labels=labels), end="")
         return 0
     passive = parse_passive_stiffness(args.passive_stiffness) if compliant else None
-    eq = loaded_equilibrium(robot, q, force=args.force, moment=args.moment, k=per_leg(args.k),
+    eq = loaded_equilibrium(robot, q, force=args.force, moment=args.moment, k=scalar_or_list(args.k),
                             passive=passive)
     payload = design_payload(robot) | {"passive_joints": list(robot.passive_joints),
                                        "passive_leg": passive.as_dict() if passive else "rigid"}

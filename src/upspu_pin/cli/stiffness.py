@@ -38,7 +38,7 @@ from upspu_pin.cli.options import (
     add_pose,
     design_payload,
     load_model,
-    per_leg,
+    scalar_or_list,
 )
 from upspu_pin.cli.text import TWIST_UNITS, block_units, json_text, pose_labels, render
 from upspu_pin.description.axes import parse_pose
@@ -81,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
     """Compute and print."""
     robot = load_model(args)
     q = parse_pose(robot, args.q)
-    k, c = per_leg(args.k), per_leg(args.c)
+    k, c = scalar_or_list(args.k), scalar_or_list(args.c)
     hybrid = mounted(robot, args)
     tool: dict[str, object] | None = None
     if hybrid is not None:

@@ -24,7 +24,7 @@ from upspu_pin.batch.progress import ProgressBar
 from upspu_pin.batch.stream import sweep_chunks
 from upspu_pin.batch.writers import check_zarr_output, write_stream
 from upspu_pin.cli._mount import add_hybrid_sweep_options, mounted, refuse_tool_loads, run_hybrid_sweep
-from upspu_pin.cli.options import add_actuators, add_limit, add_model, count, load_model, per_leg
+from upspu_pin.cli.options import add_actuators, add_limit, add_model, count, load_model, scalar_or_list
 from upspu_pin.description.axes import axis_unit, describe, fill_unset, parse_assignments
 from upspu_pin.errors import ParameterError, SizeLimitError, format_seconds
 
@@ -99,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
         raise
     bar = ProgressBar(f"sweep {robot.name}")
     show = not args.no_progress and grid.size >= PROGRESS_MIN_POSES
-    stream = sweep_chunks(robot, grid, k=per_leg(args.k), c=per_leg(args.c), full=args.full,
+    stream = sweep_chunks(robot, grid, k=scalar_or_list(args.k), c=scalar_or_list(args.c), full=args.full,
                           kernel=args.kernel, progress=bar if show else None,
                           max_poses=args.max_poses, workers=args.workers, notify=_say)
     if show:

@@ -22,7 +22,15 @@ from types import FrameType
 from typing import TYPE_CHECKING
 
 from upspu_pin.cli._mount import add_mount_options, mounted, parse_arm_q
-from upspu_pin.cli.options import add_actuators, add_model, add_pose, load_model, number, parse_list, per_leg
+from upspu_pin.cli.options import (
+    add_actuators,
+    add_model,
+    add_pose,
+    load_model,
+    number,
+    parse_list,
+    scalar_or_list,
+)
 from upspu_pin.description.axes import home_pose, parse_pose
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ConfigurationError, ParameterError, format_bytes
@@ -103,7 +111,8 @@ def run(args: argparse.Namespace) -> int:
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", NonLocalHostWarning)
-        viewer = Viewer(robot, host=args.host, port=args.port, k=per_leg(args.k), c=per_leg(args.c),
+        viewer = Viewer(robot, host=args.host, port=args.port,
+                        k=scalar_or_list(args.k), c=scalar_or_list(args.c),
                         open_browser=args.open and not args.html,
                         offline=bool(args.html))  # --html: no server, no port
     for w in caught:
@@ -133,7 +142,7 @@ def _run_hybrid(hybrid: HybridRobot, args: argparse.Namespace, q: list[float],
             raise ParameterError(option, value, "not with --mount (the hybrid view draws its tool-tip "
                                  "ellipsoids; ellipsoid models and sweeps are for the parallel module alone)")
     arm_q = parse_arm_q(hybrid, args.arm_q)
-    k = per_leg(args.k)
+    k = scalar_or_list(args.k)
     from upspu_pin.hybrid.stiffness import tool_compliance
     from upspu_pin.viewer.hybrid_viewer import HybridViewer
 
