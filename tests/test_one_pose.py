@@ -2,12 +2,12 @@
 
 The single-pose route takes shortcuts for speed: the quick test of
 :func:`upspu_pin.kinematics.validity.check_pose` compares Python floats, the
-rank rule is evaluated on Python floats, workspaces are lent from a free list
+rank rule is evaluated on Python floats, scratch spaces are lent from a free list
 of leases, the result classes fill their fields directly, and the definition
 of J_rigid takes its cross products without ``np.cross``. Each is checked
 here against what it replaces: the array rule (``outside`` over the stacked
 bounds, ``pose_masks``), ``singular`` on arrays, the pool's contract (own
-workspace per nested call and per thread), the dataclass fields, and
+scratch space per nested call and per thread), the dataclass fields, and
 ``np.cross``.
 """
 
@@ -26,7 +26,7 @@ import upspu_pin as up
 from conftest import VARIANT_NAMES
 from test_validity import leg_vectors_at, tilted, u_robot
 from upspu_pin.description.geometry import RobotGeometry, readonly
-from upspu_pin.description.workspace import WorkspacePool
+from upspu_pin.description.scratch import ScratchPool
 from upspu_pin.kinematics.jacobians import cross_rows
 from upspu_pin.kinematics.validity import (
     SINGULAR_RTOL,
@@ -203,17 +203,17 @@ def test_the_rank_rule_on_floats_is_the_rank_rule_on_arrays() -> None:
     assert outcomes["regular"] > 50 and outcomes["singular"] > 50, outcomes
 
 
-# ---------------------------------------------------------------- workspaces
+# ---------------------------------------------------------------- scratch spaces
 
 
-def test_a_lease_lends_its_workspace_to_one_with_block() -> None:
+def test_a_lease_lends_its_scratch_to_one_with_block() -> None:
     made: list[object] = []
 
     def make() -> object:
         made.append(object())
         return made[-1]
 
-    pool: WorkspacePool[object] = WorkspacePool(make)
+    pool: ScratchPool[object] = ScratchPool(make)
     with pool.acquire() as a, pool.acquire() as b:
         with pool.acquire() as c:
             assert len({id(a), id(b), id(c)}) == 3  # nested: each its own
@@ -222,7 +222,7 @@ def test_a_lease_lends_its_workspace_to_one_with_block() -> None:
     with pytest.raises(ZeroDivisionError), pool.acquire() as x:
         raise ZeroDivisionError
     with pool.acquire() as y, pool.acquire() as z, pool.acquire() as w:
-        assert {id(y), id(z), id(w)} == {id(a), id(b), id(c)}  # an error gives its workspace back too
+        assert {id(y), id(z), id(w)} == {id(a), id(b), id(c)}  # an error gives its scratch back too
         assert x in (y, z, w)
     assert len(made) == 3
     lease = pool.acquire()
@@ -237,8 +237,8 @@ def test_a_lease_lends_its_workspace_to_one_with_block() -> None:
 
 
 def test_interleaved_leases_in_one_thread_stay_apart() -> None:
-    """A generator that holds a workspace across a yield, around the caller's own leases."""
-    pool: WorkspacePool[list[int]] = WorkspacePool(list)
+    """A generator that holds a scratch space across a yield, around the caller's own leases."""
+    pool: ScratchPool[list[int]] = ScratchPool(list)
 
     def holder() -> Iterator[list[int]]:
         with pool.acquire() as mine:
@@ -257,7 +257,7 @@ def test_interleaved_leases_in_one_thread_stay_apart() -> None:
 
 
 def test_threads_never_share_a_lease() -> None:
-    pool: WorkspacePool[list[int]] = WorkspacePool(list)
+    pool: ScratchPool[list[int]] = ScratchPool(list)
     barrier = threading.Barrier(4)
     seen: list[set[int]] = []
 

@@ -123,20 +123,20 @@ def test_threads_give_the_serial_answer_bit_for_bit(robot: up.Robot, name: str) 
     assert not differing, f"{len(differing)} of {count} poses differ under {THREADS} threads"
 
 
-def test_a_nested_call_gets_its_own_workspace(robot: up.Robot) -> None:
-    with robot.workspace() as outer, robot.workspace() as inner:
+def test_a_nested_call_gets_its_own_scratch(robot: up.Robot) -> None:
+    with robot.scratch() as outer, robot.scratch() as inner:
         assert outer is not inner
         assert outer.data is not inner.data
-    with robot.workspace() as again:
+    with robot.scratch() as again:
         assert again in (outer, inner)  # reused, not created anew
 
 
-def test_threads_get_their_own_workspaces(robot: up.Robot) -> None:
+def test_threads_get_their_own_scratch(robot: up.Robot) -> None:
     seen: list[int] = []
     barrier = threading.Barrier(THREADS)
 
     def grab() -> None:
-        with robot.workspace() as ws:
+        with robot.scratch() as ws:
             barrier.wait()
             seen.append(id(ws.data))
             barrier.wait()

@@ -38,7 +38,7 @@ import numpy as np
 import pinocchio as pin
 
 from upspu_pin.description.geometry import readonly
-from upspu_pin.description.workspace import WorkspacePool
+from upspu_pin.description.scratch import ScratchPool
 from upspu_pin.errors import ParameterError
 
 if TYPE_CHECKING:
@@ -52,7 +52,7 @@ class Chain:
     """A small Pinocchio model of the passive leg, with platform and socket frames.
 
     The model is never changed after it is built; scratch space comes from
-    :meth:`workspace`, one Pinocchio data per caller.
+    :meth:`scratch`, one Pinocchio data per caller.
 
     Attributes:
         model: The chain's Pinocchio model (1-DOF joints only, so nq = nv);
@@ -77,10 +77,10 @@ class Chain:
     platform_frame: int
     socket_frames: tuple[int, ...]
     base_points: np.ndarray
-    _pool: WorkspacePool[pin.Data] = field(repr=False)
+    _pool: ScratchPool[pin.Data] = field(repr=False)
 
-    def workspace(self) -> AbstractContextManager[pin.Data]:
-        """Lend the calling thread a Pinocchio data of :attr:`model`: ``with chain.workspace() as data``."""
+    def scratch(self) -> AbstractContextManager[pin.Data]:
+        """Lend the calling thread a Pinocchio data of :attr:`model`: ``with chain.scratch() as data``."""
         return self._pool.acquire()
 
     @property
@@ -200,5 +200,5 @@ def build_chain(src: pin.Model, passive: PassiveChain, legs: Sequence[Leg], *, c
         platform_frame=platform_frame,
         socket_frames=tuple(sockets),
         base_points=readonly([leg.base_point for leg in legs]),
-        _pool=WorkspacePool(model.createData),
+        _pool=ScratchPool(model.createData),
     )

@@ -5,7 +5,7 @@ A :class:`Robot` is immutable. Everything derived from its Pinocchio model
 and the batch kernels, the passive-leg chains of the statics) is computed
 once, here, in :func:`assemble`, and nothing can change it afterwards:
 dataclasses are frozen, arrays read-only, and :attr:`Robot.model` hands out a
-copy. Scratch space (Pinocchio datas) comes from :meth:`Robot.workspace`, one
+copy. Scratch space (Pinocchio datas) comes from :meth:`Robot.scratch`, one
 per caller and thread, so every public function is safe to call from many
 threads on one robot. Another geometry is another robot:
 :meth:`Robot.with_model` builds one from an edited Pinocchio model, and
@@ -32,7 +32,7 @@ from upspu_pin.description.geometry import (
     u_safe_cone,
 )
 from upspu_pin.description.parameters import DesignParameters
-from upspu_pin.description.workspace import WorkspacePool
+from upspu_pin.description.scratch import ScratchPool
 from upspu_pin.errors import ConventionError, ModelFileError, UnderactuatedError
 
 _REVOLUTE = ("JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned")
@@ -110,7 +110,7 @@ class PassiveChain:
 
 
 @dataclass(frozen=True, eq=False)
-class Workspace:
+class Scratch:
     """Scratch space of one caller: a Pinocchio data and constraint datas of the robot's model.
 
     Attributes:
@@ -161,7 +161,7 @@ class Robot:
     _constraints: tuple[pin.PointAnchorConstraintModel, ...] = field(repr=False)
     _chains: tuple[Chain, Chain] = field(repr=False)
     _neutral: np.ndarray = field(repr=False)
-    _pool: WorkspacePool[Workspace] = field(repr=False)
+    _pool: ScratchPool[Scratch] = field(repr=False)
 
     @property
     def n(self) -> int:
@@ -205,11 +205,11 @@ class Robot:
         """A new copy of Pinocchio's neutral configuration of :attr:`model`."""
         return self._neutral.copy()
 
-    def workspace(self) -> AbstractContextManager[Workspace]:
-        """Lend the calling thread scratch space: ``with robot.workspace() as ws: ...``.
+    def scratch(self) -> AbstractContextManager[Scratch]:
+        """Lend the calling thread scratch space: ``with robot.scratch() as ws: ...``.
 
         Each thread, and each nested call within a thread, gets its own
-        :class:`Workspace`; the robot's model is shared and never written.
+        :class:`Scratch`; the robot's model is shared and never written.
         """
         return self._pool.acquire()
 
@@ -348,8 +348,8 @@ def assemble(
         build_chain(model, passive, legs, compliant=True),
     )
 
-    def workspace() -> Workspace:
-        return Workspace(
+    def new_scratch() -> Scratch:
+        return Scratch(
             model=model,
             data=model.createData(),
             constraint_models=constraints,
@@ -370,7 +370,7 @@ def assemble(
         _constraints=constraints,
         _chains=chains,
         _neutral=readonly(pin.neutral(model)),
-        _pool=WorkspacePool(workspace),
+        _pool=ScratchPool(new_scratch),
     )
 
 

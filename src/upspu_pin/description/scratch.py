@@ -4,7 +4,7 @@ A :class:`Robot` (and each of its passive-leg chains) holds one Pinocchio
 ``Model``, built once and never changed, and hands out scratch space (a
 ``Data``, constraint datas, a configuration vector) through a pool. Each
 thread has its own free list, and a nested call in the same thread gets a
-second workspace rather than the one its caller is using, so no two
+second scratch space rather than the one its caller is using, so no two
 computations ever write into the same ``Data``. This is Pinocchio's rule:
 the model is shared, the data belongs to one caller.
 """
@@ -19,13 +19,13 @@ from typing import Generic, TypeVar
 T = TypeVar("T")
 
 
-class WorkspacePool(Generic[T]):
-    """Per-thread free lists of workspaces made by ``factory``.
+class ScratchPool(Generic[T]):
+    """Per-thread free lists of scratch spaces made by ``factory``.
 
     Use as ``with pool.acquire() as ws: ...``, one ``with`` per
-    ``acquire()``. A workspace is created the first time a thread needs one
+    ``acquire()``. A scratch space is created the first time a thread needs one
     (about 30 µs for a Pinocchio ``Data``) and reused by that thread
-    afterwards. The free list holds leases (a workspace and the list it
+    afterwards. The free list holds leases (a scratch space and the list it
     returns to), so lending one costs a pop and an append, with no allocation.
     """
 
@@ -34,9 +34,9 @@ class WorkspacePool(Generic[T]):
         self._local = threading.local()
 
     def acquire(self) -> _Lease[T]:
-        """A context manager that lends one workspace to the calling thread.
+        """A context manager that lends one scratch space to the calling thread.
 
-        The workspace is this lease's alone from here until its ``with``
+        The scratch space is this lease's alone from here until its ``with``
         block exits (then the thread's next ``acquire`` may lend it again).
         """
         try:
@@ -49,11 +49,11 @@ class WorkspacePool(Generic[T]):
 
     def __reduce__(self) -> tuple[object, ...]:
         # Scratch space is never shipped: a copy (pickle, Dask) gets a fresh pool.
-        return (WorkspacePool, (self._factory,))
+        return (ScratchPool, (self._factory,))
 
 
 class _Lease(Generic[T]):
-    """One workspace and the free list of the thread it belongs to; back on that list on exit."""
+    """One scratch space and the free list of the thread it belongs to; back on that list on exit."""
 
     __slots__ = ("_free", "_item", "_ready")  # _ready: acquired and not yet entered
 
@@ -64,7 +64,7 @@ class _Lease(Generic[T]):
 
     def __enter__(self) -> T:
         if not self._ready:
-            raise RuntimeError("a workspace lease is entered once, right after pool.acquire()")
+            raise RuntimeError("a scratch lease is entered once, right after pool.acquire()")
         self._ready = False  # the with block owns it now; entering again is refused
         return self._item
 

@@ -100,7 +100,7 @@ def gravity_load(
     com = vector3("payload_com", payload_com)
     pose = inverse_kinematics(robot, q)
     frame = robot.passive.platform_frame
-    with robot.workspace() as ws:
+    with robot.scratch() as ws:
         G = velocity_map(robot, ws, pose.q)  # runs the forward kinematics of pose.q
         Js = np.array(pin.getFrameJacobian(ws.model, ws.data, frame, _LWA))[:, list(robot.passive.idx_v)]
         g = np.array(pin.computeGeneralizedGravity(ws.model, ws.data, pose.q))

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from upspu_pin.description.robot import Robot, Workspace
+from upspu_pin.description.robot import Robot, Scratch
 from upspu_pin.errors import ConventionError, SingularConfigurationError
 from upspu_pin.kinematics.inverse import inverse_kinematics
 from upspu_pin.kinematics.validity import SINGULAR_RTOL
@@ -57,14 +57,14 @@ class ReducedMass:
     units: tuple[str, ...]
 
 
-def velocity_map(robot: Robot, ws: Workspace, q: np.ndarray) -> np.ndarray:
+def velocity_map(robot: Robot, ws: Scratch, q: np.ndarray) -> np.ndarray:
     r"""G (nv × n) at the full configuration ``q``: :math:`\dot q = G \dot q_p`.
 
     Leaves the joint Jacobians of ``q`` in ``ws.data``.
 
     Args:
         robot: The robot.
-        ws: The caller's workspace (its data is overwritten).
+        ws: The caller's scratch space (its data is overwritten).
         q: A full configuration with every loop closed (from inverse kinematics).
 
     Raises:
@@ -97,7 +97,7 @@ def velocity_map(robot: Robot, ws: Workspace, q: np.ndarray) -> np.ndarray:
     return G
 
 
-def joint_space_inertia(ws: Workspace, q: np.ndarray) -> np.ndarray:
+def joint_space_inertia(ws: Scratch, q: np.ndarray) -> np.ndarray:
     """The open tree's joint-space inertia M(q) (nv × nv), symmetric [kg, kg·m, kg·m²]."""
     M = np.array(pin.crba(ws.model, ws.data, q))  # pin >= 3 returns both triangles
     out: np.ndarray = (M + M.T) / 2
@@ -116,7 +116,7 @@ def reduced_mass_matrix(robot: Robot, q: Sequence[float] | np.ndarray) -> Reduce
         SingularConfigurationError: The legs cannot follow the platform.
     """
     pose = inverse_kinematics(robot, q)
-    with robot.workspace() as ws:
+    with robot.scratch() as ws:
         G = velocity_map(robot, ws, pose.q)
         M = joint_space_inertia(ws, pose.q)
     M_red = G.T @ M @ G

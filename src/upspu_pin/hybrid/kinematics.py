@@ -148,7 +148,7 @@ def tool_pose(
         The errors of :func:`hybrid_configuration`.
     """
     pose = hybrid_configuration(hybrid, q_passive, arm_q)
-    with hybrid.workspace() as ws:
+    with hybrid.scratch() as ws:
         pin.forwardKinematics(ws.model, ws.data, pose.q)
         return pin.SE3(pin.updateFramePlacement(ws.model, ws.data, hybrid.tool_frame))
 
@@ -167,7 +167,7 @@ def tool_jacobian(
     pose = hybrid_configuration(hybrid, q_passive, arm_q)
     platform = hybrid.parallel.passive.platform_frame
     columns = list(hybrid.passive_idx_v) + list(hybrid.arm_idx_v)
-    with hybrid.workspace() as ws:
+    with hybrid.scratch() as ws:
         pin.computeJointJacobians(ws.model, ws.data, pose.q)
         pin.updateFramePlacements(ws.model, ws.data)
         J = pin.getFrameJacobian(ws.model, ws.data, hybrid.tool_frame, _LWA)[:, columns].copy()
@@ -185,7 +185,7 @@ def tool_kinematics(hybrid: HybridRobot, x: np.ndarray, *, hessians: bool = True
     """
     n_p = hybrid.parallel.n
     columns = list(hybrid.passive_idx_v) + list(hybrid.arm_idx_v)
-    with hybrid.workspace() as ws:
+    with hybrid.scratch() as ws:
         q = ws.q
         q[list(hybrid.passive_idx_q)] = x[:n_p]
         q[list(hybrid.arm_idx_q)] = x[n_p:]

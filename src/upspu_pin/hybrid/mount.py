@@ -5,7 +5,7 @@ r"""Mounting a serial arm on the platform: one Pinocchio model of the hybrid mac
 centre by default) with a placement ``at``, and adds one frame at the tool
 tip. The result, a :class:`HybridRobot`, is immutable like a
 :class:`~upspu_pin.description.robot.Robot`: its model is built once, copies
-are handed out, and scratch space comes from :meth:`HybridRobot.workspace`,
+are handed out, and scratch space comes from :meth:`HybridRobot.scratch`,
 one per thread.
 
 The loop closures are the parallel module's, rebuilt on the combined model
@@ -37,7 +37,7 @@ import pinocchio as pin
 
 from upspu_pin.description.geometry import readonly
 from upspu_pin.description.robot import Robot
-from upspu_pin.description.workspace import WorkspacePool
+from upspu_pin.description.scratch import ScratchPool
 from upspu_pin.errors import ConventionError, MissingOptionError, ParameterError, UnknownNameError
 from upspu_pin.hybrid.arms import SerialArm, load_arm
 
@@ -55,7 +55,7 @@ ROTATION_TOLERANCE = 1e-9
 
 
 @dataclass(frozen=True, eq=False)
-class HybridWorkspace:
+class HybridScratch:
     """Scratch space of one caller.
 
     Attributes:
@@ -108,7 +108,7 @@ class HybridRobot:
     _model: pin.Model = field(repr=False)
     _parallel_to_combined: np.ndarray = field(repr=False)
     _constraints: tuple[pin.PointAnchorConstraintModel, ...] = field(repr=False)
-    _pool: WorkspacePool[HybridWorkspace] = field(repr=False)
+    _pool: ScratchPool[HybridScratch] = field(repr=False)
 
     @property
     def n(self) -> int:
@@ -152,8 +152,8 @@ class HybridRobot:
         q[list(self.arm_idx_q)] = arm_q
         return q
 
-    def workspace(self) -> AbstractContextManager[HybridWorkspace]:
-        """Lend the calling thread scratch space: ``with hybrid.workspace() as ws: ...``."""
+    def scratch(self) -> AbstractContextManager[HybridScratch]:
+        """Lend the calling thread scratch space: ``with hybrid.scratch() as ws: ...``."""
         return self._pool.acquire()
 
     def __repr__(self) -> str:
@@ -232,8 +232,8 @@ def mount(
     passive_ids = [combined.getJointId(j) for j in robot.passive_joints]
     constraints = tuple(_closure(combined, leg.name) for leg in robot.legs)
 
-    def workspace() -> HybridWorkspace:
-        return HybridWorkspace(model=combined, data=combined.createData(), q=pin.neutral(combined))
+    def new_scratch() -> HybridScratch:
+        return HybridScratch(model=combined, data=combined.createData(), q=pin.neutral(combined))
 
     return HybridRobot(
         name=f"{robot.name}+{serial.name}",
@@ -254,7 +254,7 @@ def mount(
         _model=combined,
         _parallel_to_combined=readonly(mapping, int),
         _constraints=constraints,
-        _pool=WorkspacePool(workspace),
+        _pool=ScratchPool(new_scratch),
     )
 
 

@@ -33,7 +33,7 @@ def closure_residuals(robot: Robot, q: np.ndarray) -> np.ndarray:
     if not np.isfinite(qa).all():
         raise ConfigurationError(q, expected)
     out = np.empty((robot.m, 3))
-    with robot.workspace() as ws:
+    with robot.scratch() as ws:
         pin.forwardKinematics(ws.model, ws.data, qa)
         for i, (cm, cd) in enumerate(zip(ws.constraint_models, ws.constraint_datas)):
             cm.calc(ws.model, ws.data, cd)

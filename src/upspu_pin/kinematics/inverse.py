@@ -50,7 +50,7 @@ def socket_points(robot: Robot, q_passive: np.ndarray) -> tuple[np.ndarray, np.n
     Returns:
         ``(P, Q, P_i)``: P [m] (3,), Q (3, 3), and P_i [m] (m, 3).
     """
-    with robot.workspace() as ws:
+    with robot.scratch() as ws:
         q = ws.q
         q[robot.passive.q_index] = q_passive
         pin.forwardKinematics(ws.model, ws.data, q)

@@ -108,7 +108,7 @@ def platform_jacobian(robot: Robot, q_passive: Sequence[float] | np.ndarray) -> 
     """
     qp = check_passive(robot, q_passive, limits=False)
     q = passive_configuration(robot, qp)
-    with robot.workspace() as ws:
+    with robot.scratch() as ws:
         J = pin.computeFrameJacobian(
             ws.model, ws.data, q, robot.passive.platform_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         )
@@ -125,7 +125,7 @@ def parallel_jacobians(robot: Robot, q_passive: Sequence[float] | np.ndarray) ->
     qp = check_passive(robot, q_passive, limits=False)
     q = passive_configuration(robot, qp)
     frame = robot.passive.platform_frame
-    with robot.workspace() as ws:
+    with robot.scratch() as ws:
         pin.computeJointJacobians(ws.model, ws.data, q)
         pin.updateFramePlacements(ws.model, ws.data)
         J = pin.getFrameJacobian(ws.model, ws.data, frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
@@ -159,7 +159,7 @@ def direct_jacobian(robot: Robot, q_passive: Sequence[float] | np.ndarray) -> np
     qp = check_passive(robot, q_passive, limits=False)
     q = passive_configuration(robot, qp)
     rows = []
-    with robot.workspace() as ws:
+    with robot.scratch() as ws:
         pin.computeJointJacobians(ws.model, ws.data, q)
         pin.updateFramePlacements(ws.model, ws.data)
         for leg in robot.legs:
@@ -184,7 +184,7 @@ def constraint_jacobian(robot: Robot, q_passive: Sequence[float] | np.ndarray) -
     """
     pose = inverse_kinematics(robot, q_passive)
     blocks = []
-    with robot.workspace() as ws:
+    with robot.scratch() as ws:
         pin.computeJointJacobians(ws.model, ws.data, pose.q)
         for cm, cd in zip(ws.constraint_models, ws.constraint_datas):
             cm.calc(ws.model, ws.data, cd)  # the constraint frames at this configuration

@@ -35,7 +35,7 @@ def rigid_jacobian(
     """
     geom = robot.geometry
     passive = robot.passive
-    with robot.workspace() as ws:
+    with robot.scratch() as ws:
         q = ws.q
         q[passive.q_index] = q_passive
         J6 = pin.computeFrameJacobian(ws.model, ws.data, q, passive.platform_frame, _LWA)

@@ -73,7 +73,7 @@ def chain_kinematics(chain: Chain, x: np.ndarray, *, hessians: bool = True) -> C
         hessians: Also compute the second derivatives (``Js_dx`` and ``H``;
             zeros otherwise).
     """
-    with chain.workspace() as data:
+    with chain.scratch() as data:
         return _evaluate(chain, chain.model, data, np.array(x, dtype=float), hessians)
 
 

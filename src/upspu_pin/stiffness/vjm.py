@@ -198,7 +198,7 @@ def virtual_joint_stiffness(
     check_regular(np.linalg.svd(jac.J_rigid, compute_uv=False))
     K_arms = np.zeros((6, 6))
     K_legs = np.empty((robot.m, 3, 3))
-    with robot.workspace() as ws:
+    with robot.scratch() as ws:
         model, data = ws.model, ws.data
         pin.computeJointJacobians(model, data, pose.q)
         pin.updateFramePlacements(model, data)
