@@ -150,6 +150,8 @@ def parse_list(values: Sequence[str], choices: Sequence[str], *, kind: str) -> t
     """
     names: list[str] = []
     for value in values:
+        if not isinstance(value, str):
+            raise UnknownNameError(kind, str(value), (*choices, "all"))
         for name in (n.strip().lower() for n in value.split(",")):
             if not name:
                 continue

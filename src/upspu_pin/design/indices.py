@@ -45,9 +45,10 @@ from upspu_pin.description.axes import joint_code
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ParameterError, UnknownNameError
 from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K
+from upspu_pin.stiffness.models import MODEL_NAMES
 
 #: Models whose compliance the indices can read from a sweep.
-COMPLIANCE_MODELS = ("tsm", "kcm", "dsm")
+COMPLIANCE_MODELS: tuple[str, ...] = MODEL_NAMES
 #: The unit of a compliance trace (the paper's "sum of the compliance": mixed units).
 TRACE_UNIT = "sum of m/N and rad/(N·m)"
 #: The KCM's axes, the columns of ``kcm_C_diag`` ([linear; angular]).
@@ -96,11 +97,26 @@ class WorkspaceIndices:
         }
 
 
+def check_compliance_model(model: object) -> str:
+    """``model`` if it is one of :data:`COMPLIANCE_MODELS`.
+
+    Raises:
+        UnknownNameError: It is not (lists them).
+    """
+    if not isinstance(model, str) or model not in COMPLIANCE_MODELS:
+        raise UnknownNameError("compliance model", str(model), COMPLIANCE_MODELS)
+    return model
+
+
 def compliance_measures(model: str, passive_joints: Sequence[str]) -> tuple[str, ...]:
     """The measures of ``model``'s compliance: ``"trace"`` and its axes.
 
     The axes are the passive joints (TSM, DSM) or x ... theta_z (KCM).
+
+    Raises:
+        UnknownNameError: ``model`` is not one of :data:`COMPLIANCE_MODELS`.
     """
+    check_compliance_model(model)
     return ("trace", *(_KCM_AXES if model == "kcm" else tuple(passive_joints)))
 
 
@@ -109,17 +125,26 @@ def compliance_unit(model: str, measure: str) -> str:
 
     A KCM axis x, y, z and a prismatic passive joint (``passive_pz``) are
     translational (m/N), the others rotational (rad/(N·m)).
+
+    Raises:
+        UnknownNameError: An unknown model, or a measure that is neither
+            ``"trace"`` nor one of the model's axes (a KCM axis; for the TSM and
+            DSM a passive joint ``<prefix>_<code>``).
     """
+    check_compliance_model(model)
     if measure == "trace":
         return TRACE_UNIT
+    if model == "kcm" and measure not in _KCM_AXES:
+        raise UnknownNameError("kcm compliance measure", str(measure), ("trace", *_KCM_AXES))
+    if model != "kcm" and (not isinstance(measure, str) or joint_code(measure) is None):
+        raise UnknownNameError(f"{model} compliance measure", str(measure), ("trace", "a passive joint"))
     linear = measure in _KCM_AXES[:3] if model == "kcm" else joint_code(measure) in ("px", "py", "pz")
     return "m/N" if linear else "rad/(N·m)"
 
 
 def _column(result: SweepResult, model: str, measure: str) -> tuple[np.ndarray, str]:
     """The compliance values of ``model`` in ``measure`` over every pose, and their unit."""
-    if model not in COMPLIANCE_MODELS:
-        raise UnknownNameError("compliance model", str(model), COMPLIANCE_MODELS)
+    check_compliance_model(model)
     choices = compliance_measures(model, result.passive_joints)
     axes = choices[1:]
     if measure == "trace":
@@ -209,7 +234,6 @@ def workspace_indices(
             (checked before the sweep runs, except an empty valid set).
     """
     _level(percentile)
-    if model not in COMPLIANCE_MODELS:
-        raise UnknownNameError("compliance model", str(model), COMPLIANCE_MODELS)
+    check_compliance_model(model)
     result = sweep(robot, q, k=k, c=c, kernel=kernel, limits=True)
     return indices_from_sweep(result, model=model, measure=measure, percentile=percentile)

@@ -15,7 +15,7 @@ import numpy as np
 
 from upspu_pin.description.parameters import PASSIVE_CODES, DesignParameters
 from upspu_pin.description.registry import VARIANTS
-from upspu_pin.design.indices import COMPLIANCE_MODELS, compliance_measures, compliance_unit
+from upspu_pin.design.indices import check_compliance_model, compliance_measures, compliance_unit
 from upspu_pin.errors import ConfigurationError, ParameterError, UnknownNameError
 from upspu_pin.kinematics.coordinates import real_vector
 from upspu_pin.mechanics.actuators import ACTUATOR_RANGE, DEFAULT_C, DEFAULT_K
@@ -231,8 +231,7 @@ class DesignProblem:
         for o in self.objectives:
             if not isinstance(o, Objective) or not isinstance(o.name, str) or o.name not in OBJECTIVES:
                 raise UnknownNameError("objective", str(getattr(o, "name", o)), tuple(OBJECTIVES))
-            if not isinstance(o.model, str) or o.model not in COMPLIANCE_MODELS:
-                raise UnknownNameError("compliance model", str(o.model), COMPLIANCE_MODELS)
+            check_compliance_model(o.model)
             if not (_real(o.percentile) and 0 <= o.percentile <= 100):
                 raise ParameterError("percentile", o.percentile, "a level in [0, 100] [%]")
             _check_measure(o, self.variant, base, codes)

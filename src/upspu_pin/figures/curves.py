@@ -33,7 +33,7 @@ from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ParameterError, UnknownNameError
 from upspu_pin.kinematics.jacobians import TWIST_AXES
 from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K
-from upspu_pin.stiffness.models import stiffness_models
+from upspu_pin.stiffness.models import MODEL_NAMES, stiffness_models
 
 #: The paper's z range [m], its number of samples, and the fixed angles [rad].
 PAPER_Z = (0.2, 1.2)
@@ -45,7 +45,7 @@ PAPER_THETA3 = 0.0
 COLUMNS = ("z", "theta_x", "theta_y")
 #: The curves one can ask :meth:`PaperCurves.curve` for.
 QUANTITIES = (*COLUMNS, "sum")
-MODELS = ("TSM", "KCM", "DSM")
+MODELS = tuple(m.upper() for m in MODEL_NAMES)
 
 #: For each KCM mapping, the KCM entries (world-aligned labels) behind COLUMNS.
 KCM_AXES = {"paper": ("z", "theta_y", "theta_x"), "physical": ("z", "theta_x", "theta_y")}
@@ -96,10 +96,10 @@ class PaperCurves:
         Raises:
             UnknownNameError: An unknown model or quantity.
         """
-        if model not in MODELS:
-            raise UnknownNameError("model", model, MODELS)
-        if quantity not in QUANTITIES:
-            raise UnknownNameError("quantity", quantity, QUANTITIES)
+        if not isinstance(model, str) or model not in MODELS:
+            raise UnknownNameError("model", str(model), MODELS)
+        if not isinstance(quantity, str) or quantity not in QUANTITIES:
+            raise UnknownNameError("quantity", str(quantity), QUANTITIES)
         name = model.lower()
         if quantity == "sum":
             return np.asarray(getattr(self, f"{name}_sum"))
@@ -143,8 +143,8 @@ def paper_curves(
         JointLimitError, UnreachablePoseError, SingularConfigurationError: A
             sample cannot be computed (no sample is skipped silently).
     """
-    if kcm_axes not in KCM_AXES:
-        raise UnknownNameError("KCM axis mapping", kcm_axes, tuple(KCM_AXES))
+    if not isinstance(kcm_axes, str) or kcm_axes not in KCM_AXES:
+        raise UnknownNameError("KCM axis mapping", str(kcm_axes), tuple(KCM_AXES))
     expected = ("passive_pz", "passive_rx", "passive_ry")
     if tuple(robot.passive_joints) != expected:
         raise ParameterError("robot", robot.name, f"a robot with passive joints {expected}")

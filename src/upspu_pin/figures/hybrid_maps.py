@@ -289,6 +289,9 @@ def _fixed(hybrid: HybridRobot, fixed: Mapping[str, float], axes: Sequence[str]
 
 def _quantity(quantity: str, *, loaded: bool) -> tuple[str, int | None, str, str]:
     """``(key, column, label, unit)`` of a quantity name; a load only with ``stiffness_ratio``."""
+    choices = (*_TRACES, *(f"{d}:{a}" for d in _DIAGONALS for a in TWIST_AXES), "stiffness_ratio")
+    if not isinstance(quantity, str):
+        raise UnknownNameError("hybrid map quantity", str(quantity), choices)
     key, sep, axis = quantity.partition(":")
     if key == "stiffness_ratio" and not sep:
         if not loaded:
@@ -300,7 +303,6 @@ def _quantity(quantity: str, *, loaded: bool) -> tuple[str, int | None, str, str
     if key in _TRACES and not sep:
         return (key, None, *_TRACES[key])
     if key not in _DIAGONALS or not sep:
-        choices = (*_TRACES, *(f"{d}:{a}" for d in _DIAGONALS for a in TWIST_AXES), "stiffness_ratio")
         raise UnknownNameError("hybrid map quantity", quantity, choices)
     if axis not in TWIST_AXES:
         raise UnknownNameError("tool axis", axis, TWIST_AXES)

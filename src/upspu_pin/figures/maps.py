@@ -307,6 +307,10 @@ def _fixed(robot: Robot, fixed: Mapping[str, float], axes: Sequence[str]) -> np.
 
 def _quantity(robot: Robot, quantity: str) -> tuple[str, int | None, str, str]:
     """``(key, column, label, unit)`` of a quantity name."""
+    choices = (*_SCALARS, *(f"{d}:{a}" for d in ("tsm_C_diag", "dsm_C_diag") for a in robot.passive_joints),
+               *(f"kcm_C_diag:{a}" for a in TWIST_AXES))
+    if not isinstance(quantity, str):
+        raise UnknownNameError("map quantity", str(quantity), choices)
     key, sep, axis = quantity.partition(":")
     if key in _SCALARS and not sep:
         labels = {
@@ -318,9 +322,6 @@ def _quantity(robot: Robot, quantity: str) -> tuple[str, int | None, str, str]:
         }
         return (key, None, *labels[key])
     if key not in _DIAGONALS or not sep:
-        choices = (*_SCALARS, *(f"{d}:{a}" for d in ("tsm_C_diag", "dsm_C_diag")
-                                for a in robot.passive_joints),
-                   *(f"kcm_C_diag:{a}" for a in TWIST_AXES))
         raise UnknownNameError("map quantity", quantity, choices)
     model = key[:3].upper()
     if key == "kcm_C_diag":

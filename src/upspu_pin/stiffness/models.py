@@ -29,6 +29,9 @@ from upspu_pin.mechanics.small_linalg import spd_inverse_from_factor, thin_svd
 from upspu_pin.stiffness.kcm import axis_permutation, reorder
 from upspu_pin.stiffness.results import CartesianCompliance, JointStiffness, StiffnessModels
 
+#: The names of the models :func:`stiffness_models` computes (its result's fields).
+MODEL_NAMES: tuple[str, ...] = ("tsm", "kcm", "dsm")
+
 
 def stiffness_models(
     robot: Robot,

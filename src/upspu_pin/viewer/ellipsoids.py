@@ -35,10 +35,10 @@ from upspu_pin.kinematics.inverse import socket_points
 from upspu_pin.kinematics.jacobians import CARTESIAN_FRAME, platform_jacobian
 from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K
 from upspu_pin.mechanics.small_linalg import symmetrize
-from upspu_pin.stiffness.models import stiffness_models
+from upspu_pin.stiffness.models import MODEL_NAMES, stiffness_models
 
 #: The models that have a Cartesian compliance to draw.
-MODELS: tuple[str, ...] = ("tsm", "kcm", "dsm")
+MODELS: tuple[str, ...] = MODEL_NAMES
 #: The two blocks drawn, and the rows of the 6 × 6 compliance they take.
 KINDS: dict[str, slice] = {"translational": slice(0, 3), "rotational": slice(3, 6)}
 #: Units of the eigenvalues of each kind.
@@ -158,9 +158,9 @@ def check_models(models: Sequence[str]) -> tuple[str, ...]:
         models = (models,)
     out: list[str] = []
     for name in models:
-        low = name.lower()
+        low = name.lower() if isinstance(name, str) else None
         if low not in MODELS:
-            raise UnknownNameError("stiffness model", name, MODELS)
+            raise UnknownNameError("stiffness model", str(name), MODELS)
         if low not in out:
             out.append(low)
     return tuple(out)
