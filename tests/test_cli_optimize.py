@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import json
 from pathlib import Path
 
@@ -10,10 +9,9 @@ import numpy as np
 import pytest
 
 from upspu_pin.cli import main
-from upspu_pin.cli.optimize import front_design
-from upspu_pin.design.evaluate import evaluate_design
 from upspu_pin.design.optimize import optimize
 from upspu_pin.design.problem_file import read_problem
+from upspu_pin.design.results import write_results
 
 pytest.importorskip("pymoo")
 
@@ -49,13 +47,9 @@ def _file(tmp_path: Path, text: str = PROBLEM) -> Path:
     return path
 
 
-def _rows(path: Path) -> list[dict[str, str]]:
-    with path.open() as handle:
-        return list(csv.DictReader(handle))
-
-
-def test_a_run_writes_the_front_every_evaluation_and_the_plots(tmp_path: Path,
-                                                               capsys: pytest.CaptureFixture[str]) -> None:
+def test_a_run_writes_the_library_results_and_the_plots(tmp_path: Path,
+                                                        capsys: pytest.CaptureFixture[str]) -> None:
+    """The CLI calls the library: its data files are design.results.write_results's, byte for byte."""
     out = tmp_path / "out"
     assert main(["optimize", str(_file(tmp_path)), "--out", str(out)]) == 0
     assert "on the front" in capsys.readouterr().err
@@ -64,37 +58,11 @@ def test_a_run_writes_the_front_every_evaluation_and_the_plots(tmp_path: Path,
         assert (out / name).stat().st_size > 0, name
     assert (out / "front.png").read_bytes()[:4] == b"\x89PNG"
     assert (out / "chosen_map.png").read_bytes()[:4] == b"\x89PNG"  # the chosen design's stiffness map
-    every = _rows(out / "evaluations.csv")
-    front = _rows(out / "front.csv")
-    assert len(every) == 48 and 0 < len(front) < 48
-    # The front, checked from the written evaluations alone: feasible and non-dominated, and
-    # every feasible non-dominated row is in it.
-    worst, radius = "worst_compliance [sum of m/N and rad/(N·m)]", "installation_radius [m]"
-    assert list(every[0])[:5] == ["index", "rb [m]", "rp [m]", worst, radius]  # every column's unit
-    assert list(every[0])[5:] == ["constraint_leg_clearance [m]", "feasible", "error"]
-    F = np.array([[float(r[worst]), float(r[radius])] for r in every])
-    ok = np.array([r["feasible"] == "1" for r in every])
-    assert 0 < ok.sum() < 48  # the clearance bound cuts some designs
-    dominated = [bool(((F[ok] <= f).all(axis=1) & (F[ok] < f).any(axis=1)).any()) for f in F]
-    expected = {i for i in range(48) if ok[i] and not dominated[i]}
-    assert {int(r["index"]) for r in front} <= expected
-    assert {tuple(F[i]) for i in expected} == {tuple(F[int(r["index"])]) for r in front}
-    # front.json agrees with front.csv, and a design re-evaluated from its parameters has its objectives.
-    data = json.loads((out / "front.json").read_text())
-    assert data["parameters"] == ["rb", "rp"] and len(data["front"]) == len(front)
-    problem, _ = read_problem(_file(tmp_path))
-    for i, row in enumerate(front):
-        assert data["front"][i]["index"] == int(row["index"])
-        assert float(row["rb [m]"]) == data["front"][i]["params"]["rb"]
-    variant, params = front_design(out / "front.json", 0)
-    assert variant == "3ups_pu" and data["front"][0]["view"].startswith("upspu-pin view 3ups_pu --param rb=")
-    again = evaluate_design(problem, [params["rb"], params["rp"]])
-    np.testing.assert_allclose(again.objectives, [float(front[0][worst]), float(front[0][radius])],
-                               rtol=1e-12)
-    assert [o["unit"] for o in data["objectives"]] == ["sum of m/N and rad/(N·m)", "m"]
-    assert data["parameter_units"] == {"rb": "m", "rp": "m"}
-    history = json.loads((out / "history.json").read_text())
-    assert [h["evaluations"] for h in history] == [16, 32, 48]
+    problem, run = read_problem(_file(tmp_path))
+    result = optimize(problem, evaluations=run.evaluations, population=run.population, seed=run.seed)
+    (tmp_path / "lib").mkdir()
+    for path in write_results(result, tmp_path / "lib"):
+        assert (out / path.name).read_bytes() == path.read_bytes(), path.name
 
 
 @pytest.mark.parametrize(("change", "match"), [
@@ -174,21 +142,6 @@ def test_view_opens_a_design_of_the_front_by_its_index(
     assert not (tmp_path / "x.html").exists()
 
 
-def test_the_chosen_design_is_the_front_point_nearest_the_ideal() -> None:
-    from types import SimpleNamespace
-
-    from upspu_pin.cli.optimize import chosen_design
-
-    objectives = (SimpleNamespace(sense="min"), SimpleNamespace(sense="max"))
-    F = np.array([[0.0, 1.0], [1.0, 10.0], [0.5, 9.0], [0.1, 2.0], [9.0, 0.0]])
-    result = SimpleNamespace(problem=SimpleNamespace(objectives=objectives), objectives=F,
-                             front=np.array([0, 1, 2, 3]))
-    # scaled to the front's ranges (0..1 and 1..10, maximised): (0.5, 9) is at (0.5, 1/9), the nearest.
-    assert chosen_design(result) == 2  # type: ignore[arg-type]
-    result.front = np.array([0, 1])
-    assert chosen_design(result) in (0, 1)  # type: ignore[arg-type]
-
-
 def test_help_lists_every_file_written(capsys: pytest.CaptureFixture[str]) -> None:
     from upspu_pin.cli.optimize import CHECKPOINT, OUTPUTS
 
@@ -227,22 +180,6 @@ def test_front_plot_axes_carry_units_and_few_labels() -> None:
     ax = fig.axes[0]
     assert ax.get_xlabel() == "worst_compliance [m/N]" and ax.get_ylabel() == "installation_radius [m]"
     assert 2 <= len(ax.texts) <= MAX_LABELS
-
-
-def test_the_chosen_map_says_what_it_is(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
-    pytest.importorskip("matplotlib")
-    import upspu_pin.figures.design_plots as design_plots
-    from upspu_pin.cli.optimize import save_chosen_map
-
-    problem, _ = read_problem(_file(tmp_path))
-    result = optimize(problem, evaluations=16, population=8, seed=2)
-    titles: list[str] = []
-    monkeypatch.setattr(design_plots, "save_png", lambda fig, path: titles.append(fig.axes[0].get_title()))
-    save_chosen_map(result, tmp_path / "chosen_map.png")
-    title = titles[0]
-    assert title.startswith("Chosen design (the front's design nearest the ideal point; evaluation "), title
-    assert "\nrb = " in title and " m, rp = " in title and "TSM compliance" in title, title
-    assert "3ups_pu+" not in title  # not the generated design name
 
 
 def test_objective_units_agree_with_the_indices() -> None:

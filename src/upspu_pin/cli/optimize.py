@@ -21,42 +21,32 @@ checkpoints to ``DIR/checkpoint.json`` after every generation (data only;
   front is not empty), unless ``--no-plots`` (matplotlib needed).
 
 Column names carry their units (``worst_compliance [sum of m/N and rad/(N·m)]``,
-``rb [m]``): :func:`column_labels`.
-
-:func:`front_design` reads a design of a written front back by its index.
+``rb [m]``). The files, the chosen design and reading a front back
+(:func:`~upspu_pin.design.results.front_design`) are
+:mod:`upspu_pin.design.results`'s; this module parses the flags and draws.
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
-import io
-import json
-import math
 import os
 import sys
 from pathlib import Path
-from typing import Any
-
-import numpy as np
 
 from upspu_pin.batch.progress import ProgressBar
 from upspu_pin.cli.options import add_limit, make_folder
-from upspu_pin.cli.text import json_text
-from upspu_pin.design.files import FRONT_FILE_LIMIT, read_regular_file
 from upspu_pin.design.optimize import OptimizationResult, check_options, optimize
-from upspu_pin.design.problem import PARAMETER_UNITS, parameter_label
+from upspu_pin.design.problem import parameter_label
 from upspu_pin.design.problem_file import read_problem
-from upspu_pin.errors import ModelFileError, OutputError, ParameterError
-from upspu_pin.io.atomic import atomic_write_text
+from upspu_pin.design.results import DATA_FILES, chosen_map, write_results
+from upspu_pin.errors import OutputError, ParameterError
 
 #: The checkpoint's file name in DIR.
 CHECKPOINT = "checkpoint.json"
 #: The pickled checkpoint of older versions: never read (a pickle can run code), never replaced.
 OLD_CHECKPOINT = "checkpoint.pkl"
-#: The results a run writes into DIR.
-OUTPUTS = ("front.csv", "front.json", "evaluations.csv", "history.json", "front.png", "traces.png",
-           "chosen_map.png")
+#: The results a run writes into DIR: the data files, then the plots.
+OUTPUTS = (*DATA_FILES, "front.png", "traces.png", "chosen_map.png")
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -111,7 +101,9 @@ def run(args: argparse.Namespace) -> int:
                           progress=None if args.no_progress else bar, max_designs=args.max_designs)
     finally:
         bar.close()
-    write_results(result, out, plots=not args.no_plots)
+    write_results(result, out)
+    if not args.no_plots:
+        save_plots(result, out)
     print(f"{out}: {len(result.X)} designs evaluated, {int(result.feasible.sum())} feasible, "
           f"{len(result.front)} on the front", file=sys.stderr)
     return 0 if len(result.front) else 1
@@ -140,164 +132,17 @@ def check_folder(out: Path, *, resume: bool) -> None:
                              "another folder, or remove them yourself")
 
 
-def write_results(result: OptimizationResult, out: Path, *, plots: bool = True) -> None:
-    """Write the files of the module's list into ``out`` (which exists), each atomically."""
-    rows = [_row(result, int(i)) for i in range(len(result.X))]
-    front = [rows[int(i)] for i in result.front]
-    atomic_write_text(out / "front.csv", _csv(result, front))
-    atomic_write_text(out / "evaluations.csv", _csv(result, rows))
-    payload = {
-        "variant": result.problem.variant,
-        "algorithm": result.algorithm,
-        "seed": result.seed,
-        "evaluations": len(result.X),
-        "parameters": list(result.parameter_names),
-        "parameter_units": {n: PARAMETER_UNITS.get(n, "") for n in result.parameter_names},
-        "objectives": [{"name": o.name, "sense": o.sense, "model": o.model, "measure": o.measure,
-                        "unit": o.unit} for o in result.problem.objectives],
-        "constraints": [{"name": c.name, "bound": c.bound, "unit": c.unit}
-                        for c in result.problem.constraints],
-        "front": [dict(row, view=_view_command(result, row["params"])) for row in front],
-    }
-    for name, data in (("front.json", payload), ("history.json", list(result.history))):
-        path = out / name
-        atomic_write_text(path, json_text(_finite(data), where=str(path), indent=1) + "\n")
-    if plots:
-        from upspu_pin.figures.design_plots import save_design_plots
-
-        save_design_plots(out, X=result.X, objectives=result.objectives, feasible=result.feasible,
-                          front=result.front,
-                          parameter_names=[parameter_label(n) for n in result.parameter_names],
-                          objective_names=[o.label for o in result.problem.objectives])
-        if len(result.front):
-            save_chosen_map(result, out / "chosen_map.png")
-
-
-def chosen_design(result: OptimizationResult) -> int:
-    """The front design nearest the ideal point, each objective scaled to its range on the front.
-
-    Returns an index into ``result.X`` (the knee of the front; with one
-    objective, the best design).
-    """
-    signs = np.array([-1.0 if o.sense == "max" else 1.0 for o in result.problem.objectives])
-    F = result.objectives[result.front] * signs
-    span = F.max(axis=0) - F.min(axis=0)
-    scaled = (F - F.min(axis=0)) / np.where(span > 0, span, 1.0)
-    return int(result.front[int(np.argmin(np.linalg.norm(scaled, axis=1)))])
-
-
-def save_chosen_map(result: OptimizationResult, path: Path) -> None:
-    """The chosen design's TSM compliance-trace map over the two widest axes of its task workspace.
-
-    The other passive coordinates are fixed at their median over the workspace.
-    """
-    from upspu_pin.description.load import load
-    from upspu_pin.figures.design_plots import save_chosen_map as save
+def save_plots(result: OptimizationResult, out: Path) -> None:
+    """Draw front.png and traces.png, and chosen_map.png when there is a map to draw (matplotlib needed)."""
+    from upspu_pin.figures.design_plots import save_chosen_map, save_design_plots
     from upspu_pin.figures.maps import stiffness_map
 
-    chosen = chosen_design(result)
-    params = result.design(chosen)
-    robot = load(result.problem.variant, **params)
-    workspace = result.problem.workspace
-    if not isinstance(workspace, np.ndarray):
-        workspace = np.asarray(workspace[robot.params.passive if robot.params else next(iter(workspace))])
-    lo, hi = workspace.min(axis=0), workspace.max(axis=0)
-    width = (hi - lo) / np.maximum(robot.geometry.upper - robot.geometry.lower, 1e-12)
-    order = [int(i) for i in np.argsort(-width, kind="stable")]
-    if width[order[1]] <= 0:  # a task workspace of fewer than two varying axes: nothing to map
-        return
-    joints = robot.passive_joints
-    x, y = order[0], order[1]
-    fixed = {joints[i]: float(np.median(workspace[:, i])) for i in range(robot.n) if i not in (x, y)}
-    result_map = stiffness_map(robot, x=(joints[x], float(lo[x]), float(hi[x]), 41),
-                               y=(joints[y], float(lo[y]), float(hi[y]), 41), fixed=fixed,
-                               quantity="tsm_C_trace")
-    values = ", ".join(f"{k} = {v:.4g} {PARAMETER_UNITS.get(k, '')}".rstrip() if isinstance(v, float)
-                       else f"{k} = {v}" for k, v in params.items())
-    what = "the best design" if len(result.problem.objectives) == 1 else \
-        "the front's design nearest the ideal point"
-    save(result_map, path, title=f"Chosen design ({what}; evaluation {chosen}) of "
-         f"{result.problem.variant}:\n{values}")
-
-
-def front_design(path: str | Path, index: int) -> tuple[str, dict[str, object]]:
-    """The variant and generator parameters of design ``index`` of a written front (``front.json``).
-
-    ``index`` counts the front's designs (0 is the first row of front.csv).
-    The file is read as :func:`~upspu_pin.design.files.read_regular_file`
-    reads (a regular file, bounded) and its shape checked.
-
-    Raises:
-        ModelFileError: The file cannot be read, is not a regular file, is too
-            large, or is not a front (not JSON, nested too deep, another shape).
-        ParameterError: No such index.
-    """
-    data = read_regular_file(path, limit=FRONT_FILE_LIMIT, what="a front.json")
-    shape = 'an object {"variant": NAME, "front": [{"params": {NAME: VALUE, ...}}, ...]}'
-    try:
-        doc = json.loads(data.decode("utf-8"))
-    except (UnicodeDecodeError, ValueError, RecursionError) as exc:
-        reason = "it is nested too deep" if isinstance(exc, RecursionError) else f"not JSON: {exc}"
-        raise ModelFileError(str(path), f"not a front.json of upspu-pin optimize ({reason})") from None
-    front = doc.get("front") if isinstance(doc, dict) else None
-    variant = doc.get("variant") if isinstance(doc, dict) else None
-    if not (isinstance(variant, str) and isinstance(front, list)
-            and all(isinstance(d, dict) and isinstance(d.get("params"), dict) for d in front)):
-        raise ModelFileError(str(path), f"not a front.json of upspu-pin optimize (expected {shape})")
-    if isinstance(index, bool) or not (isinstance(index, int) and 0 <= index < len(front)):
-        raise ParameterError("index", index, f"a design of the front, 0 to {len(front) - 1}"
-                             if front else "a design of the front (it is empty)")
-    params = front[index]["params"]
-    for name, value in params.items():
-        if not (isinstance(value, (str, int, float)) and not isinstance(value, bool)):
-            raise ModelFileError(str(path), f"not a front.json of upspu-pin optimize (design {index}'s "
-                                 f"parameter {name} is a {type(value).__name__}, expected a number or "
-                                 "a code)")
-    return variant, dict(params)
-
-
-def _row(result: OptimizationResult, i: int) -> dict[str, Any]:
-    problem = result.problem
-    return {
-        "index": i,
-        "params": result.design(i),
-        "objectives": {o: float(v) for o, v in zip(result.objective_names, result.objectives[i])},
-        "constraints": {c.name: float(v) for c, v in zip(problem.constraints, result.constraints[i])},
-        "feasible": bool(result.feasible[i]),
-        "error": result.errors[i],
-    }
-
-
-def column_labels(result: OptimizationResult) -> list[str]:
-    """The header of front.csv and evaluations.csv: every name with its unit (see the module)."""
-    problem = result.problem
-    return ["index", *(parameter_label(n) for n in result.parameter_names),
-            *(o.label for o in problem.objectives),
-            *(f"constraint_{c.label}" for c in problem.constraints), "feasible", "error"]
-
-
-def _csv(result: OptimizationResult, rows: list[dict[str, Any]]) -> str:
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(column_labels(result))
-    for r in rows:
-        writer.writerow([r["index"], *r["params"].values(), *(repr(v) for v in r["objectives"].values()),
-                         *(repr(v) for v in r["constraints"].values()), int(r["feasible"]), r["error"]])
-    return buffer.getvalue()
-
-
-def _view_command(result: OptimizationResult, params: dict[str, object]) -> str:
-    items = " ".join(f"--param {k}={v!r}" if isinstance(v, float) else f"--param {k}={v}"
-                     for k, v in params.items())
-    return f"upspu-pin view {result.problem.variant} {items}"
-
-
-def _finite(value: Any) -> Any:
-    """NaN and infinities to None (JSON has neither)."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_finite(v) for v in value]
-    return value
+    save_design_plots(out, X=result.X, objectives=result.objectives, feasible=result.feasible,
+                      front=result.front,
+                      parameter_names=[parameter_label(n) for n in result.parameter_names],
+                      objective_names=[o.label for o in result.problem.objectives])
+    chosen = chosen_map(result)
+    if chosen is not None:
+        drawn = stiffness_map(chosen.robot, x=chosen.x, y=chosen.y, fixed=chosen.fixed,
+                              quantity=chosen.quantity)
+        save_chosen_map(drawn, out / "chosen_map.png", title=chosen.title)
