@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from upspu_pin.cli._mount import add_hybrid_sweep_options, mounted, parse_arm_q, refuse_tool_loads
+from upspu_pin.cli.mount_options import add_hybrid_sweep_options, mounted, parse_arm_q, refuse_tool_loads
 from upspu_pin.cli.options import add_actuators, add_model, load_model, number, single
 from upspu_pin.description.axes import (
     describe,

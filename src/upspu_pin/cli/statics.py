@@ -1,7 +1,7 @@
 """``upspu-pin statics``: the loaded equilibrium (nonlinear statics) at one pose.
 
 With ``--mount`` the machine is the parallel module with a serial arm on its
-platform (:mod:`upspu_pin.cli._mount`): the wrench acts at the tool tip, the
+platform (:mod:`upspu_pin.cli.mount_options`): the wrench acts at the tool tip, the
 arm joints are springs too, and the output is the machine and a ``tool``
 block with the equilibrium of the whole chain
 (:func:`upspu_pin.hybrid.hybrid_equilibrium`; the passive leg is rigid).
@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 
 from upspu_pin.cli._extra_models import add_load_options, add_passive_option, parse_passive_stiffness
-from upspu_pin.cli._mount import (
+from upspu_pin.cli.mount_options import (
     add_mount_options,
     mounted,
     parse_arm_q,

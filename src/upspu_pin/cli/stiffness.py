@@ -4,7 +4,7 @@ The text output is the JSON payload rendered by :mod:`upspu_pin.cli.text`, so
 both show the same content: the model's name and design parameters, the
 pose, the leg lengths, J_rigid and its singular values, TSM, KCM and DSM, and
 the models asked for with ``--models`` (KSM, CCT, VJM). With ``--mount`` it
-gains a ``tool`` block (:mod:`upspu_pin.cli._mount`): the arm, its placement
+gains a ``tool`` block (:mod:`upspu_pin.cli.mount_options`): the arm, its placement
 and joint values, the tool pose, the compliance at the tool tip, the arm-alone
 comparison under ``--force``/``--moment`` (a load at the tool tip, carried to
 the platform centre for the parallel module's own models) and the CCT and VJM
@@ -22,7 +22,7 @@ from upspu_pin.cli._extra_models import (
     parse_links,
     parse_models,
 )
-from upspu_pin.cli._mount import (
+from upspu_pin.cli.mount_options import (
     add_mount_options,
     mounted,
     parse_arm_q,

@@ -1,6 +1,6 @@
 """``upspu-pin sweep``: TSM, KCM and DSM figures over a pose grid, streamed to CSV, NPZ or Zarr.
 
-With ``--mount`` (:mod:`upspu_pin.cli._mount`) it sweeps the hybrid machine
+With ``--mount`` (:mod:`upspu_pin.cli.mount_options`) it sweeps the hybrid machine
 instead (:func:`upspu_pin.hybrid.sweep.hybrid_sweep`): ``--grid`` takes the
 arm joints too (``J1=-0.5:0.5:11``), arm joints not in the grid stay at
 ``--arm-q``, and the file holds the tool-tip compliance (and, with
@@ -23,7 +23,7 @@ from upspu_pin.batch.kernels import KERNELS
 from upspu_pin.batch.progress import ProgressBar
 from upspu_pin.batch.stream import sweep_chunks
 from upspu_pin.batch.writers import check_zarr_output, write_stream
-from upspu_pin.cli._mount import add_hybrid_sweep_options, mounted, refuse_tool_loads, run_hybrid_sweep
+from upspu_pin.cli.mount_options import add_hybrid_sweep_options, mounted, refuse_tool_loads, run_hybrid_sweep
 from upspu_pin.cli.options import add_actuators, add_limit, add_model, count, load_model, per_leg
 from upspu_pin.description.axes import axis_unit, describe, fill_unset, parse_assignments
 from upspu_pin.errors import ParameterError, SizeLimitError, format_seconds
@@ -70,7 +70,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
                    "the store's folder must be visible to the workers)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_limit(p, "--max-poses", "poses")
-    add_hybrid_sweep_options(p)  # --mount and its options (cli/_mount.py)
+    add_hybrid_sweep_options(p)  # --mount and its options (cli/mount_options.py)
     p.set_defaults(func=run)
 
 
@@ -85,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
     hybrid = mounted(robot, args)
     if hybrid is not None and args.scheduler is not None:
         raise ParameterError("--scheduler", args.scheduler, "a sweep without --mount")
-    if hybrid is not None:  # the hybrid machine's sweep (cli/_mount.py)
+    if hybrid is not None:  # the hybrid machine's sweep (cli/mount_options.py)
         return run_hybrid_sweep(robot, hybrid, args, out)
     refuse_tool_loads(args)
     given = parse_assignments(robot, args.grid, option="--grid")

@@ -4,7 +4,7 @@ Without ``--html`` it prints the viewer's URL and serves until Ctrl-C (or
 SIGTERM), then stops the server. With ``--html FILE`` it writes a
 self-contained page (animation included) and exits.
 
-With ``--mount`` (:mod:`upspu_pin.cli._mount`) it draws the hybrid machine
+With ``--mount`` (:mod:`upspu_pin.cli.mount_options`) it draws the hybrid machine
 (:class:`upspu_pin.viewer.hybrid_viewer.HybridViewer`): the parallel module,
 the arm's meshes and the tool-tip compliance ellipsoids (``--ellipsoids``
 and ``--sweep`` are for the parallel module alone).
@@ -21,7 +21,7 @@ from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING
 
-from upspu_pin.cli._mount import add_mount_options, mounted, parse_arm_q
+from upspu_pin.cli.mount_options import add_mount_options, mounted, parse_arm_q
 from upspu_pin.cli.options import add_actuators, add_model, add_pose, load_model, number, parse_list, per_leg
 from upspu_pin.description.axes import home_pose, parse_pose
 from upspu_pin.description.robot import Robot
@@ -207,8 +207,8 @@ def _scale(text: str | None) -> float | tuple[float, float] | None:
 
 def _front_robot(args: argparse.Namespace) -> Robot:
     """The design ``--index`` of the front ``--front``, loaded from its variant and parameters."""
-    from upspu_pin.cli.optimize import front_design
     from upspu_pin.description.load import load
+    from upspu_pin.design.results import front_design
 
     if args.front is None or args.index is None:
         raise ParameterError("--front/--index", args.front or args.index,
