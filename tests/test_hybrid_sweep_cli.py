@@ -84,6 +84,8 @@ def test_npz_and_out_of_limit_arm_poses(hybrid: hy.HybridRobot, tmp_path: Path,
     (["--grid", "z=0.66", "--force", "0", "0", "-1"], ["--force", "--mount"]),
     (["--grid", "z=0.66", "--arm-q", "0", "0"], ["--arm-q", "--mount"]),
     (["--grid", "z=0.66", "J1=0deg:1:2", "J2=0", *MOUNT], ["J1"]),
+    (["--grid", "z=0.66", "J1", "J2=0", *MOUNT], ["--grid='J1'", "NAME=VALUES, for example"]),
+    (["--grid", "z=0.66", "j2=0", "J2=0", *MOUNT], ["each coordinate once (J2 is given twice)"]),
 ])
 def test_usage_errors(argv: list[str], words: list[str], tmp_path: Path,
                       capsys: pytest.CaptureFixture[str]) -> None:
@@ -93,3 +95,21 @@ def test_usage_errors(argv: list[str], words: list[str], tmp_path: Path,
     for word in words:
         assert word in err
     assert not (tmp_path / "x.csv").exists()
+
+
+def test_the_file_is_written_by_its_ending(hybrid: hy.HybridRobot, tmp_path: Path,
+                                           capsys: pytest.CaptureFixture[str]) -> None:
+    from upspu_pin.hybrid.export import SUFFIXES, write_result
+
+    result = hybrid_sweep(hybrid, [[0.66, 0.1, 0.0]], [[0.0, 0.2]], k=1e5)
+    for suffix in SUFFIXES:
+        write_result(result, tmp_path / f"r{suffix}")
+    assert (tmp_path / "r.csv").read_text().startswith("passive_pz [m],")
+    assert list(np.load(tmp_path / "r.npz")["coordinates"]) == list(hybrid.coordinates)
+    with pytest.raises(up.OutputError, match=r"\.csv, \.npz"):
+        write_result(result, tmp_path / "r.zarr")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.csv", "r.npz"]
+    # the CLI refuses another ending before any work, with the writers' own list
+    argv = ["sweep", "3ups_pu", "--grid", "J1=0", "J2=0", *MOUNT, "--out", str(tmp_path / "r.zarr")]
+    assert main(argv) == 2
+    assert "a file name ending in .csv or .npz with --mount" in capsys.readouterr().err

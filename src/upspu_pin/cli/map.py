@@ -6,17 +6,11 @@ import argparse
 
 from upspu_pin.cli.mount_options import add_hybrid_sweep_options, mounted, parse_arm_q, refuse_tool_loads
 from upspu_pin.cli.options import add_actuators, add_model, load_model, number, single
-from upspu_pin.description.axes import (
-    describe,
-    fill_unset,
-    parse_assignment,
-    parse_assignments,
-    parse_number,
-    parse_values,
-)
+from upspu_pin.description.axes import AxisValues, describe, fill_unset, parse_assignment, parse_assignments
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ParameterError
 from upspu_pin.figures.maps import MAX_SAMPLES_PER_AXIS, AxisSpec, stiffness_map
+from upspu_pin.hybrid.axes import coordinate_unit, parse_coordinate, parse_coordinates
 from upspu_pin.hybrid.mount import HybridRobot
 
 
@@ -75,6 +69,15 @@ def parse_axis(robot: Robot, text: str, *, option: str) -> AxisSpec:
         ParameterError: Not of that form, N outside 2..MAX_SAMPLES_PER_AXIS, or LO >= HI.
     """
     joint, values = parse_assignment(robot, text, option=option, min_count=2, allow_single=False)
+    return axis_spec(joint, values, option=option, text=text)
+
+
+def axis_spec(joint: str, values: AxisValues, *, option: str, text: str) -> AxisSpec:
+    """A map axis from a parsed range: ``(joint, lo, hi, n)``, checked.
+
+    Raises:
+        ParameterError: More than MAX_SAMPLES_PER_AXIS samples, or LO >= HI.
+    """
     if values.count > MAX_SAMPLES_PER_AXIS:
         raise ParameterError(option, text, f"at most {MAX_SAMPLES_PER_AXIS} samples per axis "
                              f"({values.count} asked)")
@@ -154,41 +157,20 @@ def run_mounted(hybrid: HybridRobot, args: argparse.Namespace) -> int:
         UnknownNameError: An unknown coordinate or quantity.
     """
     from upspu_pin.figures.hybrid_maps import hybrid_stiffness_map, save_hybrid_map
-    from upspu_pin.hybrid.kinematics import resolve_coordinate
 
     if args.levels is not None:
         raise ParameterError("--levels", args.levels, "no --levels with --mount (the hybrid map draws no "
                              "condition-number contours)")
 
-    def unit(name: str) -> str:
-        return hybrid.units[hybrid.coordinates.index(name)]
-
-    axes: list[AxisSpec] = []
-    for option, text in (("--x", args.x), ("--y", args.y)):
-        name, sep, rest = text.partition("=")
-        if not sep or not name.strip():
-            raise ParameterError(option, text, "NAME=LO:HI:N, for example J1=-90deg:90deg:61")
-        joint = resolve_coordinate(hybrid, name)
-        values = parse_values(rest, unit=unit(joint), axis=name.strip(), min_count=2, allow_single=False)
-        if values.count > MAX_SAMPLES_PER_AXIS:
-            raise ParameterError(option, text, f"at most {MAX_SAMPLES_PER_AXIS} samples per axis "
-                                 f"({values.count} asked)")
-        if not values.start < values.stop:
-            raise ParameterError(option, text, "LO < HI (an increasing range)")
-        axes.append((joint, values.start, values.stop, values.count))
+    axes = [axis_spec(*parse_coordinate(hybrid, text, option=option, min_count=2, allow_single=False),
+                      option=option, text=text) for option, text in (("--x", args.x), ("--y", args.y))]
     if axes[0][0] == axes[1][0]:
         raise ParameterError("--y", args.y, f"a coordinate other than the x axis's {axes[0][0]}")
-    fixed: dict[str, float] = {}
-    for item in args.fixed:
-        name, sep, rest = item.partition("=")
-        if not sep or not name.strip():
-            raise ParameterError("--fixed", item, "NAME=VALUE, for example J2=0.6")
-        joint = resolve_coordinate(hybrid, name)
-        if joint in fixed:
-            raise ParameterError("--fixed", item, f"each coordinate once ({joint} is given twice)")
-        if joint in (axes[0][0], axes[1][0]):
-            raise ParameterError("--fixed", item, "a coordinate that is not a map axis")
-        fixed[joint] = parse_number(rest, unit=unit(joint), axis=name.strip())
+    given = parse_coordinates(hybrid, args.fixed, option="--fixed", allow_range=False)
+    for joint in (axes[0][0], axes[1][0]):
+        if joint in given:
+            raise ParameterError("--fixed", joint, "a coordinate that is not a map axis")
+    fixed = {joint: values.start for joint, values in given.items()}
     unset = [j for j in hybrid.arm_joints if j not in fixed and j not in (axes[0][0], axes[1][0])]
     if unset and not args.arm_q:
         raise ParameterError("--fixed", " ".join(args.fixed) or "(none)",
@@ -209,7 +191,8 @@ def run_mounted(hybrid: HybridRobot, args: argparse.Namespace) -> int:
             raise
         raise ParameterError(renamed, exc.value, exc.expected) from exc
     save_hybrid_map(result, args.out, log=args.log)
-    home = "; at the home pose: " + ", ".join(describe(j, result.fixed[j], unit(j)) for j in result.from_home)
+    home = "; at the home pose: " + ", ".join(describe(j, result.fixed[j], coordinate_unit(hybrid, j))
+                                              for j in result.from_home)
     print(f"{args.out}: {result.quantity} on {result.values.size} poses of {result.machine} "
           f"({int(result.unreachable.sum())} unreachable, {int(result.singular.sum())} singular)"
           + (home if result.from_home else ""))

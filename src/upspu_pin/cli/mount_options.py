@@ -24,14 +24,7 @@ import numpy as np
 import pinocchio as pin
 
 from upspu_pin.cli.options import number, per_leg
-from upspu_pin.description.axes import (
-    axis_unit,
-    describe,
-    fill_unset,
-    parse_assignments,
-    parse_number,
-    parse_values,
-)
+from upspu_pin.description.axes import axis_unit, describe, fill_unset, parse_number
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ConfigurationError, MissingOptionError, ParameterError
 from upspu_pin.hybrid.comparison import compare_with_arm_alone
@@ -236,27 +229,20 @@ def run_hybrid_sweep(robot: Robot, hybrid: HybridRobot, args: argparse.Namespace
     Raises:
         ParameterError: A bad grid, a kernel other than ``auto``, or ``out`` not .csv/.npz.
     """
-    from upspu_pin.hybrid.export import write_csv, write_npz
-    from upspu_pin.hybrid.kinematics import resolve_coordinate
+    from upspu_pin.hybrid.axes import parse_coordinates
+    from upspu_pin.hybrid.export import SUFFIXES, write_result
     from upspu_pin.hybrid.sweep import hybrid_grid, hybrid_sweep
 
-    if not out.endswith((".csv", ".npz")):
-        raise ParameterError("--out", out, "a file name ending in .csv or .npz with --mount")
+    if not out.endswith(SUFFIXES):
+        raise ParameterError("--out", out, f"a file name ending in {' or '.join(SUFFIXES)} with --mount")
     if args.kernel != "auto":
         raise ParameterError("--kernel", args.kernel, "auto with --mount (the hybrid sweep is per pose)")
-    coordinate = {item: resolve_coordinate(hybrid, item.partition("=")[0]) for item in args.grid}
-    arm_items = [item for item in args.grid if coordinate[item] in hybrid.arm_joints]
-    passive = parse_assignments(robot, [i for i in args.grid if i not in arm_items], option="--grid")
-    values: dict[str, Any] = {j: v.values for j, v in passive.items()}
+    given = parse_coordinates(hybrid, args.grid, option="--grid")
+    passive = {j: v for j, v in given.items() if j not in hybrid.arm_joints}
     filled = fill_unset(robot, passive, option="--grid")
+    values: dict[str, Any] = {j: v.values for j, v in passive.items()}
     values |= {j: [v] for j, v in filled.items()}
-    for item in arm_items:
-        name, _, text = item.partition("=")
-        joint = coordinate[item]
-        if joint in values:
-            raise ParameterError("--grid", item, f"each axis once ({joint} is given twice)")
-        values[joint] = parse_values(text, unit=hybrid.arm_units[hybrid.arm_joints.index(joint)],
-                                     axis=name.strip()).values
+    values |= {j: v.values for j, v in given.items() if j in hybrid.arm_joints}
     unset = [j for j in hybrid.arm_joints if j not in values]
     if unset:
         if not args.arm_q:
@@ -269,7 +255,7 @@ def run_hybrid_sweep(robot: Robot, hybrid: HybridRobot, args: argparse.Namespace
     result = hybrid_sweep(hybrid, qp, qa, k=per_leg(args.k), force=args.force if loaded else None,
                           moment=args.moment if loaded else None, full=args.full,
                           workers=getattr(args, "workers", None) or 1, max_poses=args.max_poses)
-    (write_csv if out.endswith(".csv") else write_npz)(result, out)
+    write_result(result, out)
     home = ("; at the home pose: " + ", ".join(describe(j, v, axis_unit(robot, j)) for j, v in filled.items())
             if filled else "")
     print(f"{out}: {len(result)} poses of {hybrid.name} ({int(result.valid.sum())} valid, "

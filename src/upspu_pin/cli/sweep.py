@@ -22,7 +22,7 @@ from upspu_pin.batch.grid import pose_grid
 from upspu_pin.batch.kernels import KERNELS
 from upspu_pin.batch.progress import ProgressBar
 from upspu_pin.batch.stream import sweep_chunks
-from upspu_pin.batch.writers import check_zarr_output, write_stream
+from upspu_pin.batch.writers import SUFFIXES, check_zarr_output, write_stream
 from upspu_pin.cli.mount_options import add_hybrid_sweep_options, mounted, refuse_tool_loads, run_hybrid_sweep
 from upspu_pin.cli.options import add_actuators, add_limit, add_model, count, load_model, per_leg
 from upspu_pin.description.axes import axis_unit, describe, fill_unset, parse_assignments
@@ -77,8 +77,9 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 def run(args: argparse.Namespace) -> int:
     """Sweep, writing the file chunk by chunk."""
     out = str(args.out)
-    if not out.rstrip("/").endswith((".csv", ".npz", ".zarr")):
-        raise ParameterError("--out", out, "a file name ending in .csv or .npz, or a folder DIR.zarr")
+    if not out.rstrip("/").endswith(SUFFIXES):
+        files = " or ".join(s for s in SUFFIXES if s != ".zarr")
+        raise ParameterError("--out", out, f"a file name ending in {files}, or a folder DIR.zarr")
     if args.scheduler is not None and not out.rstrip("/").endswith(".zarr"):
         raise ParameterError("--scheduler", args.scheduler, "a Zarr output (--out DIR.zarr)")
     robot = load_model(args)

@@ -1,6 +1,7 @@
 """Writing a :class:`~upspu_pin.hybrid.sweep.HybridSweepResult` to CSV (units in the header) or NPZ.
 
-Both are written atomically (:mod:`upspu_pin.io.atomic`).
+Both are written atomically (:mod:`upspu_pin.io.atomic`); :func:`write_result`
+picks the writer by the file name's ending (:data:`SUFFIXES`).
 """
 
 from __future__ import annotations
@@ -11,8 +12,12 @@ from typing import IO
 
 import numpy as np
 
+from upspu_pin.errors import OutputError
 from upspu_pin.hybrid.sweep import MASK_KEYS, HybridSweepResult
 from upspu_pin.io.atomic import atomic_write_with
+
+#: File name endings of the hybrid sweep's outputs.
+SUFFIXES = (".csv", ".npz")
 
 _TWIST = ("m", "m", "m", "rad", "rad", "rad")
 _C_UNIT = {("m", "m"): "m/N", ("m", "rad"): "m/(N*m)", ("rad", "m"): "rad/N", ("rad", "rad"): "rad/(N*m)"}
@@ -70,3 +75,18 @@ def write_npz(result: HybridSweepResult, path: str | os.PathLike[str]) -> None:
     if result.wrench is not None:
         arrays["wrench"] = result.wrench
     atomic_write_with(path, lambda handle: np.savez(handle, **arrays))  # type: ignore[arg-type]
+
+
+def write_result(result: HybridSweepResult, path: str | os.PathLike[str]) -> None:
+    """Write ``result`` by the ending of ``path``: :func:`write_csv` or :func:`write_npz`.
+
+    Raises:
+        OutputError: ``path`` cannot be written, or has another ending.
+    """
+    name = os.fspath(path)
+    if name.endswith(".csv"):
+        write_csv(result, name)
+    elif name.endswith(".npz"):
+        write_npz(result, name)
+    else:
+        raise OutputError(name, "the name must end in " + ", ".join(SUFFIXES))
