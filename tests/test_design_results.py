@@ -160,3 +160,14 @@ def test_a_front_is_read_back_by_index_and_a_bad_one_is_refused(tmp_path: Path) 
     path.write_text('{"variant": "3ups_pu", "front": []}')
     with pytest.raises(ParameterError, match="it is empty"):
         front_design(path, 0)
+
+
+def test_threads_read_the_same_front(tmp_path: Path) -> None:
+    from concurrent.futures import ThreadPoolExecutor
+
+    path = tmp_path / "front.json"
+    path.write_text(json.dumps({"variant": "3ups_pu", "front": [
+        {"params": {"rb": 0.1 + i / 1000, "rp": 0.08}} for i in range(50)]}))
+    serial = [front_design(path, i % 50) for i in range(400)]
+    with ThreadPoolExecutor(4) as pool:
+        assert list(pool.map(lambda i: front_design(path, i % 50), range(400))) == serial

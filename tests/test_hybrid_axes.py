@@ -66,3 +66,13 @@ def test_degrees_and_radians_agree(hybrid: hy.HybridRobot, lo: float, span: floa
                            option="--x")
     assert deg[0] == rad[0] and deg[1].count == rad[1].count == count
     np.testing.assert_allclose(deg[1].values, rad[1].values, rtol=1e-15, atol=1e-15)
+
+
+def test_threads_read_the_same_coordinates(hybrid: hy.HybridRobot) -> None:
+    from concurrent.futures import ThreadPoolExecutor
+
+    items = [["J1=-90deg:90deg:61", "z=0.6", "theta2=10deg"], ["j2=0:1:3", "passive_ry=-5deg"]] * 200
+    serial = [parse_coordinates(hybrid, i, option="--grid") for i in items]
+    with ThreadPoolExecutor(4) as pool:
+        threaded = list(pool.map(lambda i: parse_coordinates(hybrid, i, option="--grid"), items))
+    assert threaded == serial
