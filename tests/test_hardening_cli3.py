@@ -23,7 +23,7 @@ from hypothesis import strategies as st
 
 import upspu_pin as up
 from upspu_pin.cli import build_parser, main
-from upspu_pin.cli.text import format_value, json_text
+from upspu_pin.cli.text import format_value
 from upspu_pin.errors import (
     ConfigurationError,
     JointLimitError,
@@ -32,6 +32,7 @@ from upspu_pin.errors import (
     SingularConfigurationError,
     UnreachablePoseError,
 )
+from upspu_pin.io.json_text import json_text
 from upspu_pin.statics.equilibrium import capacity_error
 
 Q = ["0.66", "10deg", "0"]
@@ -162,14 +163,14 @@ def test_json_text_refuses_a_non_finite_number_and_names_it(payload: Any, bad: f
 
 #: Files that make JSON of their own, and why: not a result a user reads.
 OWN_JSON = {
-    "cli/text.py": "json_text itself",
+    "io/json_text.py": "json_text itself",
     "design/optimize.py": "the checkpoint, read back only by read_checkpoint (NaN marks a failed design)",
     "viewer/offline.py": "JavaScript literals of strings and integers in the viewer's page",
 }
 
 
 def test_no_json_is_made_outside_json_text() -> None:
-    """Every subcommand's JSON (printed or written) goes through ``cli.text.json_text``."""
+    """Every subcommand's JSON (printed or written) goes through ``io.json_text.json_text``."""
     offenders = [str(p.relative_to(SRC)) for p in SRC.rglob("*.py")
                  if re.search(r"\bjson\.dumps?\(", p.read_text(encoding="utf-8"))]
     assert sorted(set(offenders) - set(OWN_JSON)) == []

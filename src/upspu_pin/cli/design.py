@@ -25,7 +25,7 @@ from upspu_pin.batch.budget import check_designs, check_poses
 from upspu_pin.batch.kernels import KERNELS
 from upspu_pin.batch.progress import ProgressBar
 from upspu_pin.cli.options import accept_negative_values, add_actuators, add_limit, number, scalar_or_list
-from upspu_pin.cli.text import json_text, table
+from upspu_pin.cli.text import table
 from upspu_pin.description import axes
 from upspu_pin.description.parameters import PASSIVE_CODES, DesignParameters, parse_parameters
 from upspu_pin.description.registry import VARIANTS, get_variant
@@ -33,6 +33,7 @@ from upspu_pin.design.problem import parameter_label
 from upspu_pin.design.sweep import SUMMARY_KEYS, DesignSummary, design_sweep
 from upspu_pin.errors import ParameterError, UnknownNameError, UpspuError
 from upspu_pin.io.atomic import atomic_write_text
+from upspu_pin.io.json_text import json_text
 from upspu_pin.kinematics.jacobians import TWIST_AXES
 
 #: The columns of the text table, after the varied parameters.

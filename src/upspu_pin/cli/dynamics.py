@@ -26,10 +26,11 @@ from upspu_pin.cli.options import (
     parse_list,
     scalar_or_list,
 )
-from upspu_pin.cli.text import Labels, json_text, pose_labels, render
+from upspu_pin.cli.text import Labels, pose_labels, render
 from upspu_pin.description.axes import parse_pose
 from upspu_pin.dynamics.frequencies import FREQUENCY_STIFFNESS, natural_frequencies
 from upspu_pin.dynamics.self_weight import self_weight_deflection
+from upspu_pin.io.json_text import json_text
 
 #: The parts ``--parts`` can ask for.
 PARTS = ("frequencies", "self_weight")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from upspu_pin.cli.text import json_text
+from upspu_pin.io.json_text import json_text
 from upspu_pin.paper.compare import reproduce_section4
 
 

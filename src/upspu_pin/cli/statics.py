@@ -28,10 +28,11 @@ from upspu_pin.cli.options import (
     load_model,
     scalar_or_list,
 )
-from upspu_pin.cli.text import TWIST_UNITS, block_units, json_text, pose_labels, render
+from upspu_pin.cli.text import TWIST_UNITS, block_units, pose_labels, render
 from upspu_pin.description.axes import parse_pose
 from upspu_pin.errors import ParameterError
 from upspu_pin.hybrid.statics import hybrid_equilibrium
+from upspu_pin.io.json_text import json_text
 from upspu_pin.statics.equilibrium import loaded_equilibrium
 
 

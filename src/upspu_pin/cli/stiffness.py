@@ -40,8 +40,9 @@ from upspu_pin.cli.options import (
     load_model,
     scalar_or_list,
 )
-from upspu_pin.cli.text import TWIST_UNITS, block_units, json_text, pose_labels, render
+from upspu_pin.cli.text import TWIST_UNITS, block_units, pose_labels, render
 from upspu_pin.description.axes import parse_pose
+from upspu_pin.io.json_text import json_text
 from upspu_pin.stiffness.models import stiffness_models
 
 #: The values of ``--kcm-axes``: Pinocchio's [linear; angular] order, or the paper's rows.

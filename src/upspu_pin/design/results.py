@@ -37,6 +37,7 @@ from upspu_pin.design.optimize import OptimizationResult
 from upspu_pin.design.problem import PARAMETER_UNITS, parameter_label
 from upspu_pin.errors import ModelFileError, ParameterError
 from upspu_pin.io.atomic import atomic_write_text
+from upspu_pin.io.json_text import json_text
 
 #: The data files :func:`write_results` writes.
 DATA_FILES = ("front.csv", "front.json", "evaluations.csv", "history.json")
@@ -98,7 +99,8 @@ def write_results(result: OptimizationResult, out: str | os.PathLike[str]) -> li
         "front": [dict(row, view=_view_command(result, row["params"])) for row in front],
     }
     for name, data in (("front.json", payload), ("history.json", list(result.history))):
-        atomic_write_text(folder / name, json.dumps(_finite(data), allow_nan=False, indent=1) + "\n")
+        path = folder / name
+        atomic_write_text(path, json_text(_finite(data), where=str(path), indent=1) + "\n")
     return [folder / name for name in DATA_FILES]
 
 
