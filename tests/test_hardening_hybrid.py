@@ -230,7 +230,30 @@ def test_twenty_million_poses_are_refused_before_anything_is_allocated(hybrid: u
     qa = np.broadcast_to(np.array(ARM_Q), (20_000_000, 2))
     with pytest.raises(SizeLimitError) as exc:
         hybrid_sweep(hybrid, qp, qa)
-    assert exc.value.count == 20_000_000 and exc.value.limit == 10_000_000
+    assert exc.value.count == 20_000_000 and exc.value.limit == hybrid_module.MAX_POSES
+
+
+def test_two_million_poses_are_refused_quickly_by_the_hybrids_own_default(
+    hybrid: up.HybridRobot, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # Under the sweeps' 10,000,000, 2e6 hybrid poses ran for minutes (278 s measured).
+    monkeypatch.delenv("UPSPU_MAX_POSES", raising=False)
+
+    def no_pose(*args: object, **kwargs: object) -> None:
+        raise AssertionError("a pose was computed: the sweep was not refused")
+
+    monkeypatch.setattr(hybrid_module, "tool_compliance", no_pose)
+    qp = np.broadcast_to(np.array(Q), (2_000_000, 3))  # no memory behind it
+    qa = np.broadcast_to(np.array(ARM_Q), (2_000_000, 2))
+    with pytest.raises(SizeLimitError, match="the limit of hybrid_sweep is 1,000,000 hybrid poses") as exc:
+        hybrid_sweep(hybrid, qp, qa)
+    assert exc.value.count == 2_000_000 and exc.value.limit == 1_000_000 and exc.value.keyword == "max_poses"
+    with pytest.raises(SizeLimitError, match="hybrid_sweep"):
+        hybrid_grid(hybrid, {"passive_pz": np.linspace(0.6, 0.7, 2000), "passive_rx": [0.0, 0.1],
+                             "passive_ry": np.linspace(-0.1, 0.1, 500), "J1": [0.0], "J2": [0.5]})
+    with pytest.raises(SizeLimitError) as raised:  # a limit set on purpose wins over the default
+        hybrid_sweep(hybrid, qp, qa, max_poses=1_999_999)
+    assert raised.value.limit == 1_999_999
 
 
 # ---------------------------------------------------------------- 5. arm files and messages

@@ -49,6 +49,10 @@ from upspu_pin.mechanics.loads import applied_wrench
 
 #: Rough cost of one pose on one core [s]: 3,000-7,000 poses/s measured (docs/hybrid.md, Speed).
 SECONDS_PER_POSE = 3e-4
+#: Default pose limit of a hybrid sweep or grid (about five minutes by
+#: :data:`SECONDS_PER_POSE`), unless ``max_poses`` or ``UPSPU_MAX_POSES`` sets
+#: one on purpose: the sweeps' 10,000,000 would be about 50 minutes here.
+MAX_POSES = 1_000_000
 #: The masks of a hybrid sweep, in order.
 MASK_KEYS = ("valid", "outside_joint_limits", "outside_strokes", "outside_u_limits",
              "outside_arm_limits", "singular")
@@ -136,6 +140,7 @@ def check_size(hybrid: HybridRobot, count: int, *, max_poses: int | None = None)
     The one rule of :func:`upspu_pin.batch.budget.check_count` (``max_poses``,
     ``UPSPU_MAX_POSES``, the memory available), with the hybrid's sizes: n
     coordinates, m legs, and the full (N, 6, 6) compliance it always holds.
+    Without a limit set on purpose, :data:`MAX_POSES` lowers the sweeps' default.
 
     The time in the message is the hybrid's (:data:`SECONDS_PER_POSE`), not
     the parallel sweep's.
@@ -145,7 +150,8 @@ def check_size(hybrid: HybridRobot, count: int, *, max_poses: int | None = None)
     """
     memory = sweep_estimate(count, n=hybrid.n, m=hybrid.parallel.m, full=True).memory
     check_count("hybrid poses", count, keyword="max_poses", given=max_poses,
-                estimate=Estimate(memory, float(count) * SECONDS_PER_POSE))
+                estimate=Estimate(memory, float(count) * SECONDS_PER_POSE),
+                cap=("hybrid_sweep", MAX_POSES))
 
 
 def hybrid_grid(
