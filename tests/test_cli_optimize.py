@@ -129,6 +129,22 @@ def test_a_missing_file_and_resume_without_a_checkpoint(tmp_path: Path,
     assert "checkpoint.json" in capsys.readouterr().err
 
 
+def test_an_out_that_is_not_a_folder_says_what_it_is(tmp_path: Path,
+                                                     capsys: pytest.CaptureFixture[str]) -> None:
+    """As the other folder outputs (figures, urdf --all-variants): never "it exists" for a dangling link."""
+    (tmp_path / "dangling").symlink_to(tmp_path / "nowhere")
+    (tmp_path / "file").write_text("x")
+    cases = {"/dev/null": "it is not a folder: /dev/null is a character device",
+             str(tmp_path / "dangling"): f"a symbolic link to '{tmp_path / 'nowhere'}', which does not exist",
+             str(tmp_path / "file"): "is a regular file"}
+    problem = str(_file(tmp_path))
+    for path, message in cases.items():
+        assert main(["optimize", problem, "--out", path, "--no-progress"]) == 1
+        err = capsys.readouterr().err
+        assert len(err.splitlines()) == 1 and message in err and "exists" not in err, err
+    assert not (tmp_path / "nowhere").exists() and (tmp_path / "file").read_text() == "x"
+
+
 class _StopError(Exception):
     pass
 

@@ -123,10 +123,12 @@ def check_folder(out: Path, *, resume: bool) -> None:
     Raises:
         ParameterError: ``resume`` without a checkpoint in ``out``, or an earlier
             run's files in ``out`` without ``resume``.
-        OutputError: ``out`` exists and is not a folder.
+        OutputError: ``out`` is not a folder (a file, a device, a dangling
+            link...: the message of :func:`make_folder` says which).
     """
     if os.path.lexists(out) and not out.is_dir():
-        raise OutputError(str(out), "it exists and is not a folder")
+        make_folder(out)  # raises, naming what is there; it makes nothing where something is
+        raise OutputError(str(out), "it is not a folder")
     if resume:
         if os.path.lexists(out / CHECKPOINT):
             return
