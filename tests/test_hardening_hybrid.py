@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -309,6 +310,34 @@ def test_a_package_mesh_outside_the_package_is_still_refused(tmp_path: Path, rob
     hybrid = mount(robot, path, joint_stiffness=30.0)
     with pytest.raises(up.ModelFileError, match="refused mesh"):
         ArmShapes(hybrid)
+
+
+@pytest.mark.parametrize("kind", ["device", "fifo"])
+def test_a_package_mesh_that_is_not_a_regular_file_is_refused_before_assimp(
+    tmp_path: Path, robot: up.Robot, kind: str
+) -> None:
+    from upspu_pin.viewer.hybrid_scene import ArmShapes
+
+    path = _ros_package(tmp_path, "mypkg", "mypkg", "package://mypkg/meshes/odd.stl")
+    odd = tmp_path / "src" / "mypkg" / "meshes" / "odd.stl"
+    if kind == "device":
+        odd.symlink_to("/dev/zero")  # read without bound if assimp opened it
+    else:
+        os.mkfifo(odd)  # blocks if assimp opened it
+    hybrid = mount(robot, path, joint_stiffness=30.0)
+    with pytest.raises(up.ModelFileError) as exc:
+        ArmShapes(hybrid)
+    text = str(exc.value)
+    assert "refused mesh" in text and "odd.stl" in text and "From file" not in text and "assimp" not in text
+
+
+@pytest.mark.parametrize("uri", ["package://mypkg/meshes/gone.stl", "{root}/gone.stl"])
+def test_a_missing_mesh_is_named_not_the_loaders_source_file(tmp_path: Path, uri: str) -> None:
+    path = _ros_package(tmp_path, "mypkg", "mypkg", uri.format(root=tmp_path))
+    with pytest.raises(up.ModelFileError) as exc:
+        load_arm(path).visual_model()
+    text = str(exc.value)
+    assert "gone.stl" in text and "From file" not in text and ".cpp" not in text, text
 
 
 def test_an_oversized_or_odd_package_xml_is_not_read(tmp_path: Path) -> None:

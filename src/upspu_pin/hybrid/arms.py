@@ -129,6 +129,14 @@ class SerialArm:
         """A copy of the reduced Pinocchio model (fixed base, only :attr:`joints` movable)."""
         return pin.Model(self._model)
 
+    @property
+    def visual_urdf(self) -> str:
+        """:attr:`urdf` with each ``package://`` of :attr:`packages` resolved to its folder.
+
+        The text whose mesh files :meth:`visual_model` opens (and a viewer screens first).
+        """
+        return _with_packages(self.urdf, self.packages)
+
     def visual_model(self) -> pin.GeometryModel:
         """The visual geometry of the reduced model, ``package://`` meshes resolved to files.
 
@@ -140,16 +148,29 @@ class SerialArm:
         """
         full = pin.buildModelFromXML(self.urdf)
         try:
-            visual = pin.buildGeomFromUrdfString(full, _with_packages(self.urdf, self.packages),
-                                                 pin.GeometryType.VISUAL,
+            visual = pin.buildGeomFromUrdfString(full, self.visual_urdf, pin.GeometryType.VISUAL,
                                                  package_dirs=list(self.package_dirs))
         except (ValueError, RuntimeError, OSError) as exc:
-            reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            reason = _loader_reason(exc)
             raise ModelFileError(self.source, f"cannot build the visual geometry: {reason}") from exc
         locked = [full.getJointId(name) for name in self.locked]
         if locked:
             _, visual = pin.buildReducedModel(full, visual, locked, pin.neutral(full))
         return visual
+
+
+def _loader_reason(exc: BaseException) -> str:
+    """The line of a Pinocchio/coal loader error that says what failed, not where in its source.
+
+    coal's mesh loader starts with ``From file: <its own source path>``; its
+    ``message:`` line names the mesh (``Could not load resource ...``).
+    """
+    lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
+    for line in lines:
+        if line.startswith("message:") and line[len("message:"):].strip():
+            return line[len("message:"):].strip()
+    useful = [line for line in lines if not line.startswith(("From file:", "in function:", "at line:"))]
+    return useful[0] if useful else type(exc).__name__
 
 
 def example_robot_data_share() -> Path:

@@ -74,7 +74,7 @@ class ArmShapes:
         self._model = hybrid.model  # our own copy, read only
         self._data = self._model.createData()
         arm = hybrid.arm
-        screen_mesh_files(arm.urdf, arm.package_dirs, source=arm.source)  # before assimp opens any
+        screen_mesh_files(arm.visual_urdf, arm.package_dirs, source=arm.source)  # before assimp opens any
         self._geom = arm.visual_model()
         self.root = arm_mesh_root(arm)
         prefix = hybrid.arm_joints[0][: -len(arm.joints[0])] if arm.joints else ""
