@@ -145,6 +145,18 @@ def test_an_out_that_is_not_a_folder_says_what_it_is(tmp_path: Path,
     assert not (tmp_path / "nowhere").exists() and (tmp_path / "file").read_text() == "x"
 
 
+def test_an_earlier_run_without_a_checkpoint_is_not_offered_resume(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "front.csv").write_text("x")
+    assert main(["optimize", str(_file(tmp_path)), "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and "no checkpoint to resume from" in err and "pass --resume" not in err
+    assert sorted(p.name for p in out.iterdir()) == ["front.csv"]
+
+
 class _StopError(Exception):
     pass
 

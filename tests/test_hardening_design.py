@@ -275,6 +275,10 @@ def test_a_pickle_checkpoint_is_refused_and_never_run(tmp_path: Path,
         optimize(problem, evaluations=run.evaluations, population=run.population, seed=run.seed,
                  checkpoint=tmp_path / "checkpoint_json" / "checkpoint.json", resume=True)
     assert not marker.exists()
+    code, err = _optimize([str(path), "--out", str(tmp_path / "checkpoint_pkl")], capsys)  # no --resume
+    assert code == 2 and "cannot be resumed" in err and "pass --resume" not in err, err
+    _one_line(err)
+    assert not marker.exists()
     pickle.loads(crafted)  # the planted pickle does run code: the test above is not vacuous
     assert marker.exists()
 

@@ -137,9 +137,15 @@ def check_folder(out: Path, *, resume: bool) -> None:
         raise ParameterError("--resume", str(out), f"a folder holding {CHECKPOINT} from an earlier run{old}")
     found = [name for name in (CHECKPOINT, OLD_CHECKPOINT, *OUTPUTS) if os.path.lexists(out / name)]
     if found:
+        if CHECKPOINT in found:
+            advice = "pass --resume to continue that run, or choose another folder"
+        elif OLD_CHECKPOINT in found:  # never read (see above): --resume would refuse it
+            advice = f"that run cannot be resumed ({OLD_CHECKPOINT} is a pickle of an older version, " \
+                "which upspu-pin never reads); choose another folder"
+        else:  # results without a checkpoint: nothing to resume from
+            advice = "that run has no checkpoint to resume from; choose another folder"
         raise ParameterError("--out", str(out), f"a folder without an earlier run's files (it holds "
-                             f"{', '.join(found)}): pass --resume to continue that run, or choose "
-                             "another folder, or remove them yourself")
+                             f"{', '.join(found)}): {advice}, or remove them yourself")
 
 
 def write_results(result: OptimizationResult, out: Path, *, plots: bool = True) -> None:
