@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -230,7 +231,30 @@ def test_twenty_million_poses_are_refused_before_anything_is_allocated(hybrid: u
     qa = np.broadcast_to(np.array(ARM_Q), (20_000_000, 2))
     with pytest.raises(SizeLimitError) as exc:
         hybrid_sweep(hybrid, qp, qa)
-    assert exc.value.count == 20_000_000 and exc.value.limit == 10_000_000
+    assert exc.value.count == 20_000_000 and exc.value.limit == hybrid_module.MAX_POSES
+
+
+def test_two_million_poses_are_refused_quickly_by_the_hybrids_own_default(
+    hybrid: up.HybridRobot, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # Under the sweeps' 10,000,000, 2e6 hybrid poses ran for minutes (278 s measured).
+    monkeypatch.delenv("UPSPU_MAX_POSES", raising=False)
+
+    def no_pose(*args: object, **kwargs: object) -> None:
+        raise AssertionError("a pose was computed: the sweep was not refused")
+
+    monkeypatch.setattr(hybrid_module, "tool_compliance", no_pose)
+    qp = np.broadcast_to(np.array(Q), (2_000_000, 3))  # no memory behind it
+    qa = np.broadcast_to(np.array(ARM_Q), (2_000_000, 2))
+    with pytest.raises(SizeLimitError, match="the limit of hybrid_sweep is 1,000,000 hybrid poses") as exc:
+        hybrid_sweep(hybrid, qp, qa)
+    assert exc.value.count == 2_000_000 and exc.value.limit == 1_000_000 and exc.value.keyword == "max_poses"
+    with pytest.raises(SizeLimitError, match="hybrid_sweep"):
+        hybrid_grid(hybrid, {"passive_pz": np.linspace(0.6, 0.7, 2000), "passive_rx": [0.0, 0.1],
+                             "passive_ry": np.linspace(-0.1, 0.1, 500), "J1": [0.0], "J2": [0.5]})
+    with pytest.raises(SizeLimitError) as raised:  # a limit set on purpose wins over the default
+        hybrid_sweep(hybrid, qp, qa, max_poses=1_999_999)
+    assert raised.value.limit == 1_999_999
 
 
 # ---------------------------------------------------------------- 5. arm files and messages
@@ -286,6 +310,34 @@ def test_a_package_mesh_outside_the_package_is_still_refused(tmp_path: Path, rob
     hybrid = mount(robot, path, joint_stiffness=30.0)
     with pytest.raises(up.ModelFileError, match="refused mesh"):
         ArmShapes(hybrid)
+
+
+@pytest.mark.parametrize("kind", ["device", "fifo"])
+def test_a_package_mesh_that_is_not_a_regular_file_is_refused_before_assimp(
+    tmp_path: Path, robot: up.Robot, kind: str
+) -> None:
+    from upspu_pin.viewer.hybrid_scene import ArmShapes
+
+    path = _ros_package(tmp_path, "mypkg", "mypkg", "package://mypkg/meshes/odd.stl")
+    odd = tmp_path / "src" / "mypkg" / "meshes" / "odd.stl"
+    if kind == "device":
+        odd.symlink_to("/dev/zero")  # read without bound if assimp opened it
+    else:
+        os.mkfifo(odd)  # blocks if assimp opened it
+    hybrid = mount(robot, path, joint_stiffness=30.0)
+    with pytest.raises(up.ModelFileError) as exc:
+        ArmShapes(hybrid)
+    text = str(exc.value)
+    assert "refused mesh" in text and "odd.stl" in text and "From file" not in text and "assimp" not in text
+
+
+@pytest.mark.parametrize("uri", ["package://mypkg/meshes/gone.stl", "{root}/gone.stl"])
+def test_a_missing_mesh_is_named_not_the_loaders_source_file(tmp_path: Path, uri: str) -> None:
+    path = _ros_package(tmp_path, "mypkg", "mypkg", uri.format(root=tmp_path))
+    with pytest.raises(up.ModelFileError) as exc:
+        load_arm(path).visual_model()
+    text = str(exc.value)
+    assert "gone.stl" in text and "From file" not in text and ".cpp" not in text, text
 
 
 def test_an_oversized_or_odd_package_xml_is_not_read(tmp_path: Path) -> None:
