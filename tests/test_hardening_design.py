@@ -516,8 +516,11 @@ def test_a_run_stopped_by_a_signal_resumes_to_the_same_bits(
     code, err = _optimize([str(path), "--out", str(whole), "--no-plots"], capsys)
     assert code == 0, err
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1] / "src")}
+    # A child inherits an ignored SIGINT (pytest-xdist's workers ignore it), and Python then keeps
+    # ignoring it: give the child the default, as a terminal's foreground process has.
     proc = subprocess.Popen([sys.executable, "-m", "upspu_pin", "optimize", str(path), "--out", str(part),
-                             "--no-plots", "--no-progress"], env=env, stderr=subprocess.PIPE, text=True)
+                             "--no-plots", "--no-progress"], env=env, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         deadline = time.monotonic() + 120
         while not (part / "checkpoint.json").exists() and proc.poll() is None and time.monotonic() < deadline:
