@@ -10,6 +10,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from design_problems import PROBLEM, problem_file
 from upspu_pin.design.evaluate import evaluate_design
 from upspu_pin.design.optimize import OptimizationResult, optimize
 from upspu_pin.design.problem_file import read_problem
@@ -18,36 +19,8 @@ from upspu_pin.errors import ModelFileError, ParameterError
 
 pytest.importorskip("pymoo")
 
-PROBLEM = """\
-variant = "3ups_pu"
-[run]
-evaluations = 48
-population = 16
-seed = 2
-[[parameters]]
-name = "rb"
-lower = 0.1
-upper = 0.3
-[[parameters]]
-name = "rp"
-lower = 0.04
-upper = 0.15
-[[objectives]]
-name = "worst_compliance"
-[[objectives]]
-name = "installation_radius"
-[[constraints]]
-name = "leg_clearance"
-bound = 0.09
-[workspace]
-grid = ["z=0.6:1.0:3", "theta2=-20:20:3deg", "theta3=-20:20:3deg"]
-"""
-
-
 def _file(tmp_path: Path, text: str = PROBLEM) -> Path:
-    path = tmp_path / "problem.toml"
-    path.write_text(text)
-    return path
+    return problem_file(tmp_path, text)
 
 
 def _rows(path: Path) -> list[dict[str, str]]:

@@ -11,6 +11,7 @@ import pytest
 
 import upspu_pin as up
 import upspu_pin.design.sweep as design_module
+from design_problems import SMALL_PROBLEM
 from upspu_pin.design.sweep import design_sweep
 
 Q = {"z": [0.6, 0.7]}
@@ -130,30 +131,7 @@ def test_a_failed_dask_task_loses_only_its_chunk() -> None:
 
 # ---------------------------------------------------------------- issue 23: the optimiser's runs and files
 
-OPT_PROBLEM = """\
-variant = "3ups_pu"
-[run]
-evaluations = 16
-population = 8
-seed = 1
-[[parameters]]
-name = "rb"
-lower = 0.1
-upper = 0.3
-[[parameters]]
-name = "rp"
-lower = 0.04
-upper = 0.15
-[[objectives]]
-name = "worst_compliance"
-[[objectives]]
-name = "installation_radius"
-[[constraints]]
-name = "leg_clearance"
-bound = 0.05
-[workspace]
-grid = ["z=0.6:1.0:2", "theta2=-10:10:2deg"]
-"""
+OPT_PROBLEM = SMALL_PROBLEM
 
 
 def _problem_file(folder: Path, text: str = OPT_PROBLEM, name: str = "problem.toml") -> Path:

@@ -1,0 +1,45 @@
+"""The optimiser problem files the design tests share."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+#: Two objectives, one constraint, 48 evaluations over a 27-pose workspace.
+PROBLEM = """\
+variant = "3ups_pu"
+[run]
+evaluations = 48
+population = 16
+seed = 2
+[[parameters]]
+name = "rb"
+lower = 0.1
+upper = 0.3
+[[parameters]]
+name = "rp"
+lower = 0.04
+upper = 0.15
+[[objectives]]
+name = "worst_compliance"
+[[objectives]]
+name = "installation_radius"
+[[constraints]]
+name = "leg_clearance"
+bound = 0.09
+[workspace]
+grid = ["z=0.6:1.0:3", "theta2=-20:20:3deg", "theta3=-20:20:3deg"]
+"""
+
+#: The same, smaller: 16 evaluations over a 4-pose workspace.
+SMALL_PROBLEM = (PROBLEM.replace("evaluations = 48", "evaluations = 16")
+                 .replace("population = 16", "population = 8").replace("seed = 2", "seed = 1")
+                 .replace("bound = 0.09", "bound = 0.05")
+                 .replace('grid = ["z=0.6:1.0:3", "theta2=-20:20:3deg", "theta3=-20:20:3deg"]',
+                          'grid = ["z=0.6:1.0:2", "theta2=-10:10:2deg"]'))
+
+
+def problem_file(folder: Path, text: str = PROBLEM, name: str = "problem.toml") -> Path:
+    """``text`` written to ``folder / name``."""
+    path = folder / name
+    path.write_text(text)
+    return path
