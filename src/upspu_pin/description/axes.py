@@ -46,7 +46,7 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -212,26 +212,73 @@ def parse_values(text: str, *, unit: str, axis: str = "axis", min_count: int = 1
     return AxisValues(start, stop, count, unit, is_range=True)
 
 
+def parse_named(
+    text: str, resolve: Callable[[str], tuple[str, str]], *, option: str, min_count: int = 1,
+    allow_single: bool = True, allow_range: bool = True,
+    forms: tuple[str, str, str] = ("AXIS=VALUE", "AXIS=VALUES", "AXIS=VALUES"),
+    examples: tuple[str, str] = ("z=0.66", "z=0.2:1.2:51"),
+) -> tuple[str, AxisValues]:
+    """``"NAME=VALUES"`` to ``(name, values)``: the one grammar of every named item.
+
+    Args:
+        text: For example ``"z=0.2:1.2:51"``.
+        resolve: A name as written to ``(its canonical name, its SI unit)``
+            (raises UnknownNameError for an unknown one).
+        option: The option's name, for the error message.
+        min_count: The smallest ``COUNT`` accepted.
+        allow_single: Whether one value (not a range) is accepted.
+        allow_range: Whether a range is accepted (False: exactly one value).
+        forms: The form the message shows for one value, for values, and for a range only.
+        examples: An example of one value and of a range.
+
+    Raises:
+        ParameterError: No ``=``, or bad values (see :func:`parse_values`).
+        UnknownNameError: An unknown name (from ``resolve``).
+    """
+    name, sep, rest = text.partition("=")
+    if not sep or not name.strip():
+        form = forms[0] if not allow_range else forms[1] if allow_single else forms[2]
+        example = examples[1] if allow_range else examples[0]
+        raise ParameterError(option, text, f"{form}, for example {example}")
+    canonical, unit = resolve(name)
+    if not allow_range:
+        value = parse_number(rest, unit=unit, axis=name.strip())
+        return canonical, AxisValues(value, value, 1, unit, is_range=False)
+    return canonical, parse_values(rest, unit=unit, axis=name.strip(), min_count=min_count,
+                                   allow_single=allow_single)
+
+
+def parse_named_items(
+    items: Iterable[str], parse_one: Callable[[str], tuple[str, AxisValues]], *, option: str, what: str,
+) -> dict[str, AxisValues]:
+    """Several named items (each through ``parse_one``) to ``{name: values}``, in the given order.
+
+    Raises:
+        ParameterError: One name given twice (under any of its names): ``each {what} once``.
+    """
+    out: dict[str, AxisValues] = {}
+    for item in items:
+        name, values = parse_one(item)
+        if name in out:
+            raise ParameterError(option, item, f"each {what} once ({name} is given twice)")
+        out[name] = values
+    return out
+
+
 def parse_assignment(robot: Robot, text: str, *, option: str, min_count: int = 1,
                      allow_single: bool = True, allow_range: bool = True) -> tuple[str, AxisValues]:
-    """``"AXIS=VALUES"`` to ``(joint, values)``.
+    """``"AXIS=VALUES"`` to ``(joint, values)`` (:func:`parse_named` over the robot's axes).
 
     Raises:
         ParameterError: No ``=``, or bad values (see :func:`parse_values`).
         UnknownNameError: An unknown axis.
     """
-    name, sep, rest = text.partition("=")
-    if not sep or not name.strip():
-        example = "z=0.2:1.2:51" if allow_range else "z=0.66"
-        form = "AXIS=VALUES" if allow_range else "AXIS=VALUE"
-        raise ParameterError(option, text, f"{form}, for example {example}")
-    joint = resolve_axis(robot, name)
-    unit = axis_unit(robot, joint)
-    if not allow_range:
-        value = parse_number(rest, unit=unit, axis=name.strip())
-        return joint, AxisValues(value, value, 1, unit, is_range=False)
-    return joint, parse_values(rest, unit=unit, axis=name.strip(), min_count=min_count,
-                               allow_single=allow_single)
+    def resolve(name: str) -> tuple[str, str]:
+        joint = resolve_axis(robot, name)
+        return joint, axis_unit(robot, joint)
+
+    return parse_named(text, resolve, option=option, min_count=min_count, allow_single=allow_single,
+                       allow_range=allow_range)
 
 
 def parse_assignments(robot: Robot, items: Iterable[str], *, option: str,
@@ -242,13 +289,9 @@ def parse_assignments(robot: Robot, items: Iterable[str], *, option: str,
         ParameterError: A malformed item, or one axis given twice (under any names).
         UnknownNameError: An unknown axis.
     """
-    out: dict[str, AxisValues] = {}
-    for item in items:
-        joint, values = parse_assignment(robot, item, option=option, allow_range=allow_range)
-        if joint in out:
-            raise ParameterError(option, item, f"each axis once ({joint} is given twice)")
-        out[joint] = values
-    return out
+    return parse_named_items(
+        items, lambda item: parse_assignment(robot, item, option=option, allow_range=allow_range),
+        option=option, what="axis")
 
 
 def home_pose(robot: Robot) -> dict[str, float] | None:

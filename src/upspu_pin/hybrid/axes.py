@@ -14,8 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
-from upspu_pin.description.axes import AxisValues, parse_number, parse_values
-from upspu_pin.errors import ParameterError
+from upspu_pin.description.axes import AxisValues, parse_named, parse_named_items
 from upspu_pin.hybrid.kinematics import resolve_coordinate
 from upspu_pin.hybrid.mount import HybridRobot
 
@@ -43,18 +42,13 @@ def parse_coordinate(hybrid: HybridRobot, text: str, *, option: str, min_count: 
             both a passive alias and an arm joint answer to.
         UnknownNameError: Neither a passive joint or alias nor an arm joint.
     """
-    name, sep, rest = text.partition("=")
-    if not sep or not name.strip():
-        form = "NAME=VALUE" if not allow_range else "NAME=VALUES" if allow_single else "NAME=LO:HI:N"
-        example = "J2=0.6" if not allow_range else "J1=-90deg:90deg:61"
-        raise ParameterError(option, text, f"{form}, for example {example}")
-    coordinate = resolve_coordinate(hybrid, name)
-    unit = coordinate_unit(hybrid, coordinate)
-    if not allow_range:
-        value = parse_number(rest, unit=unit, axis=name.strip())
-        return coordinate, AxisValues(value, value, 1, unit, is_range=False)
-    return coordinate, parse_values(rest, unit=unit, axis=name.strip(), min_count=min_count,
-                                    allow_single=allow_single)
+    def resolve(name: str) -> tuple[str, str]:
+        coordinate = resolve_coordinate(hybrid, name)
+        return coordinate, coordinate_unit(hybrid, coordinate)
+
+    return parse_named(text, resolve, option=option, min_count=min_count, allow_single=allow_single,
+                       allow_range=allow_range, forms=("NAME=VALUE", "NAME=VALUES", "NAME=LO:HI:N"),
+                       examples=("J2=0.6", "J1=-90deg:90deg:61"))
 
 
 def parse_coordinates(hybrid: HybridRobot, items: Iterable[str], *, option: str,
@@ -66,10 +60,6 @@ def parse_coordinates(hybrid: HybridRobot, items: Iterable[str], *, option: str,
             coordinate given twice (under any names).
         UnknownNameError: An unknown name.
     """
-    out: dict[str, AxisValues] = {}
-    for item in items:
-        coordinate, values = parse_coordinate(hybrid, item, option=option, allow_range=allow_range)
-        if coordinate in out:
-            raise ParameterError(option, item, f"each coordinate once ({coordinate} is given twice)")
-        out[coordinate] = values
-    return out
+    return parse_named_items(
+        items, lambda item: parse_coordinate(hybrid, item, option=option, allow_range=allow_range),
+        option=option, what="coordinate")
