@@ -104,7 +104,7 @@ def test_a_polished_run_repeats_and_resumes_to_the_same_bits(tmp_path: Path) -> 
         if done == 48:
             raise StopError
 
-    checkpoint = tmp_path / "run.pkl"
+    checkpoint = tmp_path / "run.json"
     with pytest.raises(StopError):
         optimize(problem, checkpoint=checkpoint, progress=stop, **options)  # type: ignore[arg-type]
     resumed = optimize(problem, checkpoint=checkpoint, resume=True, **options)  # type: ignore[arg-type]

@@ -283,6 +283,11 @@ def test_maps_refuse_bad_input_before_any_pose() -> None:
     robot = up.load("3ups_pu")
     with pytest.raises(up.ConfigurationError):
         frequency_map(robot, [[0.8, 0.0]])
+    for not_real in ([[0.8, True, 0.0]], [[0.8, 0.1j, 0.0]]):  # the sweeps' rule: never converted
+        with pytest.raises(up.ConfigurationError, match="real numbers"):
+            frequency_map(robot, not_real)
+        with pytest.raises(up.ConfigurationError, match="real numbers"):
+            self_weight_map(robot, not_real)
     with pytest.raises(up.UnknownNameError):
         frequency_map(robot, [[0.8, 0.0, 0.0]], stiffness="KSM")
     with pytest.raises(up.ParameterError, match="k"):

@@ -23,8 +23,8 @@ SRC = Path(upspu_pin.__file__).resolve().parent
 #: meaning for another result type), the two ``main`` entry points.
 INTERFACES = {"add_parser", "run", "evaluate", "jacobians", "write_csv", "write_npz", "columns", "main"}
 #: Shared names not looked at yet (kernel-private twins of public functions and the like).
-NOT_YET = {"assemble", "forward_kinematics", "load", "platform_jacobian", "resolve_axis", "rigid_jacobian",
-           "save_chosen_map", "singular"}
+NOT_YET = {"assemble", "forward_kinematics", "platform_jacobian", "resolve_axis", "rigid_jacobian",
+           "singular"}
 
 
 def _homes() -> dict[str, set[str]]:

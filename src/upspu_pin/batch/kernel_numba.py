@@ -44,7 +44,7 @@ import numpy as np
 from upspu_pin.batch import codegen
 from upspu_pin.batch.geometry import KernelGeometry
 from upspu_pin.batch.kernel_numpy import JACOBI_MAX_SWEEPS, JACOBI_TOL, Kinematics
-from upspu_pin.batch.kernels import Actuators, actuators
+from upspu_pin.batch.kernels import Actuators
 from upspu_pin.batch.outputs import Outputs
 from upspu_pin.io.atomic import atomic_write_text
 
@@ -134,14 +134,6 @@ def state(geom: KernelGeometry) -> str:
     except Exception:  # numba's private cache API moved: assume the worst
         return "compile"
     return "cached" if index else "compile"
-
-
-def load(geom: KernelGeometry) -> None:
-    """Compile or load ``geom``'s kernel now (by running it on one pose of zeros)."""
-    q = np.zeros((1, geom.n))
-    evaluate(geom, q, actuators(np.ones(geom.m), np.ones(geom.m)),
-             Outputs.allocate(1, geom.n, geom.m, full=False), np.empty((1, geom.m, 3)),
-             np.empty(1, dtype=bool))
 
 
 def evaluate(

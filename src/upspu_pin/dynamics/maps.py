@@ -27,11 +27,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from upspu_pin.batch.budget import Estimate, check_count
+from upspu_pin.batch.poses import checked_poses
 from upspu_pin.description.robot import Robot
 from upspu_pin.dynamics.frequencies import FREQUENCY_STIFFNESS, natural_frequencies
 from upspu_pin.dynamics.self_weight import self_weight_deflection
 from upspu_pin.errors import (
-    ConfigurationError,
     JointLimitError,
     LoadCapacityError,
     ParameterError,
@@ -122,18 +122,6 @@ def _check_size(robot: Robot, q: object, *, kind: str, max_poses: int | None) ->
                 cap=(kind, MAP_POSES[kind]))
 
 
-def _poses(robot: Robot, q: Sequence[Sequence[float]] | np.ndarray) -> np.ndarray:
-    try:
-        arr = np.asarray(q, dtype=float)
-    except (TypeError, ValueError):
-        raise ConfigurationError(q, f"(N, {robot.n}) passive coordinates") from None
-    if arr.ndim != 2 or arr.shape[1] != robot.n:
-        raise ConfigurationError(q, f"(N, {robot.n}) passive coordinates")
-    if not np.isfinite(arr).all():
-        raise ConfigurationError(q, "finite passive coordinates")
-    return arr
-
-
 def frequency_map(
     robot: Robot,
     q: Sequence[Sequence[float]] | np.ndarray,
@@ -160,7 +148,7 @@ def frequency_map(
         UnknownNameError, ParameterError: A bad ``stiffness`` or ``k`` (before any pose).
     """
     _check_size(robot, q, kind="frequency_map", max_poses=max_poses)
-    poses = _poses(robot, q)
+    poses = checked_poses(robot, q)
     name = stiffness.upper() if isinstance(stiffness, str) else stiffness
     if name not in FREQUENCY_STIFFNESS:
         raise UnknownNameError("stiffness model", str(stiffness), FREQUENCY_STIFFNESS)
@@ -205,7 +193,7 @@ def self_weight_map(
         ParameterError: A bad payload, ``k`` or ``nonlinear`` (before any pose).
     """
     _check_size(robot, q, kind="self_weight_map", max_poses=max_poses)
-    poses = _poses(robot, q)
+    poses = checked_poses(robot, q)
     per_leg("k", k, robot.m)
     if not isinstance(nonlinear, bool):
         raise ParameterError("nonlinear", nonlinear, "True or False")
