@@ -18,14 +18,14 @@ RANK = {
     "mechanics": 4,
     "stiffness": 5,
     "statics": 5,
-    "batch": 5,  # below dynamics, whose maps use its size limits (batch/budget.py)
-    "paper": 6,
-    "dynamics": 6,
-    "design": 7,
-    "hybrid": 6,
-    "figures": 7,
-    "viewer": 7,
-    "cli": 8,
+    "batch": 6,  # above stiffness (its model registry); below dynamics, whose maps use its size limits
+    "paper": 7,
+    "dynamics": 7,
+    "design": 8,
+    "hybrid": 7,
+    "figures": 8,
+    "viewer": 8,
+    "cli": 9,
 }
 
 

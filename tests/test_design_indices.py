@@ -89,8 +89,8 @@ def test_indices_from_one_sweep_agree_with_the_wrapper() -> None:
 def test_bad_requests_are_errors_before_the_sweep() -> None:
     robot = up.load("3ups_pu")
     q = _workspace(robot, 53, count=10)
-    with pytest.raises(up.UnknownNameError, match="tsm, kcm, dsm"):
-        workspace_indices(robot, q, model="vjm")
+    with pytest.raises(up.UnknownNameError, match="tsm, kcm, dsm, ksm, cct, vjm"):
+        workspace_indices(robot, q, model="nosuch")
     with pytest.raises(up.UnknownNameError, match="theta_z"):
         workspace_indices(robot, q, model="kcm", measure="passive_pz")
     with pytest.raises(up.ParameterError, match="percentile"):

@@ -50,7 +50,7 @@ def _problem(**changes: object) -> DesignProblem:
     ({"parameters": (Parameter("rb", 0.1, 0.2), Parameter("rb", 0.1, 0.2))}, up.ParameterError, "once"),
     ({"parameters": ()}, up.ParameterError, "at least one"),
     ({"objectives": (Objective("stiffest"),)}, up.UnknownNameError, "objective"),
-    ({"objectives": (Objective("gci", model="ksm"),)}, up.UnknownNameError, "compliance model"),
+    ({"objectives": (Objective("gci", model="nosuch"),)}, up.UnknownNameError, "compliance model"),
     ({"constraints": (Constraint("clearance", 0.0),)}, up.UnknownNameError, "constraint"),
     ({"constraints": (Constraint("leg_clearance", float("nan")),)}, up.ParameterError, "finite"),
     ({"workspace": np.zeros((4, 2))}, up.ConfigurationError, "task poses"),

@@ -13,6 +13,9 @@ The public API:
   leg), :func:`congruence_stiffness` (CCT, stiffness under load),
   :func:`virtual_joint_stiffness` (VJM, link flexibility) and the nonlinear
   statics :func:`loaded_equilibrium`;
+* the model registry (:mod:`upspu_pin.stiffness.registry`): every model
+  declared once; :func:`register` a :class:`Model` of your own and every
+  sweep, map, design objective and the viewer know it;
 * :func:`sweep` evaluates the models over millions of poses (numba kernel
   with the ``fast`` extra, numpy otherwise) on every core, streaming to CSV,
   NPZ or Zarr, :func:`sweep_reduce` reduces them without storing them,
@@ -36,6 +39,7 @@ expressed in ``LOCAL_WORLD_ALIGNED`` at the platform centre.
 
 from upspu_pin.batch import (
     SweepReduction,
+    SweepRequest,
     SweepResult,
     WriteSummary,
     sweep,
@@ -162,6 +166,15 @@ from upspu_pin.stiffness.dsm import dexterous_stiffness
 from upspu_pin.stiffness.kcm import AXIS_ORDERS, kinetostatic_compliance
 from upspu_pin.stiffness.ksm import KinetostaticStiffness, kinetostatic_stiffness, ksm_compliance
 from upspu_pin.stiffness.models import stiffness_models
+from upspu_pin.stiffness.registry import (
+    Model,
+    ModelParameters,
+    ModelValue,
+    Quantity,
+    register,
+    registered,
+    unregister,
+)
 from upspu_pin.stiffness.results import CartesianCompliance, JointStiffness, StiffnessModels
 from upspu_pin.stiffness.tsm import traditional_stiffness
 from upspu_pin.stiffness.vjm import LinkStiffness, VirtualJointStiffness, virtual_joint_stiffness
@@ -210,7 +223,10 @@ __all__ = [
     "MapAxis",
     "MissingDependencyError",
     "MissingOptionError",
+    "Model",
     "ModelFileError",
+    "ModelParameters",
+    "ModelValue",
     "NaturalFrequencies",
     "Objective",
     "OptimizationResult",
@@ -224,6 +240,7 @@ __all__ = [
     "PlatformJacobian",
     "PortInUseError",
     "PrecisionError",
+    "Quantity",
     "ReducedMass",
     "Robot",
     "SelfWeightDeflection",
@@ -235,6 +252,7 @@ __all__ = [
     "StiffnessMap",
     "StiffnessModels",
     "SweepReduction",
+    "SweepRequest",
     "SweepResult",
     "ToolCompliance",
     "ToolCongruenceStiffness",
@@ -292,6 +310,8 @@ __all__ = [
     "plot_pareto_front",
     "plot_stiffness_map",
     "reduced_mass_matrix",
+    "register",
+    "registered",
     "save_design_plots",
     "save_hybrid_map",
     "save_stiffness_map",
@@ -307,6 +327,7 @@ __all__ = [
     "tool_jacobian",
     "tool_pose",
     "traditional_stiffness",
+    "unregister",
     "virtual_joint_stiffness",
     "workspace_indices",
     "write_paper_figures",

@@ -42,7 +42,7 @@ import numpy as np
 
 from upspu_pin.batch.grid import PoseGrid
 from upspu_pin.batch.pipeline import chunk_bounds, resolve_workers
-from upspu_pin.batch.poses import Notify, Progress
+from upspu_pin.batch.request import Progress, SweepRequest, request_of
 from upspu_pin.batch.stream import ChunkStream, Poses, sweep_chunks
 from upspu_pin.batch.writers import (
     ZARR_METADATA,
@@ -56,7 +56,6 @@ from upspu_pin.batch.writers import (
 )
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import MissingDependencyError, ParameterError
-from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K
 
 #: Poses per task by default: about 0.25 s of the numba kernel, 1 s of numpy's (3ups_pu).
 TASK_POSES = 1 << 20
@@ -185,19 +184,12 @@ def sweep_to_zarr(
     robot: Robot,
     poses: Poses,
     path: str | os.PathLike[str],
+    request: SweepRequest | None = None,
+    /,
     *,
     client: Any = None,
     chunks_per_task: int | None = None,
-    k: float | Sequence[float] = DEFAULT_K,
-    c: float | Sequence[float] = DEFAULT_C,
-    full: bool = False,
-    kernel: str = "auto",
-    limits: bool = True,
-    chunk_size: int | None = None,
-    progress: Progress | None = None,
-    max_poses: int | None = None,
-    workers: int | None = None,
-    notify: Notify | None = None,
+    **options: Any,
 ) -> WriteSummary:
     """Sweep ``poses`` into the Zarr store ``path``, here or on a Dask cluster: the same store.
 
@@ -210,16 +202,11 @@ def sweep_to_zarr(
             ``workers`` threads.
         chunks_per_task: Consecutive chunks per task with a client (None:
             about :data:`TASK_POSES` poses per task).
-        k: As for :func:`upspu_pin.batch.poses.sweep`.
-        c: Likewise.
-        full: Likewise.
-        kernel: Likewise; on a cluster the kernel chosen here runs on the workers.
-        limits: Likewise.
-        chunk_size: Likewise (also the Zarr chunks along the poses).
-        progress: Likewise, after each chunk (each task with a client).
-        max_poses: Likewise.
-        workers: Likewise (threads here; each task runs on one thread).
-        notify: Likewise.
+        request: The sweep's options (:class:`~upspu_pin.batch.request.SweepRequest`): on
+            a cluster the kernel chosen here runs on the workers; ``chunk_size`` is also
+            the Zarr chunks along the poses; ``progress`` is called after each chunk (each
+            task with a client); ``workers`` are threads here (each task runs on one thread).
+        **options: Fields of the request to set or replace, by name.
 
     Returns:
         Counts over the poses written.
@@ -236,9 +223,7 @@ def sweep_to_zarr(
         check_client(client, feature="a sweep on a Dask cluster")
         _tasks_of(chunks_per_task, 1)
     zarr_module()
-    stream = sweep_chunks(robot, poses, k=k, c=c, full=full, kernel=kernel, limits=limits,
-                          chunk_size=chunk_size, progress=progress, max_poses=max_poses,
-                          workers=workers, notify=notify)
+    stream = sweep_chunks(robot, poses, request_of(request, options))
     if client is None:
         return write_zarr_stream(stream, path)
     return write_zarr_on(client, stream, path, chunks_per_task=chunks_per_task)
@@ -322,18 +307,14 @@ class _Recipe:
     """
 
     robot: Robot
-    kernel: str
-    k: tuple[float, ...]
-    c: tuple[float, ...]
-    full: bool
-    limits: bool
-    chunk_size: int
+    request: SweepRequest
 
     @classmethod
     def of(cls, stream: ChunkStream) -> _Recipe:
-        pipe = stream.pipeline
-        return cls(stream.robot, pipe.kernel, tuple(pipe.actuators.k.tolist()),
-                   tuple(pipe.actuators.c.tolist()), pipe.full, pipe.limits, stream.chunk_size)
+        # The kernel chosen here, the chunks of the stream; no callbacks travel.
+        request = stream.request.replace(kernel=stream.kernel, chunk_size=stream.chunk_size, workers=1,
+                                         progress=None, notify=None)
+        return cls(stream.robot, request)
 
 
 @dataclass(frozen=True)
@@ -368,9 +349,8 @@ def _write_part(part: _Part, *, recipe: _Recipe, store: str) -> WriteSummary:
     """The task: compute the chunks of ``part`` on this worker and write them into ``store``."""
     robot = recipe.robot
     count = part.rows.size if isinstance(part.rows, PoseGrid) else part.rows.shape[0]
-    stream = sweep_chunks(robot, part.rows, k=recipe.k, c=recipe.c, full=recipe.full,
-                          kernel=recipe.kernel, limits=recipe.limits, chunk_size=recipe.chunk_size,
-                          workers=1, max_poses=max(1, count))  # the client checked the size
+    stream = sweep_chunks(robot, part.rows, recipe.request,
+                          max_poses=max(1, count))  # the client checked the size
     summary = WriteSummary()
     if _abandoned(store):
         return summary

@@ -11,57 +11,53 @@ from typing import IO
 
 import numpy as np
 
+from upspu_pin.batch.fallback import failed_key
 from upspu_pin.batch.result import MASK_KEYS, SweepResult
 from upspu_pin.io.atomic import atomic_write_with
+from upspu_pin.stiffness import registry
 
-_JOINT_C = {"m": "m/N", "rad": "rad/(N*m)"}
-_PAIR_C = {("m", "m"): "m/N", ("m", "rad"): "rad/N", ("rad", "m"): "rad/N",
-           ("rad", "rad"): "rad/(N*m)"}
-_PAIR_K = {("m", "m"): "N/m", ("m", "rad"): "N/rad", ("rad", "m"): "N/rad",
-           ("rad", "rad"): "N*m/rad"}
-_TWIST = ("m", "m", "m", "rad", "rad", "rad")
 _ROWS_PER_WRITE = 65536
 
 
 def columns(result: SweepResult) -> list[tuple[str, str, np.ndarray]]:
     """``(name, unit, values)`` for every CSV column, in order.
 
-    Units: ``mixed`` for the traces (a sum over axes of different units,
-    the paper's "sum of the compliance") and for sigma_min of a chain with
-    both joint kinds; ``1`` for masks (0 or 1) and the condition number.
+    The passive coordinates, the leg lengths, each model's diagonal (columns
+    ``<model>_C_diag_<axis>``) and trace, sigma_min and the condition number,
+    the masks, then the full matrices (``<key>_<row>_<column>``). The models
+    and their units come from the registry (:mod:`upspu_pin.stiffness.registry`).
+    Units: ``mixed`` for the traces (a sum over axes of different units, the
+    paper's "sum of the compliance") and for sigma_min of a chain with both
+    joint kinds; ``1`` for masks (0 or 1) and the condition number.
     """
     joints, units = result.passive_joints, result.units
-    kcm_units = ["m/N"] * 3 + ["rad/(N*m)"] * 3
     sigma_unit = "1" if set(units) == {"m"} else "m/rad" if set(units) == {"rad"} else "mixed"
+    models = [registry.get(name) for name in result.models]
+    arrays = result.as_arrays()
     out: list[tuple[str, str, np.ndarray]] = []
     out += [(j, u, result.q[:, i]) for i, (j, u) in enumerate(zip(joints, units))]
     out += [(f"leg_length_{i + 1}", "m", result.leg_lengths[:, i])
             for i in range(result.leg_lengths.shape[1])]
-    for model in ("tsm", "dsm"):
-        diag = getattr(result, f"{model}_C_diag")
-        out += [(f"{model}_C_diag_{j}", _JOINT_C[u], diag[:, i])
-                for i, (j, u) in enumerate(zip(joints, units))]
-    out += [(f"kcm_C_diag_{a}", u, result.kcm_C_diag[:, i])
-            for i, (a, u) in enumerate(zip(result.kcm_axes, kcm_units))]
-    out += [(f"{model}_C_trace", "mixed", getattr(result, f"{model}_C_trace"))
-            for model in ("tsm", "kcm", "dsm")]
+    quantities = {model.name: model.quantities(joints, units, full=result.full is not None)
+                  for model in models}
+    for model in models:
+        diag = quantities[model.name][0]
+        values = arrays[diag.name]
+        out += [(f"{diag.name}_{a}", str(u), values[:, i])
+                for i, (a, u) in enumerate(zip(diag.labels[0], diag.units))]
+    out += [(q.name, str(q.units), arrays[q.name]) for model in models for q in quantities[model.name][1:2]]
     out += [("sigma_min", sigma_unit, result.sigma_min), ("condition", "1", result.condition)]
-    masks = result.as_arrays()
-    out += [(key, "1", masks[key].astype(np.int8)) for key in MASK_KEYS]
+    out += [(key, "1", arrays[key].astype(np.int8)) for key in MASK_KEYS]
+    out += [(failed_key(m.name), "1", arrays[failed_key(m.name)].astype(np.int8))
+            for m in models if failed_key(m.name) in arrays]
     if result.full is not None:
-        for key, matrix in result.full.items():
-            labels: tuple[str, ...]
-            kinds: tuple[str, ...]
-            if key == "kcm_C":
-                labels, kinds = result.kcm_axes, _TWIST
-                table = {("m", "m"): "m/N", ("m", "rad"): "m/(N*m)", ("rad", "m"): "rad/N",
-                         ("rad", "rad"): "rad/(N*m)"}
-            else:
-                labels, kinds = joints, units
-                table = _PAIR_K if key.endswith("_K") else _PAIR_C
-            for i, (ai, ui) in enumerate(zip(labels, kinds)):
-                for j, (aj, uj) in enumerate(zip(labels, kinds)):
-                    out.append((f"{key}_{ai}_{aj}", table[(ui, uj)], matrix[:, i, j]))
+        matrices = {q.name: q for model in models for q in quantities[model.name][2:]}
+        for key in [k for k in arrays if k in matrices]:
+            quantity, matrix = matrices[key], arrays[key]
+            rows, cols = quantity.labels
+            for i, ai in enumerate(rows):
+                for j, aj in enumerate(cols):
+                    out.append((f"{key}_{ai}_{aj}", str(quantity.units[i, j]), matrix[:, i, j]))
     return out
 
 

@@ -24,10 +24,11 @@ from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import TypeVar
+from typing import NamedTuple, TypeVar
 
 import numpy as np
 
+from upspu_pin.batch.fallback import PerPoseModels
 from upspu_pin.batch.geometry import KernelGeometry, kernel_geometry
 from upspu_pin.batch.kernels import Actuators, Kernel
 from upspu_pin.batch.outputs import Outputs
@@ -153,6 +154,22 @@ def ordered_map(
                     future.result()
 
 
+class Buffers(NamedTuple):
+    """The arrays one chunk (or a whole sweep) is computed into.
+
+    Attributes:
+        out: What the kernel writes (:class:`~upspu_pin.batch.outputs.Outputs`).
+        extra: The models computed per pose, by key (:mod:`upspu_pin.batch.fallback`).
+    """
+
+    out: Outputs
+    extra: dict[str, np.ndarray]
+
+    def rows(self, start: int, stop: int) -> Buffers:
+        """Views of the poses ``start:stop``."""
+        return Buffers(self.out.rows(start, stop), {key: a[start:stop] for key, a in self.extra.items()})
+
+
 @dataclass(frozen=True)
 class Pipeline:
     """What every chunk of one sweep shares (read only): geometry, kernel, actuators, options.
@@ -165,6 +182,7 @@ class Pipeline:
         kernel: Its name, ``"numba"`` or ``"numpy"``.
         full: Whether the full matrices are computed.
         limits: Whether the limit masks make a pose invalid (else only ``singular`` does).
+        per_pose: The models computed per pose, or None.
     """
 
     geometry: RobotGeometry
@@ -174,13 +192,14 @@ class Pipeline:
     kernel: str
     full: bool
     limits: bool
+    per_pose: PerPoseModels | None = None
 
     @classmethod
     def create(cls, geometry: RobotGeometry, actuators: Actuators, kernel: str, evaluate: Kernel,
-               *, full: bool, limits: bool) -> Pipeline:
+               *, full: bool, limits: bool, per_pose: PerPoseModels | None = None) -> Pipeline:
         """The pipeline of a sweep of the robot of ``geometry``."""
         packed = kernel_geometry(geometry)
-        return cls(geometry, packed, actuators, evaluate, kernel, full, limits)
+        return cls(geometry, packed, actuators, evaluate, kernel, full, limits, per_pose)
 
     @property
     def n(self) -> int:
@@ -192,18 +211,20 @@ class Pipeline:
         """Legs."""
         return self.packed.m
 
-    def allocate(self, count: int) -> Outputs:
+    def allocate(self, count: int) -> Buffers:
         """Empty outputs (and masks) for ``count`` poses."""
-        return Outputs.allocate(count, self.n, self.m, full=self.full)
+        extra = self.per_pose.allocate(count) if self.per_pose is not None else {}
+        return Buffers(Outputs.allocate(count, self.n, self.m, full=self.full), extra)
 
-    def fill(self, q: np.ndarray, out: Outputs) -> None:
-        """Compute one chunk of poses ``q`` (B, n) into ``out`` (B rows).
+    def fill(self, q: np.ndarray, buffers: Buffers) -> None:
+        """Compute one chunk of poses ``q`` (B, n) into ``buffers`` (B rows).
 
         The kernel (values, and the validity rule's screen), then part 3 of
         the rule at the poses the screen leaves open, then NaN at the invalid
-        poses. The leg vectors and flags live in buffers of this call only: no
-        scratch is shared between chunks (or threads).
+        poses, then the models computed per pose at the valid ones. The leg vectors and flags live
+        in buffers of this call only: no scratch is shared between chunks (or threads).
         """
+        out = buffers.out
         count = q.shape[0]
         vectors = np.empty((count, self.m, 3))  # written at the u_near poses (those read)
         near = np.empty(count, dtype=bool)
@@ -218,3 +239,5 @@ class Pipeline:
             keys = _MODEL_KEYS + (COMPUTED_FULL_KEYS if self.full else ())
             for key in keys:
                 getattr(out, key)[invalid] = np.nan
+        if self.per_pose is not None:
+            self.per_pose.fill(q, buffers.extra, invalid)

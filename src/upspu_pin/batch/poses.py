@@ -14,21 +14,32 @@ kernel computed.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
 from upspu_pin.batch import budget
+from upspu_pin.batch.fallback import PerPoseModels
 from upspu_pin.batch.geometry import kernel_geometry
 from upspu_pin.batch.kernels import actuators, select_kernel
-from upspu_pin.batch.outputs import Outputs, empty
-from upspu_pin.batch.pipeline import Pipeline, chunk_bounds, even_bounds, ordered_map, resolve_workers
+from upspu_pin.batch.outputs import empty
+from upspu_pin.batch.pipeline import (
+    Buffers,
+    Pipeline,
+    chunk_bounds,
+    even_bounds,
+    ordered_map,
+    resolve_workers,
+)
+from upspu_pin.batch.request import SweepRequest, request_of
 from upspu_pin.batch.result import SweepResult, full_matrices
 from upspu_pin.description.robot import Robot
-from upspu_pin.errors import ConfigurationError, ParameterError
+from upspu_pin.errors import ConfigurationError
 from upspu_pin.kinematics.coordinates import real_array
 from upspu_pin.kinematics.jacobians import CARTESIAN_FRAME, TWIST_AXES
-from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K, per_leg
+from upspu_pin.mechanics.actuators import per_leg
+from upspu_pin.stiffness import registry
 
 #: Poses per chunk of the numpy kernel: its temporaries take about 20 kB a
 #: pose at n = m = 6 with full matrices, so a chunk stays under 200 MB.
@@ -37,6 +48,9 @@ NUMPY_CHUNK = 8192
 #: leg-vector buffer and keeps it and the mask temporaries in cache (16384: 3-4 % faster
 #: than 65536, measured), and sets how often progress is reported.
 NUMBA_CHUNK = 1 << 14
+#: Poses per chunk at most when models are computed per pose (:mod:`upspu_pin.batch.fallback`,
+#: 0.1-1 ms a pose): chunks small enough to spread over the threads and to report progress.
+PER_POSE_CHUNK = 256
 
 
 def default_chunk(kernel: str) -> int:
@@ -48,31 +62,22 @@ def default_chunk(kernel: str) -> int:
     """
     return NUMBA_CHUNK if kernel == "numba" else NUMPY_CHUNK
 
-Progress = Callable[[int, int], None]
-Notify = Callable[[str], None]
-
-
 def sweep(
     robot: Robot,
     q: Sequence[Sequence[float]] | np.ndarray,
-    *,
-    k: float | Sequence[float] = DEFAULT_K,
-    c: float | Sequence[float] = DEFAULT_C,
-    full: bool = False,
-    kernel: str = "auto",
-    limits: bool = True,
-    chunk_size: int | None = None,
-    progress: Progress | None = None,
-    max_poses: int | None = None,
-    workers: int | None = None,
-    notify: Notify | None = None,
+    request: SweepRequest | None = None,
+    /,
+    **options: Any,
 ) -> SweepResult:
-    r"""TSM, KCM and DSM figures at N poses.
+    r"""TSM, KCM and DSM figures (and any other registered model asked for) at N poses.
 
     At every valid pose the values equal those of
     :func:`upspu_pin.stiffness_models` (to about 1e-12 relative to each
     matrix's largest entry). The KCM is expressed in ``LOCAL_WORLD_ALIGNED``
-    at the platform centre, axes (x, y, z, theta_x, theta_y, theta_z).
+    at the platform centre, axes (x, y, z, theta_x, theta_y, theta_z). A model
+    that no batch kernel computes (``models=("ksm",)``, see
+    :mod:`upspu_pin.stiffness.registry`) is computed per pose, by its own
+    function (:mod:`upspu_pin.batch.fallback`): the per-pose numbers exactly.
 
     Bad poses do not stop the sweep; they are flagged, and their model values
     (``tsm_*``, ``kcm_*``, ``dsm_*``, full matrices) are NaN. The flags are
@@ -103,23 +108,10 @@ def sweep(
     Args:
         robot: The robot.
         q: (N, n) passive coordinates [m, rad], columns ``robot.passive_joints``.
-        k: Actuator stiffness for TSM and DSM [N/m], one value or one per leg.
-        c: Actuator compliance for KCM [m/N], one value or one per leg.
-        full: Also return the full matrices tsm_K, tsm_C, dsm_K, dsm_C
-            (N, n, n) and kcm_C (N, 6, 6).
-        kernel: ``"auto"`` (the faster for N: numpy without numba, or below a
-            crossover size, :func:`upspu_pin.batch.kernels.auto_kernel`),
-            ``"numba"`` or ``"numpy"``. Both give the same values to rounding.
-        limits: Mask poses outside the joint limits, leg strokes or U limits
-            (True, like the per-pose route, which refuses them) or compute them too.
-        chunk_size: Poses per chunk (default: by kernel, and the poses split
-            into as many chunks of even sizes, none larger).
-        progress: Called as ``progress(done, total)`` after each chunk, in order.
-        max_poses: The pose limit (None: ``UPSPU_MAX_POSES`` or 10,000,000;
-            see :mod:`upspu_pin.batch.budget`); raise it on purpose.
-        workers: Threads; None (default) uses every core, 1 runs in the caller's thread.
-        notify: Called once with a one-line message before a slow, otherwise
-            silent step (numba compiling its kernel on first use).
+        request: The options (:class:`~upspu_pin.batch.request.SweepRequest`:
+            models, k, c, full, kernel, limits, chunk_size, workers,
+            max_poses, progress, notify, ...); None for the defaults.
+        **options: Fields of the request to set or replace, by name.
 
     Returns:
         The arrays, masks, axis labels and units.
@@ -129,18 +121,18 @@ def sweep(
             shape is checked first; the values chunk by chunk, as each chunk copies
             its poses, and the error names the first bad pose).
         ParameterError: Bad ``k``, ``c``, ``chunk_size`` or ``workers``.
-        UnknownNameError: Unknown kernel.
+        UnknownNameError: Unknown kernel, model or option.
         MissingDependencyError: ``kernel="numba"`` without numba installed.
         SizeLimitError: More poses than the limit, or than memory allows.
     """
+    req = request_of(request, options)
     given = pose_array(robot, q)
     count = given.shape[0]
-    budget.check_poses(count, n=robot.n, m=robot.m, full=full, max_poses=max_poses)
-    pipe, step = prepare(robot, count, k=k, c=c, full=full, kernel=kernel, limits=limits,
-                         chunk_size=chunk_size, notify=notify)
+    budget.check_poses(count, n=robot.n, m=robot.m, full=req.full, max_poses=req.max_poses)
+    pipe, step = prepare(robot, count, req)
     # Chunks of the size asked for; by default as many, of even sizes (a better split over threads).
-    bounds = chunk_bounds(count, step) if chunk_size is not None else even_bounds(count, step)
-    threads = min(resolve_workers(workers), max(1, len(bounds)))
+    bounds = chunk_bounds(count, step) if req.chunk_size is not None else even_bounds(count, step)
+    threads = min(resolve_workers(req.workers), max(1, len(bounds)))
     out = pipe.allocate(count)
     qa = empty((count, robot.n))  # the result's own copy, written chunk by chunk
 
@@ -157,46 +149,35 @@ def sweep(
         return stop
 
     for stop in ordered_map(run, bounds, workers=threads):
-        if progress is not None:
-            progress(stop, count)
+        if req.progress is not None:
+            req.progress(stop, count)
     return assemble(robot, pipe, qa, out)
 
 
-def prepare(
-    robot: Robot,
-    count: int,
-    *,
-    k: float | Sequence[float] = DEFAULT_K,
-    c: float | Sequence[float] = DEFAULT_C,
-    full: bool = False,
-    kernel: str = "auto",
-    limits: bool = True,
-    chunk_size: int | None = None,
-    notify: Notify | None = None,
-) -> tuple[Pipeline, int]:
+def prepare(robot: Robot, count: int, request: SweepRequest) -> tuple[Pipeline, int]:
     """The checked options of a sweep of ``count`` poses: its pipeline and chunk size.
 
     Raises:
-        ParameterError: Bad ``k``, ``c`` or ``chunk_size``.
-        UnknownNameError: Unknown kernel.
+        ParameterError: Bad ``k`` or ``c``.
         MissingDependencyError: ``kernel="numba"`` without numba installed.
     """
-    kq = np.array(per_leg("k", k, robot.m), dtype=float)
-    cq = np.array(per_leg("c", c, robot.m), dtype=float)
-    if chunk_size is not None and (
-        isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1
-    ):
-        raise ParameterError("chunk_size", chunk_size, "a whole number >= 1")
-    name, evaluate = select_kernel(kernel, count=count, geom=kernel_geometry(robot.geometry),
-                                   notify=notify)
-    step = chunk_size if chunk_size is not None else default_chunk(name)
-    pipe = Pipeline.create(robot.geometry, actuators(kq, cq), name, evaluate, full=full,
-                           limits=limits)
+    kq = np.array(per_leg("k", request.k, robot.m), dtype=float)
+    cq = np.array(per_leg("c", request.c, robot.m), dtype=float)
+    name, evaluate = select_kernel(request.kernel, count=count, geom=kernel_geometry(robot.geometry),
+                                   notify=request.notify)
+    step = request.chunk_size if request.chunk_size is not None else default_chunk(name)
+    if request.models and request.chunk_size is None:
+        step = min(step, PER_POSE_CHUNK)
+    per_pose = (PerPoseModels(robot, tuple(registry.get(m) for m in request.models), request.parameters,
+                              request.full) if request.models else None)
+    pipe = Pipeline.create(robot.geometry, actuators(kq, cq), name, evaluate, full=request.full,
+                           limits=request.limits, per_pose=per_pose)
     return pipe, step
 
 
-def assemble(robot: Robot, pipe: Pipeline, q: np.ndarray, out: Outputs) -> SweepResult:
+def assemble(robot: Robot, pipe: Pipeline, q: np.ndarray, buffers: Buffers) -> SweepResult:
     """The :class:`SweepResult` of poses ``q`` whose chunks ``pipe`` filled in."""
+    out = buffers.out
     return SweepResult(
         q=q,
         leg_lengths=out.leg_lengths,
@@ -220,6 +201,9 @@ def assemble(robot: Robot, pipe: Pipeline, q: np.ndarray, out: Outputs) -> Sweep
         limits=pipe.limits,
         kernel=pipe.kernel,
         full=full_matrices(out.tsm_K, out.tsm_C, out.kcm_C, out.sigma_sq_sum) if pipe.full else None,
+        extra=buffers.extra,
+        models=(*registry.kernel_models(), *(m.name for m in pipe.per_pose.models)) if pipe.per_pose
+        else registry.kernel_models(),
     )
 
 

@@ -25,15 +25,16 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from upspu_pin.batch.export import columns
-from upspu_pin.batch.poses import Notify, Progress
+from upspu_pin.batch.request import SweepRequest, request_of
 from upspu_pin.batch.stream import Poses, sweep_chunks
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ParameterError, UnknownNameError
-from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K
+from upspu_pin.stiffness import registry
 
 #: Values of one narrowed interval that a selection pass collects and sorts (8 MB).
 SELECT_LIMIT = 1 << 20
@@ -106,19 +107,13 @@ class SweepReduction:
 def sweep_reduce(
     robot: Robot,
     poses: Poses,
+    request: SweepRequest | None = None,
+    /,
     *,
     quantities: Sequence[str] = DEFAULT_QUANTITIES,
     bins: Mapping[str, Sequence[float] | np.ndarray] | None = None,
     percentiles: Mapping[str, Sequence[float]] | None = None,
-    k: float | Sequence[float] = DEFAULT_K,
-    c: float | Sequence[float] = DEFAULT_C,
-    kernel: str = "auto",
-    limits: bool = True,
-    chunk_size: int | None = None,
-    progress: Progress | None = None,
-    max_poses: int | None = None,
-    workers: int | None = None,
-    notify: Notify | None = None,
+    **options: Any,
 ) -> SweepReduction:
     """Min, max, mean, argmin/argmax and histograms of ``quantities`` over the valid poses.
 
@@ -126,31 +121,30 @@ def sweep_reduce(
         robot: The robot.
         poses: (N, n) passive coordinates or a :class:`~upspu_pin.batch.grid.PoseGrid`
             (never materialised).
+        request: The sweep's options (:class:`~upspu_pin.batch.request.SweepRequest`);
+            ``limits`` says which poses are valid, and the memory estimate counts no
+            stored result. A quantity of a model the request lacks (``"ksm_C_trace"``)
+            adds the model.
         quantities: CSV column names (:func:`upspu_pin.batch.export.columns`).
         bins: Histogram bin edges (increasing, at least 2) per quantity; the
             others get no histogram.
         percentiles: Percentiles (in [0, 100]) per quantity, exact; each
             quantity with some costs extra passes of the sweep (see above).
-        k: As for :func:`upspu_pin.batch.poses.sweep`.
-        c: Likewise.
-        kernel: Likewise.
-        limits: Likewise (which poses are valid).
-        chunk_size: Likewise.
-        progress: Likewise.
-        max_poses: Likewise (the memory estimate counts no stored result).
-        workers: Likewise.
-        notify: Likewise.
+        **options: Fields of the request to set or replace, by name.
 
     Raises:
         UnknownNameError: An unknown quantity (lists the valid names).
         ParameterError: Bad bin edges or percentiles, or a histogram or
             percentiles of a quantity not reduced; and as :func:`upspu_pin.batch.poses.sweep`.
     """
-    stream = sweep_chunks(robot, poses, k=k, c=c, kernel=kernel, limits=limits,
-                          chunk_size=chunk_size, progress=progress, max_poses=max_poses,
-                          workers=workers, notify=notify)
+    req = request_of(request, options)
+    if isinstance(quantities, str):
+        quantities = (quantities,)
+    needed = [m.name for m in map(registry.quantity_model, quantities) if m is not None]
+    req = req.replace(models=(*req.models, *needed)) if needed else req
+    stream = sweep_chunks(robot, poses, req)
     wanted = list(dict.fromkeys(quantities))
-    units = _units(robot, wanted)
+    units = _units(robot, wanted, req)
     edges = {name: _edges(name, value) for name, value in (bins or {}).items()}
     if set(edges) - set(wanted):
         extra = sorted(set(edges) - set(wanted))
@@ -185,8 +179,7 @@ def sweep_reduce(
             continue
 
         def passes(name: str = name) -> Iterator[np.ndarray]:
-            again = sweep_chunks(robot, poses, k=k, c=c, kernel=kernel, limits=limits,
-                                 chunk_size=chunk_size, max_poses=max_poses, workers=workers)
+            again = sweep_chunks(robot, poses, req, progress=None, notify=None)
             for chunk in again:
                 table = {key: values for key, _, values in columns(chunk) if key == name}
                 yield np.asarray(table[name], dtype=float)[chunk.valid]
@@ -303,12 +296,13 @@ def _levels(name: str, value: Sequence[float]) -> list[float]:
     return levels
 
 
-def _units(robot: Robot, wanted: list[str]) -> dict[str, str]:
+def _units(robot: Robot, wanted: list[str], request: SweepRequest) -> dict[str, str]:
     """The unit of each quantity in ``wanted``, checking its name (a sweep of no pose names them all)."""
     from upspu_pin.batch.poses import sweep
 
-    table = {name: unit for name, unit, _ in
-             columns(sweep(robot, np.empty((0, robot.n)), kernel="numpy", workers=1))}
+    empty = sweep(robot, np.empty((0, robot.n)), request, kernel="numpy", workers=1, progress=None,
+                  notify=None)
+    table = {name: unit for name, unit, _ in columns(empty)}
     for name in wanted:
         if name not in table:
             raise UnknownNameError("quantity", name, tuple(table))

@@ -5,7 +5,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
@@ -95,6 +96,13 @@ class SweepResult:
         kernel: The kernel that computed it, ``"numba"`` or ``"numpy"``.
         full: The full matrices (``tsm_K``, ``tsm_C`` (N, n, n), ``kcm_C``
             (N, 6, 6), ``dsm_K``, ``dsm_C``), or None when not asked for.
+        extra: The arrays of the models computed per pose (``models`` beyond the
+            kernel's), by key: ``<model>_C_diag``, ``<model>_C_trace``, with full
+            matrices ``<model>_C`` (and ``<model>_K``), and ``<model>_failed``, (N,)
+            bool, the valid poses where the model's own function refused the pose
+            (its values are NaN there, as at every invalid pose).
+        models: The models of the sweep, by registry name
+            (:mod:`upspu_pin.stiffness.registry`).
     """
 
     q: np.ndarray
@@ -119,6 +127,8 @@ class SweepResult:
     limits: bool
     kernel: str
     full: dict[str, np.ndarray] | None = None
+    extra: Mapping[str, np.ndarray] = field(default_factory=dict)
+    models: tuple[str, ...] = ("tsm", "kcm", "dsm")
 
     def __len__(self) -> int:
         return int(self.q.shape[0])
@@ -146,11 +156,25 @@ class SweepResult:
         return ~bad
 
     def as_arrays(self) -> dict[str, np.ndarray]:
-        """The arrays by name: :data:`ARRAY_KEYS`, :data:`MASK_KEYS`, then :data:`FULL_KEYS` if any."""
+        """The arrays by name: :data:`ARRAY_KEYS`, :data:`MASK_KEYS`, :data:`FULL_KEYS` if any, ``extra``."""
         out = {key: getattr(self, key) for key in ARRAY_KEYS}
         out["valid"] = self.valid
         for key in MASK_KEYS[1:]:
             out[key] = getattr(self, key)
         if self.full is not None:
             out.update(self.full)
+        out.update(self.extra)
         return out
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        """The array called ``key`` (a key of :meth:`as_arrays`), e.g. ``result["ksm_C_trace"]``.
+
+        Raises:
+            KeyError: No such array in this sweep (the message lists those there are).
+        """
+        if key in self.extra:
+            return self.extra[key]
+        arrays = self.as_arrays()
+        if key not in arrays:
+            raise KeyError(f"{key!r} is not an array of this sweep; it has: {', '.join(arrays)}")
+        return arrays[key]

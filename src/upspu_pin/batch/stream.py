@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -22,11 +23,11 @@ from upspu_pin.batch import budget
 from upspu_pin.batch.grid import PoseGrid
 from upspu_pin.batch.kernels import numba_available
 from upspu_pin.batch.pipeline import Pipeline, chunk_bounds, ordered_map, resolve_workers
-from upspu_pin.batch.poses import Notify, Progress, assemble, checked_poses, prepare
+from upspu_pin.batch.poses import assemble, checked_poses, prepare
+from upspu_pin.batch.request import Progress, SweepRequest, request_of
 from upspu_pin.batch.result import SweepResult
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ConfigurationError, format_seconds
-from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K
 
 Poses = PoseGrid | Sequence[Sequence[float]] | np.ndarray
 
@@ -41,6 +42,7 @@ class ChunkStream:
         pipeline: The chunk pipeline (kernel, actuators, options).
         chunk_size: Poses per chunk.
         workers: Threads.
+        request: The request it was made from.
     """
 
     robot: Robot
@@ -48,6 +50,7 @@ class ChunkStream:
     pipeline: Pipeline
     chunk_size: int
     workers: int
+    request: SweepRequest
     _rows: PoseGrid | np.ndarray
     _progress: Progress | None
 
@@ -97,17 +100,9 @@ class ChunkStream:
 def sweep_chunks(
     robot: Robot,
     poses: Poses,
-    *,
-    k: float | Sequence[float] = DEFAULT_K,
-    c: float | Sequence[float] = DEFAULT_C,
-    full: bool = False,
-    kernel: str = "auto",
-    limits: bool = True,
-    chunk_size: int | None = None,
-    progress: Progress | None = None,
-    max_poses: int | None = None,
-    workers: int | None = None,
-    notify: Notify | None = None,
+    request: SweepRequest | None = None,
+    /,
+    **options: Any,
 ) -> ChunkStream:
     """The sweep of ``poses`` as a stream of chunks (see :func:`upspu_pin.batch.poses.sweep`).
 
@@ -118,25 +113,19 @@ def sweep_chunks(
     Args:
         robot: The robot.
         poses: (N, n) passive coordinates, or a :class:`PoseGrid` (never materialised).
-        k: As for :func:`~upspu_pin.batch.poses.sweep`.
-        c: Likewise.
-        full: Likewise.
-        kernel: Likewise.
-        limits: Likewise.
-        chunk_size: Likewise.
-        progress: Likewise, called after each chunk is handed over.
-        max_poses: Likewise.
-        workers: Likewise.
-        notify: Likewise.
+        request: The options (:class:`~upspu_pin.batch.request.SweepRequest`); its
+            ``progress`` is called after each chunk is handed over.
+        **options: Fields of the request to set or replace, by name.
 
     Raises:
         ConfigurationError: ``poses`` is not an (N, n) array of finite numbers
             (or a grid of another robot's axes).
         ParameterError: Bad ``k``, ``c``, ``chunk_size`` or ``workers``.
-        UnknownNameError: Unknown kernel.
+        UnknownNameError: Unknown kernel, model or option.
         MissingDependencyError: ``kernel="numba"`` without numba installed.
         SizeLimitError: More poses than the limit.
     """
+    req = request_of(request, options)
     rows: PoseGrid | np.ndarray
     if isinstance(poses, PoseGrid):
         if poses.axes != robot.passive_joints:
@@ -146,16 +135,15 @@ def sweep_chunks(
     else:
         rows = checked_poses(robot, poses)
         count = rows.shape[0]
-    budget.check_poses(count, n=robot.n, m=robot.m, full=full, max_poses=max_poses, stored=False,
-                       kernel=kernel)
-    pipe, step = prepare(robot, count, k=k, c=c, full=full, kernel=kernel, limits=limits,
-                         chunk_size=chunk_size, notify=notify)
-    if notify is not None and kernel == "auto":
+    budget.check_poses(count, n=robot.n, m=robot.m, full=req.full, max_poses=req.max_poses,
+                       stored=False, kernel=req.kernel)
+    pipe, step = prepare(robot, count, req)
+    if req.notify is not None and req.kernel == "auto":
         hint = fast_hint(robot, count, pipe.kernel)
         if hint:
-            notify(hint)
-    threads = min(resolve_workers(workers), max(1, -(-count // step)))
-    return ChunkStream(robot, count, pipe, step, threads, rows, progress)
+            req.notify(hint)
+    threads = min(resolve_workers(req.workers), max(1, -(-count // step)))
+    return ChunkStream(robot, count, pipe, step, threads, req, rows, req.progress)
 
 
 #: From this many poses, a sweep that runs numpy because numba is missing says what numba would gain.

@@ -18,12 +18,17 @@ from upspu_pin.cli.options import number, parse_list, parse_params
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ParameterError, UnknownNameError
 from upspu_pin.mechanics.passive_leg import PassiveLegStiffness
-from upspu_pin.stiffness.cct import congruence_stiffness
-from upspu_pin.stiffness.ksm import DEFAULT_PASSIVE, kinetostatic_stiffness
-from upspu_pin.stiffness.vjm import LinkStiffness, virtual_joint_stiffness
+from upspu_pin.stiffness import registry
+from upspu_pin.stiffness.ksm import DEFAULT_PASSIVE
+from upspu_pin.stiffness.registry import ModelParameters
+from upspu_pin.stiffness.vjm import LinkStiffness
 
-#: The models this module adds.
-EXTRA_MODELS = ("ksm", "cct", "vjm")
+
+def extra_models() -> tuple[str, ...]:
+    """The models ``--models`` adds: every registered one beyond the paper's three."""
+    kernel = registry.kernel_models()
+    return tuple(name for name in registry.model_names() if name not in kernel)
+
 _PASSIVE_KEYS = {"lateral": "lateral", "torsion": "torsion"}
 _LINK_KEYS = {"E": "E", "nu": "nu", "d": "diameter", "diameter": "diameter",
               "housing": "housing_length", "housing_length": "housing_length",
@@ -51,7 +56,7 @@ def add_passive_option(parser: argparse.ArgumentParser) -> None:
 def add_extra_model_options(parser: argparse.ArgumentParser) -> None:
     """``--models ksm,cct,vjm``, the load, ``--passive-stiffness`` and ``--link``."""
     parser.add_argument("--models", action="append", default=[], metavar="NAME[,NAME...]",
-                        help="extra models, comma-separated or repeated: " + ", ".join(EXTRA_MODELS)
+                        help="extra models, comma-separated or repeated: " + ", ".join(extra_models())
                              + " (all for every one)")
     add_load_options(parser)
     add_passive_option(parser)
@@ -66,9 +71,9 @@ def parse_models(values: str | Sequence[str]) -> tuple[str, ...]:
     """``["ksm,cct"]`` (or ``"ksm,cct"``) to ``("ksm", "cct")``.
 
     Raises:
-        UnknownNameError: A name is not one of :data:`EXTRA_MODELS`.
+        UnknownNameError: A name is not one of :func:`extra_models`.
     """
-    return parse_list([values] if isinstance(values, str) else values, EXTRA_MODELS, kind="model")
+    return parse_list([values] if isinstance(values, str) else values, extra_models(), kind="model")
 
 
 def parse_passive_stiffness(items: Sequence[str] | None) -> PassiveLegStiffness:
@@ -83,34 +88,29 @@ def parse_links(items: Sequence[str] | None) -> LinkStiffness:
     return LinkStiffness(**_numbers(items or [], _LINK_KEYS, "link parameter"))
 
 
+def model_parameters(args: argparse.Namespace, *, k: float | Sequence[float]) -> ModelParameters:
+    """The models' parameters from the flags: ``k``, the load, ``--passive-stiffness``, ``--link``."""
+    return ModelParameters(k=k, passive=parse_passive_stiffness(args.passive_stiffness),
+                           links=parse_links(args.link), force=tuple(args.force),
+                           moment=tuple(args.moment))
+
+
 def extra_model_payload(
     robot: Robot, q: Sequence[float] | np.ndarray, args: argparse.Namespace,
     *, k: float | Sequence[float],
 ) -> dict[str, object]:
-    """The JSON entries ``ksm``, ``cct`` and ``vjm`` asked for by ``args.models``.
+    """The JSON entries of the models asked for by ``args.models`` (``ksm``, ``cct``, ``vjm``, ...).
 
-    Each entry carries its matrices, their axes and the parameters used;
-    ``k`` is the actuator stiffness [N/m], one value or one per leg.
+    Each entry is the registry's (:meth:`upspu_pin.stiffness.registry.Model.as_payload`): its
+    matrices, their axes and the parameters used; ``k`` is the actuator stiffness [N/m], one
+    value or one per leg.
     """
+    parameters = model_parameters(args, k=k)
+    qa = np.asarray(q, dtype=float)
     out: dict[str, object] = {}
-    models = parse_models(args.models)
-    passive = parse_passive_stiffness(args.passive_stiffness)
-    if "ksm" in models:
-        out["ksm"] = kinetostatic_stiffness(robot, q, k=k, passive=passive).as_dict()
-    if "cct" in models:
-        cct = congruence_stiffness(robot, q, force=args.force, moment=args.moment, k=k)
-        out["cct"] = cct.as_dict() | {
-            "note": "K_CCT at this pose with the actuator forces that balance the wrench; "
-                    "for the stiffness at the loaded equilibrium use `upspu-pin statics`"}
-    if "vjm" in models:
-        links = parse_links(args.link)
-        vjm = virtual_joint_stiffness(robot, q, k=k, links=links)
-        out["vjm"] = {
-            "K": vjm.K.tolist(), "C": vjm.C.tolist(), "axes": list(vjm.axes),
-            "C_cartesian": vjm.C_cartesian.tolist(), "cartesian_axes": list(vjm.cartesian_axes),
-            "frame": vjm.frame, "effective_k": vjm.effective_k.tolist(), "k": vjm.k.tolist(),
-            "links": links.as_dict(robot),
-        }
+    for name in parse_models(args.models):
+        model = registry.get(name)
+        out[name] = model.as_payload(model.evaluate(robot, qa, parameters), robot, parameters)
     return out
 
 

@@ -43,6 +43,7 @@ from upspu_pin.cli.options import (
 from upspu_pin.cli.text import TWIST_UNITS, block_units, pose_labels, render
 from upspu_pin.description.axes import parse_pose
 from upspu_pin.io.json_text import json_text
+from upspu_pin.stiffness import registry
 from upspu_pin.stiffness.models import stiffness_models
 
 #: The values of ``--kcm-axes``: Pinocchio's [linear; angular] order, or the paper's rows.
@@ -133,14 +134,17 @@ def model_units(payload: dict[str, Any], q_units: list[str]) -> dict[str, Any]:
         "dsm.K": "tsm.K's units / sum(sigma^2) (J's units squared)",
         "dsm.C": "tsm.C's units * sum(sigma^2) (J's units squared)", "dsm.k_prime": "N/m / sum(sigma^2)",
     }
+    for model in registry.models():  # every other model present: its C and K, by its space
+        if model.name in payload and model.name not in ("tsm", "kcm", "dsm"):
+            axes = q_units if model.space == "joint" else twist
+            units |= {f"{model.name}.C": block_units("compliance", axes),
+                      f"{model.name}.K": block_units("stiffness", axes)}
     if "ksm" in payload:
-        units |= {"ksm.K": block_units("stiffness", twist), "ksm.C": cartesian,
-                  "ksm.K_passive": block_units("stiffness", twist), "ksm.k": "N/m"}
+        units |= {"ksm.K_passive": block_units("stiffness", twist), "ksm.k": "N/m"}
     if "cct" in payload:
-        units |= {"cct.K": stiffness, "cct.C": compliance, "cct.K_g": stiffness, "cct.K_load": stiffness,
+        units |= {"cct.K_g": stiffness, "cct.K_load": stiffness,
                   "cct.C_cartesian": cartesian, "cct.actuator_forces": "N", "cct.wrench": "N, N·m",
                   "cct.k": "N/m"}
     if "vjm" in payload:
-        units |= {"vjm.K": stiffness, "vjm.C": compliance, "vjm.C_cartesian": cartesian,
-                  "vjm.effective_k": "N/m", "vjm.k": "N/m"}
+        units |= {"vjm.C_cartesian": cartesian, "vjm.effective_k": "N/m", "vjm.k": "N/m"}
     return units

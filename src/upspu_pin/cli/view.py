@@ -35,7 +35,7 @@ from upspu_pin.description.axes import home_pose, parse_pose
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ConfigurationError, ParameterError, format_bytes
 from upspu_pin.kinematics.inverse import inverse_kinematics
-from upspu_pin.viewer.ellipsoids import MODELS
+from upspu_pin.viewer.ellipsoids import models as ellipsoid_models
 from upspu_pin.viewer.meshes import DISPLAY_TRIANGLES
 from upspu_pin.viewer.server import DEFAULT_HOST, NonLocalHostWarning
 from upspu_pin.viewer.sweep import parse_sweep
@@ -66,7 +66,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     add_pose(p, required=False, what="passive coordinates (default: the home pose)")
     p.add_argument("--ellipsoids", "--ellipsoid", dest="ellipsoids", action="append", default=[],
                    metavar="MODEL[,MODEL...]",
-                   help="draw these models' ellipsoids: " + ", ".join(MODELS)
+                   help="draw these models' ellipsoids: " + ", ".join(ellipsoid_models())
                    + " or all, comma-separated or repeated (--ellipsoid is the old name)")
     p.add_argument("--scale", metavar="S[,S_ROT]",
                    help="metres per unit of compliance: one value, or translational [N] and "
@@ -95,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
     """Draw, then serve or export."""
     robot = _front_robot(args) if args.front is not None or args.index is not None else load_model(args)
     q = _pose(robot, args.q)
-    models = parse_list(args.ellipsoids, MODELS, kind="ellipsoid model")
+    models = parse_list(args.ellipsoids, ellipsoid_models(), kind="ellipsoid model")
     scale = _scale(args.scale)
     if not 0 < args.fps <= MAX_FPS:
         raise ParameterError("--fps", args.fps, f"a number of frames per second > 0 and <= {MAX_FPS:g}")

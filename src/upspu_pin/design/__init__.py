@@ -28,8 +28,8 @@ from upspu_pin.design.builder import PLACEMENT_PARAMETERS, design_robot
 from upspu_pin.design.clearance import Clearance, clearances, segment_distance
 from upspu_pin.design.evaluate import DesignEvaluation, evaluate_design, evaluate_designs
 from upspu_pin.design.indices import (
-    COMPLIANCE_MODELS,
     WorkspaceIndices,
+    compliance_models,
     indices_from_sweep,
     workspace_indices,
 )
@@ -40,7 +40,6 @@ from upspu_pin.design.sweep import DesignSummary, DesignSweepResult, design_swee
 
 __all__ = [
     "ALGORITHMS",
-    "COMPLIANCE_MODELS",
     "CONSTRAINTS",
     "OBJECTIVES",
     "PLACEMENT_PARAMETERS",
@@ -56,6 +55,7 @@ __all__ = [
     "RunOptions",
     "WorkspaceIndices",
     "clearances",
+    "compliance_models",
     "design_robot",
     "design_sweep",
     "evaluate_design",

@@ -138,7 +138,9 @@ class _Figures:
         self.problem = problem
         self.robot = design_robot(problem.variant, design, fast=problem.fast_build)
         self.leg_radius = problem.base.replace(**design).leg_radius
-        self.result = sweep(self.robot, problem.workspace_of(design), k=problem.k, c=problem.c, limits=True)
+        models = tuple(o.model for o in problem.objectives if o.name in COMPLIANCE_OBJECTIVES)
+        self.result = sweep(self.robot, problem.workspace_of(design), k=problem.k, c=problem.c, limits=True,
+                            models=models)
         self._valid: np.ndarray | None = None
         self._clearance: Any = None
 

@@ -44,15 +44,17 @@ from upspu_pin.batch import SweepResult, sweep
 from upspu_pin.description.axes import joint_code
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ParameterError, UnknownNameError
+from upspu_pin.kinematics.jacobians import TWIST_AXES
 from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K
-from upspu_pin.stiffness.models import MODEL_NAMES
+from upspu_pin.stiffness import registry
 
-#: Models whose compliance the indices can read from a sweep.
-COMPLIANCE_MODELS: tuple[str, ...] = MODEL_NAMES
 #: The unit of a compliance trace (the paper's "sum of the compliance": mixed units).
 TRACE_UNIT = "sum of m/N and rad/(N·m)"
-#: The KCM's axes, the columns of ``kcm_C_diag`` ([linear; angular]).
-_KCM_AXES = ("x", "y", "z", "theta_x", "theta_y", "theta_z")
+
+
+def compliance_models() -> tuple[str, ...]:
+    """The models whose compliance the indices can read: every registered one."""
+    return registry.model_names()
 
 
 @dataclass(frozen=True)
@@ -60,7 +62,7 @@ class WorkspaceIndices:
     """Global indices of one design over a task workspace.
 
     Attributes:
-        model: The compliance model, ``"tsm"``, ``"kcm"`` or ``"dsm"``.
+        model: The compliance model, a registered name (``"tsm"``, ``"kcm"``, ``"dsm"``, ``"ksm"``, ...).
         measure: ``"trace"`` or the axis whose compliance is taken.
         unit: The unit of the compliance figures.
         worst: The largest compliance over the valid poses.
@@ -98,63 +100,68 @@ class WorkspaceIndices:
 
 
 def check_compliance_model(model: object) -> str:
-    """``model`` if it is one of :data:`COMPLIANCE_MODELS`.
+    """``model`` if it is a registered model (:mod:`upspu_pin.stiffness.registry`).
 
     Raises:
         UnknownNameError: It is not (lists them).
     """
-    if not isinstance(model, str) or model not in COMPLIANCE_MODELS:
-        raise UnknownNameError("compliance model", str(model), COMPLIANCE_MODELS)
+    if not isinstance(model, str) or model not in registry.model_names():
+        raise UnknownNameError("compliance model", str(model), registry.model_names())
     return model
 
 
 def compliance_measures(model: str, passive_joints: Sequence[str]) -> tuple[str, ...]:
     """The measures of ``model``'s compliance: ``"trace"`` and its axes.
 
-    The axes are the passive joints (TSM, DSM) or x ... theta_z (KCM).
+    The axes are the passive joints (a model in passive coordinates: TSM, DSM,
+    ...) or x ... theta_z (a Cartesian one: KCM, KSM, ...).
 
     Raises:
-        UnknownNameError: ``model`` is not one of :data:`COMPLIANCE_MODELS`.
+        UnknownNameError: ``model`` is not registered.
     """
-    check_compliance_model(model)
-    return ("trace", *(_KCM_AXES if model == "kcm" else tuple(passive_joints)))
+    return ("trace", *registry.get(check_compliance_model(model)).axes(passive_joints))
 
 
 def compliance_unit(model: str, measure: str) -> str:
     """The unit of ``model``'s compliance in ``measure`` (``"trace"`` or an axis name).
 
-    A KCM axis x, y, z and a prismatic passive joint (``passive_pz``) are
+    A Cartesian axis x, y, z and a prismatic passive joint (``passive_pz``) are
     translational (m/N), the others rotational (rad/(N·m)).
 
     Raises:
         UnknownNameError: An unknown model, or a measure that is neither
-            ``"trace"`` nor one of the model's axes (a KCM axis; for the TSM and
-            DSM a passive joint ``<prefix>_<code>``).
+            ``"trace"`` nor one of the model's axes (a Cartesian axis; for a model
+            in passive coordinates a passive joint ``<prefix>_<code>``).
     """
-    check_compliance_model(model)
+    spec = registry.get(check_compliance_model(model))
     if measure == "trace":
         return TRACE_UNIT
-    if model == "kcm" and measure not in _KCM_AXES:
-        raise UnknownNameError("kcm compliance measure", str(measure), ("trace", *_KCM_AXES))
-    if model != "kcm" and (not isinstance(measure, str) or joint_code(measure) is None):
-        raise UnknownNameError(f"{model} compliance measure", str(measure), ("trace", "a passive joint"))
-    linear = measure in _KCM_AXES[:3] if model == "kcm" else joint_code(measure) in ("px", "py", "pz")
+    if spec.space == "cartesian":
+        if measure not in TWIST_AXES:
+            raise UnknownNameError(f"{model} compliance measure", str(measure), ("trace", *TWIST_AXES))
+        linear = measure in TWIST_AXES[:3]
+    else:
+        if not isinstance(measure, str) or joint_code(measure) is None:
+            raise UnknownNameError(f"{model} compliance measure", str(measure), ("trace", "a passive joint"))
+        linear = joint_code(measure) in ("px", "py", "pz")
     return "m/N" if linear else "rad/(N·m)"
 
 
 def _column(result: SweepResult, model: str, measure: str) -> tuple[np.ndarray, str]:
     """The compliance values of ``model`` in ``measure`` over every pose, and their unit."""
-    check_compliance_model(model)
     choices = compliance_measures(model, result.passive_joints)
     axes = choices[1:]
+    if model not in result.models:
+        raise ParameterError("model", model, f"a model of this sweep ({', '.join(result.models)}); "
+                             f"sweep with models=({model!r},)")
     if measure == "trace":
-        return np.asarray(getattr(result, f"{model}_C_trace")), TRACE_UNIT
+        return np.asarray(result[f"{model}_C_trace"]), TRACE_UNIT
     if not isinstance(measure, str) or measure not in axes:
         raise UnknownNameError(f"{model} compliance measure", str(measure), choices)
     j = axes.index(measure)
-    linear = measure in ("x", "y", "z") if model == "kcm" else result.units[j] == "m"
-    unit = "m/N" if linear else "rad/(N·m)"
-    return np.asarray(getattr(result, f"{model}_C_diag"))[:, j], unit
+    kinds = registry.get(model).kinds(result.units)
+    unit = "m/N" if kinds[j] == "m" else "rad/(N·m)"
+    return np.asarray(result[f"{model}_C_diag"])[:, j], unit
 
 
 def _level(percentile: float) -> float:
@@ -176,7 +183,7 @@ def indices_from_sweep(
     Args:
         result: A sweep over the task workspace (with ``limits=True`` for
             the valid fraction to mean "reachable and regular").
-        model: ``"tsm"``, ``"kcm"`` or ``"dsm"``.
+        model: A registered model (``"tsm"``, ``"kcm"``, ``"dsm"``, ``"ksm"``, ...).
         measure: ``"trace"``, or an axis: a passive joint (TSM, DSM) or
             one of x, y, z, theta_x, theta_y, theta_z (KCM).
         percentile: The percentile level [%].
@@ -222,7 +229,7 @@ def workspace_indices(
     Args:
         robot: The design.
         q: (N, n) passive coordinates of the task workspace [m, rad].
-        model: ``"tsm"``, ``"kcm"`` or ``"dsm"``.
+        model: A registered model (``"tsm"``, ``"kcm"``, ``"dsm"``, ``"ksm"``, ...).
         measure: ``"trace"`` or an axis (see :func:`indices_from_sweep`).
         percentile: The percentile level [%].
         k: Actuator stiffness for the TSM and DSM [N/m].
@@ -235,5 +242,5 @@ def workspace_indices(
     """
     _level(percentile)
     check_compliance_model(model)
-    result = sweep(robot, q, k=k, c=c, kernel=kernel, limits=True)
+    result = sweep(robot, q, k=k, c=c, kernel=kernel, limits=True, models=(model,))
     return indices_from_sweep(result, model=model, measure=measure, percentile=percentile)

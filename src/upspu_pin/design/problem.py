@@ -19,6 +19,7 @@ from upspu_pin.design.indices import check_compliance_model, compliance_measures
 from upspu_pin.errors import ConfigurationError, ParameterError, UnknownNameError
 from upspu_pin.kinematics.coordinates import real_vector
 from upspu_pin.mechanics.actuators import ACTUATOR_RANGE, DEFAULT_C, DEFAULT_K
+from upspu_pin.stiffness import registry
 
 #: Objectives: name -> (``"min"`` or ``"max"``, what it is).
 OBJECTIVES: dict[str, tuple[str, str]] = {
@@ -109,7 +110,8 @@ class Objective:
 
     Attributes:
         name: One of :data:`OBJECTIVES`.
-        model: The compliance model of the compliance objectives (``tsm``, ``kcm``, ``dsm``).
+        model: The compliance model of the compliance objectives, a registered name
+            (``tsm``, ``kcm``, ``dsm``, ``ksm``, ...; :mod:`upspu_pin.stiffness.registry`).
         measure: ``"trace"`` or an axis (see :func:`upspu_pin.design.indices_from_sweep`).
         percentile: The level of ``percentile_compliance`` [%].
     """
@@ -339,12 +341,13 @@ def _check_measure(o: Objective, variant: str, base: DesignParameters, codes: tu
         return
     if not isinstance(o.measure, str):
         raise UnknownNameError(f"{o.model} compliance measure", str(o.measure), ("trace", "an axis"))
-    if o.measure == "trace" or (o.model == "kcm" and o.measure in compliance_measures("kcm", ())):
+    cartesian = registry.get(o.model).space == "cartesian"
+    if o.measure == "trace" or (cartesian and o.measure in compliance_measures(o.model, ())):
         return
     from upspu_pin.description.load import load
 
-    for code in codes:  # the passive joints: the sweep's axes of the TSM and DSM
-        joints = () if o.model == "kcm" else load(
+    for code in codes:  # the passive joints: the sweep's axes of a model in passive coordinates
+        joints = () if cartesian else load(
             variant, passive=code, m=max(base.m, len(PASSIVE_CODES[code]))).passive_joints
         choices = compliance_measures(o.model, joints)
         if o.measure not in choices:

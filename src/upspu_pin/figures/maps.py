@@ -36,6 +36,7 @@ import numpy as np
 
 from upspu_pin.batch import sweep
 from upspu_pin.batch.grid import axis_aliases
+from upspu_pin.batch.request import SweepRequest, request_of
 from upspu_pin.description.axes import home_pose, resolve_axis
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import (
@@ -46,16 +47,17 @@ from upspu_pin.errors import (
     UnreachablePoseError,
 )
 from upspu_pin.kinematics.jacobians import TWIST_AXES
-from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K
+from upspu_pin.stiffness import registry
 from upspu_pin.stiffness.models import stiffness_models
 
-#: The quantities a map can hold; ``<joint>`` and ``<axis>`` are filled in.
+#: The quantities a map can hold, for the paper's models; ``<joint>`` and ``<axis>`` are filled
+#: in. Every registered model has its ``<model>_C_trace`` and ``<model>_C_diag:<axis>``
+#: (:mod:`upspu_pin.stiffness.registry`).
 MAP_QUANTITIES = (
     "sigma_min", "condition", "tsm_C_trace", "kcm_C_trace", "dsm_C_trace",
     "tsm_C_diag:<joint>", "dsm_C_diag:<joint>", "kcm_C_diag:<axis>",
 )
 _SCALARS = ("sigma_min", "condition", "tsm_C_trace", "kcm_C_trace", "dsm_C_trace")
-_DIAGONALS = ("tsm_C_diag", "dsm_C_diag", "kcm_C_diag")
 
 #: An axis given as ``(joint, lower, upper, samples)`` [m or rad].
 AxisSpec = tuple[str, float, float, int]
@@ -164,8 +166,9 @@ def stiffness_map(
     y: AxisSpec | MapAxis,
     fixed: Mapping[str, float] | None = None,
     quantity: str = "sigma_min",
-    k: float = DEFAULT_K,
-    c: float = DEFAULT_C,
+    k: float | None = None,
+    c: float | None = None,
+    request: SweepRequest | None = None,
 ) -> StiffnessMap:
     """Evaluate ``quantity`` over a grid of two passive coordinates.
 
@@ -177,9 +180,12 @@ def stiffness_map(
             value}`` [m or rad]. Coordinates not given take the variant's
             ``home`` value (registered variants only).
         quantity: One of :data:`MAP_QUANTITIES`, for example ``"sigma_min"``
-            or ``"kcm_C_diag:theta_x"``.
-        k: Actuator stiffness of TSM and DSM [N/m].
-        c: Actuator compliance of KCM [m/N].
+            or ``"kcm_C_diag:theta_x"``; any registered model's
+            (``"ksm_C_trace"``, :mod:`upspu_pin.stiffness.registry`).
+        k: Actuator stiffness [N/m] (None: the request's, by default 1000).
+        c: Actuator compliance of the KCM [m/N] (None: the request's, by default 0.001).
+        request: The sweep's options and the models' parameters (passive leg,
+            links, load); None for the defaults.
 
     Raises:
         UnknownNameError: An unknown joint, alias, quantity or axis.
@@ -197,7 +203,10 @@ def stiffness_map(
     Q = np.tile(base, (X.size, 1))
     Q[:, joints.index(ax_x.joint)] = X.ravel()
     Q[:, joints.index(ax_y.joint)] = Y.ravel()
-    arrays = sweep(robot, Q, k=k, c=c).as_arrays()  # or evaluate_poses(robot, Q, k=k, c=c)
+    given = {name: value for name, value in (("k", k), ("c", c)) if value is not None}
+    model = registry.quantity_model(key)
+    req = request_of(request, given | ({"models": (model.name,)} if model is not None else {}))
+    arrays = sweep(robot, Q, req).as_arrays()  # or, for the paper's three, evaluate_poses(robot, Q, k=k, c=c)
     shape = X.shape
     unreachable = (arrays["outside_joint_limits"] | arrays["outside_strokes"]
                    | arrays["outside_u_limits"]).reshape(shape)
@@ -216,7 +225,7 @@ def stiffness_map(
         quantity=quantity, label=label, unit=unit,
         values=values, sigma_min=kept("sigma_min"), condition=kept("condition"),
         unreachable=unreachable, singular=singular,
-        k=float(k), c=float(c),
+        k=_scalar("k", req.k), c=_scalar("c", req.c),
         units=dict(zip(robot.passive_joints, robot.passive.units)),
         paper_names={j: a for a, j in axis_aliases(robot).items() if a in ("theta2", "theta3")},
     )
@@ -305,31 +314,39 @@ def _fixed(robot: Robot, fixed: Mapping[str, float], axes: Sequence[str]) -> np.
     return base
 
 
+def _scalar(name: str, value: float | Sequence[float]) -> float:
+    """A map's one actuator value (a map of per-leg values is not drawn with one number)."""
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return float(value)
+    raise ParameterError(name, value, "one number for a map (per-leg values: sweep the poses instead)")
+
+
 def _quantity(robot: Robot, quantity: str) -> tuple[str, int | None, str, str]:
-    """``(key, column, label, unit)`` of a quantity name."""
-    choices = (*_SCALARS, *(f"{d}:{a}" for d in ("tsm_C_diag", "dsm_C_diag") for a in robot.passive_joints),
-               *(f"kcm_C_diag:{a}" for a in TWIST_AXES))
+    """``(key, column, label, unit)`` of a quantity name (the models from the registry)."""
+    models = registry.models()
+    scalars = ("sigma_min", "condition", *(f"{m.name}_C_trace" for m in models))
+    choices = (*scalars, *(f"{m.name}_C_diag:{a}" for m in models for a in m.axes(robot.passive_joints)))
     if not isinstance(quantity, str):
         raise UnknownNameError("map quantity", str(quantity), choices)
     key, sep, axis = quantity.partition(":")
-    if key in _SCALARS and not sep:
+    if key in scalars and not sep:
         labels = {
             "sigma_min": ("σmin of J_rigid", "1 or m/rad"),
             "condition": ("condition number κ of J_rigid", "1"),
-            "tsm_C_trace": ("TSM compliance sum trace(C)", "mixed"),
-            "kcm_C_trace": ("KCM compliance sum trace(C)", "mixed"),
             "dsm_C_trace": ("DSM compliance sum trace(C')", "mixed"),
         }
-        return (key, None, *labels[key])
-    if key not in _DIAGONALS or not sep:
+        name = key.removesuffix("_C_trace").upper()
+        return (key, None, *labels.get(key, (f"{name} compliance sum trace(C)", "mixed")))
+    spec = registry.quantity_model(key)
+    if spec is None or key != f"{spec.name}_C_diag" or not sep:
         raise UnknownNameError("map quantity", quantity, choices)
-    model = key[:3].upper()
-    if key == "kcm_C_diag":
+    model = spec.name.upper()
+    if spec.space == "cartesian":
         if axis not in TWIST_AXES:
-            raise UnknownNameError("KCM axis", axis, TWIST_AXES)
+            raise UnknownNameError(f"{model} axis", axis, TWIST_AXES)
         col = TWIST_AXES.index(axis)
         unit = "m/N" if col < 3 else "rad/(N·m)"
-        return key, col, f"KCM compliance {axis} (world-aligned)", unit
+        return key, col, f"{model} compliance {axis} (world-aligned)", unit
     joint = resolve_joint(robot, axis)
     col = robot.passive_joints.index(joint)
     unit = "m/N" if robot.passive.units[col] == "m" else "rad/(N·m)"

@@ -35,18 +35,33 @@ from upspu_pin.kinematics.inverse import socket_points
 from upspu_pin.kinematics.jacobians import CARTESIAN_FRAME, platform_jacobian
 from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K
 from upspu_pin.mechanics.small_linalg import symmetrize
+from upspu_pin.stiffness import registry
 from upspu_pin.stiffness.models import MODEL_NAMES, stiffness_models
+from upspu_pin.stiffness.registry import ModelParameters
 
-#: The models that have a Cartesian compliance to draw.
-MODELS: tuple[str, ...] = MODEL_NAMES
 #: The two blocks drawn, and the rows of the 6 × 6 compliance they take.
 KINDS: dict[str, slice] = {"translational": slice(0, 3), "rotational": slice(3, 6)}
 #: Units of the eigenvalues of each kind.
 UNITS: dict[str, str] = {"translational": "m/N", "rotational": "rad/(N·m)"}
 #: Units of the scale of each kind (metres drawn per unit of compliance).
 SCALE_UNITS: dict[str, str] = {"translational": "N", "rotational": "N·m/rad"}
-#: Colour of each model (0xRRGGBB), the same for both of its ellipsoids.
+#: Colour of each of the paper's models (0xRRGGBB), the same for both of its ellipsoids.
 COLORS: dict[str, int] = {"tsm": 0x9467BD, "kcm": 0xD62728, "dsm": 0x2CA02C}
+#: Colours of the other registered models, in order of registration.
+PALETTE = (0xFF7F0E, 0x1F77B4, 0x8C564B, 0xE377C2, 0x17BECF, 0xBCBD22, 0x7F7F7F)
+
+
+def models() -> tuple[str, ...]:
+    """The models that have a Cartesian compliance to draw: every registered one."""
+    return registry.model_names()
+
+
+def model_color(name: str) -> int:
+    """The colour of model ``name`` (0xRRGGBB): its own, or the palette's by registration order."""
+    if name in COLORS:
+        return COLORS[name]
+    others = [m for m in registry.model_names() if m not in COLORS]
+    return PALETTE[others.index(name) % len(PALETTE)] if name in others else PALETTE[-1]
 #: With ``scale=None``, the largest semi-axis of each kind is drawn this long [m].
 AUTO_SIZE = 0.3
 #: Drawn radius of a degenerate (or tiny) axis [m].
@@ -62,7 +77,7 @@ class ComplianceEllipsoid:
     """One drawn compliance ellipsoid.
 
     Attributes:
-        model: ``"tsm"``, ``"kcm"`` or ``"dsm"``.
+        model: A registered model (``"tsm"``, ``"kcm"``, ``"dsm"``, ...).
         kind: ``"translational"`` or ``"rotational"``.
         center: The platform centre P in the world frame [m], (3,).
         eigenvalues: Eigenvalues of the block, largest first [m/N or rad/(N·m)], (3,).
@@ -116,22 +131,30 @@ def cartesian_compliances(
     models: Sequence[str] = ("kcm", "dsm"),
     k: float | Sequence[float] = DEFAULT_K,
     c: float | Sequence[float] = DEFAULT_C,
+    parameters: ModelParameters | None = None,
 ) -> dict[str, np.ndarray]:
     """The 6 × 6 Cartesian compliance of each model at passive coordinates ``q``.
+
+    The paper's three come from one :func:`upspu_pin.stiffness_models` call;
+    any other registered model from its own per-pose function
+    (:mod:`upspu_pin.stiffness.registry`), a model in passive coordinates
+    mapped to the platform as Js C Jsᵀ.
 
     Args:
         robot: The robot.
         q: Passive coordinates [m, rad].
-        models: Any of ``"tsm"``, ``"kcm"``, ``"dsm"``.
-        k: Actuator stiffness for TSM and DSM [N/m].
-        c: Actuator compliance for KCM [m/N].
+        models: Registered model names (``"tsm"``, ``"kcm"``, ``"dsm"``, ``"ksm"``, ...).
+        k: Actuator stiffness [N/m].
+        c: Actuator compliance for the KCM [m/N].
+        parameters: The other models' parameters (passive leg, links, load); their ``k``
+            and ``c`` are replaced by these ``k`` and ``c``.
 
     Returns:
         Model name to (6, 6) compliance, rows and columns (x, y, z, theta_x,
         theta_y, theta_z) in ``LOCAL_WORLD_ALIGNED`` at the platform centre.
 
     Raises:
-        UnknownNameError: A model name is not one of ``MODELS``.
+        UnknownNameError: A model name is not registered.
         JointLimitError, UnreachablePoseError, SingularConfigurationError:
             From :func:`upspu_pin.stiffness_models`.
     """
@@ -139,12 +162,18 @@ def cartesian_compliances(
     sm = stiffness_models(robot, q, k=k, c=c)
     Js = platform_jacobian(robot, sm.q).Js
     out: dict[str, np.ndarray] = {}
+    base = parameters or ModelParameters()
+    given = ModelParameters(k=k, c=c, passive=base.passive, links=base.links, force=base.force,
+                            moment=base.moment)
     for name in names:
         if name == "kcm":
             out[name] = sm.kcm.C
-        else:
+        elif name in MODEL_NAMES:
             joint = sm.tsm if name == "tsm" else sm.dsm
             out[name] = Js @ joint.C @ Js.T
+        else:
+            spec = registry.get(name)
+            out[name] = spec.cartesian_compliance(robot, sm.q, spec.evaluate(robot, sm.q, given))
     return out
 
 
@@ -152,15 +181,16 @@ def check_models(models: Sequence[str]) -> tuple[str, ...]:
     """Lower-cased model names, checked and without repeats.
 
     Raises:
-        UnknownNameError: A name is not one of ``MODELS``.
+        UnknownNameError: A name is not registered (:func:`models`).
     """
     if isinstance(models, str):
         models = (models,)
     out: list[str] = []
+    known = registry.model_names()
     for name in models:
         low = name.lower() if isinstance(name, str) else None
-        if low not in MODELS:
-            raise UnknownNameError("stiffness model", str(name), MODELS)
+        if low not in known:
+            raise UnknownNameError("stiffness model", str(name), known)
         if low not in out:
             out.append(low)
     return tuple(out)

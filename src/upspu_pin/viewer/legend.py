@@ -15,7 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from upspu_pin.kinematics.inverse import ClosedChainPose
-from upspu_pin.viewer.ellipsoids import COLORS, SCALE_UNITS, ComplianceEllipsoid
+from upspu_pin.viewer.ellipsoids import SCALE_UNITS, ComplianceEllipsoid, model_color
 
 DEFINITION = (
     "Compliance ellipsoids at the platform centre (axes parallel to the world): semi-axes = "
@@ -72,7 +72,7 @@ def legend_lines(
             + ", ".join(f"{v:.4g}" for v in e.eigenvalues) + f" {e.units}"
             for e in ellipsoids if e.model == model
         ]
-        lines.append(f"{model.upper()} (#{COLORS[model]:06x}) " + "; ".join(parts))
+        lines.append(f"{model.upper()} (#{model_color(model):06x}) " + "; ".join(parts))
     same = _coincide(ellipsoids, "tsm", "kcm")
     if same:
         lines.append("TSM and KCM coincide here (KCM = Js C_TSM Js^T when k = 1/c)")
@@ -99,7 +99,7 @@ def _coincide(ellipsoids: Sequence[ComplianceEllipsoid], a: str, b: str) -> bool
 def legend_html(lines: Sequence[str], ellipsoids: Sequence[ComplianceEllipsoid]) -> str:
     """The legend as an HTML box (top left, one line and the models' colours; a click shows all)."""
     swatches = "".join(
-        f'<span style="display:inline-block;width:0.9em;height:0.9em;background:#{COLORS[m]:06x};'
+        f'<span style="display:inline-block;width:0.9em;height:0.9em;background:#{model_color(m):06x};'
         f'margin:0 0.25em 0 0.6em;vertical-align:-0.1em"></span>{m.upper()}'
         for m in dict.fromkeys(e.model for e in ellipsoids))
     rows = [f"<div>{html.escape(line)}</div>" for line in lines[1:]]

@@ -50,15 +50,16 @@ from upspu_pin.io.atomic import atomic_write_text
 from upspu_pin.kinematics.inverse import ClosedChainPose, inverse_kinematics
 from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K
 from upspu_pin.viewer.ellipsoids import (
-    COLORS,
     MIN_RADIUS,
     ComplianceEllipsoid,
     Scale,
     cartesian_compliances,
     check_models,
     ellipsoids_from_compliances,
+    model_color,
     resolve_scale,
 )
+from upspu_pin.viewer.ellipsoids import models as ellipsoid_models
 from upspu_pin.viewer.legend import legend_html, legend_lines
 from upspu_pin.viewer.meshes import decimated_meshes
 from upspu_pin.viewer.offline import RecordingWindow, meshcat_page_commands, scene_page
@@ -79,6 +80,14 @@ OPACITY: dict[str, float] = {"translational": 1.0, "rotational": 0.45}
 SEGMENTS: dict[str, int] = {"translational": 24, "rotational": 12}
 #: Each model's turn about the mesh's polar axis, in meridian spacings.
 PHASE: dict[str, float] = {"tsm": 0.0, "kcm": 1 / 3, "dsm": 2 / 3}
+
+
+def _phase(model: str) -> float:
+    """The turn of ``model``'s wireframe: :data:`PHASE`, or spread by the model's place in the registry."""
+    if model in PHASE:
+        return PHASE[model]
+    names = check_models(ellipsoid_models())
+    return (names.index(model) / len(names)) % 1.0 if model in names else 0.5
 #: Opacity of the platform while ellipsoids are drawn.
 SEE_THROUGH = 0.35
 #: Width of each model's slot, in largest semi-axes of the ellipsoids drawn.
@@ -477,10 +486,10 @@ class Viewer:
             if name not in self._drawn:
                 opacity = OPACITY[e.kind]
                 material = g.MeshBasicMaterial(
-                    color=COLORS[e.model], opacity=opacity, transparent=opacity < 1, wireframe=True
+                    color=model_color(e.model), opacity=opacity, transparent=opacity < 1, wireframe=True
                 )
                 node["shape"].set_object(_WireSphere(SEGMENTS[e.kind]), material)
-                node["shape"].set_transform(_turn(PHASE[e.model] * 2 * np.pi / SEGMENTS[e.kind]))
+                node["shape"].set_transform(_turn(_phase(e.model) * 2 * np.pi / SEGMENTS[e.kind]))
                 self._drawn.add(name)
             node.set_transform(e.transform())
         for model in dict.fromkeys(e.model for e in ellipsoids):
