@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import argparse
 
-from upspu_pin.cli.mount_options import add_hybrid_sweep_options, mounted, parse_arm_q, refuse_tool_loads
+from upspu_pin.cli.mount_options import add_hybrid_sweep_options, mounted, parse_arm_q
 from upspu_pin.cli.options import add_actuators, add_model, load_model, number, single
+from upspu_pin.cli.sweep_request import add_sweep_model_options, sweep_request
 from upspu_pin.description.axes import AxisValues, describe, fill_unset, parse_assignment, parse_assignments
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ParameterError
@@ -44,7 +45,8 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("--quantity", default=None,
                    help="sigma_min, condition, {tsm,kcm,dsm}_C_trace, tsm_C_diag:JOINT, "
                    "dsm_C_diag:JOINT, kcm_C_diag:AXIS (x, y, z, theta_x, theta_y, theta_z; "
-                   "world-aligned) (default: sigma_min); with --mount C_diag:AXIS, "
+                   "world-aligned), and MODEL_C_trace, MODEL_C_diag:AXIS of every registered model "
+                   "(ksm, cct, vjm, ...) (default: sigma_min); with --mount C_diag:AXIS, "
                    "C_parallel_diag:AXIS, C_arm_diag:AXIS, C_trace_linear, C_trace_angular, C_trace, "
                    "stiffness_ratio (with --force/--moment) (default: C_trace_linear)")
     add_actuators(p, legs=False)
@@ -57,6 +59,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
                    help="condition numbers (finite, >= 1) at which to draw contour lines ('' for none; "
                         "default 100,1000; not with --mount)")
     p.add_argument("--out", required=True, metavar="FILE.png", help="the PNG to write (.png only)")
+    add_sweep_model_options(p)
     add_hybrid_sweep_options(p)
     p.set_defaults(func=run)
 
@@ -123,7 +126,7 @@ def run(args: argparse.Namespace) -> int:
     hybrid = mounted(robot, args)
     if hybrid is not None:
         return run_mounted(hybrid, args)
-    refuse_tool_loads(args)
+    request = sweep_request(args)
     levels = parse_levels("100,1000" if args.levels is None else args.levels)
     quantity = "sigma_min" if args.quantity is None else args.quantity
     x, y = parse_axis(robot, args.x, option="--x"), parse_axis(robot, args.y, option="--y")
@@ -137,7 +140,7 @@ def run(args: argparse.Namespace) -> int:
     from upspu_pin.figures.map_plot import save_stiffness_map
 
     result = stiffness_map(robot, x=x, y=y, fixed=fixed, quantity=quantity,
-                           k=single(args.k, "--k"), c=single(args.c, "--c"))
+                           k=single(args.k, "--k"), c=single(args.c, "--c"), request=request)
     save_stiffness_map(result, args.out, log=args.log, condition_levels=levels)
     bad = int(result.unreachable.sum() + result.singular.sum())
     print(f"{args.out}: {result.quantity} on {result.values.size} poses "

@@ -208,18 +208,6 @@ def add_hybrid_sweep_options(parser: argparse.ArgumentParser) -> None:
                         help="with --mount: a moment [N m], world axes, for the stiffness ratio")
 
 
-def refuse_tool_loads(args: argparse.Namespace) -> None:
-    """``sweep`` without ``--mount``: ``--force`` and ``--moment`` are usage errors.
-
-    Raises:
-        ParameterError: One of them is given.
-    """
-    for option, value in (("--force", args.force), ("--moment", args.moment)):
-        if value is not None:
-            raise ParameterError(option, " ".join(f"{v:g}" for v in value),
-                                 "a tool to load: --mount NAME_OR_URDF")
-
-
 def run_hybrid_sweep(robot: Robot, hybrid: HybridRobot, args: argparse.Namespace, out: str) -> int:
     """``sweep --mount``: passive and arm axes in ``--grid``, the tool-tip compliance to ``out``.
 

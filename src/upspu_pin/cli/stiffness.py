@@ -137,8 +137,9 @@ def model_units(payload: dict[str, Any], q_units: list[str]) -> dict[str, Any]:
     for model in registry.models():  # every other model present: its C and K, by its space
         if model.name in payload and model.name not in ("tsm", "kcm", "dsm"):
             axes = q_units if model.space == "joint" else twist
-            units |= {f"{model.name}.C": block_units("compliance", axes),
-                      f"{model.name}.K": block_units("stiffness", axes)}
+            units[f"{model.name}.C"] = block_units("compliance", axes)
+            if model.stiffness:
+                units[f"{model.name}.K"] = block_units("stiffness", axes)
     if "ksm" in payload:
         units |= {"ksm.K_passive": block_units("stiffness", twist), "ksm.k": "N/m"}
     if "cct" in payload:

@@ -23,8 +23,9 @@ from upspu_pin.batch.kernels import KERNELS
 from upspu_pin.batch.progress import ProgressBar
 from upspu_pin.batch.stream import sweep_chunks
 from upspu_pin.batch.writers import SUFFIXES, check_zarr_output, write_stream
-from upspu_pin.cli.mount_options import add_hybrid_sweep_options, mounted, refuse_tool_loads, run_hybrid_sweep
-from upspu_pin.cli.options import add_actuators, add_limit, add_model, count, load_model, scalar_or_list
+from upspu_pin.cli.mount_options import add_hybrid_sweep_options, mounted, run_hybrid_sweep
+from upspu_pin.cli.options import add_actuators, add_limit, add_model, count, load_model
+from upspu_pin.cli.sweep_request import add_sweep_model_options, sweep_request
 from upspu_pin.description.axes import axis_unit, describe, fill_unset, parse_assignments
 from upspu_pin.errors import ParameterError, SizeLimitError, format_seconds
 
@@ -70,6 +71,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
                    "the store's folder must be visible to the workers)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_limit(p, "--max-poses", "poses")
+    add_sweep_model_options(p)  # --models and their parameters (cli/sweep_request.py)
     add_hybrid_sweep_options(p)  # --mount and its options (cli/mount_options.py)
     p.set_defaults(func=run)
 
@@ -88,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError("--scheduler", args.scheduler, "a sweep without --mount")
     if hybrid is not None:  # the hybrid machine's sweep (cli/mount_options.py)
         return run_hybrid_sweep(robot, hybrid, args, out)
-    refuse_tool_loads(args)
+    request = sweep_request(args, notify=_say)  # checks the flags before the grid is built
     given = parse_assignments(robot, args.grid, option="--grid")
     filled = fill_unset(robot, given, option="--grid")
     output = out.rstrip("/").rsplit(".", 1)[-1]
@@ -100,9 +102,7 @@ def run(args: argparse.Namespace) -> int:
         raise
     bar = ProgressBar(f"sweep {robot.name}")
     show = not args.no_progress and grid.size >= PROGRESS_MIN_POSES
-    stream = sweep_chunks(robot, grid, k=scalar_or_list(args.k), c=scalar_or_list(args.c), full=args.full,
-                          kernel=args.kernel, progress=bar if show else None,
-                          max_poses=args.max_poses, workers=args.workers, notify=_say)
+    stream = sweep_chunks(robot, grid, request, progress=bar if show else None)
     if show:
         seconds = grid.size * budget.seconds_per_pose(stream.kernel, n=robot.n, m=robot.m, output=output)
         print(f"writing {grid.size} poses to {out} ... (about {format_seconds(seconds)} on one "
