@@ -114,7 +114,7 @@ def test_grid_errors(hybrid: hy.HybridRobot) -> None:
     (([[0.66, 0.17]], [[0.0, 0.0]]), {}, up.ConfigurationError),
     (([[0.66, 0.17, float("nan")]], [[0.0, 0.0]]), {}, up.ConfigurationError),
     (([[0.66, 0.17, 0.0]], [[0.0, 0.0]]), {"workers": 0}, up.ParameterError),
-    (([[0.66, 0.17, 0.0]], [[0.0, 0.0]]), {"force": (0, 0, 0)}, up.ParameterError),
+    (([[0.66, 0.17, 0.0]], [[0.0, 0.0]]), {"force": (0, 0, float("nan"))}, up.ParameterError),
 ])
 def test_bad_sweep_inputs(hybrid: hy.HybridRobot, args: tuple, kwargs: dict, error: type) -> None:  # type: ignore[type-arg]
     with pytest.raises(error):

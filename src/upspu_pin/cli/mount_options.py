@@ -32,7 +32,7 @@ from upspu_pin.hybrid.kinematics import tool_pose
 from upspu_pin.hybrid.mount import HybridRobot, mount
 from upspu_pin.hybrid.statics import HybridEquilibrium
 from upspu_pin.hybrid.stiffness import ToolCompliance, tool_compliance, tool_congruence_stiffness
-from upspu_pin.stiffness.vjm import LinkStiffness
+from upspu_pin.stiffness.registry import ModelParameters
 
 #: The options that need ``--mount`` (argparse destinations, option names).
 MOUNT_OPTIONS = {"at": "--at", "arm_q": "--arm-q", "joint_stiffness": "--joint-stiffness",
@@ -157,14 +157,16 @@ def platform_wrench(compliance: ToolCompliance, force: Sequence[float], moment: 
 
 def tool_block(
     hybrid: HybridRobot, q: np.ndarray, arm_q: np.ndarray, *, at: Sequence[float] | None,
-    k: float | list[float], force: Sequence[float], moment: Sequence[float], models: Sequence[str],
-    links: LinkStiffness | None,
+    models: Sequence[str], parameters: ModelParameters,
 ) -> tuple[dict[str, Any], ToolCompliance]:
     """``stiffness``'s ``tool`` block, and the tool compliance it shows.
 
     The block holds the machine, the tool pose, the compliance, and
-    ``arm_alone`` (with a non-zero load), ``cct`` and ``vjm`` (when in ``models``).
+    ``arm_alone`` (with a non-zero load), ``cct`` and ``vjm`` (when in ``models``);
+    ``parameters`` gives k, the tool-tip load and the links.
     """
+    k, force, moment = parameters.k, parameters.force, parameters.moment
+    links = parameters.links if "vjm" in models else None
     tc = tool_compliance(hybrid, q, arm_q, k=k)
     block = machine_block(hybrid, arm_q, at) | {"tool_pose": pose_block(hybrid, q, arm_q),
                                             "compliance": tc.as_dict()}
@@ -239,9 +241,8 @@ def run_hybrid_sweep(robot: Robot, hybrid: HybridRobot, args: argparse.Namespace
         arm_q = parse_arm_q(hybrid, args.arm_q)
         values |= {j: [float(arm_q[hybrid.arm_joints.index(j)])] for j in unset}
     qp, qa = hybrid_grid(hybrid, values, max_poses=args.max_poses)
-    loaded = args.force is not None or args.moment is not None
-    result = hybrid_sweep(hybrid, qp, qa, k=scalar_or_list(args.k), force=args.force if loaded else None,
-                          moment=args.moment if loaded else None, full=args.full,
+    result = hybrid_sweep(hybrid, qp, qa, k=scalar_or_list(args.k), force=args.force or (0.0, 0.0, 0.0),
+                          moment=args.moment or (0.0, 0.0, 0.0), full=args.full,
                           workers=getattr(args, "workers", None) or 1, max_poses=args.max_poses)
     write_result(result, out)
     home = ("; at the home pose: " + ", ".join(describe(j, v, axis_unit(robot, j)) for j, v in filled.items())

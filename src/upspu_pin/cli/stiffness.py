@@ -19,7 +19,7 @@ from typing import Any
 from upspu_pin.cli._extra_models import (
     add_extra_model_options,
     extra_model_payload,
-    parse_links,
+    model_parameters,
     parse_models,
 )
 from upspu_pin.cli.mount_options import (
@@ -87,10 +87,8 @@ def run(args: argparse.Namespace) -> int:
     hybrid = mounted(robot, args)
     tool: dict[str, object] | None = None
     if hybrid is not None:
-        extra = parse_models(args.models)
-        links = parse_links(args.link) if "vjm" in extra else None
-        tool, tc = tool_block(hybrid, q, parse_arm_q(hybrid, args.arm_q), at=parse_at(args.at), k=k,
-                              force=args.force, moment=args.moment, models=extra, links=links)
+        tool, tc = tool_block(hybrid, q, parse_arm_q(hybrid, args.arm_q), at=parse_at(args.at),
+                              models=parse_models(args.models), parameters=model_parameters(args, k=k))
         force, moment = platform_wrench(tc, args.force, args.moment)
         tool["platform_wrench"] = force + moment
         args = argparse.Namespace(**vars(args) | {"force": force, "moment": moment})

@@ -45,6 +45,7 @@ dependency (``pip install 'upspu-pin[design]'``).
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import math
@@ -61,6 +62,7 @@ from upspu_pin.design.evaluate import DesignEvaluation, evaluation_of
 from upspu_pin.design.files import read_regular_file
 from upspu_pin.design.polish import polish_budget, polish_front
 from upspu_pin.design.problem import DesignProblem
+from upspu_pin.design.problem_file import RunOptions
 from upspu_pin.errors import (
     ConfigurationError,
     MissingDependencyError,
@@ -197,31 +199,35 @@ def _fingerprint(problem: DesignProblem, seed: int, population: int, evaluations
 
 def optimize(
     problem: DesignProblem,
+    run: RunOptions | None = None,
+    /,
     *,
-    evaluations: int = 1000,
-    population: int = 16,
-    offspring: int | None = None,
-    algorithm: str = "auto",
-    seed: int = 0,
     checkpoint: str | os.PathLike[str] | None = None,
     resume: bool = False,
     client: Any = None,
     progress: Callable[[int, int], None] | None = None,
     max_designs: int | None = None,
+    **run_options: Any,
 ) -> OptimizationResult:
     """Optimise ``problem`` (see the module).
 
+    The run's options are one :class:`~upspu_pin.design.problem_file.RunOptions`
+    (a problem file's ``[run]`` table), or its fields as keywords:
+
+    * ``evaluations``: design evaluations in all (the last generation is cut to fit), the
+      polish's included (:func:`~upspu_pin.design.polish.polish_budget`); default 400;
+    * ``population``: the population size. 16 is a good size for 2 parameters
+      and budgets of some 1000 evaluations (``tests/test_design_front.py``);
+    * ``offspring``: designs per generation (default: pymoo's, the population
+      size; SMS-EMOA's is 1, a steady state);
+    * ``algorithm``: one of :data:`ALGORITHMS`, or ``"auto"``: ``"nsga2"`` for two
+      objectives or more, ``"de"`` for one;
+    * ``seed``: the random seed; the same seed gives the same run.
+
     Args:
         problem: The problem.
-        evaluations: Design evaluations in all (the last generation is cut to fit), the
-            polish's included (:func:`~upspu_pin.design.polish.polish_budget`).
-        population: The population size. 16 is a good size for 2 parameters
-            and budgets of some 1000 evaluations (``tests/test_design_front.py``).
-        offspring: Designs per generation (default: pymoo's, the population
-            size; SMS-EMOA's is 1, a steady state).
-        algorithm: One of :data:`ALGORITHMS`, or ``"auto"``: ``"nsga2"`` for two
-            objectives or more, ``"de"`` for one.
-        seed: The random seed; the same seed gives the same run.
+        run: The run's options (None: the defaults).
+        **run_options: Fields of ``run`` to set or replace, by name.
         checkpoint: A file for the state after each generation, or None. It
             must not exist yet unless ``resume`` (an earlier run's file is
             never replaced).
@@ -243,6 +249,9 @@ def optimize(
         ModelFileError: The checkpoint cannot be read, is not one, is damaged,
             or does not replay.
     """
+    options = run_options_of(run, run_options)
+    evaluations, population, offspring = options.evaluations, options.population, options.offspring
+    seed, algorithm = options.seed, options.algorithm
     if resume and checkpoint is None:
         raise ParameterError("resume", resume, "a checkpoint file to resume from")
     name = check_options(problem, evaluations=evaluations, population=population, offspring=offspring,
@@ -293,6 +302,22 @@ def optimize(
         if progress is not None:
             progress(len(archive), evaluations)
     return _result(problem, archive, history, seed, name)
+
+
+def run_options_of(run: RunOptions | None, options: dict[str, Any]) -> RunOptions:
+    """``run`` (default: the defaults) with ``options`` replaced.
+
+    Raises:
+        UnknownNameError: An option is not a field of :class:`RunOptions`.
+        ParameterError: ``run`` is not a :class:`RunOptions`.
+    """
+    if run is not None and not isinstance(run, RunOptions):
+        raise ParameterError("run", run, "a upspu_pin.design.RunOptions or None")
+    names = tuple(f.name for f in dataclasses.fields(RunOptions))
+    for name in options:
+        if name not in names:
+            raise UnknownNameError("optimize option", name, names)
+    return dataclasses.replace(run if run is not None else RunOptions(), **options)
 
 
 def check_options(problem: DesignProblem, *, evaluations: object, population: object, offspring: object,

@@ -62,13 +62,14 @@ from upspu_pin.batch.cluster import Outcome, check_client, map_ordered
 from upspu_pin.batch.grid import axis_aliases, pose_grid
 from upspu_pin.batch.kernels import select_kernel
 from upspu_pin.batch.poses import sweep
+from upspu_pin.batch.request import SweepRequest, request_of
 from upspu_pin.description.axes import code_aliases, home_pose, parse_values
 from upspu_pin.description.load import load
 from upspu_pin.description.parameters import PASSIVE_CODES, DesignParameters, parse_parameters
 from upspu_pin.description.registry import get_variant
 from upspu_pin.errors import ParameterError, UnknownNameError, UpspuError
 from upspu_pin.kinematics.jacobians import TWIST_AXES
-from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K, per_leg
+from upspu_pin.mechanics.actuators import per_leg
 
 #: The scalar figures of a :class:`DesignSummary`, in :meth:`DesignSweepResult.as_arrays`.
 SUMMARY_KEYS = (
@@ -181,15 +182,14 @@ class DesignSweepResult:
 def design_sweep(
     params_grid: ParamsGrid,
     q_grid: QGrid,
+    request: SweepRequest | None = None,
+    /,
     *,
     variant: str = "3ups_pu",
-    k: float | Sequence[float] = DEFAULT_K,
-    c: float | Sequence[float] = DEFAULT_C,
-    kernel: str = "auto",
     client: Any = None,
     chunk_designs: int = 4,
-    max_poses: int | None = None,
     max_designs: int | None = None,
+    **options: Any,
 ) -> DesignSweepResult:
     """Evaluate every design of ``params_grid`` over its pose grid and summarize it.
 
@@ -202,16 +202,17 @@ def design_sweep(
         q_grid: Axis name or alias to values [m, rad] or a grid string such
             as ``"0.3:1.0:15"`` or ``"0:20:5deg"``; see the module doc for
             axes that a design lacks or that are left out.
+        request: The sweeps' options (:class:`~upspu_pin.batch.request.SweepRequest`):
+            ``k`` [N/m] and ``c`` [m/N], one value or one per leg (then every design
+            must have that many legs); ``kernel``; ``max_poses``, the pose limit of one
+            design's grid (None: ``UPSPU_MAX_POSES`` or the default of
+            :mod:`upspu_pin.batch.budget`). A summary holds the paper's three models:
+            ``models`` and ``full`` are refused.
         variant: The registered variant whose parameters the designs override.
-        k: Actuator stiffness [N/m], one value or one per leg (then every
-            design must have that many legs).
-        c: Actuator compliance [m/N], the same way.
-        kernel: The batch kernel, as for :func:`upspu_pin.batch.sweep`.
         client: A ``dask.distributed.Client`` to run on, or None (in-process).
         chunk_designs: Designs per task.
-        max_poses: The pose limit of one design's grid; None takes
-            ``UPSPU_MAX_POSES`` or the default (:mod:`upspu_pin.batch.budget`).
-        max_designs: The limit on the number of designs, the same way.
+        max_designs: The limit on the number of designs (None: ``UPSPU_MAX_DESIGNS`` or the default).
+        **options: Fields of the request to set or replace, by name.
 
     Returns:
         One summary per design, in grid order; a design that failed at run
@@ -226,6 +227,12 @@ def design_sweep(
         MissingDependencyError: ``client`` given without dask.distributed
             installed, or ``kernel="numba"`` without numba.
     """
+    req = request_of(request, options)
+    if req.models or req.full:
+        raise ParameterError("models" if req.models else "full", req.models or req.full,
+                             "the paper's three models without full matrices (a design summary holds "
+                             "their diagonals and traces); sweep one design with up.sweep for more")
+    k, c, kernel, max_poses = req.k, req.c, req.kernel, req.max_poses
     base = get_variant(variant)
     if isinstance(chunk_designs, bool) or not isinstance(chunk_designs, int) or chunk_designs < 1:
         raise ParameterError("chunk_designs", chunk_designs, "a whole number >= 1")
@@ -246,12 +253,12 @@ def design_sweep(
     check_designs(len(designs), poses=total, max_designs=max_designs)
     indexed = list(enumerate(designs))
     chunks = [indexed[i : i + chunk_designs] for i in range(0, len(indexed), chunk_designs)]
-    options: dict[str, Any] = {"variant": variant, "q_grid": dict(q_grid), "k": k, "c": c, "kernel": kernel}
+    given: dict[str, Any] = {"variant": variant, "q_grid": dict(q_grid), "k": k, "c": c, "kernel": kernel}
     if client is None:
-        parts = [summarize_designs([d for _, d in chunk], **options) for chunk in chunks]
+        parts = [summarize_designs([d for _, d in chunk], **given) for chunk in chunks]
     else:
         outcomes = map_ordered(client, summarize_designs, [[d for _, d in chunk] for chunk in chunks],
-                               **options)
+                               **given)
         parts = [_gathered(outcome, chunk, parsed) for outcome, chunk in zip(outcomes, chunks)]
     summaries = tuple(s for part in parts for s in part)
     return DesignSweepResult(variant, summaries, TWIST_AXES, _scalar(k), _scalar(c))

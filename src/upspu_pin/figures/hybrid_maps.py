@@ -45,6 +45,7 @@ from typing import Any
 
 import numpy as np
 
+from upspu_pin.batch.request import SweepRequest, request_of
 from upspu_pin.description.axes import axis_names, home_pose
 from upspu_pin.errors import ParameterError, UnknownNameError
 from upspu_pin.figures.maps import MAX_SAMPLES_PER_AXIS, AxisSpec, GridMap, MapAxis, StiffnessMap
@@ -52,7 +53,6 @@ from upspu_pin.hybrid.kinematics import TOOL_FRAME, resolve_coordinate
 from upspu_pin.hybrid.mount import HybridRobot
 from upspu_pin.hybrid.sweep import HybridSweepResult, hybrid_sweep
 from upspu_pin.kinematics.jacobians import TWIST_AXES
-from upspu_pin.mechanics.actuators import DEFAULT_K
 
 #: The quantities a hybrid map can hold; ``<axis>`` is one of ``TWIST_AXES``.
 HYBRID_MAP_QUANTITIES = (
@@ -122,10 +122,8 @@ def hybrid_stiffness_map(
     y: AxisSpec | MapAxis,
     fixed: Mapping[str, float] | None = None,
     quantity: str = "C_trace_linear",
-    k: float | Sequence[float] = DEFAULT_K,
-    force: Sequence[float] | np.ndarray | None = None,
-    moment: Sequence[float] | np.ndarray | None = None,
-    workers: int = 1,
+    request: SweepRequest | None = None,
+    **options: Any,
 ) -> HybridStiffnessMap:
     """Evaluate a tool-tip ``quantity`` over a grid of two coordinates of ``hybrid``.
 
@@ -138,10 +136,10 @@ def hybrid_stiffness_map(
             arm joint not on an axis must be given; passive ones not given take
             the home pose.
         quantity: One of :data:`HYBRID_MAP_QUANTITIES`, for example ``"C_diag:z"``.
-        k: Actuator stiffness [N/m], one value or one per leg.
-        force: Tool-tip force [N], world axes (``stiffness_ratio`` only).
-        moment: Tool-tip moment [N·m], world axes (``stiffness_ratio`` only).
-        workers: Threads of the sweep.
+        request: The sweep's options (:func:`upspu_pin.hybrid.sweep.hybrid_sweep`): ``k``
+            [N/m], one value or one per leg; the tool-tip ``force`` [N] and ``moment``
+            [N·m], world axes (``stiffness_ratio`` only); ``workers``, threads.
+        **options: Fields of the request to set or replace, by name.
 
     Raises:
         UnknownNameError: An unknown coordinate, quantity or axis.
@@ -153,7 +151,8 @@ def hybrid_stiffness_map(
     ax_x, ax_y = _axis(hybrid, x, "x"), _axis(hybrid, y, "y")
     if ax_x.joint == ax_y.joint:
         raise ParameterError("y", ax_y.joint, f"a coordinate other than the x axis's {ax_x.joint}")
-    loaded = force is not None or moment is not None
+    req = request_of(request, options)
+    loaded = any(req.force) or any(req.moment)
     key, column, label, unit = _quantity(quantity, loaded=loaded)
     base, from_home = _fixed(hybrid, fixed or {}, (ax_x.joint, ax_y.joint))
     X, Y = np.meshgrid(ax_x.values, ax_y.values)
@@ -162,7 +161,7 @@ def hybrid_stiffness_map(
     Q[:, names.index(ax_x.joint)] = X.ravel()
     Q[:, names.index(ax_y.joint)] = Y.ravel()
     n_p = hybrid.parallel.n
-    result = hybrid_sweep(hybrid, Q[:, :n_p], Q[:, n_p:], k=k, force=force, moment=moment, workers=workers)
+    result = hybrid_sweep(hybrid, Q[:, :n_p], Q[:, n_p:], req)
     shape = X.shape
     unreachable = (result.outside_joint_limits | result.outside_strokes | result.outside_u_limits
                    | result.outside_arm_limits).reshape(shape)

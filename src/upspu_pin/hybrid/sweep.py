@@ -26,10 +26,13 @@ import math
 from collections.abc import Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
 
 from upspu_pin.batch.budget import Estimate, check_count, sweep_estimate
+from upspu_pin.batch.pipeline import resolve_workers
+from upspu_pin.batch.request import SweepRequest, request_of
 from upspu_pin.errors import (
     ConfigurationError,
     JointLimitError,
@@ -44,7 +47,7 @@ from upspu_pin.hybrid.mount import HybridRobot
 from upspu_pin.hybrid.stiffness import tool_compliance
 from upspu_pin.kinematics.jacobians import TWIST_AXES
 from upspu_pin.kinematics.validity import outside
-from upspu_pin.mechanics.actuators import DEFAULT_K, per_leg
+from upspu_pin.mechanics.actuators import per_leg
 from upspu_pin.mechanics.loads import applied_wrench
 
 #: Rough cost of one pose on one core [s]: 3,000-7,000 poses/s measured (docs/hybrid.md, Speed).
@@ -199,13 +202,9 @@ def hybrid_sweep(
     hybrid: HybridRobot,
     q_passive: Sequence[Sequence[float]] | np.ndarray,
     arm_q: Sequence[Sequence[float]] | np.ndarray,
-    *,
-    k: float | Sequence[float] = DEFAULT_K,
-    force: Sequence[float] | np.ndarray | None = None,
-    moment: Sequence[float] | np.ndarray | None = None,
-    full: bool = False,
-    workers: int = 1,
-    max_poses: int | None = None,
+    request: SweepRequest | None = None,
+    /,
+    **options: Any,
 ) -> HybridSweepResult:
     """The tool-tip compliance at N poses (and the stiffness ratio under a load).
 
@@ -213,20 +212,25 @@ def hybrid_sweep(
         hybrid: The machine.
         q_passive: (N, n_passive) passive coordinates [m, rad].
         arm_q: (N, n_arm) arm joint values [rad or m], rows paired with ``q_passive``.
-        k: Actuator stiffness [N/m], one value or one per leg.
-        force: Force at the tool tip [N], world axes; with ``moment``, the load
-            of ``stiffness_ratio`` (None for both: no ratio).
-        moment: Moment [N·m], world axes.
-        full: Also return the full (N, 6, 6) compliance.
-        workers: Threads (1: serial).
-        max_poses: The largest N; None: ``UPSPU_MAX_POSES`` or the sweeps' default
-            (:func:`check_size`).
+        request: The sweep's options (:class:`~upspu_pin.batch.request.SweepRequest`): ``k``
+            [N/m], one value or one per leg; ``force`` [N] and ``moment`` [N·m] at the tool
+            tip, world axes, the load of ``stiffness_ratio`` (zero: no ratio); ``full``,
+            also the full (N, 6, 6) compliance; ``workers``, threads (None: every core;
+            the results are the same bits whatever it is); ``max_poses``, the largest N
+            (None: ``UPSPU_MAX_POSES`` or the hybrid default, :func:`check_size`).
+            The tool-tip compliance is the only model: ``models`` is refused.
+        **options: Fields of the request to set or replace, by name.
 
     Raises:
         ConfigurationError: The arrays are not (N, n_passive) and (N, n_arm) finite numbers.
         ParameterError: Bad ``k``, load or ``workers``.
         SizeLimitError: N over the limit, before anything is computed.
     """
+    req = request_of(request, options)
+    if req.models:
+        raise ParameterError("models", req.models, "none: a hybrid sweep computes the tool-tip compliance")
+    k, full, max_poses = req.k, req.full, req.max_poses
+    workers = resolve_workers(req.workers)
     try:  # before anything is copied or allocated
         rows: int | None = len(q_passive)
     except TypeError:
@@ -240,14 +244,9 @@ def hybrid_sweep(
     if qp.shape[0] != qa.shape[0]:
         raise ConfigurationError(f"{qp.shape[0]} and {qa.shape[0]} rows",
                                  "q_passive and arm_q with as many rows")
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ParameterError("workers", workers, "a whole number >= 1")
     kq = per_leg("k", k, hybrid.parallel.m)
-    loaded = force is not None or moment is not None
-    wrench = applied_wrench((0.0, 0.0, 0.0) if force is None else force,
-                            (0.0, 0.0, 0.0) if moment is None else moment) if loaded else None
-    if wrench is not None and not wrench.any():
-        raise ParameterError("force/moment", wrench.tolist(), "a non-zero load (or None for no ratio)")
+    load = applied_wrench(req.force, req.moment)
+    wrench = load if load.any() else None
     count = qp.shape[0]
     C = np.full((count, 6, 6), np.nan)
     C_par, C_arm = np.full((count, 6), np.nan), np.full((count, 6), np.nan)

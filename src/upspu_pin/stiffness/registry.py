@@ -81,8 +81,8 @@ class ModelParameters:
         c: Actuator compliance [m/N], one value or one per leg.
         passive: The passive leg's stiffness in its constrained directions (KSM).
         links: The links' material and section (VJM); None for the default steel links.
-        force: Force at the platform centre [N], world axes (CCT).
-        moment: Moment [N·m], world axes, a dead load (CCT).
+        force: Force at the platform centre [N], world axes (CCT); None is no force.
+        moment: Moment [N·m], world axes, a dead load (CCT); None is no moment.
     """
 
     k: float | Sequence[float] = DEFAULT_K
@@ -95,6 +95,8 @@ class ModelParameters:
     def __post_init__(self) -> None:
         for name in ("force", "moment"):
             value = getattr(self, name)
+            if value is None:  # no load
+                value = (0.0, 0.0, 0.0)
             try:
                 vector = tuple(float(v) for v in np.asarray(value, dtype=float).reshape(-1))
             except (TypeError, ValueError):
