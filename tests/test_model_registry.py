@@ -112,7 +112,7 @@ def test_an_unregistered_model_is_gone(robot: up.Robot) -> None:
     with up.registered(ALONG):
         assert "along" in registry.model_names()
     assert "along" not in registry.model_names()
-    with pytest.raises(up.UnknownNameError, match="along.*tsm, kcm, dsm"):
+    with pytest.raises(up.UnknownNameError, match=r"along.*tsm, kcm, dsm"):
         up.sweep(robot, PAPER[None], models=("along",))
     with pytest.raises(up.ParameterError, match="not registered yet"):
         up.register(registry.get("tsm"))
@@ -151,10 +151,10 @@ def test_the_request_is_one_object(robot: up.Robot) -> None:
     request = up.SweepRequest(models=("ksm",), k=2000.0, kernel="numpy", workers=1)
     a = up.sweep(robot, PAPER[None], request)
     b = up.sweep(robot, PAPER[None], models=("ksm",), k=2000.0, kernel="numpy", workers=1)
-    assert np.array_equal(a["ksm_C"] if "ksm_C" in a.extra else a["ksm_C_diag"], b["ksm_C_diag"])
+    assert np.array_equal(a["ksm_C_diag"], b["ksm_C_diag"]) and a.models == b.models
     c = up.sweep(robot, PAPER[None], request, k=4000.0)
     assert c.tsm_C_trace[0] == pytest.approx(a.tsm_C_trace[0] / 2, rel=1e-14)
-    with pytest.raises(up.UnknownNameError, match="sweep option.*kernel"):
+    with pytest.raises(up.UnknownNameError, match=r"sweep option.*kernel"):
         up.sweep(robot, PAPER[None], kernal="numpy")
     with pytest.raises(up.UnknownNameError, match="kernel"):
         up.SweepRequest(kernel="fortran")

@@ -60,3 +60,31 @@ def test_every_type_a_public_function_returns_is_exported() -> None:
 def test_everything_exported_is_listed_and_exists() -> None:
     assert len(set(up.__all__)) == len(up.__all__)
     assert [n for n in up.__all__ if not hasattr(up, n)] == []
+
+
+#: The most parameters a public function or method takes (a ``**options`` counts as one).
+MAX_PARAMETERS = 8
+
+
+def test_no_public_function_takes_more_than_eight_parameters() -> None:
+    """Options that every sweep shares travel as one SweepRequest (or a RunOptions), not as 10-15 keywords."""
+    wide = []
+    for module in _modules():
+        for name, obj in vars(module).items():
+            if name.startswith("_") or getattr(obj, "__module__", None) != module.__name__:  # type: ignore[attr-defined]
+                continue
+            members = [(name, obj)]
+            if inspect.isclass(obj):
+                members = [(f"{name}.{a}", getattr(obj, a)) for a in vars(obj)
+                           if not a.startswith("_") and callable(getattr(obj, a))]
+            for label, member in members:
+                if not callable(member):
+                    continue
+                try:
+                    signature = inspect.signature(member)
+                except (TypeError, ValueError):
+                    continue
+                count = sum(1 for p in signature.parameters.values() if p.name not in ("self", "cls"))
+                if count > MAX_PARAMETERS:
+                    wide.append(f"{module.__name__}.{label}: {count}")  # type: ignore[attr-defined]
+    assert not wide, wide

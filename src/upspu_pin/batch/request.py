@@ -9,7 +9,7 @@ the design sweeps and the maps all take a :class:`SweepRequest`, or its fields a
     same = up.sweep(robot, q, models=("ksm",), k=2000.0, kernel="numpy", workers=2)
     stiffer = up.sweep(robot, q, request, k=4000.0)  # the request with k replaced
 
-The CLI builds it from its flags in one place (:func:`upspu_pin.cli.options.sweep_request`).
+The CLI builds it from its flags in one place (:func:`upspu_pin.cli.sweep_request.sweep_request`).
 """
 
 from __future__ import annotations

@@ -31,7 +31,8 @@ from upspu_pin.hybrid.comparison import compare_with_arm_alone
 from upspu_pin.hybrid.kinematics import tool_pose
 from upspu_pin.hybrid.mount import HybridRobot, mount
 from upspu_pin.hybrid.statics import HybridEquilibrium
-from upspu_pin.hybrid.stiffness import ToolCompliance, tool_compliance, tool_congruence_stiffness
+from upspu_pin.hybrid.stiffness import ToolCompliance
+from upspu_pin.hybrid.tool_models import asked_tool_models
 from upspu_pin.stiffness.registry import ModelParameters
 
 #: The options that need ``--mount`` (argparse destinations, option names).
@@ -166,18 +167,14 @@ def tool_block(
     ``parameters`` gives k, the tool-tip load and the links.
     """
     k, force, moment = parameters.k, parameters.force, parameters.moment
-    links = parameters.links if "vjm" in models else None
-    tc = tool_compliance(hybrid, q, arm_q, k=k)
-    block = machine_block(hybrid, arm_q, at) | {"tool_pose": pose_block(hybrid, q, arm_q),
-                                            "compliance": tc.as_dict()}
+    block = machine_block(hybrid, arm_q, at) | {"tool_pose": pose_block(hybrid, q, arm_q)}
+    values = {m.name: m.evaluate(hybrid, q, arm_q, parameters) for m in asked_tool_models(models)}
+    tc = values["compliance"]
+    block["compliance"] = tc.as_dict()
     if any(force) or any(moment):
         block["arm_alone"] = compare_with_arm_alone(hybrid, q, arm_q, force=force, moment=moment,
                                                     k=k).as_dict()
-    if "cct" in models:
-        block["cct"] = tool_congruence_stiffness(hybrid, q, arm_q, force=force, moment=moment,
-                                                 k=k).as_dict()
-    if "vjm" in models:
-        block["vjm"] = tool_compliance(hybrid, q, arm_q, k=k, links=links).as_dict()
+    block |= {name: value.as_dict() for name, value in values.items() if name != "compliance"}
     return block, tc
 
 

@@ -35,7 +35,7 @@ from upspu_pin.description.axes import home_pose, parse_pose
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ConfigurationError, ParameterError, format_bytes
 from upspu_pin.kinematics.inverse import inverse_kinematics
-from upspu_pin.viewer.ellipsoids import models as ellipsoid_models
+from upspu_pin.viewer.ellipsoids import ellipsoid_models
 from upspu_pin.viewer.meshes import DISPLAY_TRIANGLES
 from upspu_pin.viewer.server import DEFAULT_HOST, NonLocalHostWarning
 from upspu_pin.viewer.sweep import parse_sweep

@@ -51,7 +51,7 @@ COLORS: dict[str, int] = {"tsm": 0x9467BD, "kcm": 0xD62728, "dsm": 0x2CA02C}
 PALETTE = (0xFF7F0E, 0x1F77B4, 0x8C564B, 0xE377C2, 0x17BECF, 0xBCBD22, 0x7F7F7F)
 
 
-def models() -> tuple[str, ...]:
+def ellipsoid_models() -> tuple[str, ...]:
     """The models that have a Cartesian compliance to draw: every registered one."""
     return registry.model_names()
 
@@ -181,7 +181,7 @@ def check_models(models: Sequence[str]) -> tuple[str, ...]:
     """Lower-cased model names, checked and without repeats.
 
     Raises:
-        UnknownNameError: A name is not registered (:func:`models`).
+        UnknownNameError: A name is not registered (:func:`ellipsoid_models`).
     """
     if isinstance(models, str):
         models = (models,)

@@ -55,11 +55,11 @@ from upspu_pin.viewer.ellipsoids import (
     Scale,
     cartesian_compliances,
     check_models,
+    ellipsoid_models,
     ellipsoids_from_compliances,
     model_color,
     resolve_scale,
 )
-from upspu_pin.viewer.ellipsoids import models as ellipsoid_models
 from upspu_pin.viewer.legend import legend_html, legend_lines
 from upspu_pin.viewer.meshes import decimated_meshes
 from upspu_pin.viewer.offline import RecordingWindow, meshcat_page_commands, scene_page
