@@ -169,3 +169,17 @@ def test_a_model_swept_per_pose_is_nan_at_invalid_poses(robot: up.Robot) -> None
         assert np.isnan(result[f"{name}_C_diag"][1]).all() and np.isnan(result[f"{name}_C_trace"][1])
         assert not np.isnan(result[f"{name}_C_trace"][[0, 2]]).any()
         assert not result[f"{name}_failed"].any()  # invalid, not refused by the model
+
+
+def test_the_docs_table_lists_every_model() -> None:
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "models.md").read_text()
+    rows = [line.split("|")[1:-1] for line in text.splitlines() if line.startswith("| `")]
+    table = {cells[0].strip().strip("`"): [c.strip() for c in cells[1:]] for cells in rows}
+    for model in registry.models():
+        assert model.name in table, f"docs/models.md does not list {model.name}"
+        title, space, needs, kernels = table[model.name]
+        assert (title, space, needs) == (model.title, model.space, ", ".join(model.needs))
+        assert kernels == (", ".join(model.kernels) or "per pose (`batch/fallback.py`)")
+    assert set(table) == set(registry.model_names())
