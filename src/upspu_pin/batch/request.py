@@ -15,37 +15,30 @@ The CLI builds it from its flags in one place (:func:`upspu_pin.cli.sweep_reques
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 from upspu_pin.batch.kernels import KERNELS
 from upspu_pin.errors import ParameterError, UnknownNameError
-from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K
-from upspu_pin.mechanics.passive_leg import PassiveLegStiffness
 from upspu_pin.stiffness import registry
-from upspu_pin.stiffness.ksm import DEFAULT_PASSIVE
 from upspu_pin.stiffness.registry import ModelParameters
-from upspu_pin.stiffness.vjm import LinkStiffness
 
 Progress = Callable[[int, int], None]
 Notify = Callable[[str], None]
 
 
-@dataclass(frozen=True)
-class SweepRequest:
-    """What to compute at every pose of a sweep, and how.
+@dataclass(frozen=True, kw_only=True)
+class SweepRequest(ModelParameters):
+    """What to compute at every pose of a sweep, and how (keywords only).
+
+    The models' parameters are those of :class:`~upspu_pin.stiffness.registry.ModelParameters`
+    (``k``, ``c``, ``passive``, ``links``, ``force``, ``moment``); the sweep's own follow.
 
     Attributes:
         models: Models beyond those the batch kernels compute (the paper's TSM, KCM and
             DSM, always there), by registry name (:mod:`upspu_pin.stiffness.registry`),
             for example ``("ksm", "vjm")``; computed per pose (:mod:`upspu_pin.batch.fallback`).
-        k: Actuator stiffness [N/m], one value or one per leg.
-        c: Actuator compliance for the KCM [m/N], one value or one per leg.
-        passive: The passive leg's stiffness (KSM).
-        links: The links (VJM); None for the default steel links.
-        force: Force at the platform centre [N], world axes (CCT).
-        moment: Moment [N·m], world axes, a dead load (CCT).
         full: Also store the full matrices.
         kernel: ``"auto"``, ``"numba"`` or ``"numpy"``
             (:func:`upspu_pin.batch.kernels.auto_kernel`).
@@ -59,12 +52,6 @@ class SweepRequest:
     """
 
     models: tuple[str, ...] = ()
-    k: float | Sequence[float] = DEFAULT_K
-    c: float | Sequence[float] = DEFAULT_C
-    passive: PassiveLegStiffness = DEFAULT_PASSIVE
-    links: LinkStiffness | None = None
-    force: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    moment: tuple[float, float, float] = (0.0, 0.0, 0.0)
     full: bool = False
     kernel: str = "auto"
     limits: bool = True
@@ -75,13 +62,10 @@ class SweepRequest:
     notify: Notify | None = dataclasses.field(default=None, compare=False)
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         names = registry.check_names(self.models)
         kernel_made = set(registry.kernel_models())
         object.__setattr__(self, "models", tuple(n for n in names if n not in kernel_made))
-        parameters = ModelParameters(k=self.k, c=self.c, passive=self.passive, links=self.links,
-                                     force=self.force, moment=self.moment)
-        object.__setattr__(self, "force", parameters.force)
-        object.__setattr__(self, "moment", parameters.moment)
         for name in ("full", "limits"):
             if not isinstance(getattr(self, name), bool):
                 raise ParameterError(name, getattr(self, name), "True or False")

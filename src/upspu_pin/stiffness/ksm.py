@@ -32,13 +32,12 @@ import numpy as np
 
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ParameterError, PrecisionError
-from upspu_pin.kinematics.coordinates import check_passive
-from upspu_pin.kinematics.jacobians import CARTESIAN_FRAME, TWIST_AXES, parallel_jacobians
-from upspu_pin.kinematics.validity import check_pose, check_regular
-from upspu_pin.mechanics.actuators import DEFAULT_K, per_leg
+from upspu_pin.kinematics.jacobians import CARTESIAN_FRAME, TWIST_AXES
+from upspu_pin.mechanics.actuators import DEFAULT_K
 from upspu_pin.mechanics.chain_kinematics import chain_kinematics
 from upspu_pin.mechanics.passive_leg import PassiveLegStiffness, spring_stiffness
 from upspu_pin.mechanics.small_linalg import symmetrize
+from upspu_pin.stiffness.checked_pose import checked_pose
 
 #: The default passive-leg stiffness (1e6 N/m lateral, 1e4 N·m/rad torsion).
 DEFAULT_PASSIVE = PassiveLegStiffness()
@@ -104,12 +103,7 @@ def kinetostatic_stiffness(
         PrecisionError: The pose is regular but so near a singularity that K
             cannot be resolved (it carries the condition number of J).
     """
-    qp = check_passive(robot, q, limits=False)  # the limits: check_pose below
-    kq = per_leg("k", k, robot.m)
-    jac = parallel_jacobians(robot, qp)
-    check_pose(robot, qp, lengths=jac.B, leg_vectors=jac.A[:, :3])
-    sigma = np.linalg.svd(jac.J_rigid, compute_uv=False)
-    check_regular(sigma)
+    qp, kq, jac, sigma = checked_pose(robot, q, k)
     chain = robot.chain(compliant=True)
     kin = chain_kinematics(chain, chain.coordinates_from(qp), hessians=False)
     Jx_inv = np.linalg.inv(kin.Js)

@@ -12,11 +12,9 @@ from collections.abc import Sequence
 import numpy as np
 
 from upspu_pin.description.robot import Robot
-from upspu_pin.kinematics.coordinates import check_passive
-from upspu_pin.kinematics.jacobians import parallel_jacobians
-from upspu_pin.kinematics.validity import check_pose, check_regular
-from upspu_pin.mechanics.actuators import DEFAULT_K, per_leg
+from upspu_pin.mechanics.actuators import DEFAULT_K
 from upspu_pin.mechanics.small_linalg import spd_inverse_from_factor
+from upspu_pin.stiffness.checked_pose import checked_pose
 from upspu_pin.stiffness.results import JointStiffness
 
 
@@ -36,12 +34,8 @@ def traditional_stiffness(
     Raises:
         SingularConfigurationError: J_rigid loses rank; carries sigma_min.
     """
-    qp = check_passive(robot, q, limits=False)  # the limits: check_pose below
-    kq = per_leg("k", k, robot.m)
-    jac = parallel_jacobians(robot, qp)
-    check_pose(robot, qp, lengths=jac.B, leg_vectors=jac.A[:, :3])
-    J = jac.J_rigid
-    check_regular(np.linalg.svd(J, compute_uv=False))
+    pose = checked_pose(robot, q, k)
+    kq, J = pose.k, pose.jacobians.J_rigid
     K = J.T @ (kq[:, None] * J)
     K = (K + K.T) / 2
     C = spd_inverse_from_factor(np.sqrt(kq)[:, None] * J)  # = K^-1, without squaring cond(J)
