@@ -26,6 +26,8 @@ The public API:
 * hybrid machines: :func:`mount` a serial arm (example-robot-data or any
   URDF) on the platform; :func:`tool_compliance` at the tool tip,
   :func:`compare_with_arm_alone`, :func:`hybrid_equilibrium`;
+* accuracy: :func:`compensate` a path's deflection under a process load,
+  :func:`place_path` where it deflects least;
 * :class:`Viewer`, a meshcat viewer of the pose and the compliance ellipsoids;
 * the paper's figures and stiffness maps: :func:`write_paper_figures`,
   :func:`stiffness_map` (matplotlib is imported only to draw).
@@ -34,6 +36,7 @@ Units are SI. Cartesian 6-vectors are [linear; angular] (Pinocchio's order),
 expressed in ``LOCAL_WORLD_ALIGNED`` at the platform centre.
 """
 
+from upspu_pin.accuracy import Compensation, Placement, compensate, place_path
 from upspu_pin.batch import (
     SweepReduction,
     SweepResult,
@@ -93,6 +96,7 @@ from upspu_pin.errors import (
     SingularMassError,
     SizeLimitError,
     UnderactuatedError,
+    UnholdableTargetError,
     UnknownNameError,
     UnreachablePoseError,
     UpspuError,
@@ -182,6 +186,7 @@ __all__ = [
     "CartesianCompliance",
     "Clearance",
     "ClosedChainPose",
+    "Compensation",
     "ConfigurationError",
     "CongruenceStiffness",
     "Constraint",
@@ -221,6 +226,7 @@ __all__ = [
     "ParameterError",
     "PassiveChain",
     "PassiveLegStiffness",
+    "Placement",
     "PlatformJacobian",
     "PortInUseError",
     "PrecisionError",
@@ -240,6 +246,7 @@ __all__ = [
     "ToolCongruenceStiffness",
     "ToolJacobian",
     "UnderactuatedError",
+    "UnholdableTargetError",
     "UnknownNameError",
     "UnreachablePoseError",
     "UpspuError",
@@ -255,6 +262,7 @@ __all__ = [
     "closure_residual",
     "closure_residuals",
     "compare_with_arm_alone",
+    "compensate",
     "congruence_stiffness",
     "constraint_jacobian",
     "deflection_curve",
@@ -284,6 +292,7 @@ __all__ = [
     "optimize",
     "paper_curves",
     "parallel_jacobians",
+    "place_path",
     "platform_jacobian",
     "plot_deflection_curve",
     "plot_hybrid_map",

@@ -432,3 +432,31 @@ def format_seconds(value: float) -> str:
         if value >= size:
             return f"{value / size:.3g} {unit}"
     return f"{value:.2g} s"
+
+
+class UnholdableTargetError(UpspuError):
+    """A target of a path cannot be held under its load, so it cannot be compensated.
+
+    Attributes:
+        index: The point's index in the path (from 0).
+        coordinates: The names of the target's coordinates.
+        target: The target's values [m, rad].
+        reason: ``"stroke"``, ``"U limits"``, ``"joint limit"``, ``"singular"``,
+            ``"buckling (...)"`` (each ``"(under the load)"`` when it is met on
+            the way from the commands to the target) or ``"no convergence"``.
+        cause: The error that shows it, with its numbers (a ``LoadCapacityError``,
+            ``UnreachablePoseError``, ``JointLimitError``,
+            ``SingularConfigurationError`` or ``ConvergenceError``).
+    """
+
+    def __init__(
+        self, index: int, coordinates: Sequence[str], target: Sequence[float], reason: str,
+        cause: UpspuError,
+    ) -> None:
+        self.index = index
+        self.coordinates = tuple(coordinates)
+        self.target = tuple(float(v) for v in target)
+        self.reason = reason
+        self.cause = cause
+        where = ", ".join(f"{c}={v:.6g}" for c, v in zip(self.coordinates, self.target))
+        super().__init__(f"path point {index} ({where}) cannot be held under its load: {reason}: {cause}")
