@@ -70,15 +70,18 @@ from upspu_pin.errors import (
 )
 from upspu_pin.hybrid.kinematics import TOOL_FRAME, check_arm, tool_kinematics
 from upspu_pin.hybrid.mount import HybridRobot
-from upspu_pin.hybrid.statics import hybrid_equilibrium
+from upspu_pin.hybrid.statics import hybrid_equilibrium, leg_kinematics, tangent_stiffness
 from upspu_pin.kinematics.coordinates import real_array
 from upspu_pin.kinematics.inverse import inverse_kinematics, socket_points
 from upspu_pin.kinematics.jacobians import CARTESIAN_FRAME, TWIST_AXES
 from upspu_pin.kinematics.rigid import rigid_jacobian
 from upspu_pin.kinematics.validity import check_regular, check_strokes
 from upspu_pin.mechanics.actuators import DEFAULT_K, per_leg
+from upspu_pin.mechanics.chain_kinematics import chain_kinematics
 from upspu_pin.mechanics.loads import applied_wrench
-from upspu_pin.statics.equilibrium import loaded_equilibrium
+from upspu_pin.mechanics.passive_leg import spring_stiffness
+from upspu_pin.statics.energy import ElasticSystem
+from upspu_pin.statics.equilibrium import _lowest_eigenvalue, loaded_equilibrium
 
 #: Default largest pose error accepted at the commanded lengths [m and rad].
 COMPENSATION_TOL = 1e-10
@@ -349,6 +352,7 @@ def _compensate_point(
     q0, tau = _commands(parallel, q_t, J, rho_t, load, k)
     command = rho_t - tau / k
     directions = _null_space(J.T)
+    _check_stable(parallel, hybrid, target, q0, command, k, w)
     if hybrid is None:
         loaded = loaded_equilibrium(parallel, q0, force=w[:3], moment=w[3:], k=k.tolist()).q_loaded
         residual = _pose_error(_platform(parallel, loaded), _platform(parallel, q_t))
@@ -405,6 +409,32 @@ def _commands(
     check_strokes(robot, rho_t - tau / k)  # lengths out of stroke: the reason it failed
     raise ConvergenceError("compensated commands (Newton)", norm, _NEWTON_ITERATIONS,
                            "the compensated lengths may be out of reach of any pose")
+
+
+def _check_stable(
+    parallel: Robot, hybrid: HybridRobot | None, target: np.ndarray, q0: np.ndarray, command: np.ndarray,
+    k: np.ndarray, w: np.ndarray,
+) -> None:
+    """The statics' stability rule at the target, with the commanded rest lengths.
+
+    Raises:
+        LoadCapacityError: ``"unstable"``: the target is an equilibrium, but not a
+            stable one (buckling); carries the lowest tangent eigenvalue.
+    """
+    if hybrid is None:
+        chain = parallel.chain()
+        springs = spring_stiffness(chain, None)
+        system = ElasticSystem(chain, chain.coordinates_from(q0), command, k, springs, w)
+        lowest = _lowest_eigenvalue(system, chain_kinematics(chain, chain.coordinates_from(target)))
+    else:  # the rule of hybrid.statics: symmetric part for a force, real parts with a moment
+        legs = leg_kinematics(hybrid, target[:parallel.n])
+        tau = k * (legs.lengths - command)
+        K = tangent_stiffness(hybrid, legs, tool_kinematics(hybrid, target), k=k, tau=tau, wrench=w)[0]
+        lowest = (float(np.linalg.eigvalsh((K + K.T) / 2)[0]) if not np.any(w[3:])
+                  else float(np.linalg.eigvals(K).real.min()))
+    if not lowest > 0:
+        raise LoadCapacityError("unstable", load_fraction=float("nan"), residual=float("nan"), iterations=0,
+                                joint="lowest tangent eigenvalue at the target", value=lowest)
 
 
 def _null_space(A: np.ndarray) -> np.ndarray:
