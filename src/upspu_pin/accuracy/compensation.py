@@ -170,6 +170,28 @@ class Compensation:
             "residual_max": float(np.abs(self.residual).max(initial=0.0)),
         }
 
+    def table(self) -> tuple[list[str], np.ndarray]:
+        """The commands as a table: ``(header, rows)``, one row per target (COMMANDS.csv).
+
+        Columns: ``index``; the target coordinates [m, rad]; ``command_<leg>``
+        [m]; ``command_<arm joint>`` [rad or m]; ``fx..mz`` [N, N·m];
+        ``uncompensated_dx..rz`` [m, rad] (when computed); ``residual_dx..rz``
+        [m, rad]; ``preload_<i>`` [N] for a redundant robot.
+        """
+        axes = ("dx", "dy", "dz", "rx", "ry", "rz")
+        header = ["index", *self.coordinates, *(f"command_{leg}" for leg in self.legs),
+                  *(f"command_{joint}" for joint in self.arm_joints), "fx", "fy", "fz", "mx", "my", "mz"]
+        blocks = [np.arange(len(self.targets))[:, None], self.targets, self.commands, self.arm_commands,
+                  self.wrench]
+        if self.uncompensated is not None:
+            header += [f"uncompensated_{a}" for a in axes]
+            blocks.append(self.uncompensated)
+        header += [f"residual_{a}" for a in axes]
+        blocks.append(self.residual)
+        header += [f"preload_{i + 1}" for i in range(self.preload.shape[1])]
+        blocks.append(self.preload)
+        return header, np.hstack(blocks)
+
     def as_dict(self) -> dict[str, object]:
         """JSON-ready data (units in the keys' documentation, docs/compensation.md)."""
         return {
