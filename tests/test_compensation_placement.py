@@ -106,7 +106,7 @@ def test_a_path_table_must_be_a_bounded_regular_file(robot3: up.Robot, tmp_path:
     os.mkfifo(fifo)
     with pytest.raises(up.ModelFileError, match="FIFO"):
         read_path(robot3, fifo)
-    with pytest.raises(up.ModelFileError, match="not a path table|not found"):
+    with pytest.raises(up.ModelFileError, match=r"not a path table|not found"):
         read_path(robot3, tmp_path)
     big = tmp_path / "big.csv"
     with big.open("wb") as out:
