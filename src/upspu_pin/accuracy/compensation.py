@@ -105,6 +105,10 @@ class Compensation:
         arm_joints: The arm joints' names (empty for a parallel robot).
         command_poses: (N, n_passive) the passive coordinates of the unloaded machine
             at the commanded lengths [m, rad].
+        target_points: (N, 3) the point (P or T) at each target [m], world frame: where
+            the compensated machine lands under its load.
+        command_points: (N, 3) the point of the unloaded machine at the commands [m],
+            world frame: the path pre-deflected against the load.
         wrench: (N, 6) applied wrench [F; M] [N, N·m], world axes, at ``point``.
         uncompensated: (N, 6) pose error of the loaded machine commanded to the target
             itself, [T - T_t; log3(R R_t^T)] [m, rad], axes ``axes``; None when it was
@@ -129,6 +133,8 @@ class Compensation:
     arm_commands: np.ndarray
     arm_joints: tuple[str, ...]
     command_poses: np.ndarray
+    target_points: np.ndarray
+    command_points: np.ndarray
     wrench: np.ndarray
     uncompensated: np.ndarray | None
     residual: np.ndarray
@@ -200,6 +206,7 @@ class Compensation:
             "axes": list(self.axes), "k": self.k.tolist(),
             "targets": self.targets.tolist(), "commands": self.commands.tolist(),
             "arm_commands": self.arm_commands.tolist(), "command_poses": self.command_poses.tolist(),
+            "target_points": self.target_points.tolist(), "command_points": self.command_points.tolist(),
             "wrench": self.wrench.tolist(),
             "uncompensated": None if self.uncompensated is None else self.uncompensated.tolist(),
             "residual": self.residual.tolist(), "actuator_forces": self.actuator_forces.tolist(),
@@ -212,6 +219,8 @@ class _Point:
     command: np.ndarray
     arm_command: np.ndarray
     pose: np.ndarray
+    target_point: np.ndarray
+    command_point: np.ndarray
     uncompensated: np.ndarray | None
     residual: np.ndarray
     tau: np.ndarray
@@ -324,7 +333,9 @@ def compensate(
         commands=np.array([p.command for p in points]),
         arm_commands=np.array([p.arm_command for p in points]).reshape(len(points), n_arm),
         arm_joints=() if hybrid is None else tuple(hybrid.arm_joints),
-        command_poses=np.array([p.pose for p in points]), wrench=wrenches,
+        command_poses=np.array([p.pose for p in points]),
+        target_points=np.array([p.target_point for p in points]),
+        command_points=np.array([p.command_point for p in points]), wrench=wrenches,
         uncompensated=np.array([p.uncompensated for p in points]) if uncompensated else None,
         residual=np.array([p.residual for p in points]),
         actuator_forces=np.array([p.tau for p in points]),
@@ -377,10 +388,12 @@ def _compensate_point(
     _check_stable(parallel, hybrid, target, q0, command, k, w)
     if hybrid is None:
         loaded = loaded_equilibrium(parallel, q0, force=w[:3], moment=w[3:], k=k.tolist()).q_loaded
-        residual = _pose_error(_platform(parallel, loaded), _platform(parallel, q_t))
+        goal, start = _platform(parallel, q_t), _platform(parallel, q0)
+        residual = _pose_error(_platform(parallel, loaded), goal)
     else:
         heq = hybrid_equilibrium(hybrid, q0, arm_command, force=w[:3], moment=w[3:], k=k.tolist())
-        residual = _pose_error(_tool(hybrid, heq.x_loaded), _tool(hybrid, target))
+        goal, start = _tool(hybrid, target), _tool(hybrid, np.concatenate([q0, arm_command]))
+        residual = _pose_error(_tool(hybrid, heq.x_loaded), goal)
     worst = float(np.abs(residual).max())
     if not worst <= tol:
         raise ConvergenceError(
@@ -388,7 +401,8 @@ def _compensate_point(
             f"the loaded machine at the commanded lengths lands {worst:.3e} from the target "
             f"(tolerance {tol:.1e}): its equilibrium is on another branch",
         )
-    return _Point(command, arm_command, q0, None, residual, tau, directions.T @ tau, directions)
+    return _Point(command, arm_command, q0, goal.translation.copy(), start.translation.copy(), None,
+                  residual, tau, directions.T @ tau, directions)
 
 
 def uncompensated_error(

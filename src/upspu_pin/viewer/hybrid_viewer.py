@@ -31,6 +31,7 @@ from upspu_pin.viewer.ellipsoids import SCALE_UNITS, ComplianceEllipsoid, Scale
 from upspu_pin.viewer.hybrid_scene import TOOL_COLOR, ArmShapes, tool_ellipsoids
 from upspu_pin.viewer.legend import legend_html
 from upspu_pin.viewer.meshes import decimated_meshes
+from upspu_pin.viewer.paths import CompensationLike, PathLines
 from upspu_pin.viewer.scene import local_transform, meshcat_object, points_of
 from upspu_pin.viewer.server import DEFAULT_HOST, TIMEOUT
 from upspu_pin.viewer.viewer import OPACITY, SEGMENTS, Viewer, _extent, _WireSphere
@@ -152,6 +153,23 @@ class HybridViewer:
         self.compliance, self.ellipsoids, self.arm_q = tc, drawn, pose.arm_q
         return tc
 
+    def show_paths(self, result: CompensationLike, *, scale: float | None = None) -> PathLines:
+        """Draw the machine at the first target and a compensated tool-tip path (:meth:`Viewer.show_paths`).
+
+        Args:
+            result: An ``upspu_pin.accuracy.Compensation`` of this machine (its
+                ``targets`` are passive then arm coordinates).
+            scale: How many times to enlarge the deflections; None: automatic.
+
+        Raises:
+            ParameterError: A bad scale or result.
+            ConfigurationError, JointLimitError, UnreachablePoseError: The first target is refused.
+        """
+        first = np.asarray(result.targets)[0]
+        n = self.hybrid.parallel.n
+        self.show(first[:n], first[n:], ellipsoids=False)
+        return self.viewer.show_paths(result, scale=scale)
+
     def decimated_meshes(self) -> dict[str, tuple[int, int]]:
         """The mesh files drawn decimated for display (the module's and the arm's; see :class:`Viewer`)."""
         return self.viewer.decimated_meshes() | decimated_meshes(self.arm_shapes.shapes)
@@ -208,7 +226,8 @@ class HybridViewer:
             lines.append("scale: " + ", ".join(f"{k} {v:.4g} {SCALE_UNITS[k]}" for k, v in scales.items()))
             lines += [f"{e.kind}: {e.shape}, eigenvalues " + ", ".join(f"{v:.4g}" for v in e.eigenvalues)
                       + f" {e.units}" for e in self.ellipsoids]
-        return lines
+        paths = self.viewer.paths
+        return lines + (paths.legend_lines() if paths is not None else [])
 
     def __repr__(self) -> str:
         return f"HybridViewer({self.hybrid.name!r}, url={self.url!r})"

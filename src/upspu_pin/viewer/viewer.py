@@ -62,6 +62,7 @@ from upspu_pin.viewer.ellipsoids import (
 from upspu_pin.viewer.legend import legend_html, legend_lines
 from upspu_pin.viewer.meshes import decimated_meshes
 from upspu_pin.viewer.offline import RecordingWindow, meshcat_page_commands, scene_page
+from upspu_pin.viewer.paths import PATH_COLORS, CompensationLike, PathLines, compensation_lines
 from upspu_pin.viewer.scene import (
     CAMERA_DIRECTION,
     CameraView,
@@ -160,6 +161,7 @@ class Viewer:
         self._path: np.ndarray | None = None
         self.camera: CameraView | None = None
         self.offsets: dict[str, np.ndarray] = {}
+        self.paths: PathLines | None = None
         self._see_through = False
         if open_browser and not offline:
             webbrowser.open(self.url, new=2)
@@ -268,6 +270,42 @@ class Viewer:
             self._scales = _scales_of(ellipsoids)
             self._draw_ellipsoids(ellipsoids)
         return ellipsoids
+
+    def show_paths(self, result: CompensationLike, *, scale: float | None = None) -> PathLines:
+        """Draw a compensated path: the target, the deflected path (scaled up) and the commanded one.
+
+        Meshcat paths ``paths/target`` (blue), ``paths/deflected`` (red) and
+        ``paths/commanded`` (green); see :mod:`upspu_pin.viewer.paths`. The
+        robot is drawn at the first target when no pose is drawn yet (for a
+        hybrid machine's result, the parallel module at its passive coordinates).
+
+        Args:
+            result: An ``upspu_pin.accuracy.Compensation`` (anything with its
+                ``target_points``, ``command_points``, ``uncompensated`` and ``point``).
+            scale: How many times to enlarge the deflections; None: automatic.
+
+        Returns:
+            The lines drawn, with their scale.
+
+        Raises:
+            ParameterError: A bad scale or result; nothing changes.
+        """
+        import meshcat.geometry as g
+
+        lines = compensation_lines(result, scale=scale)
+        pose = self.pose
+        if pose is None:
+            pose = inverse_kinematics(self.robot, np.asarray(result.targets)[0, :self.robot.n])
+        with self._talking():
+            if self.pose is None:
+                self._draw_pose(pose)
+            self._vis["paths"].delete()
+            for name, points in lines.lines.items():
+                material = g.LineBasicMaterial(color=PATH_COLORS[name], linewidth=3)
+                self._vis["paths"][name].set_object(g.Line(g.PointsGeometry(points.T.copy()), material))
+            self._frame_view(np.vstack([points_of(self.shapes, [pose]), *lines.lines.values()]))
+        self.paths = lines
+        return lines
 
     def hide_ellipsoids(self) -> None:
         """Remove every ellipsoid."""
@@ -417,8 +455,9 @@ class Viewer:
 
     # ------------------------------------------------------------------ internals
     def _legend_lines(self) -> list[str]:
-        return legend_lines(self.robot.name, self.pose, self.ellipsoids, self.robot.passive.units,
-                            frames=self._frames, fps=self._fps, path=self._path)
+        lines = legend_lines(self.robot.name, self.pose, self.ellipsoids, self.robot.passive.units,
+                             frames=self._frames, fps=self._fps, path=self._path)
+        return lines + (self.paths.legend_lines() if self.paths is not None else [])
 
     def _legend_block(self) -> str:
         import html
