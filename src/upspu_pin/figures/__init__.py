@@ -5,6 +5,7 @@ Computing a figure's data needs only NumPy (:func:`paper_curves`,
 imported lazily by the plotting functions with an install hint when missing.
 """
 
+from upspu_pin.figures.compensation_plot import plot_compensation, save_compensation_plot
 from upspu_pin.figures.curves import PaperCurves, paper_curves
 from upspu_pin.figures.design_plots import plot_parameter_traces, plot_pareto_front, save_design_plots
 from upspu_pin.figures.hybrid_maps import (
@@ -36,11 +37,13 @@ __all__ = [
     "figure_curves",
     "hybrid_stiffness_map",
     "paper_curves",
+    "plot_compensation",
     "plot_hybrid_map",
     "plot_paper_figure",
     "plot_parameter_traces",
     "plot_pareto_front",
     "plot_stiffness_map",
+    "save_compensation_plot",
     "save_design_plots",
     "save_hybrid_map",
     "save_stiffness_map",
