@@ -230,3 +230,11 @@ def test_progress_is_reported_per_point(robot3: up.Robot) -> None:
     seen: list[tuple[int, int]] = []
     up.compensate(robot3, circle(3), wrench=WRENCH, progress=lambda d, t: seen.append((d, t)))
     assert seen == [(1, 3), (2, 3), (3, 3)]
+
+
+def test_a_residual_above_the_tolerance_is_refused_not_returned(robot3: up.Robot) -> None:
+    with pytest.raises(up.UnholdableTargetError) as info:  # 1e-20: below the rounding of any solve
+        up.compensate(robot3, circle(2), wrench=WRENCH, tol=1e-20)
+    exc = info.value
+    assert exc.reason == "no convergence" and isinstance(exc.cause, up.ConvergenceError)
+    assert 1e-20 < exc.cause.residual < 1e-10
