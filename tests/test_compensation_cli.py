@@ -131,3 +131,14 @@ def test_place_refuses_bad_shifts(
     assert main(["place", "3ups_pu", str(src), "--shift", *shift]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("upspu-pin place: error:"), err
+
+
+@pytest.mark.parametrize("command", [["compensate"], ["place", "--shift", "z=0:0.1"]])
+def test_the_output_never_replaces_the_path(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], command: list[str]
+) -> None:
+    src = write_path(tmp_path / "path.csv")
+    before = src.read_bytes()
+    assert main([command[0], "3ups_pu", str(src), *command[1:], "--out", str(src)]) == 2
+    assert "--out" in capsys.readouterr().err
+    assert src.read_bytes() == before

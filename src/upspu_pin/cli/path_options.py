@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 from collections.abc import Sequence
 
 import numpy as np
@@ -54,6 +55,7 @@ def path_and_wrench(robot: Robot | HybridRobot, args: argparse.Namespace) -> tup
         ParameterError: Both wrench columns and --force or --moment.
         ModelFileError: PATH.csv cannot be read or has a bad row (named).
     """
+    check_out(args.out, args.path)
     table = read_path(robot, args.path)
     given = args.force is not None or args.moment is not None
     if table.wrench is not None:
@@ -64,6 +66,16 @@ def path_and_wrench(robot: Robot | HybridRobot, args: argparse.Namespace) -> tup
         return table, table.wrench
     wrench = np.concatenate([args.force or [0.0, 0.0, 0.0], args.moment or [0.0, 0.0, 0.0]])
     return table, wrench
+
+
+def check_out(out: str | None, source: str) -> None:
+    """Refuse an output that is the input table itself (it would replace the user's path).
+
+    Raises:
+        ParameterError: ``out`` names the same file as ``source``.
+    """
+    if out is not None and os.path.exists(out) and os.path.exists(source) and os.path.samefile(out, source):
+        raise ParameterError("--out", out, f"a file other than PATH.csv ({source}), which it would replace")
 
 
 def write_table(path: str, header: Sequence[str], rows: np.ndarray) -> None:
