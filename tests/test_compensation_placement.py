@@ -10,7 +10,7 @@ import pytest
 
 import upspu_pin as up
 from upspu_pin.accuracy.paths import PATH_FILE_LIMIT, read_path
-from upspu_pin.accuracy.placement import PENALTY
+from upspu_pin.accuracy.placement import PENALTY, PlacementSearch
 
 WRENCH = (20.0, -10.0, -100.0, 0.0, 0.0, 0.0)
 
@@ -34,7 +34,7 @@ def worst(robot: up.Robot, path: np.ndarray) -> float:
 def test_placement_lowers_the_worst_deflection_within_its_bounds(robot3: up.Robot) -> None:
     path = short_path()
     found = up.place_path(robot3, path, wrench=WRENCH, bounds={"z": (-0.3, 0.3), "theta2": (-0.1, 0.1)},
-                          max_evaluations=60)
+                          search=PlacementSearch(max_evaluations=60))
     assert found.shifted == ("passive_pz", "passive_rx") and found.offset[2] == 0
     assert -0.3 <= found.offset[0] <= 0.3 and -0.1 <= found.offset[1] <= 0.1
     np.testing.assert_allclose(found.path, path + found.offset)
@@ -42,14 +42,14 @@ def test_placement_lowers_the_worst_deflection_within_its_bounds(robot3: up.Robo
     assert found.value == pytest.approx(worst(robot3, found.path), rel=1e-12)
     assert found.value < found.start_value
     again = up.place_path(robot3, path, wrench=WRENCH, bounds={"z": (-0.3, 0.3), "theta2": (-0.1, 0.1)},
-                          max_evaluations=60)
+                          search=PlacementSearch(max_evaluations=60))
     np.testing.assert_array_equal(again.offset, found.offset)  # seeded
 
 
 def test_rms_objective(robot3: up.Robot) -> None:
     path = short_path()
     found = up.place_path(robot3, path, wrench=WRENCH, bounds={"z": (-0.2, 0.2)}, objective="rms",
-                          max_evaluations=30)
+                          search=PlacementSearch(max_evaluations=30))
     assert found.value == pytest.approx(float(np.sqrt(np.mean(found.deflection**2))))
 
 
@@ -57,10 +57,12 @@ def test_every_point_stays_valid(robot3: up.Robot) -> None:
     path = short_path()
     # z + 0.69 leaves the stroke for every z of the path (legs over 1.45 m): nothing is valid
     with pytest.raises(up.ParameterError) as info:
-        up.place_path(robot3, path, wrench=WRENCH, bounds={"z": (0.69, 0.7)}, max_evaluations=20)
+        up.place_path(robot3, path, wrench=WRENCH, bounds={"z": (0.69, 0.7)},
+                      search=PlacementSearch(max_evaluations=20))
     assert info.value.name == "bounds"
     # a range reaching into the invalid region: the answer stays where every point is valid
-    found = up.place_path(robot3, path, wrench=WRENCH, bounds={"z": (0.3, 0.7)}, max_evaluations=40)
+    found = up.place_path(robot3, path, wrench=WRENCH, bounds={"z": (0.3, 0.7)},
+                          search=PlacementSearch(max_evaluations=40))
     for q in found.path:
         up.inverse_kinematics(robot3, q)
     assert found.value < PENALTY
@@ -113,3 +115,9 @@ def test_a_path_table_must_be_a_bounded_regular_file(robot3: up.Robot, tmp_path:
         out.truncate(PATH_FILE_LIMIT + 1)  # sparse: no disk used
     with pytest.raises(up.ModelFileError, match="larger than the limit"):
         read_path(robot3, big)
+
+
+def test_a_bad_search_is_refused() -> None:
+    for kwargs in ({"seed": -1}, {"max_evaluations": 5}, {"popsize": True}, {"max_evaluations": 2.5}):
+        with pytest.raises(up.ParameterError):
+            PlacementSearch(**kwargs)  # type: ignore[arg-type]

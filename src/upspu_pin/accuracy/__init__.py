@@ -9,4 +9,5 @@ deflects least; path tables (:mod:`~upspu_pin.accuracy.paths`).
 from upspu_pin.accuracy.compensation import Compensation as Compensation
 from upspu_pin.accuracy.compensation import compensate as compensate
 from upspu_pin.accuracy.placement import Placement as Placement
+from upspu_pin.accuracy.placement import PlacementSearch as PlacementSearch
 from upspu_pin.accuracy.placement import place_path as place_path

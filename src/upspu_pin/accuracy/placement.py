@@ -46,6 +46,28 @@ OBJECTIVES = ("max", "rms")
 
 
 @dataclass(frozen=True)
+class PlacementSearch:
+    """How :func:`place_path` searches.
+
+    Attributes:
+        seed: Seed of the optimiser (the same seed gives the same answer).
+        max_evaluations: About how many placements to evaluate, in [10, 1000000]
+            (each solves the statics at every point).
+        popsize: Population per free coordinate of the differential evolution.
+    """
+
+    seed: int = 0
+    max_evaluations: int = 300
+    popsize: int = 8
+
+    def __post_init__(self) -> None:
+        for name, low in (("seed", 0), ("max_evaluations", 10), ("popsize", 4)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= 1_000_000:
+                raise ParameterError(name, value, f"a whole number in [{low}, 1000000]")
+
+
+@dataclass(frozen=True)
 class Placement:
     """The best placement of a path.
 
@@ -93,8 +115,7 @@ def place_path(
     bounds: Mapping[str, tuple[float, float]],
     k: float | Sequence[float] = DEFAULT_K,
     objective: Literal["max", "rms"] = "max",
-    seed: int = 0,
-    max_evaluations: int = 300,
+    search: PlacementSearch | None = None,
     progress: Progress | None = None,
 ) -> Placement:
     """The shift of ``path`` within ``bounds`` that minimises its uncompensated deflection.
@@ -108,9 +129,7 @@ def place_path(
             the others stay. A range need not hold 0.
         k: Actuator stiffness [N/m], one value or one per leg.
         objective: ``"max"`` (worst point) or ``"rms"`` of the position deflection.
-        seed: Seed of the optimiser (the same seed gives the same answer).
-        max_evaluations: About how many placements to evaluate (each solves the
-            statics at every point).
+        search: The optimiser's seed and budget (None: :class:`PlacementSearch` defaults).
         progress: Called as ``progress(done, total)`` with placements evaluated.
 
     Raises:
@@ -126,12 +145,12 @@ def place_path(
     kk = per_leg("k", k, parallel.m)
     if objective not in OBJECTIVES:
         raise ParameterError("objective", objective, "one of max, rms")
-    if (isinstance(max_evaluations, bool) or not isinstance(max_evaluations, int)
-            or not 10 <= max_evaluations <= 1_000_000):
-        raise ParameterError("max_evaluations", max_evaluations, "a whole number in [10, 1000000]")
+    search = PlacementSearch() if search is None else search
+    if not isinstance(search, PlacementSearch):
+        raise ParameterError("search", search, "a PlacementSearch, or None")
     index, box = _bounds(robot, names, bounds)
     count = [0]
-    total = max_evaluations
+    total = search.max_evaluations
 
     def score(offset: np.ndarray) -> float:
         count[0] += 1
@@ -143,9 +162,9 @@ def place_path(
         return value
 
     zero = np.clip(np.zeros(len(index)), box[:, 0], box[:, 1])
-    popsize = 8
-    maxiter = max(1, max_evaluations // (popsize * len(index)) - 1)
-    found = differential_evolution(score, [tuple(b) for b in box], x0=zero, seed=seed, popsize=popsize,
+    popsize = search.popsize
+    maxiter = max(1, search.max_evaluations // (popsize * len(index)) - 1)
+    found = differential_evolution(score, [tuple(b) for b in box], x0=zero, seed=search.seed, popsize=popsize,
                                    maxiter=maxiter, polish=False, tol=1e-6, updating="immediate")
     best = np.asarray(found.x, dtype=float)
     offset = np.zeros(len(names))

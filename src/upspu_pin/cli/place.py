@@ -15,7 +15,7 @@ import sys
 import numpy as np
 
 from upspu_pin.accuracy.paths import WRENCH_COLUMNS, coordinate_names, resolve_name
-from upspu_pin.accuracy.placement import OBJECTIVES, place_path
+from upspu_pin.accuracy.placement import OBJECTIVES, PlacementSearch, place_path
 from upspu_pin.batch.progress import ProgressBar
 from upspu_pin.cli.options import count, scalar_or_list
 from upspu_pin.cli.path_options import add_path_options, machine, path_and_wrench, write_table
@@ -43,7 +43,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
                         "theta2=-5deg:5deg [rad]); the others stay")
     p.add_argument("--objective", choices=OBJECTIVES, default="max",
                    help="minimise the worst point (max, default) or the RMS over the path")
-    p.add_argument("--seed", type=int, default=0, help="seed of the optimiser (default 0)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the optimiser, >= 0 (default 0)")
     p.add_argument("--max-evaluations", type=count, default=300, metavar="N",
                    help="about how many placements to try, each a statics solve per point (default 300)")
     p.add_argument("--out", metavar="PLACED.csv", help="write the placed path (the columns of PATH.csv)")
@@ -82,9 +82,12 @@ def run(args: argparse.Namespace) -> int:
     name = (robot.parallel if isinstance(robot, HybridRobot) else robot).name
     bar = ProgressBar(f"place {name}")
     try:
+        search = PlacementSearch(seed=args.seed, max_evaluations=max(10, args.max_evaluations))
+    except ParameterError as exc:  # name the option
+        raise ParameterError("--" + exc.name.replace("_", "-"), exc.value, exc.expected) from exc
+    try:
         found = place_path(robot, table.targets, wrench=wrench, bounds=bounds, k=scalar_or_list(args.k),
-                           objective=args.objective, seed=args.seed,
-                           max_evaluations=max(10, args.max_evaluations), progress=bar)
+                           objective=args.objective, search=search, progress=bar)
     finally:
         bar.close()
     if args.out:
