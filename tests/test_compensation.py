@@ -14,6 +14,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.optimize import root
 
 import upspu_pin as up
@@ -238,3 +240,26 @@ def test_a_residual_above_the_tolerance_is_refused_not_returned(robot3: up.Robot
     exc = info.value
     assert exc.reason == "no convergence" and isinstance(exc.cause, up.ConvergenceError)
     assert 1e-20 < exc.cause.residual < 1e-10
+
+
+@settings(max_examples=40, deadline=None, derandomize=True)
+@given(
+    robot_name=st.sampled_from(["3ups_pu", "4ups_pu"]),
+    z=st.floats(0.3, 1.4), rx=st.floats(-0.9, 0.9), ry=st.floats(-0.9, 0.9),
+    force=st.tuples(*[st.floats(-300.0, 300.0)] * 3), moment=st.tuples(*[st.floats(-2.0, 2.0)] * 3),
+    k=st.floats(200.0, 1e5),
+)
+def test_any_target_is_compensated_to_the_tolerance_or_refused_with_its_reason(
+    robot_name: str, z: float, rx: float, ry: float, force: tuple[float, float, float],
+    moment: tuple[float, float, float], k: float,
+) -> None:
+    """Never a wrong number: the commands land on the target, or the target is refused."""
+    robot = up.load(robot_name)
+    try:
+        comp = up.compensate(robot, [[z, rx, ry]], wrench=(*force, *moment), k=k, uncompensated=False)
+    except up.UnholdableTargetError as exc:
+        assert exc.index == 0 and exc.reason and isinstance(exc.cause, up.UpspuError)
+        return
+    assert np.abs(comp.residual).max() <= TOL
+    eq = up.loaded_equilibrium(robot, comp.command_poses[0], force=force, moment=moment, k=k)
+    assert np.abs(eq.q_loaded - [z, rx, ry]).max() <= TOL
