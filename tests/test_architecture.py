@@ -25,7 +25,8 @@ RANK = {
     "hybrid": 7,
     "figures": 8,
     "viewer": 8,
-    "cli": 9,
+    "accuracy": 9,
+    "cli": 10,
 }
 
 

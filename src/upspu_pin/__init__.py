@@ -29,6 +29,8 @@ The public API:
 * hybrid machines: :func:`mount` a serial arm (example-robot-data or any
   URDF) on the platform; :func:`tool_compliance` at the tool tip,
   :func:`compare_with_arm_alone`, :func:`hybrid_equilibrium`;
+* accuracy: :func:`compensate` a path's deflection under a process load,
+  :func:`place_path` where it deflects least;
 * :class:`Viewer`, a meshcat viewer of the pose and the compliance ellipsoids;
 * the paper's figures and stiffness maps: :func:`write_paper_figures`,
   :func:`stiffness_map` (matplotlib is imported only to draw).
@@ -37,6 +39,7 @@ Units are SI. Cartesian 6-vectors are [linear; angular] (Pinocchio's order),
 expressed in ``LOCAL_WORLD_ALIGNED`` at the platform centre.
 """
 
+from upspu_pin.accuracy import Compensation, Placement, compensate, place_path
 from upspu_pin.batch import (
     SweepReduction,
     SweepRequest,
@@ -97,6 +100,7 @@ from upspu_pin.errors import (
     SingularMassError,
     SizeLimitError,
     UnderactuatedError,
+    UnholdableTargetError,
     UnknownNameError,
     UnreachablePoseError,
     UpspuError,
@@ -111,6 +115,7 @@ from upspu_pin.figures import (
     figure_curves,
     hybrid_stiffness_map,
     paper_curves,
+    plot_compensation,
     plot_hybrid_map,
     plot_paper_figure,
     plot_parameter_traces,
@@ -195,6 +200,7 @@ __all__ = [
     "CartesianCompliance",
     "Clearance",
     "ClosedChainPose",
+    "Compensation",
     "ConfigurationError",
     "CongruenceStiffness",
     "Constraint",
@@ -237,6 +243,7 @@ __all__ = [
     "ParameterError",
     "PassiveChain",
     "PassiveLegStiffness",
+    "Placement",
     "PlatformJacobian",
     "PortInUseError",
     "PrecisionError",
@@ -258,6 +265,7 @@ __all__ = [
     "ToolCongruenceStiffness",
     "ToolJacobian",
     "UnderactuatedError",
+    "UnholdableTargetError",
     "UnknownNameError",
     "UnreachablePoseError",
     "UpspuError",
@@ -273,6 +281,7 @@ __all__ = [
     "closure_residual",
     "closure_residuals",
     "compare_with_arm_alone",
+    "compensate",
     "congruence_stiffness",
     "constraint_jacobian",
     "deflection_curve",
@@ -302,7 +311,9 @@ __all__ = [
     "optimize",
     "paper_curves",
     "parallel_jacobians",
+    "place_path",
     "platform_jacobian",
+    "plot_compensation",
     "plot_deflection_curve",
     "plot_hybrid_map",
     "plot_paper_figure",
