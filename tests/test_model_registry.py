@@ -183,3 +183,30 @@ def test_the_docs_table_lists_every_model() -> None:
         assert (title, space, needs) == (model.title, model.space, ", ".join(model.needs))
         assert kernels == (", ".join(model.kernels) or "per pose (`batch/fallback.py`)")
     assert set(table) == set(registry.model_names())
+
+
+def _fast_routes(robot: up.Robot, q: np.ndarray, name: str) -> dict[str, np.ndarray]:
+    """The per-pose fast path's compliance of a kernel model (``stiffness_models``)."""
+    models = up.stiffness_models(robot, q)
+    return {"tsm": models.tsm.C, "kcm": models.kcm.C, "dsm": models.dsm.C}[name]
+
+
+@pytest.mark.parametrize("name", registry.kernel_models())
+def test_the_per_pose_fast_path_equals_each_kernel_model(robot: up.Robot, name: str) -> None:
+    model = registry.get(name)
+    for qi in _poses(robot, 20, seed=5):
+        reference = model.evaluate(robot, qi, up.ModelParameters()).C
+        assert np.abs(_fast_routes(robot, qi, name) - reference).max() <= 1e-12 * np.abs(reference).max()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", registry.kernel_models())
+def test_the_numba_kernel_equals_each_kernel_model(robot: up.Robot, name: str) -> None:
+    pytest.importorskip("numba")
+    model = registry.get(name)
+    q = _poses(robot, 50, seed=9)
+    result = up.sweep(robot, q, kernel="numba", full=True, k=[900.0, 1000.0, 1200.0])
+    parameters = up.ModelParameters(k=[900.0, 1000.0, 1200.0])
+    for i, qi in enumerate(q):
+        reference = model.evaluate(robot, qi, parameters).C
+        assert np.abs(result[f"{name}_C"][i] - reference).max() <= 1e-12 * np.abs(reference).max()
