@@ -53,18 +53,28 @@ def add_passive_option(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def add_extra_model_options(parser: argparse.ArgumentParser) -> None:
-    """``--models ksm,cct,vjm``, the load, ``--passive-stiffness`` and ``--link``."""
+def add_models_option(parser: argparse.ArgumentParser, *, note: str = "") -> None:
+    """``--models NAME[,NAME...]``: the registered models beyond the paper's three."""
     parser.add_argument("--models", action="append", default=[], metavar="NAME[,NAME...]",
                         help="extra models, comma-separated or repeated: " + ", ".join(extra_models())
-                             + " (all for every one)")
-    add_load_options(parser)
-    add_passive_option(parser)
+                             + " (all for every one)" + note)
+
+
+def add_link_option(parser: argparse.ArgumentParser) -> None:
+    """``--link E=... d=...``: the VJM's links."""
     parser.add_argument(
         "--link", nargs="+", default=None, metavar="NAME=VALUE",
         help="VJM link parameters: E=Pa nu=1 d=m housing=m rod=m (default steel: E=210e9, "
              "nu=0.3, d=2*leg_radius, the URDF's housing and rod lengths); E=inf for rigid",
     )
+
+
+def add_extra_model_options(parser: argparse.ArgumentParser) -> None:
+    """``--models ksm,cct,vjm``, the load, ``--passive-stiffness`` and ``--link``."""
+    add_models_option(parser)
+    add_load_options(parser)
+    add_passive_option(parser)
+    add_link_option(parser)
 
 
 def parse_models(values: str | Sequence[str]) -> tuple[str, ...]:

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import argparse
 
-from upspu_pin.cli._extra_models import parse_links
+from upspu_pin.cli._extra_models import add_link_option, parse_links
 from upspu_pin.cli.options import (
     add_actuators,
     add_model,
@@ -53,8 +53,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("--stiffness", type=str.upper, choices=FREQUENCY_STIFFNESS, default="TSM",
                    help="stiffness of the frequencies: TSM (rigid links) or VJM (flexible links) "
                         "(default TSM)")
-    p.add_argument("--link", nargs="+", default=None, metavar="NAME=VALUE",
-                   help="VJM link parameters, as for stiffness --models vjm: E=Pa nu=1 d=m housing=m rod=m")
+    add_link_option(p)
     p.add_argument("--payload", type=number, default=0.0, metavar="KG",
                    help="payload mass [kg] on the platform (default 0)")
     p.add_argument("--payload-com", type=number, nargs=3, default=[0.0, 0.0, 0.0],

@@ -13,22 +13,24 @@ import argparse
 from typing import Any
 
 from upspu_pin.batch.request import SweepRequest
-from upspu_pin.cli._extra_models import extra_models, parse_links, parse_models, parse_passive_stiffness
+from upspu_pin.cli._extra_models import (
+    add_link_option,
+    add_models_option,
+    add_passive_option,
+    parse_links,
+    parse_models,
+    parse_passive_stiffness,
+)
 from upspu_pin.cli.options import scalar_or_list
 from upspu_pin.errors import ParameterError
 
 
 def add_sweep_model_options(parser: argparse.ArgumentParser) -> None:
     """``--models``, ``--passive-stiffness`` and ``--link`` of a sweep or a map."""
-    parser.add_argument("--models", action="append", default=[], metavar="NAME[,NAME...]",
-                        help="more models to compute, per pose, comma-separated or repeated: "
-                             + ", ".join(extra_models()) + " (all for every one); with cct, "
-                             "--force/--moment are its load at the platform centre")
-    parser.add_argument("--passive-stiffness", nargs="+", default=None, metavar="NAME=VALUE",
-                        help="KSM: the passive leg's stiffness, lateral=N/m torsion=N*m/rad "
-                             "(defaults 1e6 and 1e4)")
-    parser.add_argument("--link", nargs="+", default=None, metavar="NAME=VALUE",
-                        help="VJM link parameters: E=Pa nu=1 d=m housing=m rod=m (default steel)")
+    add_models_option(parser, note="; computed per pose; with cct, --force/--moment are its load at "
+                                   "the platform centre")
+    add_passive_option(parser)
+    add_link_option(parser)
 
 
 def models_of(args: argparse.Namespace) -> tuple[str, ...]:
