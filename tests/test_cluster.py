@@ -28,22 +28,23 @@ AXES = {"z": "0.1:2.3:23", "theta2": "-1.2:1.2:7", "theta3": "-1.0:1.0:5"}  # so
 CHUNK = 100
 
 
-@pytest.fixture(scope="module")
-def process_client() -> Iterator[Any]:
-    """Two worker processes: every task's inputs are pickled to them."""
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+def _two_workers(*, processes: bool) -> Iterator[Any]:
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=processes,
                                   dashboard_address=":0") as cluster, \
             distributed.Client(cluster) as client:
         yield client
+
+
+@pytest.fixture(scope="module")
+def process_client() -> Iterator[Any]:
+    """Two worker processes: every task's inputs are pickled to them."""
+    yield from _two_workers(processes=True)
 
 
 @pytest.fixture(scope="module")
 def thread_client() -> Iterator[Any]:
     """Two workers in this process (a monkeypatch reaches them)."""
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
-                                  dashboard_address=":0") as cluster, \
-            distributed.Client(cluster) as client:
-        yield client
+    yield from _two_workers(processes=False)
 
 
 def files(store: Path) -> dict[str, bytes]:

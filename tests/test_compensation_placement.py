@@ -86,21 +86,16 @@ def test_a_path_table_reads_aliases_and_wrench_columns(robot3: up.Robot, tmp_pat
     np.testing.assert_array_equal(table.targets, [[0.8, 0, 0.1], [0.7, 0.2, 0]])
     assert table.wrench is not None
     np.testing.assert_array_equal(table.wrench, [[0, 0, -100, 0.5, 0, 0], [0, 0, -50, 0, 0, 0]])
-    f.write_text("z,theta2\n0.8,0\n")
-    with pytest.raises(up.ModelFileError, match="lacks the coordinate column"):
-        read_path(robot3, f)
-    f.write_text("z,theta2,theta3,speed\n0.8,0,0,1\n")
-    with pytest.raises(up.ModelFileError, match="column 4 'speed'"):
-        read_path(robot3, f)
-    f.write_text("z,theta2,theta3\n0.8,0,0\n0.8,nan,0\n")
-    with pytest.raises(up.ModelFileError, match="row 3, column 'theta2'"):
-        read_path(robot3, f)
-    f.write_text("z,theta2,theta3\n0.8,0\n")
-    with pytest.raises(up.ModelFileError, match="row 2 has 2 cells"):
-        read_path(robot3, f)
-    f.write_text("z,theta2,theta3\n")
-    with pytest.raises(up.ModelFileError, match="at least one row"):
-        read_path(robot3, f)
+    for text, message in (
+        ("z,theta2\n0.8,0\n", "lacks the coordinate column"),
+        ("z,theta2,theta3,speed\n0.8,0,0,1\n", "column 4 'speed'"),
+        ("z,theta2,theta3\n0.8,0,0\n0.8,nan,0\n", "row 3, column 'theta2'"),
+        ("z,theta2,theta3\n0.8,0\n", "row 2 has 2 cells"),
+        ("z,theta2,theta3\n", "at least one row"),
+    ):
+        f.write_text(text)
+        with pytest.raises(up.ModelFileError, match=message):
+            read_path(robot3, f)
 
 
 def test_a_path_table_must_be_a_bounded_regular_file(robot3: up.Robot, tmp_path: Path) -> None:

@@ -34,20 +34,16 @@ def _one_line(exc: pytest.ExceptionInfo[BaseException]) -> str:
     return text
 
 
-def test_arm_without_movable_joint(robot: up.Robot, tmp_path: Path) -> None:
-    path = tmp_path / "stiff.urdf"
-    path.write_text(FIXED_ONLY)
+@pytest.mark.parametrize(("text", "message"), [
+    (FIXED_ONLY, "no movable joint"),
+    (CONTINUOUS, "1-DOF revolute or prismatic"),
+], ids=["without_movable_joint", "with_continuous_joint"])
+def test_arm_that_is_not_one(robot: up.Robot, tmp_path: Path, text: str, message: str) -> None:
+    path = tmp_path / "arm.urdf"
+    path.write_text(text)
     with pytest.raises(up.ConventionError) as exc:
         mount(robot, path, joint_stiffness=10.0)
-    assert "no movable joint" in _one_line(exc)
-
-
-def test_arm_with_continuous_joint(robot: up.Robot, tmp_path: Path) -> None:
-    path = tmp_path / "spin.urdf"
-    path.write_text(CONTINUOUS)
-    with pytest.raises(up.ConventionError) as exc:
-        mount(robot, path, joint_stiffness=10.0)
-    assert "1-DOF revolute or prismatic" in _one_line(exc)
+    assert message in _one_line(exc)
 
 
 def test_unknown_arm_name_lists_the_available_ones(robot: up.Robot) -> None:

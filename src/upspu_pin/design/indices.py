@@ -37,15 +37,16 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from upspu_pin.batch import SweepResult, sweep
+from upspu_pin.batch.request import SweepRequest, request_of
 from upspu_pin.description.axes import joint_code
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ParameterError, UnknownNameError
 from upspu_pin.kinematics.jacobians import TWIST_AXES
-from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K
 from upspu_pin.stiffness import registry
 
 #: The unit of a compliance trace (the paper's "sum of the compliance": mixed units).
@@ -216,13 +217,13 @@ def indices_from_sweep(
 def workspace_indices(
     robot: Robot,
     q: Sequence[Sequence[float]] | np.ndarray,
+    request: SweepRequest | None = None,
+    /,
     *,
     model: str = "tsm",
     measure: str = "trace",
     percentile: float = 95.0,
-    k: float | Sequence[float] = DEFAULT_K,
-    c: float | Sequence[float] = DEFAULT_C,
-    kernel: str = "auto",
+    **options: Any,
 ) -> WorkspaceIndices:
     """Sweep the task workspace ``q`` and reduce it to the global indices.
 
@@ -232,9 +233,11 @@ def workspace_indices(
         model: A registered model (``"tsm"``, ``"kcm"``, ``"dsm"``, ``"ksm"``, ...).
         measure: ``"trace"`` or an axis (see :func:`indices_from_sweep`).
         percentile: The percentile level [%].
-        k: Actuator stiffness for the TSM and DSM [N/m].
-        c: Actuator compliance for the KCM [m/N].
-        kernel: The sweep's kernel (``"auto"``, ``"numba"``, ``"numpy"``).
+        request: The sweep's options (:class:`~upspu_pin.batch.request.SweepRequest`: ``k``,
+            ``c``, ``kernel``, the models' parameters, ...); its ``limits`` is always True
+            here (the valid fraction means "reachable and regular"), and ``model`` is added
+            to its models.
+        **options: Fields of the request to set or replace, by name.
 
     Raises:
         UnknownNameError, ParameterError: See :func:`indices_from_sweep`
@@ -242,5 +245,6 @@ def workspace_indices(
     """
     _level(percentile)
     check_compliance_model(model)
-    result = sweep(robot, q, k=k, c=c, kernel=kernel, limits=True, models=(model,))
+    req = request_of(request, options)
+    result = sweep(robot, q, req, limits=True, models=(*req.models, model))
     return indices_from_sweep(result, model=model, measure=measure, percentile=percentile)
