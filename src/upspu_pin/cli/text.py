@@ -74,6 +74,7 @@ def table(
     return [line.rstrip() for line in lines]
 
 
+#: Labels of a payload's matrices and vectors, by key: one sequence for rows and columns, or (rows, columns).
 Labels = Mapping[str, "Sequence[str] | tuple[Sequence[str], Sequence[str]]"]
 
 

@@ -8,14 +8,14 @@ strings (:func:`upspu_pin.batch.parse_grid`, ``design_sweep``'s ``q_grid``,
 **Names.** A passive coordinate is named by its joint (``passive_pz``) or, for
 joints named ``<prefix>_<code>`` with ``code`` one of ``px py pz rx ry rz``:
 
-=====================  ===========================================
-name                   means
-=====================  ===========================================
-``pz``, ``rx`` ...     the joint with that code
-``x``, ``y``, ``z``    the prismatic ``px``, ``py``, ``pz``
-``theta_x`` ...        the revolute ``rx``, ``ry``, ``rz`` (also ``thetax`` ...)
-``theta2``, ``theta3`` the paper's names of the U angles: ``rx``, ``ry``
-=====================  ===========================================
+========================  ==========================================================
+name                      means
+========================  ==========================================================
+``pz``, ``rx`` ...        the joint with that code
+``x``, ``y``, ``z``       the prismatic ``px``, ``py``, ``pz``
+``theta_x`` ...           the revolute ``rx``, ``ry``, ``rz`` (also ``thetax`` ...)
+``theta2``, ``theta3``    the paper's names of the U angles: ``rx``, ``ry``
+========================  ==========================================================
 
 Names are case-insensitive. An alias that two joints would answer to is
 refused (the joint names always work). ``theta_x`` here is the *joint* angle

@@ -25,8 +25,9 @@ from functools import cached_property
 
 import numpy as np
 
-#: Codes of the joint kinds in :attr:`RobotGeometry.kinds`.
+#: Code of a prismatic joint in :attr:`RobotGeometry.kinds`.
 PRISMATIC = 0
+#: Code of a revolute joint in :attr:`RobotGeometry.kinds`.
 REVOLUTE = 1
 
 

@@ -42,6 +42,7 @@ _PAIRED: dict[str, float] = {
     "base_angle": 30.0, "base_stagger": -40.0, "platform_angle": 0.0, "platform_stagger": 40.0,
 }
 
+#: The variants that ship with the package, by name: what :func:`~upspu_pin.description.load.load` takes.
 VARIANTS: dict[str, Variant] = {
     v.name: v
     for v in (

@@ -83,7 +83,7 @@ class SelfWeightDeflection:
         exact_deflection: (n,) q_loaded - q, the equilibrium under the
             configuration-dependent weights [m, rad].
         linear_error: (n,) linear_deflection - exact_deflection [m, rad].
-        linear_relative_error: (n,) |linear_error| / |exact_deflection| per coordinate [1].
+        linear_relative_error: (n,) ``|linear_error| / |exact_deflection|`` per coordinate [1].
         q_loaded: (n,) passive coordinates at the exact equilibrium [m, rad].
         nonlinear: Whether ``deflection`` is the exact one.
         load: The gravity load at the unloaded pose.

@@ -50,7 +50,7 @@ JOINT_STIFFNESS_RANGE = (1e-100, 1e100)
 MAX_OFFSET = 100.0
 #: The largest roll, pitch or yaw of ``at`` [rad].
 MAX_ANGLE = 2 * math.pi
-#: How far a placement's rotation R may be from a rotation: max |R^T R - I| and |det R - 1|.
+#: How far a placement's rotation R may be from a rotation: max ``|R^T R - I|`` and ``|det R - 1|``.
 ROTATION_TOLERANCE = 1e-9
 
 

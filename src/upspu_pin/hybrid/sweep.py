@@ -80,11 +80,6 @@ class HybridSweepResult:
         outside_u_limits: (N,) a leg's U cannot reach within its limits.
         outside_arm_limits: (N,) an arm joint outside its limits.
         singular: (N,) the parallel module is singular.
-
-    The four flags of the parallel module are the first part of its validity
-    rule that fails (in the rule's order, as the per-pose route's error
-    says), so at most one is set per pose; ``outside_arm_limits`` is set
-    wherever an arm joint is outside its limits, whatever the parallel module.
         coordinates: Names of the columns of ``q_passive`` then ``arm_q``.
         units: Their units.
         axes: Labels of the Cartesian columns, [linear; angular].
@@ -93,6 +88,11 @@ class HybridSweepResult:
         joint_stiffness: Arm joint stiffness [N·m/rad or N/m].
         wrench: The load [F; M] [N, N·m] of ``stiffness_ratio``, or None.
         workers: Threads used.
+
+    The four flags of the parallel module are the first part of its validity
+    rule that fails (in the rule's order, as the per-pose route's error
+    says), so at most one is set per pose; ``outside_arm_limits`` is set
+    wherever an arm joint is outside its limits, whatever the parallel module.
     """
 
     q_passive: np.ndarray

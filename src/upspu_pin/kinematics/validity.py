@@ -467,7 +467,9 @@ def check_pose(
             when None: inverse kinematics does not need J).
 
     Raises:
-        JointLimitError, UnreachablePoseError, SingularConfigurationError.
+        JointLimitError: A passive coordinate is outside its limits.
+        UnreachablePoseError: A leg is outside its stroke, or a U angle outside its limits.
+        SingularConfigurationError: J_rigid is singular (part 4).
     """
     geom = robot.geometry
     if _any_near_a_bound(geom, q, lengths, leg_vectors):

@@ -44,8 +44,9 @@ from upspu_pin.viewer.ellipsoids import (
 from upspu_pin.viewer.meshes import TriangleMesh, screen_mesh_files
 from upspu_pin.viewer.scene import Shape, _corners, _urdf_shape, mesh_root
 
-#: The model name of the tool-tip ellipsoids, and their colour (0xRRGGBB).
+#: The model name of the tool-tip ellipsoids.
 TOOL_MODEL = "tool"
+#: The colour of the tool-tip ellipsoids (0xRRGGBB).
 TOOL_COLOR = 0xE41A8C
 #: The arm's colour where its URDF gives none (Pinocchio's default grey would vanish on the background).
 ARM_RGBA = (0.1, 0.55, 0.58, 1.0)

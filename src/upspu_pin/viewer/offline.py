@@ -169,6 +169,7 @@ class SharedPayloads:
     """The table of long payloads of a page, each stored once, and commands that reference it."""
 
     def __init__(self) -> None:
+        #: The long payloads, each once, in order of first use.
         self.payloads: list[bytes] = []
         self._index: dict[bytes, int] = {}
 

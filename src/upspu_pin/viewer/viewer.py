@@ -159,6 +159,7 @@ class Viewer:
         self._frames, self._fps = 0, 30.0
         self._path: np.ndarray | None = None
         self.camera: CameraView | None = None
+        #: Where each model's ellipsoids stand beside the robot, by model name [m].
         self.offsets: dict[str, np.ndarray] = {}
         self._see_through = False
         if open_browser and not offline:
