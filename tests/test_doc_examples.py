@@ -174,7 +174,7 @@ def test_the_blocks_not_run_are_counted_and_listed() -> None:
     assert all(b.reason for b in skipped), "a block marked not run must say why"
     # What is run: most of them. A new block marked not run is a decision: count it here.
     assert len(examples) - len(skipped) >= 20
-    assert len(skipped) == 12, listing
+    assert len(skipped) == 13, listing
 
 
 def test_every_marker_stands_above_a_block() -> None:

@@ -34,6 +34,8 @@ Units are SI. Cartesian 6-vectors are [linear; angular] (Pinocchio's order),
 expressed in ``LOCAL_WORLD_ALIGNED`` at the platform centre.
 """
 
+from importlib import metadata as _metadata
+
 from upspu_pin.batch import (
     SweepReduction,
     SweepResult,
@@ -168,7 +170,17 @@ from upspu_pin.stiffness.vjm import LinkStiffness, VirtualJointStiffness, virtua
 from upspu_pin.viewer.hybrid_viewer import HybridViewer
 from upspu_pin.viewer.viewer import Viewer
 
-__version__ = "0.1.0"
+
+def _installed_version() -> str:
+    """The version of the installed ``upspu-pin`` distribution, or ``0+unknown`` when it is not installed."""
+    try:
+        return _metadata.version("upspu-pin")
+    except _metadata.PackageNotFoundError:  # run from a source tree that was never installed
+        return "0+unknown"
+
+
+#: The installed distribution's version (its metadata, from pyproject.toml: one home).
+__version__ = _installed_version()
 
 __all__ = [
     "AXIS_ORDERS",

@@ -98,13 +98,13 @@ def subcommand_modules() -> list[ModuleType]:
 
 def build_parser() -> argparse.ArgumentParser:
     """The top-level parser with every subcommand."""
-    from upspu_pin import __version__
+    from upspu_pin import _installed_version
 
     parser = _Parser(
         prog="upspu-pin",
         description="Stiffness models (TSM, KCM, DSM) of the nUPS-PU family, with Pinocchio.",
     )
-    parser.add_argument("--version", action="version", version=f"upspu-pin {__version__}")
+    parser.add_argument("--version", action="version", version=f"upspu-pin {_installed_version()}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for module in subcommand_modules():
