@@ -8,13 +8,13 @@ purpose, in Python with the keyword (``max_poses=``...), on the command line
 with the option (``--max-poses``...), or for every call with the environment
 variable (``UPSPU_MAX_POSES``...).
 
-========================  ============  ==========================
-what                      default       raised with
-========================  ============  ==========================
-poses of one sweep        10,000,000    ``max_poses``, ``UPSPU_MAX_POSES``
-designs of a design sweep 10,000        ``max_designs``, ``UPSPU_MAX_DESIGNS``
-frames of an animation    2,000         ``max_frames``, ``UPSPU_MAX_FRAMES``
-========================  ============  ==========================
+=========================  ============  ========================================
+what                       default       raised with
+=========================  ============  ========================================
+poses of one sweep         10,000,000    ``max_poses``, ``UPSPU_MAX_POSES``
+designs of a design sweep  10,000        ``max_designs``, ``UPSPU_MAX_DESIGNS``
+frames of an animation     2,000         ``max_frames``, ``UPSPU_MAX_FRAMES``
+=========================  ============  ========================================
 
 Without a raised limit, a sweep is also refused when its estimated memory
 exceeds the memory the system has available (``MemAvailable``); a limit

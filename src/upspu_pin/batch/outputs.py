@@ -54,7 +54,7 @@ class Outputs(NamedTuple):
         kcm_C_diag: (N, 6) diag of the KCM compliance, [linear; angular].
         tsm_C_trace: (N,).
         kcm_C_trace: (N,).
-        sigma_sq_sum: (N,) sum of sigma_i^2 of J_rigid (|J_rigid|_F^2), the DSM's
+        sigma_sq_sum: (N,) sum of sigma_i^2 of J_rigid (``|J_rigid|_F^2``), the DSM's
             scale: the DSM (diagonal, trace, full matrices) is the TSM's times it
             (:class:`~upspu_pin.batch.result.SweepResult` forms it).
         sigma_min: (N,) smallest singular value of J_rigid (the largest is not

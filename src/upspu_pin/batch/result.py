@@ -75,7 +75,7 @@ class SweepResult:
         kcm_C_trace: (N,) trace of the KCM compliance.
         sigma_min: (N,) smallest singular value of J_rigid [1 or m/rad].
         condition: (N,) sigma_max / sigma_min of J_rigid.
-        sigma_sq_sum: (N,) sum of sigma_i^2 of J_rigid (= |J_rigid|_F^2), the
+        sigma_sq_sum: (N,) sum of sigma_i^2 of J_rigid (= ``|J_rigid|_F^2``), the
             scale of the DSM: ``dsm_C_diag`` and ``dsm_C_trace`` are the TSM's
             times it (computed on first use; a sweep stores the DSM once, as
             this one number a pose).
