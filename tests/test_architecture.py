@@ -25,7 +25,8 @@ RANK = {
     "hybrid": 6,
     "figures": 7,
     "viewer": 7,
-    "cli": 8,
+    "accuracy": 8,
+    "cli": 9,
 }
 
 

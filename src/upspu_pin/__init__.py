@@ -26,6 +26,8 @@ The public API:
 * hybrid machines: :func:`mount` a serial arm (example-robot-data or any
   URDF) on the platform; :func:`tool_compliance` at the tool tip,
   :func:`compare_with_arm_alone`, :func:`hybrid_equilibrium`;
+* accuracy: :func:`calibrate` the stiffness from :class:`Measurements`
+  (:func:`read_measurements`), :func:`plan_measurements` (where to measure);
 * :class:`Viewer`, a meshcat viewer of the pose and the compliance ellipsoids;
 * the paper's figures and stiffness maps: :func:`write_paper_figures`,
   :func:`stiffness_map` (matplotlib is imported only to draw).
@@ -34,6 +36,17 @@ Units are SI. Cartesian 6-vectors are [linear; angular] (Pinocchio's order),
 expressed in ``LOCAL_WORLD_ALIGNED`` at the platform centre.
 """
 
+from upspu_pin.accuracy import (
+    Calibration,
+    Identifiability,
+    MeasurementPlan,
+    Measurements,
+    calibrate,
+    candidate_table,
+    measurement_table,
+    plan_measurements,
+    read_measurements,
+)
 from upspu_pin.batch import (
     SweepReduction,
     SweepResult,
@@ -82,6 +95,7 @@ from upspu_pin.errors import (
     ConvergenceError,
     JointLimitError,
     LoadCapacityError,
+    MeasurementError,
     MissingDependencyError,
     MissingOptionError,
     ModelFileError,
@@ -93,6 +107,7 @@ from upspu_pin.errors import (
     SingularMassError,
     SizeLimitError,
     UnderactuatedError,
+    UnidentifiableError,
     UnknownNameError,
     UnreachablePoseError,
     UpspuError,
@@ -179,6 +194,7 @@ __all__ = [
     "TWIST_AXES",
     "VARIANTS",
     "ArmComparison",
+    "Calibration",
     "CartesianCompliance",
     "Clearance",
     "ClosedChainPose",
@@ -201,6 +217,7 @@ __all__ = [
     "HybridStiffnessMap",
     "HybridSweepResult",
     "HybridViewer",
+    "Identifiability",
     "JointLimitError",
     "JointStiffness",
     "KinetostaticStiffness",
@@ -208,6 +225,9 @@ __all__ = [
     "LinkStiffness",
     "LoadCapacityError",
     "MapAxis",
+    "MeasurementError",
+    "MeasurementPlan",
+    "Measurements",
     "MissingDependencyError",
     "MissingOptionError",
     "ModelFileError",
@@ -240,6 +260,7 @@ __all__ = [
     "ToolCongruenceStiffness",
     "ToolJacobian",
     "UnderactuatedError",
+    "UnidentifiableError",
     "UnknownNameError",
     "UnreachablePoseError",
     "UpspuError",
@@ -251,6 +272,8 @@ __all__ = [
     "WriteSummary",
     "__version__",
     "available_arms",
+    "calibrate",
+    "candidate_table",
     "clearances",
     "closure_residual",
     "closure_residuals",
@@ -279,11 +302,13 @@ __all__ = [
     "load",
     "load_arm",
     "loaded_equilibrium",
+    "measurement_table",
     "mount",
     "natural_frequencies",
     "optimize",
     "paper_curves",
     "parallel_jacobians",
+    "plan_measurements",
     "platform_jacobian",
     "plot_deflection_curve",
     "plot_hybrid_map",
@@ -291,6 +316,7 @@ __all__ = [
     "plot_parameter_traces",
     "plot_pareto_front",
     "plot_stiffness_map",
+    "read_measurements",
     "reduced_mass_matrix",
     "save_design_plots",
     "save_hybrid_map",

@@ -432,3 +432,56 @@ def format_seconds(value: float) -> str:
         if value >= size:
             return f"{value / size:.3g} {unit}"
     return f"{value:.2g} s"
+
+
+class MeasurementError(UpspuError, ValueError):
+    """A table of measurements (a CSV file or arrays) has a bad row, column or value.
+
+    Attributes:
+        source: The file or table.
+        row: The row, counted from 1 among the data rows (0: the whole table or its header).
+        column: The column (or array) at fault.
+        value: The value found.
+        expected: What a valid value looks like.
+    """
+
+    def __init__(self, source: str, row: int, column: str, value: object, expected: str) -> None:
+        self.source = source
+        self.row = row
+        self.column = column
+        self.value = value
+        self.expected = expected
+        where = f"row {row}, column {column}" if row else f"column {column}"
+        super().__init__(f"{source}: {where}: {value!r} is invalid: expected {expected}")
+
+
+class UnidentifiableError(UpspuError):
+    """The measurements cannot separate the parameters asked for: the fit is refused, not made.
+
+    The weighted identification Jacobian (residuals per relative change of
+    each parameter) has fewer independent columns than parameters.
+
+    Attributes:
+        parameters: The parameters asked for.
+        rank: The number of parameter combinations the data identify.
+        singular_values: The Jacobian's singular values, largest first.
+        identified: The combinations the data identify (relative changes, ``"0.71 k[leg1] + ..."``).
+        unidentified: The combinations they cannot see.
+        condition: Largest over smallest singular value (inf when one is 0).
+    """
+
+    def __init__(self, parameters: Sequence[str], rank: int, singular_values: Sequence[float],
+                 identified: Sequence[str], unidentified: Sequence[str], condition: float) -> None:
+        self.parameters = tuple(parameters)
+        self.rank = rank
+        self.singular_values = tuple(singular_values)
+        self.identified = tuple(identified)
+        self.unidentified = tuple(unidentified)
+        self.condition = condition
+        super().__init__(
+            f"the measurements identify {rank} of {len(self.parameters)} parameters "
+            f"({', '.join(self.parameters)}; condition {condition:.3g}): they identify "
+            f"{'; '.join(self.identified) or 'nothing'}, but cannot see {'; '.join(self.unidentified)} "
+            "(relative changes); add measurements with loads along other directions or at other "
+            "poses, or fit fewer parameters"
+        )
