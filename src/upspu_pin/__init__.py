@@ -133,6 +133,7 @@ from upspu_pin.figures import (
     stiffness_map,
     write_paper_figures,
 )
+from upspu_pin.figures.calibration_plot import plot_calibration
 from upspu_pin.figures.deflection import DeflectionCurve, deflection_curve, plot_deflection_curve
 from upspu_pin.hybrid import (
     TOOL_FRAME,
@@ -310,6 +311,7 @@ __all__ = [
     "parallel_jacobians",
     "plan_measurements",
     "platform_jacobian",
+    "plot_calibration",
     "plot_deflection_curve",
     "plot_hybrid_map",
     "plot_paper_figure",

@@ -195,9 +195,9 @@ class Calibration:
 
     @property
     def model_options(self) -> dict[str, Any]:
-        """``k`` and ``passive`` to pass to every model.
+        """``k`` per leg, and ``passive`` when there is a compliant passive leg, as the statics takes them.
 
-        ``loaded_equilibrium(cal.robot, q, **cal.model_options)``, ``sweep(..., **cal.model_options)``.
+        ``loaded_equilibrium(cal.robot, q, **cal.model_options)``; the other models take ``k=cal.k``.
         """
         options: dict[str, Any] = {"k": self.k.tolist()}
         if self.passive is not None:
@@ -248,21 +248,34 @@ class Calibration:
         }
 
 
-def component_sigma(table: Measurements, sigma: tuple[float, float] | None) -> np.ndarray:
+def component_sigma(table: Measurements, sigma: tuple[float | None, float | None] | None) -> np.ndarray:
     """(N, 6) the standard deviation of each measured component [m, rad]: the row's own, else ``sigma``.
+
+    Args:
+        table: The measurements.
+        sigma: (sigma_m, sigma_rad) [m, rad] for rows without their own; either may be None
+            (then only rows that give their own may measure that kind).
 
     Raises:
         MissingOptionError: A measured component has no standard deviation (neither the row's nor ``sigma``).
-        ParameterError: ``sigma`` is not two numbers > 0.
+        ParameterError: ``sigma`` is not two numbers > 0 (or None).
     """
+    expected = "(sigma_m, sigma_rad): two finite numbers > 0 [m, rad], either may be None"
+    if sigma is None:
+        sigma = (None, None)
+    if isinstance(sigma, (str, bytes)) or not isinstance(sigma, (tuple, list)) or len(sigma) != 2:
+        raise ParameterError("sigma", sigma, expected)
     default = np.full(2, np.nan)
-    if sigma is not None:
-        try:
-            default = np.array([float(v) for v in sigma])
-        except (TypeError, ValueError):
-            raise ParameterError("sigma", sigma, "(sigma_m, sigma_rad): two numbers > 0 [m, rad]") from None
-        if default.shape != (2,) or not (default > 0).all() or not np.isfinite(default).all():
-            raise ParameterError("sigma", sigma, "(sigma_m, sigma_rad): two finite numbers > 0 [m, rad]")
+    for j, value in enumerate(sigma):
+        if value is None:
+            continue
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, (int, float, np.floating))
+            or not 0 < value < np.inf
+        ):
+            raise ParameterError("sigma", sigma, expected)
+        default[j] = float(value)
     per_row = np.where(np.isnan(table.sigma), default, table.sigma)
     out = np.repeat(per_row, 3, axis=1)
     missing = table.measured & np.isnan(out)
@@ -291,7 +304,7 @@ def calibrate(
     k: float | Sequence[float] = DEFAULT_K,
     passive: PassiveLegStiffness | None = None,
     bounds: Mapping[str, tuple[float, float]] | None = None,
-    sigma: tuple[float, float] | None = None,
+    sigma: tuple[float | None, float | None] | None = None,
     progress: Callable[[int, float], None] | None = None,
 ) -> Calibration:
     """Identify stiffness parameters from measurements, by weighted nonlinear least squares on the statics.

@@ -131,7 +131,7 @@ def plan_measurements(
     k: float | Sequence[float] = DEFAULT_K,
     passive: PassiveLegStiffness | None = None,
     criterion: str = "D",
-    sigma: tuple[float, float] | None = None,
+    sigma: tuple[float | None, float | None] | None = None,
 ) -> MeasurementPlan:
     """Choose ``n`` measurements from ``candidates`` that identify the parameters best.
 

@@ -1,0 +1,196 @@
+"""``upspu-pin plan-measurements``: where to measure, for a calibration (:func:`upspu_pin.plan_measurements`).
+
+The candidates are every pose of ``--grid`` (the grammar of ``sweep``; axes
+not given stay at the home pose; with ``--mount`` the arm joints too, or
+``--arm-q``) under every load of ``--loads`` (``fz``, ``-mx``, ...; a force of
+``--force-size`` N, a moment of ``--moment-size`` N·m). The chosen
+measurements are printed (text or ``--json``) with their expected standard
+errors beside the median of random plans of the same size; ``--out`` writes
+them as a measurements CSV to fill in (pose [m, rad], ``fx..mz`` [N, N·m],
+empty ``dx..rz`` [m, rad]).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+import numpy as np
+
+from upspu_pin.accuracy.csv_table import write_plan
+from upspu_pin.accuracy.measurements import WRENCH_COLUMNS, Machine
+from upspu_pin.accuracy.plan import CRITERIA, candidate_table, plan_measurements
+from upspu_pin.batch.grid import pose_grid
+from upspu_pin.cli._extra_models import add_passive_option, parse_passive_stiffness
+from upspu_pin.cli.mount_options import add_mount_options, mounted, parse_arm_q
+from upspu_pin.cli.options import (
+    add_actuators,
+    add_model,
+    count,
+    design_payload,
+    load_model,
+    number,
+    scalar_or_list,
+)
+from upspu_pin.description.axes import fill_unset, parse_assignments
+from upspu_pin.description.robot import Robot
+from upspu_pin.errors import ParameterError
+from upspu_pin.hybrid.mount import HybridRobot
+from upspu_pin.io.json_text import json_text
+
+#: The largest candidate set [candidates]: each one is a solve of the statics.
+MAX_CANDIDATES = 20_000
+
+
+def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Register the subcommand."""
+    p = sub.add_parser(
+        "plan-measurements",
+        help="choose the poses and loads to measure for a calibration (D- or G-optimal)",
+        description="Pick --n measurements (pose and load) from the candidates: every pose of --grid "
+        "under every load of --loads, by an exchange algorithm: D-optimal (the smallest confidence "
+        "ellipsoid of the parameters) or G (the lowest worst-case prediction variance of the compliance "
+        "over the candidates). Prints the plan and its expected standard errors beside those of random "
+        "plans of the same size.",
+    )
+    add_model(p)
+    p.add_argument(
+        "--grid",
+        nargs="+",
+        required=True,
+        metavar="AXIS=VALUES",
+        help="candidate poses, as for sweep: z=0.5:0.8:4 theta2=-0.3:0.3:4 (others at home)",
+    )
+    p.add_argument(
+        "--loads",
+        nargs="+",
+        default=None,
+        metavar="AXIS",
+        help="candidate load directions: fx fy fz mx my mz (both signs), or signed: +fz "
+        "(--loads=-fz for a negative one alone); default: both signs of all six",
+    )
+    p.add_argument("--force-size", type=number, default=10.0, metavar="N", help="force magnitude [N] (10)")
+    p.add_argument(
+        "--moment-size", type=number, default=0.5, metavar="NM", help="moment magnitude [N m] (0.5)"
+    )
+    p.add_argument("--n", type=count, required=True, metavar="N", help="how many measurements to choose")
+    p.add_argument("--criterion", choices=CRITERIA, default="D", help="D-optimal (default) or G")
+    p.add_argument("--fit", nargs="+", default=["k"], metavar="NAME", help="the parameters to identify (k)")
+    add_actuators(p, compliance=False)
+    add_passive_option(p)
+    p.add_argument(
+        "--sigma-m",
+        type=number,
+        default=1e-6,
+        metavar="S",
+        help="standard deviation of a displacement measurement [m] (1e-6)",
+    )
+    p.add_argument(
+        "--sigma-rad",
+        type=number,
+        default=1e-5,
+        metavar="S",
+        help="standard deviation of a rotation measurement [rad] (1e-5)",
+    )
+    p.add_argument("--out", metavar="PLAN.csv", help="write the plan as a measurements CSV to fill in")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_mount_options(p, loads=False)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Build the candidates, plan, print (and write)."""
+    robot = load_model(args)
+    hybrid = mounted(robot, args)
+    machine: Machine = hybrid if hybrid is not None else robot
+    poses = _poses(robot, hybrid, args)
+    loads = _loads(args.loads, args.force_size, args.moment_size)
+    if poses.shape[0] * loads.shape[0] > MAX_CANDIDATES:
+        raise ParameterError(
+            "--grid",
+            " ".join(args.grid),
+            f"at most {MAX_CANDIDATES:,} candidates (poses x loads), not {poses.shape[0] * loads.shape[0]:,}",
+        )
+    for option, value in (("--sigma-m", args.sigma_m), ("--sigma-rad", args.sigma_rad)):
+        if not value > 0:
+            raise ParameterError(option, value, "a standard deviation > 0")
+    candidates = candidate_table(machine, poses, loads, sigma=(args.sigma_m, args.sigma_rad))
+    passive = parse_passive_stiffness(args.passive_stiffness) if args.passive_stiffness is not None else None
+    if passive is None and ({"lateral", "torsion"} & set(args.fit)):
+        passive = parse_passive_stiffness(None)
+    print(
+        f"plan-measurements: {candidates.size} candidates ({poses.shape[0]} poses x {loads.shape[0]} loads), "
+        "solving the statics at each ...",
+        file=sys.stderr,
+    )
+    plan = plan_measurements(
+        machine,
+        candidates,
+        args.n,
+        fit=tuple(args.fit),
+        k=scalar_or_list(args.k),
+        passive=passive,
+        criterion=args.criterion,
+    )
+    if args.out:
+        write_plan(plan.table, args.out)
+    payload: dict[str, Any] = design_payload(robot) | {"machine": machine.name, "candidates": candidates.size}
+    payload |= plan.as_dict()
+    if args.out:
+        payload["out"] = args.out
+    if args.json:
+        print(json_text(payload))
+    else:
+        from upspu_pin.cli.text import render
+
+        print(render(payload, labels={"pose": [[], list(plan.table.coordinates)]}), end="")
+    return 0
+
+
+def _poses(robot: Robot, hybrid: HybridRobot | None, args: argparse.Namespace) -> np.ndarray:
+    if hybrid is None:
+        given = parse_assignments(robot, args.grid, option="--grid")
+        fill_unset(robot, given, option="--grid")  # a robot without a home pose must give every axis
+        grid = pose_grid(robot, given, max_poses=MAX_CANDIDATES)
+        return grid.q
+    from upspu_pin.hybrid.axes import parse_coordinates
+    from upspu_pin.hybrid.sweep import hybrid_grid
+
+    given = parse_coordinates(hybrid, args.grid, option="--grid")
+    passive = {j: v for j, v in given.items() if j not in hybrid.arm_joints}
+    values: dict[str, Any] = {j: v.values for j, v in passive.items()}
+    values |= {j: [v] for j, v in fill_unset(robot, passive, option="--grid").items()}
+    values |= {j: v.values for j, v in given.items() if j in hybrid.arm_joints}
+    unset = [j for j in hybrid.arm_joints if j not in values]
+    if unset:
+        if not args.arm_q:
+            raise ParameterError(
+                "--grid",
+                " ".join(args.grid),
+                f"the arm joints ({', '.join(unset)}) in --grid, or --arm-q for them",
+            )
+        arm_q = parse_arm_q(hybrid, args.arm_q)
+        values |= {j: [float(arm_q[hybrid.arm_joints.index(j)])] for j in unset}
+    qp, qa = hybrid_grid(hybrid, values, max_poses=MAX_CANDIDATES)
+    return np.hstack([qp, qa])
+
+
+def _loads(items: list[str] | None, force: float, moment: float) -> np.ndarray:
+    if not force > 0 or not moment > 0:
+        raise ParameterError("--force-size/--moment-size", (force, moment), "magnitudes > 0")
+    out = []
+    for item in items or list(WRENCH_COLUMNS):
+        text = item.strip().lower()
+        signs = (-1.0,) if text.startswith("-") else (1.0,) if text.startswith("+") else (1.0, -1.0)
+        axis = text[1:] if text[:1] in "+-" else text
+        if axis not in WRENCH_COLUMNS:
+            raise ParameterError(
+                "--loads", item, f"one of {', '.join(WRENCH_COLUMNS)}, optionally signed (+fz)"
+            )
+        j = WRENCH_COLUMNS.index(axis)
+        for sign in signs:
+            w = np.zeros(6)
+            w[j] = sign * (force if j < 3 else moment)
+            out.append(w)
+    return np.array(out)
