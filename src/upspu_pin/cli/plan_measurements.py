@@ -144,7 +144,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         from upspu_pin.cli.text import render
 
-        print(render(payload, labels={"pose": [[], list(plan.table.coordinates)]}), end="")
+        print(render(payload, labels={"pose": ((), list(plan.table.coordinates))}), end="")
     return 0
 
 
