@@ -398,9 +398,9 @@ def _fit(
             bounds=(lo, hi),
             method="trf",
             x_scale=1.0,
-            ftol=1e-15,
-            xtol=1e-15,
-            gtol=1e-15,
+            ftol=1e-12,
+            xtol=1e-12,
+            gtol=1e-12,
             max_nfev=200,
         )
     except ValueError as exc:  # scipy's own complaints (never expected): ours, from theirs

@@ -45,8 +45,8 @@ from upspu_pin.statics.equilibrium import loaded_equilibrium
 FIT_PARAMETERS = {"k": "N/m", "lateral": "N/m", "torsion": "N·m/rad", "joint_stiffness": "N·m/rad or N/m"}
 #: Parameters of other models that the nonlinear statics does not have, and why.
 NOT_IN_STATICS = {
-    "E": "the link modulus E is the VJM's; the nonlinear statics has rigid links, so it cannot be "
-    "identified with this forward model",
+    "E": "a parameter of the nonlinear statics (k, lateral, torsion, joint_stiffness): the link modulus E "
+    "is the VJM's, and the statics' links are rigid, so E cannot be identified with this forward model",
 }
 #: Default bounds of a fitted parameter, as factors of its start value.
 DEFAULT_BOUND_FACTORS = (1e-2, 1e2)
@@ -276,7 +276,7 @@ def predict(
                 i + 1,
                 "pose and wrench",
                 table.pose[i].tolist(),
-                f"a pose and load the statics can hold ({exc})",
+                f"a pose and load the statics can hold with the start values ({exc})",
             ) from exc
     return Prediction(d, s)
 
