@@ -25,7 +25,9 @@ def synthetic(machine, poses, loads, *, fit=("k",), truth, passive=None, k=None,
     wrench = [w for _ in poses for w in loads]
     model = identification_model(machine, fit=fit, k=truth if k is None else k, passive=passive)
     candidates = up.measurement_table(machine, pose=pose, wrench=wrench)
-    d = predict(model, candidates, np.asarray(truth if fit == ("k",) else model.parameters.start)).displacement
+    d = predict(
+        model, candidates, np.asarray(truth if fit == ("k",) else model.parameters.start)
+    ).displacement
     d[:, columns:] = np.nan
     return up.measurement_table(machine, pose=pose, wrench=wrench, displacement=d)
 
@@ -46,7 +48,7 @@ def test_sensitivities_match_finite_differences(robot: up.Robot, case: str) -> N
     wrench = [[1, 2, -30, 0.4, 0, 0.05], [0, 0, -20, 0, 0.3, 0]]
     if case == "hybrid":
         machine = mount(robot, "asr_twodof", joint_stiffness=[100.0, 200.0])
-        rows = [r + [0.1, 0.2] for r in rows]
+        rows = [[*r, 0.1, 0.2] for r in rows]
         wrench = [[1, 2, -3, 0.1, 0, 0.05], [0, 0, -2, 0, 0.03, 0]]
         model = identification_model(machine, fit=("k", "joint_stiffness"), k=[900, 1000, 1100])
     else:
@@ -93,23 +95,27 @@ def test_the_passive_legs_springs_and_k_together(robot: up.Robot) -> None:
     cand = up.measurement_table(robot, pose=pose, wrench=wrench)
     d = predict(model, cand, model.parameters.start).displacement
     table = up.measurement_table(robot, pose=pose, wrench=wrench, displacement=d)
-    cal = up.calibrate(robot, table, fit=("k", "lateral", "torsion"), passive=up.PassiveLegStiffness(2e3, 50.0),
-                       sigma=SIGMA)
+    cal = up.calibrate(
+        robot, table, fit=("k", "lateral", "torsion"), passive=up.PassiveLegStiffness(2e3, 50.0), sigma=SIGMA
+    )
     assert np.abs(cal.value / np.array([*TRUE_K, 3e3, 80.0]) - 1).max() <= 1e-8
     assert cal.passive == up.PassiveLegStiffness(cal.value[3], cal.value[4])
     assert cal.model_options["passive"] == cal.passive
 
 
-def _coverage(robot: up.Robot, exact: up.Measurements, trials: int, *, start: object = 1000.0
-              ) -> tuple[np.ndarray, np.ndarray]:
+def _coverage(
+    robot: up.Robot, exact: up.Measurements, trials: int, *, start: object = 1000.0
+) -> tuple[np.ndarray, np.ndarray]:
     rng = np.random.default_rng(2024)
     noise = np.array([SIGMA[0]] * 3 + [SIGMA[1]] * 3)
     covered = np.zeros((trials, 3), bool)
     mahalanobis = np.zeros(trials)
     for t in range(trials):
-        table = exact.with_displacement(exact.displacement + rng.normal(size=exact.displacement.shape) * noise)
+        table = exact.with_displacement(
+            exact.displacement + rng.normal(size=exact.displacement.shape) * noise
+        )
         cal = up.calibrate(robot, table, sigma=SIGMA, k=start)
-        covered[t] = (cal.interval[:, 0] <= TRUE_K) & (TRUE_K <= cal.interval[:, 1])
+        covered[t] = (cal.interval[:, 0] <= TRUE_K) & (cal.interval[:, 1] >= TRUE_K)
         e = cal.value - TRUE_K
         mahalanobis[t] = e @ np.linalg.solve(cal.covariance, e)
     return covered, mahalanobis
@@ -134,8 +140,9 @@ def test_intervals_cover_the_truth_in_500_trials(robot: up.Robot, exact: up.Meas
 
 def test_vertical_loads_at_one_pose_identify_one_combination(robot: up.Robot) -> None:
     # a dial gauge on z (position only) under vertical loads at the symmetric pose: only the mean k
-    table = synthetic(robot, [[0.66, 0.0, 0.0]], [[0, 0, -10.0, 0, 0, 0], [0, 0, -20.0, 0, 0, 0]],
-                      truth=TRUE_K, columns=3)
+    table = synthetic(
+        robot, [[0.66, 0.0, 0.0]], [[0, 0, -10.0, 0, 0, 0], [0, 0, -20.0, 0, 0, 0]], truth=TRUE_K, columns=3
+    )
     with pytest.raises(up.UnidentifiableError) as info:
         up.calibrate(robot, table, sigma=SIGMA)
     err = info.value
@@ -182,8 +189,14 @@ def test_hybrid_machine_at_the_tool_tip(robot: up.Robot) -> None:
     assert np.abs(cal.value / np.array([*TRUE_K, *true_arm]) - 1).max() <= 1e-8
     np.testing.assert_allclose(cal.robot.joint_stiffness, cal.value[3:])
     assert cal.robot.name == start.name and start.joint_stiffness.tolist() == [150.0, 150.0]
-    eq = up.hybrid_equilibrium(cal.robot, table.pose[0, :3], table.pose[0, 3:], force=table.wrench[0, :3],
-                               moment=table.wrench[0, 3:], **cal.model_options)
+    eq = up.hybrid_equilibrium(
+        cal.robot,
+        table.pose[0, :3],
+        table.pose[0, 3:],
+        force=table.wrench[0, :3],
+        moment=table.wrench[0, 3:],
+        **cal.model_options,
+    )
     np.testing.assert_allclose(eq.deflection, table.displacement[0], atol=1e-12)
 
 
@@ -215,12 +228,17 @@ def test_the_plot_draws_residuals_and_ellipses(robot: up.Robot, exact: up.Measur
 
     rng = np.random.default_rng(5)
     noise = np.array([SIGMA[0]] * 3 + [SIGMA[1]] * 3)
-    cal = up.calibrate(robot, exact.with_displacement(exact.displacement + rng.normal(size=(exact.size, 6)) * noise),
-                       sigma=SIGMA)
+    cal = up.calibrate(
+        robot,
+        exact.with_displacement(exact.displacement + rng.normal(size=(exact.size, 6)) * noise),
+        sigma=SIGMA,
+    )
     path = tmp_path / "calibration.png"
     up.plot_calibration(cal, path, truth=TRUE_K)
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     cov = cal.covariance[:2, :2]
     boundary = confidence_ellipse(cal.value[:2], cov, confidence=0.95)
     e = boundary - cal.value[:2]
-    np.testing.assert_allclose(np.einsum("ni,ij,nj->n", e, np.linalg.inv(cov), e), 5.991464547107979, rtol=1e-9)
+    np.testing.assert_allclose(
+        np.einsum("ni,ij,nj->n", e, np.linalg.inv(cov), e), 5.991464547107979, rtol=1e-9
+    )

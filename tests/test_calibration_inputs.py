@@ -38,7 +38,9 @@ def files(robot: up.Robot, tmp_path_factory: pytest.TempPathFactory) -> Path:
     wrench = [w for _ in POSES for w in LOADS]
     model = identification_model(robot, fit=("k",), k=TRUE_K)
     d = predict(model, up.measurement_table(robot, pose=pose, wrench=wrench), np.array(TRUE_K)).displacement
-    write_measurements(up.measurement_table(robot, pose=pose, wrench=wrench, displacement=d), folder / "good.csv")
+    write_measurements(
+        up.measurement_table(robot, pose=pose, wrench=wrench, displacement=d), folder / "good.csv"
+    )
     row = "0.66,0.17,0,0,0,-10,0,0,0,0,0,-0.001,0,0,0"
     texts = {
         "unknown_column.csv": HEADER.replace("fz", "Fz2") + "\n" + row + "\n",
@@ -49,7 +51,7 @@ def files(robot: up.Robot, tmp_path_factory: pytest.TempPathFactory) -> Path:
         "ragged.csv": f"{HEADER}\n{row},1\n",
         "no_displacement.csv": "z,theta2,theta3,fz\n0.66,0,0,-10\n",
         "vertical_only.csv": f"{HEADER.split(',dx')[0]},dz\n0.66,0,0,0,0,-10,0,0,0,-0.0010\n"
-                             "0.66,0,0,0,0,-20,0,0,0,-0.0020\n",
+        "0.66,0,0,0,0,-20,0,0,0,-0.0020\n",
         "too_heavy.csv": f"{HEADER}\n0.66,0,0,0,0,-1e6,0,0,0,0,0,-0.1,0,0,0\n",
     }
     for name, text in texts.items():
@@ -82,34 +84,102 @@ def _cli(name: str, *extra: str) -> Callable[[Path], list[str]]:
 
 SIG = ("--sigma-m", "1e-6", "--sigma-rad", "1e-5")
 ROWS = [
-    Row("measurements-unknown-column", _read("unknown_column.csv"), up.MeasurementError,
-        {"row": 0, "column": "Fz2"}, _cli("unknown_column.csv", *SIG)),
-    Row("measurements-bad-cell", _read("bad_cell.csv"), up.MeasurementError,
-        {"row": 3, "column": "fz", "value": "nan"}, _cli("bad_cell.csv", *SIG)),
-    Row("measurements-missing-pose-column", _read("missing_pose.csv"), up.MeasurementError,
-        {"row": 0, "column": "passive_ry"}, _cli("missing_pose.csv", *SIG)),
-    Row("measurements-repeated-column", _read("duplicate.csv"), up.MeasurementError,
-        {"row": 0, "column": "z"}, _cli("duplicate.csv", *SIG)),
-    Row("measurements-row-measures-nothing", _read("nothing_measured.csv"), up.MeasurementError,
-        {"row": 2, "column": "dx..rz"}, _cli("nothing_measured.csv", *SIG)),
-    Row("measurements-ragged-row", _read("ragged.csv"), up.MeasurementError, {"row": 1},
-        _cli("ragged.csv", *SIG)),
-    Row("measurements-no-displacement", _read("no_displacement.csv"), up.MeasurementError,
-        {"row": 0, "column": "dx..rz"}, _cli("no_displacement.csv", *SIG)),
-    Row("measurements-not-a-regular-file", _read("fifo.csv"), up.ModelFileError, {},
-        _cli("fifo.csv", *SIG)),
-    Row("calibration-no-sigma", _calibrate("good.csv"), up.MissingOptionError, {"name": "sigma"},
-        _cli("good.csv"), 2),
-    Row("calibration-unidentifiable", _calibrate("vertical_only.csv", sigma=(1e-6, 1e-5)), up.UnidentifiableError,
-        {"rank": 1, "identified": ("1 k[leg1] + 1 k[leg2] + 1 k[leg3]",)}, _cli("vertical_only.csv", *SIG)),
-    Row("calibration-link-modulus", _calibrate("good.csv", fit=("k", "E"), sigma=(1e-6, 1e-5)), up.ParameterError,
-        {"name": "fit", "value": "E"}, _cli("good.csv", "--fit", "k", "E", *SIG), 2),
-    Row("calibration-unknown-parameter", _calibrate("good.csv", fit=("kk",), sigma=(1e-6, 1e-5)),
-        up.UnknownNameError, {"kind": "fit parameter", "name": "kk"}, _cli("good.csv", "--fit", "kk", *SIG), 2),
-    Row("calibration-load-not-held", _calibrate("too_heavy.csv", sigma=(1e-6, 1e-5)), up.MeasurementError,
-        {"row": 1}, _cli("too_heavy.csv", *SIG)),
-    Row("calibration-bad-bounds", _calibrate("good.csv", bounds={"k": (2000.0, 10.0)}, sigma=(1e-6, 1e-5)),
-        up.ParameterError, {"name": "bounds[k]"}, _cli("good.csv", "--bounds", "k=2000:10", *SIG), 2),
+    Row(
+        "measurements-unknown-column",
+        _read("unknown_column.csv"),
+        up.MeasurementError,
+        {"row": 0, "column": "Fz2"},
+        _cli("unknown_column.csv", *SIG),
+    ),
+    Row(
+        "measurements-bad-cell",
+        _read("bad_cell.csv"),
+        up.MeasurementError,
+        {"row": 3, "column": "fz", "value": "nan"},
+        _cli("bad_cell.csv", *SIG),
+    ),
+    Row(
+        "measurements-missing-pose-column",
+        _read("missing_pose.csv"),
+        up.MeasurementError,
+        {"row": 0, "column": "passive_ry"},
+        _cli("missing_pose.csv", *SIG),
+    ),
+    Row(
+        "measurements-repeated-column",
+        _read("duplicate.csv"),
+        up.MeasurementError,
+        {"row": 0, "column": "z"},
+        _cli("duplicate.csv", *SIG),
+    ),
+    Row(
+        "measurements-row-measures-nothing",
+        _read("nothing_measured.csv"),
+        up.MeasurementError,
+        {"row": 2, "column": "dx..rz"},
+        _cli("nothing_measured.csv", *SIG),
+    ),
+    Row(
+        "measurements-ragged-row",
+        _read("ragged.csv"),
+        up.MeasurementError,
+        {"row": 1},
+        _cli("ragged.csv", *SIG),
+    ),
+    Row(
+        "measurements-no-displacement",
+        _read("no_displacement.csv"),
+        up.MeasurementError,
+        {"row": 0, "column": "dx..rz"},
+        _cli("no_displacement.csv", *SIG),
+    ),
+    Row("measurements-not-a-regular-file", _read("fifo.csv"), up.ModelFileError, {}, _cli("fifo.csv", *SIG)),
+    Row(
+        "calibration-no-sigma",
+        _calibrate("good.csv"),
+        up.MissingOptionError,
+        {"name": "sigma"},
+        _cli("good.csv"),
+        2,
+    ),
+    Row(
+        "calibration-unidentifiable",
+        _calibrate("vertical_only.csv", sigma=(1e-6, 1e-5)),
+        up.UnidentifiableError,
+        {"rank": 1, "identified": ("1 k[leg1] + 1 k[leg2] + 1 k[leg3]",)},
+        _cli("vertical_only.csv", *SIG),
+    ),
+    Row(
+        "calibration-link-modulus",
+        _calibrate("good.csv", fit=("k", "E"), sigma=(1e-6, 1e-5)),
+        up.ParameterError,
+        {"name": "fit", "value": "E"},
+        _cli("good.csv", "--fit", "k", "E", *SIG),
+        2,
+    ),
+    Row(
+        "calibration-unknown-parameter",
+        _calibrate("good.csv", fit=("kk",), sigma=(1e-6, 1e-5)),
+        up.UnknownNameError,
+        {"kind": "fit parameter", "name": "kk"},
+        _cli("good.csv", "--fit", "kk", *SIG),
+        2,
+    ),
+    Row(
+        "calibration-load-not-held",
+        _calibrate("too_heavy.csv", sigma=(1e-6, 1e-5)),
+        up.MeasurementError,
+        {"row": 1},
+        _cli("too_heavy.csv", *SIG),
+    ),
+    Row(
+        "calibration-bad-bounds",
+        _calibrate("good.csv", bounds={"k": (2000.0, 10.0)}, sigma=(1e-6, 1e-5)),
+        up.ParameterError,
+        {"name": "bounds[k]"},
+        _cli("good.csv", "--bounds", "k=2000:10", *SIG),
+        2,
+    ),
 ]
 
 
@@ -152,8 +222,9 @@ def test_aliases_and_partial_columns(robot: up.Robot, tmp_path: Path) -> None:
     assert table.sigma[0, 0] == 2e-6 and np.isnan(table.sigma[0, 1])
 
 
-def test_cli_calibrate_json_holds_value_std_interval_per_leg(files: Path, capsys: pytest.CaptureFixture[str],
-                                                             tmp_path: Path) -> None:
+def test_cli_calibrate_json_holds_value_std_interval_per_leg(
+    files: Path, capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
     plot = tmp_path / "cal.png"
     argv = ["calibrate", "3ups_pu", str(files / "good.csv"), *SIG, "--json"]
     if _has_matplotlib():
@@ -169,17 +240,46 @@ def test_cli_calibrate_json_holds_value_std_interval_per_leg(files: Path, capsys
         assert plot.read_bytes()[:4] == b"\x89PNG"
 
 
-def test_cli_plan_measurements_writes_a_file_to_fill_in(robot: up.Robot, tmp_path: Path,
-                                                        capsys: pytest.CaptureFixture[str]) -> None:
+def test_cli_plan_measurements_writes_a_file_to_fill_in(
+    robot: up.Robot, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     out = tmp_path / "plan.csv"
-    argv = ["plan-measurements", "3ups_pu", "--grid", "z=0.55:0.75:2", "theta2=-0.2:0.2:2", "--n", "4",
-            "--loads", "fz", "mx", "my", "--out", str(out), "--json"]
+    argv = [
+        "plan-measurements",
+        "3ups_pu",
+        "--grid",
+        "z=0.55:0.75:2",
+        "theta2=-0.2:0.2:2",
+        "--n",
+        "4",
+        "--loads",
+        "fz",
+        "mx",
+        "my",
+        "--out",
+        str(out),
+        "--json",
+    ]
     assert main(argv) == 0
     payload = json.loads(capsys.readouterr().out)
     assert payload["candidates"] == 4 * 6 and len(payload["rows"]) == 4
     assert all(r < 1 for r in payload["ratio_to_random"])
     header = out.read_text(encoding="utf-8").splitlines()[0].split(",")
-    assert header == [*robot.passive_joints, "fx", "fy", "fz", "mx", "my", "mz", "dx", "dy", "dz", "rx", "ry", "rz"]
+    assert header == [
+        *robot.passive_joints,
+        "fx",
+        "fy",
+        "fz",
+        "mx",
+        "my",
+        "mz",
+        "dx",
+        "dy",
+        "dz",
+        "rx",
+        "ry",
+        "rz",
+    ]
 
 
 def _has_matplotlib() -> bool:

@@ -15,7 +15,9 @@ SIGMA = (1e-6, 1e-5)
 def setup() -> tuple[up.Robot, up.Measurements]:
     robot = up.load("3ups_pu")
     poses = [[z, t2, t3] for z in (0.5, 0.65, 0.8) for t2 in (-0.3, 0.0, 0.3) for t3 in (-0.3, 0.0, 0.3)]
-    loads = np.vstack([np.diag([10.0, 10.0, 10.0, 0.5, 0.5, 0.5]), -np.diag([10.0, 10.0, 10.0, 0.5, 0.5, 0.5])])
+    loads = np.vstack(
+        [np.diag([10.0, 10.0, 10.0, 0.5, 0.5, 0.5]), -np.diag([10.0, 10.0, 10.0, 0.5, 0.5, 0.5])]
+    )
     return robot, up.candidate_table(robot, poses, loads, sigma=SIGMA)
 
 
