@@ -83,3 +83,13 @@ def test_bad_plan_inputs(setup: tuple[up.Robot, up.Measurements]) -> None:
     lateral = up.candidate_table(robot, [[0.66, 0.0, 0.0]], [[10.0, 0, 0, 0, 0, 0]], sigma=SIGMA)
     with pytest.raises(up.UnidentifiableError):
         up.plan_measurements(robot, lateral, 1)
+
+
+def test_the_exchange_improves_on_the_greedy_start() -> None:
+    from upspu_pin.accuracy.plan import _exchange
+
+    # rank-one candidates in 2D: greedy takes the longest, (0.8, 0.8), then det = 0.64 with either
+    # other one; the exchange swaps it out for det((1, 0), (0, 1)) = 1
+    a = np.array([[0.8, 0.8], [1.0, 0.0], [0.0, 1.0]])
+    F = np.einsum("ni,nj->nij", a, a)
+    assert _exchange(F, 2, "D") == [1, 2]
