@@ -242,3 +242,13 @@ def test_the_plot_draws_residuals_and_ellipses(robot: up.Robot, exact: up.Measur
     np.testing.assert_allclose(
         np.einsum("ni,ij,nj->n", e, np.linalg.inv(cov), e), 5.991464547107979, rtol=1e-9
     )
+
+
+def test_simulated_measurements_are_the_statics_plus_seeded_noise(robot: up.Robot, exact: up.Measurements) -> None:
+    same = up.simulate_measurements(robot, exact, k=TRUE_K.tolist())
+    assert np.array_equal(same.displacement, exact.displacement)
+    a = up.simulate_measurements(robot, exact, k=TRUE_K.tolist(), sigma=SIGMA, seed=3)
+    b = up.simulate_measurements(robot, exact, k=TRUE_K.tolist(), sigma=SIGMA, seed=3)
+    assert np.array_equal(a.displacement, b.displacement)
+    z = (a.displacement - exact.displacement) / np.array([SIGMA[0]] * 3 + [SIGMA[1]] * 3)
+    assert 0.8 < z.std() < 1.2 and abs(z.mean()) < 0.3  # 144 standard normal draws

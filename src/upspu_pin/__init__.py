@@ -46,6 +46,8 @@ from upspu_pin.accuracy import (
     measurement_table,
     plan_measurements,
     read_measurements,
+    simulate_measurements,
+    write_measurements,
 )
 from upspu_pin.batch import (
     SweepReduction,
@@ -325,6 +327,7 @@ __all__ = [
     "save_stiffness_map",
     "self_weight_deflection",
     "self_weight_map",
+    "simulate_measurements",
     "stiffness_map",
     "stiffness_models",
     "sweep",
@@ -337,5 +340,6 @@ __all__ = [
     "traditional_stiffness",
     "virtual_joint_stiffness",
     "workspace_indices",
+    "write_measurements",
     "write_paper_figures",
 ]
