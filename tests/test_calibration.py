@@ -244,7 +244,9 @@ def test_the_plot_draws_residuals_and_ellipses(robot: up.Robot, exact: up.Measur
     )
 
 
-def test_simulated_measurements_are_the_statics_plus_seeded_noise(robot: up.Robot, exact: up.Measurements) -> None:
+def test_simulated_measurements_are_the_statics_plus_seeded_noise(
+    robot: up.Robot, exact: up.Measurements
+) -> None:
     same = up.simulate_measurements(robot, exact, k=TRUE_K.tolist())
     assert np.array_equal(same.displacement, exact.displacement)
     a = up.simulate_measurements(robot, exact, k=TRUE_K.tolist(), sigma=SIGMA, seed=3)
