@@ -288,3 +288,12 @@ def _has_matplotlib() -> bool:
     except ImportError:
         return False
     return True
+
+
+def test_cli_plan_refuses_a_set_that_identifies_nothing_in_one_line(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    argv = ["plan-measurements", "3ups_pu", "--grid", "z=0.66", "theta2=0", "--n", "2", "--loads", "fx"]
+    assert main(argv) == 1
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "identify 0 of 3" in err, err

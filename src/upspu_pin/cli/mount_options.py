@@ -1,4 +1,4 @@
-"""``--mount`` and its options: a serial arm on the platform, for four subcommands.
+"""``--mount`` and its options: a serial arm on the platform, for the subcommands of hybrid machines.
 
 This module registers no subcommand. A subcommand calls
 :func:`add_mount_options` on its parser, :func:`mounted` to build the

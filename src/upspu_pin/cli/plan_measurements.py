@@ -119,11 +119,12 @@ def run(args: argparse.Namespace) -> int:
     passive = parse_passive_stiffness(args.passive_stiffness) if args.passive_stiffness is not None else None
     if passive is None and ({"lateral", "torsion"} & set(args.fit)):
         passive = parse_passive_stiffness(None)
-    print(
-        f"plan-measurements: {candidates.size} candidates ({poses.shape[0]} poses x {loads.shape[0]} loads), "
-        "solving the statics at each ...",
-        file=sys.stderr,
-    )
+    if sys.stderr.isatty():  # progress on a terminal only: an error stays one line
+        print(
+            f"plan-measurements: {candidates.size} candidates ({poses.shape[0]} poses x "
+            f"{loads.shape[0]} loads), solving the statics at each ...",
+            file=sys.stderr,
+        )
     plan = plan_measurements(
         machine,
         candidates,
