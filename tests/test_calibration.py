@@ -254,3 +254,19 @@ def test_simulated_measurements_are_the_statics_plus_seeded_noise(
     assert np.array_equal(a.displacement, b.displacement)
     z = (a.displacement - exact.displacement) / np.array([SIGMA[0]] * 3 + [SIGMA[1]] * 3)
     assert 0.8 < z.std() < 1.2 and abs(z.mean()) < 0.3  # 144 standard normal draws
+
+
+def test_an_estimate_on_a_bound_warns(robot: up.Robot, exact: up.Measurements) -> None:
+    with pytest.warns(UserWarning, match=r"k\[leg3\] ended on a bound"):
+        cal = up.calibrate(robot, exact, sigma=SIGMA, bounds={"k": (500.0, 1200.0)})
+    assert cal.at_bound.tolist() == [False, False, True] and cal.value[2] == pytest.approx(1200.0)
+
+
+def test_as_many_components_as_parameters_is_no_chi2_test(robot: up.Robot, exact: up.Measurements) -> None:
+    one = exact.rows([0])  # 6 components, 3 parameters: dof 3
+    assert up.calibrate(robot, one, sigma=SIGMA).dof == 3
+    d = np.full((1, 6), np.nan)
+    d[0, 2:5] = exact.displacement[0, 2:5]  # dz, rx, ry: 3 components for 3 parameters
+    three = up.measurement_table(robot, pose=exact.pose[:1], wrench=exact.wrench[:1], displacement=d)
+    cal = up.calibrate(robot, three, sigma=SIGMA, k=TRUE_K.tolist())
+    assert cal.dof == 0 and cal.p_value is None

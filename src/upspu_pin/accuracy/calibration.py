@@ -26,6 +26,7 @@ naming it and the combinations the data do identify. It never fits it silently.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -145,13 +146,15 @@ class Calibration:
         start: Start values; lower, upper: the bounds.
         lower: Lower bounds.
         upper: Upper bounds.
-        at_bound: True for an estimate on a bound (its std and interval then assume it free).
+        at_bound: True for an estimate on a bound: its std and interval then assume it free, and
+            :func:`calibrate` warns (widen the bounds).
         residuals: (N, 6) measured minus predicted displacement [m, rad], 0 where not measured.
         sigma: (N, 6) the standard deviation used for each component [m, rad] (NaN where not measured).
         measured: (N, 6) which components were measured.
         chi2: Sum of squared weighted residuals [1].
         dof: Its degrees of freedom (measured components minus parameters).
-        p_value: P(chi2 >= the value) for a correct model and correct sigma.
+        p_value: P(chi2 >= the value) for a correct model and correct sigma; None when dof = 0
+            (as many measured components as parameters: no test).
         identifiability: What the data identify at the estimate.
         k: The actuator stiffness per leg with the estimates put in [N/m].
         passive: The passive leg's springs with the estimates put in (None: rigid).
@@ -177,7 +180,7 @@ class Calibration:
     measured: np.ndarray
     chi2: float
     dof: int
-    p_value: float
+    p_value: float | None
     identifiability: Identifiability
     k: np.ndarray
     passive: PassiveLegStiffness | None
@@ -441,11 +444,18 @@ def _calibration(
     e = (residuals * weights)[table.measured]
     chi2 = float(e @ e)
     dof = int(table.measured.sum()) - params.size
-    p_value = float(stats.chi2.sf(chi2, dof)) if dof > 0 else 1.0
+    p_value = float(stats.chi2.sf(chi2, dof)) if dof > 0 else None
     k, passive, machine = model.values(theta)
     at_bound = (np.abs(fitted.x - params.lower / scale) < 1e-9) | (
         np.abs(fitted.x - params.upper / scale) < 1e-9
     )
+    if at_bound.any():
+        warnings.warn(
+            f"calibration: {', '.join(n for n, b in zip(params.names, at_bound) if b)} ended on a bound; "
+            "its standard error and interval assume it free (widen the bounds)",
+            UserWarning,
+            stacklevel=3,
+        )
     return Calibration(
         parameters=params.names,
         groups=params.groups,

@@ -94,9 +94,12 @@ class Measurements:
 
     def with_displacement(self, displacement: np.ndarray) -> Measurements:
         """The same rows and weights with other displacements (N, 6) [m, rad]; measured components only."""
-        d = np.where(self.measured, np.asarray(displacement, dtype=float), 0.0)
-        if d.shape != self.displacement.shape or not np.isfinite(d).all():
-            raise ParameterError("displacement", displacement, f"{self.displacement.shape} finite numbers")
+        raw = np.asarray(displacement, dtype=float)
+        if raw.shape != self.displacement.shape:
+            raise ParameterError("displacement", f"shape {raw.shape}", f"{self.displacement.shape} numbers")
+        d = np.where(self.measured, raw, 0.0)
+        if not np.isfinite(d).all():
+            raise ParameterError("displacement", displacement, "finite numbers where measured")
         return Measurements(
             self.coordinates, self.pose, self.wrench, _frozen(d), self.measured, self.sigma, self.source
         )

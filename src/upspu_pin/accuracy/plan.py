@@ -55,8 +55,9 @@ class MeasurementPlan:
         parameters: The parameter names.
         units: Their units.
         expected_std: (p,) the plan's expected standard errors at the start values [their units].
-        random_std: (p,) the median over random plans of the same size [their units].
-        ratio: (p,) expected_std / random_std.
+        random_std: (p,) the median over random plans of the same size [their units]; NaN
+            when none of them identifies the parameters (``random_unidentifiable == random_plans``).
+        ratio: (p,) expected_std / random_std (NaN likewise).
         random_unidentifiable: How many of the random plans could not identify the parameters.
         random_plans: How many random plans were drawn.
         log_det: log det of the plan's information (relative units).
@@ -88,13 +89,18 @@ class MeasurementPlan:
             "parameters": list(self.parameters),
             "units": list(self.units),
             "expected_std": self.expected_std.tolist(),
-            "random_median_std": self.random_std.tolist(),
-            "ratio_to_random": self.ratio.tolist(),
+            "random_median_std": _finite(self.random_std),
+            "ratio_to_random": _finite(self.ratio),
             "random_plans": self.random_plans,
             "random_unidentifiable": self.random_unidentifiable,
             "log_det": self.log_det,
             "worst_prediction_variance": self.worst_variance,
         }
+
+
+def _finite(values: np.ndarray) -> list[float | None]:
+    """JSON: None for a value that is not finite (no random plan identified)."""
+    return [float(v) if np.isfinite(v) else None for v in values]
 
 
 def candidate_table(
@@ -262,5 +268,5 @@ def _random_plans(
             continue
         stds.append(np.sqrt(np.diag(np.linalg.inv(F[pick].sum(axis=0)))) * start)
     if not stds:  # reported as such: random_unidentifiable == random_plans
-        return np.full(start.size, np.inf), bad
+        return np.full(start.size, np.nan), bad
     return np.median(np.array(stds), axis=0), bad

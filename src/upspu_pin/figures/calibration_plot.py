@@ -115,7 +115,8 @@ def _residuals(ax: Any, cal: Any) -> None:
     ax.axhline(0, color="black", linewidth=0.6)
     ax.set_xlabel("measurement row")
     ax.set_ylabel("residual / sigma [1]")
-    ax.set_title(f"residuals: chi2 = {cal.chi2:.4g}, dof {cal.dof}, p = {cal.p_value:.3g}", fontsize=9)
+    p_value = "no test (dof 0)" if cal.p_value is None else f"p = {cal.p_value:.3g}"
+    ax.set_title(f"residuals: chi2 = {cal.chi2:.4g}, dof {cal.dof}, {p_value}", fontsize=9)
     ax.legend(fontsize=7, ncol=3)
 
 
