@@ -36,8 +36,9 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "the unloaded pose (the passive coordinates, then the arm joints with --mount), the wrench "
         "fx fy fz [N] mx my mz [N m] (world axes, at the platform centre or the tool tip), the measured "
         "displacement dx dy dz [m] rx ry rz [rad] (empty cells: not measured) and optional sigma_m "
-        "[m] sigma_rad [rad]. Prints the estimates, standard errors, 95%% intervals, the chi-square "
-        "test and what the data identify; text and --json show the same content.",
+        "[m] sigma_rad [rad]. Prints the estimates, standard errors, 95 % intervals, the chi-square "
+        "test and what the data identify; text and --json show the same content. --k, --passive-stiffness "
+        "and --joint-stiffness are the start values of what --fit names, the values of the rest.",
     )
     add_model(p)
     p.add_argument(
