@@ -29,7 +29,9 @@ The public API:
 * hybrid machines: :func:`mount` a serial arm (example-robot-data or any
   URDF) on the platform; :func:`tool_compliance` at the tool tip,
   :func:`compare_with_arm_alone`, :func:`hybrid_equilibrium`;
-* accuracy: :func:`compensate` a path's deflection under a process load,
+* accuracy: :func:`calibrate` the stiffness from :class:`Measurements`
+  (:func:`read_measurements`), :func:`plan_measurements` (where to measure),
+  :func:`compensate` a path's deflection under a process load,
   :func:`place_path` where it deflects least;
 * :class:`Viewer`, a meshcat viewer of the pose and the compliance ellipsoids;
 * the paper's figures and stiffness maps: :func:`write_paper_figures`,
@@ -41,7 +43,23 @@ expressed in ``LOCAL_WORLD_ALIGNED`` at the platform centre.
 
 from importlib import metadata as _metadata
 
-from upspu_pin.accuracy import Compensation, Placement, compensate, place_path
+from upspu_pin.accuracy import (
+    Calibration,
+    Compensation,
+    Identifiability,
+    MeasurementPlan,
+    Measurements,
+    Placement,
+    calibrate,
+    candidate_table,
+    compensate,
+    measurement_table,
+    place_path,
+    plan_measurements,
+    read_measurements,
+    simulate_measurements,
+    write_measurements,
+)
 from upspu_pin.batch import (
     SweepReduction,
     SweepRequest,
@@ -91,6 +109,7 @@ from upspu_pin.errors import (
     ConvergenceError,
     JointLimitError,
     LoadCapacityError,
+    MeasurementError,
     MissingDependencyError,
     MissingOptionError,
     ModelFileError,
@@ -103,6 +122,7 @@ from upspu_pin.errors import (
     SizeLimitError,
     UnderactuatedError,
     UnholdableTargetError,
+    UnidentifiableError,
     UnknownNameError,
     UnreachablePoseError,
     UpspuError,
@@ -129,6 +149,7 @@ from upspu_pin.figures import (
     stiffness_map,
     write_paper_figures,
 )
+from upspu_pin.figures.calibration_plot import plot_calibration
 from upspu_pin.figures.deflection import DeflectionCurve, deflection_curve, plot_deflection_curve
 from upspu_pin.hybrid import (
     TOOL_FRAME,
@@ -209,6 +230,7 @@ __all__ = [
     "TWIST_AXES",
     "VARIANTS",
     "ArmComparison",
+    "Calibration",
     "CartesianCompliance",
     "Clearance",
     "ClosedChainPose",
@@ -232,6 +254,7 @@ __all__ = [
     "HybridStiffnessMap",
     "HybridSweepResult",
     "HybridViewer",
+    "Identifiability",
     "JointLimitError",
     "JointStiffness",
     "KinetostaticStiffness",
@@ -239,6 +262,9 @@ __all__ = [
     "LinkStiffness",
     "LoadCapacityError",
     "MapAxis",
+    "MeasurementError",
+    "MeasurementPlan",
+    "Measurements",
     "MissingDependencyError",
     "MissingOptionError",
     "Model",
@@ -278,6 +304,7 @@ __all__ = [
     "ToolJacobian",
     "UnderactuatedError",
     "UnholdableTargetError",
+    "UnidentifiableError",
     "UnknownNameError",
     "UnreachablePoseError",
     "UpspuError",
@@ -289,6 +316,8 @@ __all__ = [
     "WriteSummary",
     "__version__",
     "available_arms",
+    "calibrate",
+    "candidate_table",
     "clearances",
     "closure_residual",
     "closure_residuals",
@@ -318,13 +347,16 @@ __all__ = [
     "load",
     "load_arm",
     "loaded_equilibrium",
+    "measurement_table",
     "mount",
     "natural_frequencies",
     "optimize",
     "paper_curves",
     "parallel_jacobians",
     "place_path",
+    "plan_measurements",
     "platform_jacobian",
+    "plot_calibration",
     "plot_compensation",
     "plot_deflection_curve",
     "plot_hybrid_map",
@@ -332,6 +364,7 @@ __all__ = [
     "plot_parameter_traces",
     "plot_pareto_front",
     "plot_stiffness_map",
+    "read_measurements",
     "reduced_mass_matrix",
     "register",
     "registered",
@@ -340,6 +373,7 @@ __all__ = [
     "save_stiffness_map",
     "self_weight_deflection",
     "self_weight_map",
+    "simulate_measurements",
     "stiffness_map",
     "stiffness_models",
     "sweep",
@@ -353,5 +387,6 @@ __all__ = [
     "unregister",
     "virtual_joint_stiffness",
     "workspace_indices",
+    "write_measurements",
     "write_paper_figures",
 ]
