@@ -41,7 +41,7 @@ from typing import Any, Generic, TypeVar
 import numpy as np
 
 from upspu_pin.batch.grid import PoseGrid
-from upspu_pin.batch.pipeline import chunk_bounds, resolve_workers
+from upspu_pin.batch.pipeline import resolve_workers
 from upspu_pin.batch.request import Progress, SweepRequest, request_of
 from upspu_pin.batch.stream import ChunkStream, Poses, sweep_chunks
 from upspu_pin.batch.writers import (
@@ -255,7 +255,7 @@ def write_zarr_on(
     check_client(client, feature="a sweep on a Dask cluster")
     per_task = _tasks_of(chunks_per_task, stream.chunk_size)
     zarr = zarr_module()
-    bounds = chunk_bounds(stream.count, stream.chunk_size)
+    bounds = stream.store_bounds()
     parts = [_part(stream, tuple(bounds[i:i + per_task])) for i in range(0, len(bounds), per_task)]
     recipe = _Recipe.of(stream)
     summary = WriteSummary()
@@ -359,7 +359,7 @@ def _write_part(part: _Part, *, recipe: _Recipe, store: str) -> WriteSummary:
         if _abandoned(store):
             break
         chunk = stream.chunk(start - part.offset, stop - part.offset)
-        write_zarr_chunk(arrays, start, chunk)
+        write_zarr_chunk(arrays, start, chunk, blocks=stream.blocks)
         summary.add(chunk)
     return summary
 

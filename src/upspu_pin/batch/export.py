@@ -31,7 +31,7 @@ def columns(result: SweepResult) -> list[tuple[str, str, np.ndarray]]:
     joint kinds; ``1`` for masks (0 or 1) and the condition number.
     """
     joints, units = result.passive_joints, result.units
-    sigma_unit = "1" if set(units) == {"m"} else "m/rad" if set(units) == {"rad"} else "mixed"
+    sigma_unit = sigma_min_unit(units)
     models = [registry.get(name) for name in result.models]
     arrays = result.as_arrays()
     out: list[tuple[str, str, np.ndarray]] = []
@@ -59,6 +59,11 @@ def columns(result: SweepResult) -> list[tuple[str, str, np.ndarray]]:
                 for j, aj in enumerate(cols):
                     out.append((f"{key}_{ai}_{aj}", str(quantity.units[i, j]), matrix[:, i, j]))
     return out
+
+
+def sigma_min_unit(units: tuple[str, ...]) -> str:
+    """The unit of sigma_min of J_rigid given the passive joints' ``units``: 1, m/rad or ``mixed``."""
+    return "1" if set(units) == {"m"} else "m/rad" if set(units) == {"rad"} else "mixed"
 
 
 def write_csv(result: SweepResult, path: str | os.PathLike[str]) -> None:

@@ -26,7 +26,7 @@ from upspu_pin.description.axes import (
     resolve_axis,
 )
 from upspu_pin.description.robot import Robot
-from upspu_pin.errors import ParameterError
+from upspu_pin.errors import ConfigurationError, ParameterError
 
 
 @dataclass(frozen=True)
@@ -80,6 +80,78 @@ class PoseGrid:
                 out[:, j] = np.repeat(steps, covered)
             stride *= len(values)
         return out
+
+
+@dataclass(frozen=True)
+class GridBlocks:
+    """A grid cut into blocks of whole rows: runs of consecutive poses that are boxes of the grid.
+
+    Each block holds one value of each axis before ``axis``, ``length`` values
+    (fewer in the last block of a row) of ``axis``, and every value of the
+    axes after it. In pose order (the last axis fastest) a block is a run of
+    consecutive poses, so a stream can compute it as one chunk, and a
+    labelled store (one dimension per axis) can take it as one chunk of
+    shape :attr:`chunks`: no two blocks share a chunk.
+
+    Attributes:
+        shape: The grid's shape.
+        axis: The axis that blocks cut (those before it take one value a block).
+        length: Values of ``axis`` a block holds.
+    """
+
+    shape: tuple[int, ...]
+    axis: int
+    length: int
+
+    @classmethod
+    def of(cls, shape: tuple[int, ...], target: int) -> GridBlocks:
+        """Blocks of at most ``target`` poses (at least one value of the last axis), as large as rows allow."""
+        strides = [math.prod(shape[j + 1:]) for j in range(len(shape))]
+        axis = next(j for j, stride in enumerate(strides) if stride <= max(1, target))
+        return cls(shape, axis, min(shape[axis], max(1, target // strides[axis])))
+
+    @property
+    def stride(self) -> int:
+        """Poses per value of :attr:`axis` in a block."""
+        return math.prod(self.shape[self.axis + 1:])
+
+    @property
+    def chunks(self) -> tuple[int, ...]:
+        """The shape of a (whole) block."""
+        return (1,) * self.axis + (self.length, *self.shape[self.axis + 1:])
+
+    def bounds(self) -> list[tuple[int, int]]:
+        """``(start, stop)`` of every block, in pose order; together they cover the grid."""
+        rows, size, stride = math.prod(self.shape[:self.axis]), self.shape[self.axis], self.stride
+        return [((row * size + first) * stride, (row * size + min(size, first + self.length)) * stride)
+                for row in range(rows) for first in range(0, size, self.length)]
+
+    def region(self, start: int, stop: int) -> tuple[slice, ...]:
+        """The box of the grid that the poses ``start:stop`` (a block of :meth:`bounds`) fill.
+
+        Raises:
+            ValueError: ``start:stop`` is not one block (a bug of the caller).
+        """
+        stride, size = self.stride, self.shape[self.axis]
+        row, first = divmod(start // stride, size)
+        count = (stop - start) // stride
+        if start % stride or (stop - start) % stride or first % self.length or not (
+                0 < count <= min(self.length, size - first)):
+            raise ValueError(f"poses {start}:{stop} are not a block of the grid {self.shape}")
+        lead = np.unravel_index(row, self.shape[:self.axis]) if self.axis else ()
+        return (*(slice(int(i), int(i) + 1) for i in lead), slice(first, first + count),
+                *(slice(0, n) for n in self.shape[self.axis + 1:]))
+
+
+def check_grid(robot: Robot, grid: PoseGrid) -> None:
+    """Refuse a grid over other axes than ``robot``'s passive joints (in joint order).
+
+    Raises:
+        ConfigurationError: The grid's axes are not the robot's.
+    """
+    if tuple(grid.axes) != robot.passive_joints or len(grid.values) != robot.n:
+        raise ConfigurationError(f"a grid over {', '.join(grid.axes)}",
+                                 f"a grid over {', '.join(robot.passive_joints)}")
 
 
 def axis_aliases(robot: Robot) -> dict[str, str]:

@@ -22,6 +22,7 @@ import numpy as np
 from upspu_pin.batch import budget
 from upspu_pin.batch.fallback import PerPoseModels
 from upspu_pin.batch.geometry import kernel_geometry
+from upspu_pin.batch.grid import PoseGrid, check_grid
 from upspu_pin.batch.kernels import actuators, select_kernel
 from upspu_pin.batch.outputs import empty
 from upspu_pin.batch.pipeline import (
@@ -64,7 +65,7 @@ def default_chunk(kernel: str) -> int:
 
 def sweep(
     robot: Robot,
-    q: Sequence[Sequence[float]] | np.ndarray,
+    q: PoseGrid | Sequence[Sequence[float]] | np.ndarray,
     request: SweepRequest | None = None,
     /,
     **options: Any,
@@ -107,7 +108,9 @@ def sweep(
 
     Args:
         robot: The robot.
-        q: (N, n) passive coordinates [m, rad], columns ``robot.passive_joints``.
+        q: (N, n) passive coordinates [m, rad], columns ``robot.passive_joints``, or a
+            :class:`~upspu_pin.batch.grid.PoseGrid` (its poses, the last axis fastest; the
+            result keeps the grid, and :meth:`SweepResult.to_xarray` gives one dimension per axis).
         request: The options (:class:`~upspu_pin.batch.request.SweepRequest`:
             models, k, c, full, kernel, limits, chunk_size, workers,
             max_poses, progress, notify, ...); None for the defaults.
@@ -126,9 +129,16 @@ def sweep(
         SizeLimitError: More poses than the limit, or than memory allows.
     """
     req = request_of(request, options)
-    given = pose_array(robot, q)
-    count = given.shape[0]
+    grid = q if isinstance(q, PoseGrid) else None
+    if grid is not None:
+        check_grid(robot, grid)
+        count = grid.size
+    else:
+        given = pose_array(robot, q)
+        count = given.shape[0]
     budget.check_poses(count, n=robot.n, m=robot.m, full=req.full, max_poses=req.max_poses)
+    if grid is not None:
+        given = grid.q  # materialised once the size is known to fit
     pipe, step = prepare(robot, count, req)
     # Chunks of the size asked for; by default as many, of even sizes (a better split over threads).
     bounds = chunk_bounds(count, step) if req.chunk_size is not None else even_bounds(count, step)
@@ -151,7 +161,7 @@ def sweep(
     for stop in ordered_map(run, bounds, workers=threads):
         if req.progress is not None:
             req.progress(stop, count)
-    return assemble(robot, pipe, qa, out)
+    return assemble(robot, pipe, qa, out, grid=grid)
 
 
 def prepare(robot: Robot, count: int, request: SweepRequest) -> tuple[Pipeline, int]:
@@ -175,8 +185,9 @@ def prepare(robot: Robot, count: int, request: SweepRequest) -> tuple[Pipeline, 
     return pipe, step
 
 
-def assemble(robot: Robot, pipe: Pipeline, q: np.ndarray, buffers: Buffers) -> SweepResult:
-    """The :class:`SweepResult` of poses ``q`` whose chunks ``pipe`` filled in."""
+def assemble(robot: Robot, pipe: Pipeline, q: np.ndarray, buffers: Buffers, *,
+             grid: PoseGrid | None = None) -> SweepResult:
+    """The :class:`SweepResult` of poses ``q`` whose chunks ``pipe`` filled in (all of ``grid``'s, if given)."""
     out = buffers.out
     return SweepResult(
         q=q,
@@ -204,6 +215,7 @@ def assemble(robot: Robot, pipe: Pipeline, q: np.ndarray, buffers: Buffers) -> S
         extra=buffers.extra,
         models=(*registry.kernel_models(), *(m.name for m in pipe.per_pose.models)) if pipe.per_pose
         else registry.kernel_models(),
+        grid=grid,
     )
 
 

@@ -8,8 +8,11 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Any
 
 import numpy as np
+
+from upspu_pin.batch.grid import PoseGrid
 
 #: Keys of :meth:`SweepResult.as_arrays` always present, in this order.
 ARRAY_KEYS = (
@@ -103,6 +106,7 @@ class SweepResult:
             (its values are NaN there, as at every invalid pose).
         models: The models of the sweep, by registry name
             (:mod:`upspu_pin.stiffness.registry`).
+        grid: The pose grid the poses are (``q`` is ``grid.q``), or None (an array of poses).
     """
 
     q: np.ndarray
@@ -129,6 +133,7 @@ class SweepResult:
     full: dict[str, np.ndarray] | None = None
     extra: Mapping[str, np.ndarray] = field(default_factory=dict)
     models: tuple[str, ...] = ("tsm", "kcm", "dsm")
+    grid: PoseGrid | None = None
 
     def __len__(self) -> int:
         return int(self.q.shape[0])
@@ -165,6 +170,31 @@ class SweepResult:
             out.update(self.full)
         out.update(self.extra)
         return out
+
+    def to_xarray(self) -> Any:
+        """The sweep as a labelled ``xarray.Dataset`` (the ``xarray`` extra).
+
+        A grid sweep has one dimension per grid axis, named by the passive
+        joint (``passive_pz``, ...), its coordinate the axis's values [m, rad];
+        a sweep over an array of poses has one ``pose`` dimension and ``q`` as
+        a data variable. Each array of :meth:`as_arrays` is a data variable with
+        ``units`` and ``long_name``; the axes of a model are the dimensions
+        ``passive_joint`` or ``twist_axis`` (a full matrix's columns:
+        ``passive_joint_column``, ``twist_axis_column``); the masks are boolean
+        variables. The labels are those of :mod:`upspu_pin.batch.labels`, which a
+        Zarr store of the same sweep carries too (``xarray.open_zarr`` gives the same
+        dataset). The data are this result's arrays (reshaped views, not copies)::
+
+            ds = up.sweep(robot, pose_grid(robot, {"z": "0.4:1.0:61", "theta2": "0:20:5deg"})).to_xarray()
+            ds.tsm_C_diag.sel(passive_pz=0.66, method="nearest")
+            ds.kcm_C_trace.where(ds.valid).max("passive_pz")
+
+        Raises:
+            MissingDependencyError: xarray is not installed.
+        """
+        from upspu_pin.batch.labels import to_xarray
+
+        return to_xarray(self)
 
     def __getitem__(self, key: str) -> np.ndarray:
         """The array called ``key`` (a key of :meth:`as_arrays`), e.g. ``result["ksm_C_trace"]``.

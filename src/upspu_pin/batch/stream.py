@@ -20,14 +20,14 @@ from typing import Any
 import numpy as np
 
 from upspu_pin.batch import budget
-from upspu_pin.batch.grid import PoseGrid
+from upspu_pin.batch.grid import GridBlocks, PoseGrid, check_grid
 from upspu_pin.batch.kernels import numba_available
 from upspu_pin.batch.pipeline import Pipeline, chunk_bounds, ordered_map, resolve_workers
 from upspu_pin.batch.poses import assemble, checked_poses, prepare
 from upspu_pin.batch.request import Progress, SweepRequest, request_of
 from upspu_pin.batch.result import SweepResult
 from upspu_pin.description.robot import Robot
-from upspu_pin.errors import ConfigurationError, format_seconds
+from upspu_pin.errors import format_seconds
 
 Poses = PoseGrid | Sequence[Sequence[float]] | np.ndarray
 
@@ -87,9 +87,27 @@ class ChunkStream:
         self.pipeline.fill(q, out)
         return assemble(self.robot, self.pipeline, q, out)
 
+    @property
+    def blocks(self) -> GridBlocks | None:
+        """For a grid, its blocks of whole rows of at most ``chunk_size`` poses; else None."""
+        grid = self.grid
+        return GridBlocks.of(grid.shape, self.chunk_size) if grid is not None else None
+
+    def store_bounds(self) -> list[tuple[int, int]]:
+        """The chunks of a labelled store (a Zarr store): ``(start, stop)`` of each, in pose order.
+
+        For a grid, the blocks of :attr:`blocks` (each a box of the grid, one
+        chunk of the store's arrays); for an array of poses, the stream's own chunks.
+        """
+        blocks = self.blocks
+        return blocks.bounds() if blocks is not None else chunk_bounds(self.count, self.chunk_size)
+
     def __iter__(self) -> Iterator[SweepResult]:
         """The chunks in pose order; progress is reported after each."""
-        bounds = chunk_bounds(self.count, self.chunk_size)
+        return self.spans(chunk_bounds(self.count, self.chunk_size))
+
+    def spans(self, bounds: list[tuple[int, int]]) -> Iterator[SweepResult]:
+        """The results at the poses of each ``(start, stop)`` of ``bounds``, in order; progress after each."""
         chunks = ordered_map(lambda span: self.chunk(*span), bounds, workers=self.workers)
         for (_, stop), chunk in zip(bounds, chunks):
             yield chunk
@@ -128,9 +146,7 @@ def sweep_chunks(
     req = request_of(request, options)
     rows: PoseGrid | np.ndarray
     if isinstance(poses, PoseGrid):
-        if poses.axes != robot.passive_joints:
-            raise ConfigurationError(f"a grid over {', '.join(poses.axes)}",
-                                     f"a grid over {', '.join(robot.passive_joints)}")
+        check_grid(robot, poses)
         rows, count = poses, poses.size
     else:
         rows = checked_poses(robot, poses)

@@ -41,6 +41,8 @@ import json
 import os
 import shutil
 import stat
+import threading
+import warnings
 import zipfile
 from collections.abc import Iterator, Mapping
 from pathlib import Path
@@ -50,6 +52,8 @@ from typing import IO, Any
 import numpy as np
 
 from upspu_pin.batch.export import METADATA_KEYS, csv_header, metadata, write_csv_rows
+from upspu_pin.batch.grid import GridBlocks
+from upspu_pin.batch.labels import layout
 from upspu_pin.batch.result import SweepResult
 from upspu_pin.batch.stream import ChunkStream
 from upspu_pin.errors import MissingDependencyError, OutputError
@@ -193,10 +197,9 @@ def write_zarr_stream(stream: ChunkStream, path: str | os.PathLike[str]) -> Writ
     summary = WriteSummary()
     with staged_folder(path) as tmp:
         arrays = zarr_layout(zarr.open_group(str(tmp), mode="w"), stream)
-        start = 0
-        for chunk in stream:
-            write_zarr_chunk(arrays, start, chunk)
-            start += len(chunk)
+        bounds = stream.store_bounds()
+        for (start, _), chunk in zip(bounds, stream.spans(bounds)):
+            write_zarr_chunk(arrays, start, chunk, blocks=stream.blocks)
             summary.add(chunk)
     return summary
 
@@ -215,36 +218,87 @@ def zarr_module() -> ModuleType:
 
 
 def zarr_layout(group: Any, stream: ChunkStream) -> dict[str, Any]:
-    """Create, empty, the arrays and attributes of the store of ``stream`` in the Zarr ``group``.
+    """Create the arrays, coordinates and attributes of the store of ``stream`` in the Zarr ``group``.
 
-    One array per key of ``as_arrays()``, of the shape of all the stream's
-    poses, chunked by the sweep's chunk size along the poses (so the writer of
-    a chunk of the sweep writes whole Zarr chunks, and no two writers share
-    one); the axis labels, units, ``k`` and ``c`` in the group's attributes.
+    The labels of :func:`upspu_pin.batch.labels.layout`, those of
+    :meth:`SweepResult.to_xarray`: one array per key of ``as_arrays()`` (for a
+    grid, all but ``q``, whose values are the axes' coordinates) with its
+    ``dimension_names``, ``units`` and ``long_name``, shaped over all the
+    stream's poses (a grid: one dimension per axis); the coordinate arrays,
+    written here; the axis labels, units, ``k``, ``c``, frame and models in the
+    group's attributes; then the metadata consolidated into the root
+    ``zarr.json``, so that ``xarray.open_zarr`` reads it in one go. The arrays
+    are chunked by the chunks of :meth:`ChunkStream.store_bounds` (a grid's
+    blocks of whole rows, else the sweep's chunk size), so the writer of one of
+    them writes one whole Zarr chunk, and no two writers share one.
 
     Returns:
-        The arrays, by key.
+        The data arrays, by key, left empty (:func:`write_zarr_chunk` fills them).
     """
     template = _empty(stream)
-    arrays = {
-        key: group.create_array(key, shape=(stream.count, *array.shape[1:]), dtype=array.dtype,
-                                chunks=(stream.chunk_size, *array.shape[1:]), fill_value=None)
-        for key, array in template.as_arrays().items()
-    }
-    group.attrs.update({key: value.tolist() for key, value in metadata(template).items()})
+    labels = layout(template, grid=stream.grid, count=stream.count)
+    blocks = stream.blocks
+    pose_chunks = blocks.chunks if blocks is not None else (stream.chunk_size,)
+    shapes = template.as_arrays()
+    arrays = {}
+    for variable in labels.variables:
+        tail = shapes[variable.name].shape[1:]
+        arrays[variable.name] = group.create_array(
+            variable.name, shape=labels.pose_shape + tail, dtype=shapes[variable.name].dtype,
+            chunks=pose_chunks + tail, fill_value=None, dimension_names=labels.pose_dims + variable.dims,
+            attributes=variable.attrs)
+    for coord in labels.coords:
+        values = np.asarray(coord.values)
+        array = group.create_array(coord.name, shape=values.shape, dtype=str if values.dtype.kind == "U"
+                                   else values.dtype, fill_value=None, dimension_names=coord.dims,
+                                   attributes=coord.attrs)
+        array[...] = values
+    group.attrs.update(labels.attrs)
+    _consolidate(group)
     return arrays
 
 
+_CONSOLIDATE_LOCK = threading.Lock()
+
+
+def _consolidate(group: Any) -> None:
+    """Consolidate the metadata of the store of ``group`` into its root ``zarr.json``.
+
+    zarr warns that consolidated metadata is not part of the zarr v3
+    specification yet; xarray reads it (and warns without it). The warning is
+    silenced for this call only; the lock keeps two sweeps from restoring each
+    other's warning filters.
+    """
+    zarr = zarr_module()
+    with _CONSOLIDATE_LOCK, warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="Consolidated metadata is currently not part")
+        zarr.consolidate_metadata(group.store)
+
+
 def open_zarr_arrays(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """The arrays, by key, of the store at ``path`` laid out by :func:`zarr_layout`, to write."""
+    """The arrays, by key, of the store at ``path`` laid out by :func:`zarr_layout`, to write.
+
+    The coordinates are among them (written by the layout); :func:`write_zarr_chunk`
+    writes the data arrays only.
+    """
     return dict(zarr_module().open_group(os.fspath(path), mode="r+").arrays())
 
 
-def write_zarr_chunk(arrays: Mapping[str, Any], start: int, chunk: SweepResult) -> None:
-    """Write ``chunk``, the results of the poses ``start:start + len(chunk)``, into ``arrays``."""
+def write_zarr_chunk(arrays: Mapping[str, Any], start: int, chunk: SweepResult, *,
+                     blocks: GridBlocks | None = None) -> None:
+    """Write ``chunk``, the results of the poses ``start:start + len(chunk)``, into ``arrays``.
+
+    With the ``blocks`` of a grid, the poses are one block (of
+    :meth:`ChunkStream.store_bounds`) and fill its box of the grid; ``q`` is
+    not stored (the coordinates are the grid's axes).
+    """
     stop = start + len(chunk)
+    region = blocks.region(start, stop) if blocks is not None else (slice(start, stop),)
+    sizes = tuple(r.stop - r.start for r in region)
     for key, array in chunk.as_arrays().items():
-        arrays[key][start:stop] = array
+        if blocks is not None and key == "q":
+            continue
+        arrays[key][region] = array.reshape(sizes + array.shape[1:])
 
 
 @contextlib.contextmanager
