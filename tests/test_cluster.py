@@ -62,14 +62,21 @@ def assert_store_is_the_sweep(store: Path, ref: up.SweepResult) -> None:
     """The store against the in-memory sweep (computed without the stream or any writer)."""
     opened = zarr.open_group(str(store), mode="r")
     arrays = ref.as_arrays()
-    assert sorted(opened.array_keys()) == sorted(arrays)
+    grid = ref.grid  # a grid store: one dimension per axis, q in its coordinates
+    if grid is not None:
+        del arrays["q"]
+    labels = {"leg", "passive_joint", "twist_axis", *(grid.axes if grid is not None else ())}
+    labels |= {"passive_joint_column", "twist_axis_column"} if ref.full is not None else set()
+    assert sorted(opened.array_keys()) == sorted([*arrays, *labels])
     for key, value in arrays.items():
         array = opened[key]
-        assert array.chunks[0] == CHUNK and array.dtype == value.dtype, key
-        np.testing.assert_array_equal(array[:], value, err_msg=key)
+        pose_chunks = (2, 7, 5) if grid is not None else (CHUNK,)  # blocks of whole rows, <= CHUNK poses
+        assert array.chunks == (*pose_chunks, *value.shape[1:]) and array.dtype == value.dtype, key
+        np.testing.assert_array_equal(np.asarray(array[:]).reshape(value.shape), value, err_msg=key)
     assert dict(opened.attrs) == {
         "passive_joints": list(ref.passive_joints), "units": list(ref.units),
         "kcm_axes": list(ref.kcm_axes), "k": ref.k.tolist(), "c": ref.c.tolist(),
+        "frame": ref.frame, "models": list(ref.models),
     }
 
 
@@ -85,11 +92,12 @@ def test_grid_sweep_on_worker_processes_equals_the_local_store(
     summary = sweep_to_zarr(robot, grid, tmp_path / "remote.zarr", client=process_client,
                             chunks_per_task=2, progress=lambda d, t: done.append((d, t)), **options)
     assert_same_store(tmp_path / "remote.zarr", tmp_path / "local.zarr")
-    ref = sweep(robot, grid.q, workers=1, **options)
+    ref = sweep(robot, grid, workers=1, **options)
     assert_store_is_the_sweep(tmp_path / "remote.zarr", ref)
     assert 0 < int(ref.valid.sum()) < len(ref)  # masks and NaN are compared too
     assert (summary.poses, summary.valid) == (805, int(ref.valid.sum()))
-    assert done == [(200, 805), (400, 805), (600, 805), (800, 805), (805, 805)]  # per task, in order
+    # per task (two blocks of 2 x 7 x 5 = 70 poses, the last block 35), in order
+    assert done == [(140, 805), (280, 805), (420, 805), (560, 805), (700, 805), (805, 805)]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["local.zarr", "remote.zarr"]
 
 
@@ -120,7 +128,8 @@ def test_cli_scheduler_writes_the_local_store(process_client: Any, tmp_path: Pat
     assert main([*common, "--out", str(tmp_path / "remote.zarr"),
                  "--scheduler", process_client.scheduler.address]) == 0
     assert_same_store(tmp_path / "remote.zarr", tmp_path / "local.zarr")
-    assert zarr.open_group(str(tmp_path / "remote.zarr"), mode="r")["q"].chunks == (8192, 3)
+    # blocks of whole rows of at most 8192 poses: 7 values of z, 7 x 21 x 50 = 7350 poses
+    assert zarr.open_group(str(tmp_path / "remote.zarr"), mode="r")["leg_lengths"].chunks == (7, 21, 50, 3)
     assert default_chunk("numpy") == 8192
 
 
@@ -134,8 +143,8 @@ def test_a_failed_task_leaves_nothing_at_the_destination(
     lock = threading.Lock()
 
     def failing(self: Pipeline, q: np.ndarray, *args: Any) -> None:
-        with lock:
-            bad = q.shape[0] == 5 if bad_chunk == "last" else q[0].tolist() == grid.rows(0, 1)[0].tolist()
+        with lock:  # the last block of the store is 1 x 7 x 5 = 35 poses
+            bad = q.shape[0] == 35 if bad_chunk == "last" else q[0].tolist() == grid.rows(0, 1)[0].tolist()
         if bad:
             raise RuntimeError("boom")
         fill(self, q, *args)

@@ -66,7 +66,7 @@ def test_a_store_with_a_foreign_file_inside_is_refused_untouched(
 ) -> None:
     store = tmp_path / "d.zarr"
     assert _sweep(store) == 0
-    for foreign in ("notes.txt", "q/notes.txt", "q/c/notes.txt"):
+    for foreign in ("notes.txt", "leg_lengths/notes.txt", "leg_lengths/c/notes.txt"):
         (store / foreign).write_text("mine")
         before = _files(store)
         assert _sweep(store) == 1
@@ -90,10 +90,10 @@ def test_a_store_we_wrote_and_an_empty_folder_are_replaced(tmp_path: Path) -> No
     assert _sweep(store) == 0
     assert zarr_store_problem(store) is None
     assert main([*SWEEP[:2], "--grid", "z=0.5:0.9:3", "--kernel", "numpy", "--out", str(store)]) == 0
-    assert zarr.open_group(str(store), mode="r")["q"].shape == (3, 3)
+    assert zarr.open_group(str(store), mode="r")["leg_lengths"].shape == (3, 1, 1, 3)
     empty = tmp_path / "e.zarr"
     empty.mkdir()
-    assert _sweep(empty) == 0 and zarr.open_group(str(empty), mode="r")["q"].shape == (5, 3)
+    assert _sweep(empty) == 0 and zarr.open_group(str(empty), mode="r")["leg_lengths"].shape == (5, 1, 1, 3)
     assert _hidden(tmp_path) == []
 
 
@@ -105,7 +105,7 @@ def test_a_link_to_a_store_stays_a_link_and_its_target_is_written(tmp_path: Path
     link.symlink_to(real)
     assert main([*SWEEP[:2], "--grid", "z=0.5:0.9:4", "--kernel", "numpy", "--out", str(link)]) == 0
     assert link.is_symlink() and os.readlink(link) == str(real)
-    assert zarr.open_group(str(real), mode="r")["q"].shape == (4, 3)
+    assert zarr.open_group(str(real), mode="r")["leg_lengths"].shape == (4, 1, 1, 3)
     assert _hidden(tmp_path) == [] and _hidden(real.parent) == []
 
 
@@ -393,7 +393,7 @@ def test_without_renameat2_the_store_is_replaced_by_two_renames(
 
     monkeypatch.setattr(atomic.ctypes, "CDLL", NoExchange)
     assert main([*SWEEP[:2], "--grid", "z=0.5:0.9:2", "--kernel", "numpy", "--out", str(store)]) == 0
-    assert zarr.open_group(str(store), mode="r")["q"].shape == (2, 3)
+    assert zarr.open_group(str(store), mode="r")["leg_lengths"].shape == (2, 1, 1, 3)
     assert _hidden(tmp_path) == []
 
 

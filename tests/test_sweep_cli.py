@@ -194,7 +194,11 @@ def test_cli_streams_npz_and_zarr_equal_to_the_api(tmp_path: Path) -> None:
         data = (zarr.open(str(tmp_path / out), mode="r") if out.endswith(".zarr")
                 else np.load(tmp_path / out))
         for key, value in ref.items():
-            np.testing.assert_array_equal(data[key][:], value, err_msg=f"{out}: {key}")
+            if out.endswith(".zarr") and key == "q":  # a grid store: q is the axes' coordinates
+                assert key not in data and data["passive_pz"].shape == (13,)
+                continue
+            stored = np.asarray(data[key][:]).reshape(value.shape)  # a grid store: one dim per axis
+            np.testing.assert_array_equal(stored, value, err_msg=f"{out}: {key}")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.npz", "b.npz", "c.zarr"]
 
 

@@ -127,10 +127,18 @@ def test_zarr_store_is_chunked_and_equal_to_the_in_memory_sweep(
     write_stream(sweep_chunks(robot, grid, kernel="numpy", full=True, chunk_size=128, workers=2),
                  store)
     opened = zarr.open(str(store), mode="r")
+    # One dimension per grid axis, chunked in blocks of whole rows of at most 128 poses
+    # (9 x 5 x 7 x 3: one value of z, 105 poses, a block); q is the axes' coordinates.
     for key, value in ref.as_arrays().items():
+        if key == "q":
+            assert key not in opened
+            continue
         array = opened[key]
-        assert array.chunks[0] == 128 and array.shape == value.shape, key
-        np.testing.assert_array_equal(array[:], value, err_msg=key)
+        assert array.chunks == (1, 5, 7, 3, *value.shape[1:]), key
+        assert array.shape == (*grid.shape, *value.shape[1:]), key
+        np.testing.assert_array_equal(array[:].reshape(value.shape), value, err_msg=key)
+    for joint, values in zip(grid.axes, grid.values):
+        np.testing.assert_array_equal(opened[joint][:], values)
     assert opened.attrs["passive_joints"] == list(robot.passive_joints)
     assert opened.attrs["k"] == ref.k.tolist()
     assert [p.name for p in tmp_path.iterdir()] == ["out.zarr"]  # the old store replaced, no litter
