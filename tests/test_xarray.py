@@ -92,7 +92,8 @@ def test_a_model_computed_per_pose_is_labelled_too(robot: up.Robot) -> None:
     grid = pose_grid(robot, {"z": "0.6:0.7:2", "theta2": "0:10:2deg", "theta3": "0"})
     ds = up.sweep(robot, grid, kernel="numpy", models=("ksm",), full=True).to_xarray()
     ksm = registry.get("ksm").quantities(robot.passive_joints, robot.passive.units, full=True)
-    assert ds.ksm_C_diag.dims[-1] == "twist_axis" and ds.ksm_K.dims[-2:] == ("twist_axis", "twist_axis_column")
+    assert ds.ksm_C_diag.dims[-1] == "twist_axis"
+    assert ds.ksm_K.dims[-2:] == ("twist_axis", "twist_axis_column")
     assert ds.ksm_C_diag.attrs["entry_units"] == ksm[0].units.tolist()
     assert ds.ksm_K.attrs["entry_units"] == ksm[3].units.tolist()
     assert ds.ksm_failed.dtype == bool and ds.attrs["models"] == ["tsm", "kcm", "dsm", "ksm"]

@@ -105,7 +105,7 @@ class GridBlocks:
 
     @classmethod
     def of(cls, shape: tuple[int, ...], target: int) -> GridBlocks:
-        """Blocks of at most ``target`` poses (at least one value of the last axis), as large as rows allow."""
+        """Blocks of at most ``target`` poses (at least one), as large as whole rows allow."""
         strides = [math.prod(shape[j + 1:]) for j in range(len(shape))]
         axis = next(j for j, stride in enumerate(strides) if stride <= max(1, target))
         return cls(shape, axis, min(shape[axis], max(1, target // strides[axis])))

@@ -130,9 +130,9 @@ def sweep(
     """
     req = request_of(request, options)
     grid = q if isinstance(q, PoseGrid) else None
-    if grid is not None:
-        check_grid(robot, grid)
-        count = grid.size
+    if isinstance(q, PoseGrid):
+        check_grid(robot, q)
+        count = q.size
     else:
         given = pose_array(robot, q)
         count = given.shape[0]
@@ -187,7 +187,7 @@ def prepare(robot: Robot, count: int, request: SweepRequest) -> tuple[Pipeline, 
 
 def assemble(robot: Robot, pipe: Pipeline, q: np.ndarray, buffers: Buffers, *,
              grid: PoseGrid | None = None) -> SweepResult:
-    """The :class:`SweepResult` of poses ``q`` whose chunks ``pipe`` filled in (all of ``grid``'s, if given)."""
+    """The :class:`SweepResult` of poses ``q`` whose chunks ``pipe`` filled in (``grid``'s, if given)."""
     out = buffers.out
     return SweepResult(
         q=q,
