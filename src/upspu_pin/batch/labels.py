@@ -33,6 +33,7 @@ xarray is an extra (``xarray``), imported only when a dataset is built
 
 from __future__ import annotations
 
+import importlib
 from dataclasses import dataclass
 from types import ModuleType
 from typing import TYPE_CHECKING, Any
@@ -78,6 +79,18 @@ def xarray_module(feature: str) -> ModuleType:
     except ImportError as exc:
         raise MissingDependencyError("xarray", "xarray", feature) from exc
     return xarray
+
+
+def pandas_module(feature: str) -> ModuleType:
+    """The ``pandas`` module (xarray's dependency, installed by the same extra).
+
+    Raises:
+        MissingDependencyError: pandas is not installed (the ``xarray`` extra).
+    """
+    try:
+        return importlib.import_module("pandas")  # (no type stubs: not imported by name)
+    except ImportError as exc:
+        raise MissingDependencyError("pandas", "xarray", feature) from exc
 
 
 @dataclass(frozen=True)

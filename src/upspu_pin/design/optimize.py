@@ -145,6 +145,20 @@ class OptimizationResult:
         """The generator parameters of design ``index`` (into X), categorical values decoded."""
         return self.problem.design(self.X[index])
 
+    def to_dataframe(self, *, front: bool = False) -> Any:
+        """Every evaluated design (or, with ``front``, the front's) as a ``pandas.DataFrame``.
+
+        The rows and values of ``evaluations.csv`` (``front.csv``), indexed by
+        evaluation number, columns by bare name, units in ``attrs["units"]``
+        (:func:`upspu_pin.design.tables.evaluations_frame`).
+
+        Raises:
+            MissingDependencyError: pandas is not installed (the ``xarray`` extra).
+        """
+        from upspu_pin.design.tables import evaluations_frame
+
+        return evaluations_frame(self, front=front)
+
 
 def pareto_front(F: np.ndarray) -> np.ndarray:
     """Indices of the non-dominated rows of ``F`` (all objectives minimised).

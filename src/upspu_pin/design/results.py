@@ -81,7 +81,7 @@ def write_results(result: OptimizationResult, out: str | os.PathLike[str]) -> li
         OutputError: A file cannot be written.
     """
     folder = Path(out)
-    rows = [_row(result, int(i)) for i in range(len(result.X))]
+    rows = evaluation_rows(result)
     front = [rows[int(i)] for i in result.front]
     atomic_write_text(folder / "front.csv", _csv(result, front))
     atomic_write_text(folder / "evaluations.csv", _csv(result, rows))
@@ -206,6 +206,16 @@ def column_labels(result: OptimizationResult) -> list[str]:
     return ["index", *(parameter_label(n) for n in result.parameter_names),
             *(o.label for o in problem.objectives),
             *(f"constraint_{c.label}" for c in problem.constraints), "feasible", "error"]
+
+
+def evaluation_rows(result: OptimizationResult, *, front: bool = False) -> list[dict[str, Any]]:
+    """The rows of evaluations.csv (or, with ``front``, of front.csv, in its order), as dicts.
+
+    Each row: ``index``, ``params`` (decoded), ``objectives`` and ``constraints`` by name,
+    ``feasible``, ``error``.
+    """
+    indices = result.front if front else range(len(result.X))
+    return [_row(result, int(i)) for i in indices]
 
 
 def _row(result: OptimizationResult, i: int) -> dict[str, Any]:

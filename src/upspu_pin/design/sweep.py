@@ -150,6 +150,8 @@ class DesignSweepResult:
         kcm_axes: Labels of ``kcm_C_diag_max`` and ``kcm_C_diag_mean``.
         k: Actuator stiffness [N/m].
         c: Actuator compliance [m/N].
+        axes: The parameter grid's axes (name and values, the last varying
+            fastest) when the designs are the product of a mapping, else None.
     """
 
     variant: str
@@ -157,9 +159,34 @@ class DesignSweepResult:
     kcm_axes: tuple[str, ...]
     k: float
     c: float
+    axes: tuple[tuple[str, tuple[object, ...]], ...] | None = None
 
     def __len__(self) -> int:
         return len(self.designs)
+
+    def to_xarray(self) -> Any:
+        """The summaries as an ``xarray.Dataset`` (the ``xarray`` extra; :mod:`upspu_pin.design.tables`).
+
+        A sweep over a parameter grid (a mapping of names to values) has one
+        dimension per parameter, its values the coordinate; a list of designs
+        has one ``design`` dimension, the given parameters as its coordinates.
+
+        Raises:
+            MissingDependencyError: xarray is not installed.
+        """
+        from upspu_pin.design.tables import design_sweep_dataset
+
+        return design_sweep_dataset(self)
+
+    def to_dataframe(self) -> Any:
+        """The summaries as a ``pandas.DataFrame``, one row per design (:mod:`upspu_pin.design.tables`).
+
+        Raises:
+            MissingDependencyError: pandas is not installed (the ``xarray`` extra).
+        """
+        from upspu_pin.design.tables import design_sweep_frame
+
+        return design_sweep_frame(self)
 
     @property
     def failed(self) -> tuple[int, ...]:
@@ -261,7 +288,21 @@ def design_sweep(
                                **given)
         parts = [_gathered(outcome, chunk, parsed) for outcome, chunk in zip(outcomes, chunks)]
     summaries = tuple(s for part in parts for s in part)
-    return DesignSweepResult(variant, summaries, TWIST_AXES, _scalar(k), _scalar(c))
+    return DesignSweepResult(variant, summaries, TWIST_AXES, _scalar(k), _scalar(c), _grid_axes(params_grid))
+
+
+def _grid_axes(params_grid: ParamsGrid) -> tuple[tuple[str, tuple[object, ...]], ...] | None:
+    """The axes of a parameter grid given as a mapping (the order of :func:`_designs`), else None."""
+    if not isinstance(params_grid, Mapping):
+        return None
+    return tuple((name, tuple(_values(params_grid[name]))) for name in params_grid)
+
+
+def _values(values: object) -> list[object]:
+    """A mapping's entry as its list of values (one value is a list of one)."""
+    if isinstance(values, (str, bytes)) or not isinstance(values, Sequence | np.ndarray):
+        return [values]
+    return list(values)
 
 
 def _scalar(value: float | Sequence[float]) -> float:
@@ -418,12 +459,7 @@ def _summarize(
 def _designs(params_grid: ParamsGrid) -> list[dict[str, object]]:
     if isinstance(params_grid, Mapping):
         names = list(params_grid)
-        lists = []
-        for name in names:
-            values = params_grid[name]
-            if isinstance(values, (str, bytes)) or not isinstance(values, Sequence | np.ndarray):
-                values = [values]
-            lists.append(list(values))
+        lists = [_values(params_grid[name]) for name in names]
         designs = [dict(zip(names, combo)) for combo in itertools.product(*lists)]
     else:
         designs = [dict(d) for d in params_grid]

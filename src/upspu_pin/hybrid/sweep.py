@@ -126,6 +126,18 @@ class HybridSweepResult:
     def __len__(self) -> int:
         return int(self.valid.shape[0])
 
+    def to_xarray(self) -> Any:
+        """The sweep as an ``xarray.Dataset`` with one ``pose`` dimension (the ``xarray`` extra).
+
+        See :func:`upspu_pin.hybrid.export.to_xarray` for its dimensions and units.
+
+        Raises:
+            MissingDependencyError: xarray is not installed.
+        """
+        from upspu_pin.hybrid.export import to_xarray
+
+        return to_xarray(self)
+
     def as_arrays(self) -> dict[str, np.ndarray]:
         """Every per-pose array by name (None entries left out)."""
         out = {}
