@@ -159,6 +159,27 @@ def test_open_zarr_of_a_store_written_on_a_local_cluster_is_the_in_memory_datase
         xr.testing.assert_identical(ds, up.sweep(robot, grid, **options).to_xarray())
 
 
+def test_a_hybrid_sweep_has_one_pose_dimension_and_the_csv_units() -> None:
+    import upspu_pin.hybrid as hy
+    from upspu_pin.hybrid.export import columns
+
+    hybrid = hy.mount(up.load("3ups_pu"), "asr_twodof", joint_stiffness=[30.0, 20.0])
+    result = hy.hybrid_sweep(hybrid, [[0.66, 0.1, 0.0], [0.7, 0.0, 0.0], [5.0, 0.0, 0.0]],
+                             [[0.0, 0.2], [0.1, 0.1], [0.0, 0.0]], k=1e5, full=True, force=(0, 0, -10))
+    ds = result.to_xarray()
+    assert ds.C.dims == ("pose", "twist_axis", "twist_axis_column")
+    assert ds.arm_q.dims == ("pose", "arm_joint")
+    assert list(ds.arm_joint.values) == ["J1", "J2"] and ds.valid.values.tolist() == [True, True, False]
+    units = {name: unit for name, unit, _ in columns(result)}  # the CSV header's units
+    assert ds.C_diag.attrs["entry_units"] == [units[f"C_diag_{a}"] for a in result.axes]
+    assert ds.C.attrs["entry_units"][3][0] == units["C_theta_x_x"]
+    assert ds.arm_q.attrs["units"] == units["J1"] == units["J2"] == "rad"
+    assert ds.q_passive.attrs["entry_units"] == [units[j] for j in result.coordinates[:3]]
+    assert ds.C_trace_linear.attrs["units"] == units["C_trace_linear"] == "m/N"
+    for key, value in result.as_arrays().items():
+        np.testing.assert_array_equal(ds[key].values, value, err_msg=key)
+
+
 def test_without_xarray_the_error_names_the_extra(robot: up.Robot, monkeypatch: pytest.MonkeyPatch) -> None:
     result = up.sweep(robot, [[0.66, 0.1, 0.0]], kernel="numpy")
     monkeypatch.setitem(sys.modules, "xarray", None)  # not installed
