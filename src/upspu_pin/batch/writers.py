@@ -13,11 +13,14 @@ number of poses. What is written equals what the in-memory writers of
   is then assembled from them by streaming copies, atomically, and the spool
   removed. ``numpy.load`` reads it like the output of ``numpy.savez``;
 * Zarr (a folder ending in ``.zarr``, the ``zarr`` extra): a group with one
-  chunked array per key (chunks of the sweep's chunk size along the poses)
-  and the labels in its attributes; written to a hidden folder beside the
+  chunked array per key, with the dimension names, coordinates and units of
+  :meth:`SweepResult.to_xarray` (:mod:`upspu_pin.batch.labels`; a grid's
+  arrays have one dimension per axis, chunked in blocks of whole rows), and
+  the labels in its attributes; written to a hidden folder beside the
   destination that takes its place at the end
   (:func:`upspu_pin.io.atomic.atomic_folder`), so a reader sees the old store
-  or the new one. ``zarr.open`` (and Dask's ``from_zarr``) read it. Only a
+  or the new one. ``xarray.open_zarr`` gives the labelled dataset; ``zarr.open``
+  (and Dask's ``from_zarr``) read the arrays. Only a
   store this writer wrote (:func:`zarr_store_problem`) or an empty folder is
   replaced; a link is followed to its target; anything else is refused
   untouched.
