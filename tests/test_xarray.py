@@ -172,6 +172,7 @@ def test_a_hybrid_sweep_has_one_pose_dimension_and_the_csv_units() -> None:
     assert list(ds.arm_joint.values) == ["J1", "J2"] and ds.valid.values.tolist() == [True, True, False]
     units = {name: unit for name, unit, _ in columns(result)}  # the CSV header's units
     assert ds.C_diag.attrs["entry_units"] == [units[f"C_diag_{a}"] for a in result.axes]
+    assert ds.C_diag.attrs["entry_units"] == ["m/N"] * 3 + ["rad/(N*m)"] * 3
     assert ds.C.attrs["entry_units"][3][0] == units["C_theta_x_x"]
     assert ds.arm_q.attrs["units"] == units["J1"] == units["J2"] == "rad"
     assert ds.q_passive.attrs["entry_units"] == [units[j] for j in result.coordinates[:3]]
