@@ -108,7 +108,9 @@ class GridBlocks:
         """Blocks of at most ``target`` poses (at least one), as large as whole rows allow."""
         strides = [math.prod(shape[j + 1:]) for j in range(len(shape))]
         axis = next(j for j, stride in enumerate(strides) if stride <= max(1, target))
-        return cls(shape, axis, min(shape[axis], max(1, target // strides[axis])))
+        most = min(shape[axis], max(1, target // strides[axis]))
+        parts = -(-shape[axis] // most)  # as many blocks a row as needed, of even lengths
+        return cls(shape, axis, -(-shape[axis] // parts))
 
     @property
     def stride(self) -> int:
