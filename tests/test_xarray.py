@@ -14,7 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import upspu_pin as up
-from upspu_pin.batch import pose_grid, sweep_chunks, sweep_to_zarr, write_stream
+from upspu_pin.batch import PoseGrid, pose_grid, sweep_chunks, sweep_to_zarr, write_stream
 from upspu_pin.batch.grid import GridBlocks
 from upspu_pin.stiffness import registry
 
@@ -31,12 +31,12 @@ def robot() -> up.Robot:
 
 
 @pytest.fixture(scope="module")
-def grid(robot: up.Robot) -> up.PoseGrid:
+def grid(robot: up.Robot) -> PoseGrid:
     return pose_grid(robot, AXES)
 
 
 def test_a_grid_sweep_has_one_dimension_per_axis_and_its_slices_are_the_per_pose_values(
-    robot: up.Robot, grid: up.PoseGrid
+    robot: up.Robot, grid: PoseGrid
 ) -> None:
     result = up.sweep(robot, grid, kernel="numpy")
     assert result.grid is grid
@@ -74,7 +74,7 @@ def test_a_grid_sweep_has_one_dimension_per_axis_and_its_slices_are_the_per_pose
                                        rtol=1e-10, atol=1e-15)
 
 
-def test_the_dataset_is_the_result_reshaped_in_grid_order(robot: up.Robot, grid: up.PoseGrid) -> None:
+def test_the_dataset_is_the_result_reshaped_in_grid_order(robot: up.Robot, grid: PoseGrid) -> None:
     result = up.sweep(robot, grid, kernel="numpy", full=True)
     ds = result.to_xarray()
     flat = ds.stack(p=grid.axes).transpose("p", ...)  # back to pose order, the last axis fastest
@@ -121,7 +121,7 @@ def test_a_grid_of_other_axes_is_refused(robot: up.Robot) -> None:
 
 @pytest.mark.parametrize("models", [(), ("ksm",)])
 def test_open_zarr_of_a_streamed_grid_store_is_the_in_memory_dataset(
-    robot: up.Robot, grid: up.PoseGrid, tmp_path: Path, models: tuple[str, ...]
+    robot: up.Robot, grid: PoseGrid, tmp_path: Path, models: tuple[str, ...]
 ) -> None:
     options: dict[str, Any] = {"kernel": "numpy", "full": True, "models": models}
     ref = up.sweep(robot, grid, **options).to_xarray()
@@ -151,7 +151,7 @@ def cluster_client() -> Iterator[Any]:
 
 @pytest.mark.slow
 def test_open_zarr_of_a_store_written_on_a_local_cluster_is_the_in_memory_dataset(
-    robot: up.Robot, grid: up.PoseGrid, tmp_path: Path, cluster_client: Any
+    robot: up.Robot, grid: PoseGrid, tmp_path: Path, cluster_client: Any
 ) -> None:
     options: dict[str, Any] = {"kernel": "numpy", "models": ("ksm",), "chunk_size": 15}
     sweep_to_zarr(robot, grid, tmp_path / "c.zarr", client=cluster_client, chunks_per_task=2, **options)
