@@ -120,7 +120,8 @@ def read_back(path: str, zarr_store: bool) -> tuple[int, float]:
         keys = list(group.array_keys())
         for key in keys:
             array = np.asarray(group[key][:])  # type: ignore[index]
-            assert array.shape[0] == 10**7, key
+            # a grid store: one dimension per axis (1000 x 100 x 100), and the coordinates
+            assert array.shape[:3] == (1000, 100, 100) or array.ndim == 1, key
     else:
         with np.load(path) as data:
             keys = list(data.keys())
