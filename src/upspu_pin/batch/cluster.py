@@ -16,8 +16,8 @@ computes them on its worker exactly as the local stream does
 (:meth:`ChunkStream.chunk`, one thread) and writes their regions straight
 into the store. The Zarr chunks are the chunks the tasks compute
 (:meth:`ChunkStream.store_bounds`: a grid's blocks of whole rows, else the
-sweep's chunks), so no two tasks write one. When every task has succeeded the folder takes the destination's place
-(:func:`~upspu_pin.batch.writers.staged_folder`: only a store of this writer,
+sweep's chunks), so no two tasks write one. When every task has succeeded
+the folder takes the destination's place (:func:`~upspu_pin.batch.writers.staged_folder`: only a store of this writer,
 or an empty folder, is replaced; a link is followed); so the store is the
 one :func:`~upspu_pin.batch.writers.write_zarr_stream` writes locally, file
 for file. When a task fails, the store is abandoned:
@@ -205,8 +205,8 @@ def sweep_to_zarr(
             about :data:`TASK_POSES` poses per task).
         request: The sweep's options (:class:`~upspu_pin.batch.request.SweepRequest`): on
             a cluster the kernel chosen here runs on the workers; ``chunk_size`` also bounds
-            the Zarr chunks (a grid's: blocks of whole rows of at most that many poses); ``progress`` is called after each chunk (each
-            task with a client); ``workers`` are threads here (each task runs on one thread).
+            the Zarr chunks (a grid's: blocks of whole rows of at most that many poses);
+            ``progress`` is called after each chunk (each task with a client); ``workers`` are threads here (each task runs on one thread).
         **options: Fields of the request to set or replace, by name.
 
     Returns:
