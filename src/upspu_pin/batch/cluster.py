@@ -17,7 +17,8 @@ computes them on its worker exactly as the local stream does
 into the store. The Zarr chunks are the chunks the tasks compute
 (:meth:`ChunkStream.store_bounds`: a grid's blocks of whole rows, else the
 sweep's chunks), so no two tasks write one. When every task has succeeded
-the folder takes the destination's place (:func:`~upspu_pin.batch.writers.staged_folder`: only a store of this writer,
+the folder takes the destination's place
+(:func:`~upspu_pin.batch.writers.staged_folder`: only a store of this writer,
 or an empty folder, is replaced; a link is followed); so the store is the
 one :func:`~upspu_pin.batch.writers.write_zarr_stream` writes locally, file
 for file. When a task fails, the store is abandoned:
@@ -206,7 +207,8 @@ def sweep_to_zarr(
         request: The sweep's options (:class:`~upspu_pin.batch.request.SweepRequest`): on
             a cluster the kernel chosen here runs on the workers; ``chunk_size`` also bounds
             the Zarr chunks (a grid's: blocks of whole rows of at most that many poses);
-            ``progress`` is called after each chunk (each task with a client); ``workers`` are threads here (each task runs on one thread).
+            ``progress`` is called after each chunk (each task with a client); ``workers`` are
+            threads here (each task runs on one thread).
         **options: Fields of the request to set or replace, by name.
 
     Returns:
