@@ -14,8 +14,10 @@ Each task gets a run of consecutive chunks of the sweep (the spans, with the
 pose grid when the poses come from one, else the slice of the pose array),
 computes them on its worker exactly as the local stream does
 (:meth:`ChunkStream.chunk`, one thread) and writes their regions straight
-into the store. The Zarr chunks are the sweep's chunks, so no two tasks write
-one. When every task has succeeded the folder takes the destination's place
+into the store. The Zarr chunks are the chunks the tasks compute
+(:meth:`ChunkStream.store_bounds`: a grid's blocks of whole rows, else the
+sweep's chunks), so no two tasks write one. When every task has succeeded
+the folder takes the destination's place
 (:func:`~upspu_pin.batch.writers.staged_folder`: only a store of this writer,
 or an empty folder, is replaced; a link is followed); so the store is the
 one :func:`~upspu_pin.batch.writers.write_zarr_stream` writes locally, file
@@ -41,7 +43,7 @@ from typing import Any, Generic, TypeVar
 import numpy as np
 
 from upspu_pin.batch.grid import PoseGrid
-from upspu_pin.batch.pipeline import chunk_bounds, resolve_workers
+from upspu_pin.batch.pipeline import resolve_workers
 from upspu_pin.batch.request import Progress, SweepRequest, request_of
 from upspu_pin.batch.stream import ChunkStream, Poses, sweep_chunks
 from upspu_pin.batch.writers import (
@@ -203,9 +205,10 @@ def sweep_to_zarr(
         chunks_per_task: Consecutive chunks per task with a client (None:
             about :data:`TASK_POSES` poses per task).
         request: The sweep's options (:class:`~upspu_pin.batch.request.SweepRequest`): on
-            a cluster the kernel chosen here runs on the workers; ``chunk_size`` is also
-            the Zarr chunks along the poses; ``progress`` is called after each chunk (each
-            task with a client); ``workers`` are threads here (each task runs on one thread).
+            a cluster the kernel chosen here runs on the workers; ``chunk_size`` also bounds
+            the Zarr chunks (a grid's: blocks of whole rows of at most that many poses);
+            ``progress`` is called after each chunk (each task with a client); ``workers`` are
+            threads here (each task runs on one thread).
         **options: Fields of the request to set or replace, by name.
 
     Returns:
@@ -255,7 +258,7 @@ def write_zarr_on(
     check_client(client, feature="a sweep on a Dask cluster")
     per_task = _tasks_of(chunks_per_task, stream.chunk_size)
     zarr = zarr_module()
-    bounds = chunk_bounds(stream.count, stream.chunk_size)
+    bounds = stream.store_bounds()
     parts = [_part(stream, tuple(bounds[i:i + per_task])) for i in range(0, len(bounds), per_task)]
     recipe = _Recipe.of(stream)
     summary = WriteSummary()
@@ -359,7 +362,7 @@ def _write_part(part: _Part, *, recipe: _Recipe, store: str) -> WriteSummary:
         if _abandoned(store):
             break
         chunk = stream.chunk(start - part.offset, stop - part.offset)
-        write_zarr_chunk(arrays, start, chunk)
+        write_zarr_chunk(arrays, start, chunk, blocks=stream.blocks)
         summary.add(chunk)
     return summary
 
