@@ -2,7 +2,10 @@
 
 Run: ``python benchmarks/bench_sweep.py [--poses 1000000] [--numpy-poses 200000]``, or
 ``python benchmarks/bench_sweep.py --compare OLD_SRC [--rounds 5]`` to time another tree's code
-(for example an unpacked older commit's ``src``) against this one, alternately.
+(for example an unpacked older commit's ``src``) against this one, alternately, or
+``python benchmarks/bench_sweep.py --peer [--poses 2000000] [--rounds 5]`` to time ``up.sweep``
+(default settings) against the hand-written numba peer of 3ups_pu (``benchmarks/peer_numba.py``)
+in the same run, on one core and on every core (:func:`peer_table`).
 
 The per-variant table runs on one core: the process pins itself to one CPU
 and sweeps with ``workers=1``. The first-call (compile) time of the numba
@@ -17,12 +20,13 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 
 for _var in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
+    if _var != "NUMBA_NUM_THREADS" or "--peer" not in sys.argv:  # the peer's prange: every core
+        os.environ.setdefault(_var, "1")
 
 import subprocess  # noqa: E402
-import sys  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
 
@@ -31,6 +35,7 @@ import numpy as np  # noqa: E402
 import upspu_pin as up  # noqa: E402
 from upspu_pin.batch import sweep  # noqa: E402
 from upspu_pin.batch.kernels import numba_available  # noqa: E402
+from upspu_pin.mechanics.actuators import DEFAULT_C, DEFAULT_K  # noqa: E402
 
 _FIRST_CALL = (
     "import time, numpy as np; t = time.perf_counter(); "
@@ -144,6 +149,90 @@ def compile_times() -> tuple[float, float]:
         warm = float(subprocess.run(run, env=env, capture_output=True, text=True, check=True).stdout)
     return cold, warm
 
+#: The pose box of the peer comparison (the 10^7-pose grid of issue 12; bench_peer.py's).
+PEER_BOX = ((0.2, 1.2), (-0.3, 0.3), (-0.3, 0.3))
+
+
+def peer_outputs(result: up.SweepResult) -> np.ndarray:
+    """``result``'s figures in the peer's row order (14, N): see ``peer_numba.peer``."""
+    return np.vstack([result.tsm_C_diag.T, result.kcm_C_diag.T, result.tsm_C_trace,
+                      result.kcm_C_trace, result.sigma_sq_sum, result.sigma_min, result.condition])
+
+
+def peer_table(count: int, rounds: int) -> None:
+    """``up.sweep`` (default settings) against the hand-written numba peer, one core and every core.
+
+    The same ``count`` random poses in :data:`PEER_BOX` for both. First the
+    check: at the sweep's valid poses of 20 000, the worst difference of each
+    of the peer's 14 rows, relative to that row's largest value. Then, for one
+    core (this process pinned to one CPU, numba's pool at 1 thread) and for
+    every core, ``rounds`` rounds that time the peer, ``up.sweep`` with
+    default settings and ``up.sweep(workers=1)`` alternately (the order turns
+    each round); the best of each, and the ratios.
+    """
+    import numba
+
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    from peer_numba import peer
+
+    robot = up.load("3ups_pu")
+    g = robot.geometry
+    base, socket = np.ascontiguousarray(g.base_points), np.ascontiguousarray(g.socket_points)
+    low, high = np.array(PEER_BOX).T
+    rng = np.random.default_rng(1)
+    q = low + rng.uniform(size=(count, 3)) * (high - low)
+    out = np.empty((14, count))
+    k, c = DEFAULT_K, DEFAULT_C
+
+    def run_peer() -> None:
+        peer(q, base, socket, k, c, out)
+
+    sample = q[:20_000]
+    res = up.sweep(robot, sample)
+    mine = np.empty((14, len(sample)))
+    peer(sample, base, socket, k, c, mine)
+    theirs = peer_outputs(res)[:, res.valid]
+    ours = mine[:, res.valid]
+    scale = np.maximum(np.abs(theirs).max(axis=1), 1e-300)
+    worst = np.abs(ours - theirs).max(axis=1) / scale
+    print(f"peer vs up.sweep at {int(res.valid.sum()):,} valid of {len(sample):,} poses: worst "
+          f"relative difference {worst.max():.1e} (rows: " + ", ".join(f"{w:.0e}" for w in worst) + ")")
+    cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+    cores = len(cpus) or (os.cpu_count() or 1)
+    print(f"3ups_pu, {count:,} poses in {PEER_BOX}; best of {rounds} alternate rounds; "
+          f"{os.cpu_count()} cores (shared machine: noisy, only ratios within one run count)")
+    for label, use in (("all cores", cores), ("one core", 1), ("all cores", cores)):
+        if cpus:
+            pin_threads(set(cpus[:use]))
+        numba.set_num_threads(use)
+        jobs = {"peer": run_peer,
+                "sweep": lambda: up.sweep(robot, q, max_poses=count),
+                "sweep1": lambda: up.sweep(robot, q, max_poses=count, workers=1)}
+        for job in jobs.values():
+            job()  # compile, load, warm up
+        best = dict.fromkeys(jobs, float("inf"))
+        for index in range(rounds):
+            order = list(jobs) if index % 2 else list(reversed(list(jobs)))
+            for name in order:
+                start = time.perf_counter()
+                jobs[name]()
+                best[name] = min(best[name], time.perf_counter() - start)
+        rate = {name: count / seconds / 1e6 for name, seconds in best.items()}
+        print(f"  {label:<9} ({use} CPU): peer {rate['peer']:6.2f} M poses/s, up.sweep default "
+              f"{rate['sweep']:6.2f} ({rate['sweep'] / rate['peer']:.2f}x peer), workers=1 "
+              f"{rate['sweep1']:6.2f} ({rate['sweep1'] / rate['peer']:.2f}x)")
+    if cpus:
+        pin_threads(set(cpus))
+
+
+def pin_threads(cpus: set[int]) -> None:
+    """Pin every thread of this process to ``cpus`` (Linux: affinity is per thread)."""
+    for tid in os.listdir("/proc/self/task"):
+        try:
+            os.sched_setaffinity(int(tid), cpus)
+        except OSError:  # the thread ended meanwhile
+            pass
+
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
@@ -153,8 +242,13 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--only-scaling", action="store_true", help="only the scaling table")
     parser.add_argument("--compare", metavar="OLD_SRC", help="time OLD_SRC's code against this tree's")
-    parser.add_argument("--rounds", type=int, default=5, help="rounds of --compare")
+    parser.add_argument("--rounds", type=int, default=5, help="rounds of --compare and --peer")
+    parser.add_argument("--peer", action="store_true",
+                        help="up.sweep against the hand-written numba peer (benchmarks/peer_numba.py)")
     args = parser.parse_args()
+    if args.peer:
+        peer_table(args.poses, args.rounds)
+        return
     if args.compare:
         print(f"one core, numba, random poses around home; {args.rounds} rounds, old and new "
               f"alternately, best of {args.repeats} sweeps each")
