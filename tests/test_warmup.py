@@ -1,0 +1,92 @@
+"""``upspu-pin warmup``: the numba kernels compiled ahead of time, so that a later sweep starts at once."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import upspu_pin as up
+from upspu_pin.batch import warmup
+from upspu_pin.batch.kernels import numba_available
+from upspu_pin.cli import main
+from upspu_pin.errors import MissingDependencyError
+
+_NO_NUMBA = not numba_available() and not os.environ.get("CI")
+needs_numba = pytest.mark.skipif(_NO_NUMBA, reason="no numba")
+
+# A fresh process: where 3ups_pu's kernel would come from, then a large sweep, saying what it says.
+_LATER_SWEEP = (
+    "import json, numpy as np, upspu_pin as up\n"
+    "from upspu_pin.batch.geometry import kernel_geometry\n"
+    "from upspu_pin.batch.kernels import numba_state\n"
+    "r = up.load('3ups_pu'); state = numba_state(kernel_geometry(r.geometry)); said = []\n"
+    "q = np.tile(np.array(up.VARIANTS['3ups_pu'].home), (1_000_000, 1))\n"
+    "res = up.sweep(r, q, notify=said.append)\n"
+    "print(json.dumps({'state': state, 'said': said, 'kernel': res.kernel}))\n"
+)
+
+
+def _env(tmp_path: Path) -> dict[str, str]:
+    src = str(Path(up.__file__).resolve().parents[1])
+    return dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"),
+                UPSPU_KERNEL_DIR=str(tmp_path / "kernels"),
+                PYTHONPATH=os.pathsep.join([src, os.environ.get("PYTHONPATH", "")]))
+
+
+def _later_sweep(env: dict[str, str]) -> dict[str, object]:
+    run = subprocess.run([sys.executable, "-c", _LATER_SWEEP], env=env, capture_output=True,
+                         text=True, check=True, timeout=600)
+    result: dict[str, object] = json.loads(run.stdout)
+    return result
+
+
+@pytest.mark.slow
+@needs_numba
+def test_a_sweep_after_warmup_starts_without_compiling(tmp_path: Path) -> None:
+    env = _env(tmp_path)
+    before = _later_sweep(env)  # an empty cache: this sweep compiles (and says so)
+    assert before["state"] == "compile" and len(before["said"]) == 1  # type: ignore[arg-type]
+    env["NUMBA_CACHE_DIR"] = str(tmp_path / "numba2")  # empty again; now warm it up first
+    run = subprocess.run([sys.executable, "-m", "upspu_pin", "warmup", "3ups_pu"], env=env,
+                         capture_output=True, text=True, check=True, timeout=600)
+    assert run.stdout.startswith("3ups_pu: compiled in "), run.stdout
+    after = _later_sweep(env)
+    assert after == {"state": "cached", "said": [], "kernel": "numba"}
+
+
+def test_every_name_is_checked_before_anything_compiles(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    warmed: list[object] = []
+    monkeypatch.setattr("upspu_pin.cli.warmup.warm_up", warmed.append)
+    assert main(["warmup", "3ups_pu", "7ups_pu"]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and "unknown variant '7ups_pu'" in err[0] and "3ups_pu" in err[0]
+    assert warmed == []
+
+
+def test_warmup_without_numba_says_what_to_install(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setattr(warmup, "numba_available", lambda: False)
+    with pytest.raises(MissingDependencyError) as info:
+        warmup.warm_up(up.load("3ups_pu"))
+    assert (info.value.package, info.value.extra) == ("numba", "fast")
+    assert main(["warmup", "3ups_pu"]) == 1
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and "pip install 'upspu-pin[fast]'" in err[0]
+
+
+@pytest.mark.parametrize("name", list(up.VARIANTS))
+def test_the_warmup_pose_is_inside_the_passive_limits(name: str) -> None:
+    robot = up.load(name)
+    q = warmup.middle_pose(robot)
+    g = robot.geometry
+    assert q.shape == (robot.n,) and np.all(np.isfinite(q))
+    assert np.all((g.lower <= q) & (q <= g.upper))
