@@ -19,6 +19,7 @@ apply to it.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 
@@ -201,7 +202,7 @@ def peer_table(count: int, rounds: int) -> None:
     cores = len(cpus) or (os.cpu_count() or 1)
     print(f"3ups_pu, {count:,} poses in {PEER_BOX}; best of {rounds} alternate rounds; "
           f"{os.cpu_count()} cores (shared machine: noisy, only ratios within one run count)")
-    for label, use in (("all cores", cores), ("one core", 1), ("all cores", cores)):
+    for label, use in (("one core", 1), ("all cores", cores)):
         if cpus:
             pin_threads(set(cpus[:use]))
         numba.set_num_threads(use)
@@ -228,10 +229,8 @@ def peer_table(count: int, rounds: int) -> None:
 def pin_threads(cpus: set[int]) -> None:
     """Pin every thread of this process to ``cpus`` (Linux: affinity is per thread)."""
     for tid in os.listdir("/proc/self/task"):
-        try:
+        with contextlib.suppress(OSError):  # the thread ended meanwhile
             os.sched_setaffinity(int(tid), cpus)
-        except OSError:  # the thread ended meanwhile
-            pass
 
 
 def main() -> None:
