@@ -20,9 +20,10 @@ cosines change.
   (default 83.2: 2.6 GHz x 2 FMA pipes x 8 doubles (AVX-512) x 2 flops, one
   core; give your CPU's).
 * ``--ir``: compiles each variant's kernel in a private numba cache and lists
-  the calls that its optimized LLVM IR makes inside loops whose body is
-  SIMD code (``<N x double>``): the lane loops. ``llvm.*`` intrinsics that
-  become instructions (sqrt, fabs, floor, copysign, fma) are not calls.
+  the calls that its optimized LLVM IR makes inside basic blocks of SIMD
+  code (``<N x double>``): the lane loops, which LLVM turns into straight
+  SIMD code. ``llvm.*`` intrinsics that become instructions (sqrt, fabs,
+  floor, copysign, fma) are not calls; ``llvm.sin`` and the like are.
 * ``--trig``: the kernel's inline sines and cosines against the x87's
   80-bit ``np.sin``/``np.cos`` (ulps), and every output of the sweep with the
   kernel as it is against the same kernel with libm's ``math.sin``/``math.cos``:
@@ -202,29 +203,55 @@ def throughput_table(count: int, repeats: int, peak: float) -> None:
           "are in the time, not in the count)")
 
 
-def _loop_calls(ir: str) -> list[tuple[str, str, str]]:
-    """(function, block, callee) of every non-intrinsic call in a loop of SIMD code."""
-    found = []
+def _short(symbol: str) -> str:
+    """A numba symbol's function name (``..._p0_<hash>6_sweepB3v15...`` -> ``_sweep``), else itself."""
+    found = re.search(r"_[0-9a-f]{12}\d+(\w+?)B\d", symbol)
+    return found.group(1) if found else symbol[:40]
+
+
+#: LLVM intrinsics that become instructions, not calls (llvm.sin, llvm.cos, llvm.pow... are libm calls).
+_INSTRUCTIONS = ("llvm.sqrt", "llvm.fabs", "llvm.floor", "llvm.ceil", "llvm.copysign", "llvm.fma",
+                 "llvm.fmuladd", "llvm.minnum", "llvm.maxnum", "llvm.smin", "llvm.smax", "llvm.umin",
+                 "llvm.umax", "llvm.lifetime", "llvm.assume", "llvm.vector.reduce")
+
+
+def _blocks(ir: str) -> list[tuple[str, str, str]]:
+    """(function, block label, block text) of every basic block of the IR."""
+    out = []
     for chunk in re.split(r"\ndefine ", ir)[1:]:
         name = re.search(r"@\"?([^\"(\s]+)", chunk)
-        fname = name.group(1) if name else "?"
-        blocks = re.split(r"\n(?=[\w.$\"-]+:)", chunk)
-        labels = [b.split(":", 1)[0].strip('"') for b in blocks]
-        succ = {lab: set(re.findall(r"label %\"?([\w.$-]+)", b)) for lab, b in zip(labels, blocks)}
-        order = {lab: i for i, lab in enumerate(labels)}
-        # natural loops of back edges (a successor earlier in layout order that dominates: approximated)
-        for lab in labels:
-            for head in succ[lab]:
-                if head in order and order[head] <= order[lab]:
-                    body = labels[order[head]:order[lab] + 1]
-                    text = "\n".join(blocks[order[x]] for x in body)
-                    if not re.search(r"<\d+ x double>", text):
-                        continue
-                    for x in body:
-                        for callee in re.findall(r"call [^@\n]*@\"?([\w.$]+)", blocks[order[x]]):
-                            if not callee.startswith("llvm."):
-                                found.append((fname, x, callee))
+        fname = _short(name.group(1)) if name else "?"
+        for block in re.split(r"\n(?=[\w.$\"-]+:)", chunk):
+            out.append((fname, block.split(":", 1)[0].strip('"')[:30], block))
+    return out
+
+
+def _loop_calls(ir: str) -> list[tuple[str, str, str]]:
+    """(function, block, callee) of every call made in a basic block of SIMD code (``<N x double>``).
+
+    The lane loops have a constant trip count (32 poses), so LLVM turns each
+    into straight-line SIMD code (8 doubles a register with AVX-512, 4
+    iterations unrolled) with no back edge left: the pose code is the blocks
+    with vector arithmetic. A call is any ``call`` but the intrinsics that
+    become instructions (:data:`_INSTRUCTIONS`); the scalar fallback of the
+    sines for |x| >= 1e5 calls libm in blocks of its own. numba's reference
+    counts (``NRT_incref``/``NRT_decref`` of the scratch array, where a
+    step's first or last SIMD code shares the block of its entry or exit: once
+    per step and block of 32 poses) are listed apart by :func:`check_ir`.
+    """
+    found = []
+    for fname, label, block in _blocks(ir):
+        if not re.search(r"<\d+ x double>", block):
+            continue
+        for callee in re.findall(r"call [^@\n]*@\"?([\w.$]+)", block):
+            if not callee.startswith(_INSTRUCTIONS):
+                found.append((fname, label, _short(callee)))
     return sorted(set(found))
+
+
+def _simd_loops(ir: str) -> int:
+    """The number of basic blocks with SIMD code (see :func:`_loop_calls`)."""
+    return sum(1 for _, _, block in _blocks(ir) if re.search(r"<\d+ x double>", block))
 
 
 _IR_CHILD = (
@@ -236,8 +263,10 @@ _IR_CHILD = (
     "d = kernel_numba.module_for(kernel_geometry(r.geometry)).kernel\n"
     "ir = next(iter(d.inspect_llvm().values()))\n"
     "widths = sorted(set(int(w) for w in __import__('re').findall(r'<(\\d+) x double>', ir)))\n"
-    "calls = b._loop_calls(ir)\n"
-    "print(sys.argv[1], 'SIMD widths (doubles):', widths, '; calls in SIMD loops:', calls or 'none')\n"
+    "calls = b._loop_calls(ir); nrt = [c for c in calls if c[2].startswith('NRT_')]\n"
+    "other = [c for c in calls if not c[2].startswith('NRT_')]\n"
+    "print(sys.argv[1], 'SIMD widths (doubles):', widths, '; basic blocks of SIMD code:', b._simd_loops(ir),"
+    " '; calls in them:', other or 'none', '; reference counts at step entry/exit:', len(nrt))\n"
 )
 
 

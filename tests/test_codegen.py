@@ -10,6 +10,7 @@ simplification at all.
 
 from __future__ import annotations
 
+import ast
 import math
 import os
 from pathlib import Path
@@ -101,6 +102,36 @@ def test_the_source_is_straight_line_and_named_by_its_hash() -> None:
                                     tol=1e-14, max_sweeps=30)
     assert "geom.axes[0, 2]" in general and "geom.rotations[0, 2, 1]" in general
     assert "geom.platform_translation[2]" in general and "geom.platform_rotation" not in general
+
+
+def _calls(source: str) -> dict[str, list[ast.Call]]:
+    """The calls each function of a generated module makes, by function name."""
+    found: dict[str, list[ast.Call]] = {}
+    for node in ast.parse(source).body:
+        if isinstance(node, ast.FunctionDef):
+            found[node.name] = [c for c in ast.walk(node) if isinstance(c, ast.Call)]
+    return found
+
+
+@pytest.mark.parametrize("joints", [("Pz", "Rx", "Ry"), ("Px", "Py", "Pz", "Rx", "Ry", "Rz")])
+def test_a_sweep_without_full_matrices_compiles_none_of_their_code(joints: tuple[str, ...]) -> None:
+    """Two drivers, and no flag a call passes as a literal (numba compiles a function once per literal)."""
+    source = codegen.module_source(codegen.Structure(m=len(joints), joints=joints, platform=""),
+                                   tol=1e-14, max_sweeps=30)
+    calls = _calls(source)
+
+    def callees(name: str) -> set[str]:
+        return {c.func.id for c in calls[name] if isinstance(c.func, ast.Name)}
+
+    full = {"_joint_full", "_cartesian_full", "_store_full"}
+    assert not callees("kernel") & full and full <= callees("kernel_full")
+    assert callees("kernel") == callees("kernel_full") - full
+    generated = set(calls)
+    for name, made in calls.items():
+        for call in made:
+            if isinstance(call.func, ast.Name) and call.func.id in generated:
+                literals = [a for a in call.args if isinstance(a, ast.Constant)]
+                assert not literals, f"{name} calls {call.func.id} with a literal {literals[0].value!r}"
 
 
 def _run_lines(lines: list[str], x: np.ndarray, y: np.ndarray) -> dict[str, object]:

@@ -758,14 +758,25 @@ def test_the_compile_is_announced_once_through_notify(
     robot = robots["3ups_pu"]
     q = np.tile(up.VARIANTS["3ups_pu"].home, (101, 1))
     said: list[str] = []
-    monkeypatch.setattr(kernels, "numba_state", lambda geom=None: "compile")
+    monkeypatch.setattr(kernels, "numba_state", lambda geom=None, *, full=False: "compile")
     assert sweep(robot, q, notify=said.append).kernel == "numpy"  # auto: below the crossover
     assert said == []
     assert sweep(robot, q, kernel="numba", notify=said.append).kernel == "numba"
     assert said == [kernels.COMPILE_MESSAGE]
-    monkeypatch.setattr(kernels, "numba_state", lambda geom=None: "cached")
+    monkeypatch.setattr(kernels, "numba_state", lambda geom=None, *, full=False: "cached")
     sweep(robot, q, kernel="numba", notify=said.append)
     assert said == [kernels.COMPILE_MESSAGE]
+    # Full matrices: a kernel of its own, compiled on its own (and said so).
+    asked: list[bool] = []
+
+    def state(geom: object = None, *, full: bool = False) -> str:
+        asked.append(full)
+        return "compile" if full else "cached"
+
+    monkeypatch.setattr(kernels, "numba_state", state)
+    sweep(robot, q, kernel="numba", notify=said.append)
+    sweep(robot, q, kernel="numba", full=True, notify=said.append)
+    assert asked == [False, True] and said == [kernels.COMPILE_MESSAGE] * 2
 
 
 @pytest.mark.slow

@@ -46,7 +46,7 @@ from upspu_pin.kinematics import validity as _validity
 #: Poses per block (SIMD lanes of the loops).
 LANES = 32
 #: Version of the generated code; part of every module's name.
-VERSION = 7
+VERSION = 8
 #: The largest |gamma / (beta - alpha)| of a Jacobi pair that a lane rotates by the series of
 #: :func:`_series_rotation` (above it, by the exact rotation).
 SMALL_ANGLE = 1e-3
@@ -372,9 +372,14 @@ def _kinematics_function(s: Structure, lay: _Layout) -> list[str]:
 def _load_function(s: Structure, lay: _Layout) -> list[str]:
     """``_load``: TH <- the block's poses; ``_trig``: SN, CS <- sines and cosines of TH.
 
-    fdlibm's polynomial kernels with a three-part (Cody-Waite) reduction, to
-    about 1 ulp, inline so that the lane loop vectorizes; beyond
-    ``_REDUCTION_LIMIT`` rad, where that reduction is not exact, libm.
+    fdlibm's polynomial kernels with a three-part (Cody-Waite) reduction,
+    inline so that the lane loop vectorizes (no call in it: checked in the
+    LLVM IR by ``benchmarks/bench_kernel.py --ir``); beyond
+    ``_REDUCTION_LIMIT`` rad, where that reduction is not exact, libm. Error
+    bound, measured (``bench_kernel.py --trig``, 10^6 points in [-pi, pi]
+    against the x87's 80-bit sin and cos): at most 1.28 ulp for sin and 1.39
+    ulp for cos (libm's: 0.52); the reduced argument is one double, not
+    fdlibm's two, which costs the extra ulp.
     """
     revolute = [j for j, code in enumerate(s.joints) if code[0] == "R"]
     out = [_DECORATOR, "def _load(q, start, width, W):",
@@ -402,7 +407,12 @@ def _load_function(s: Structure, lay: _Layout) -> list[str]:
 
 
 def _init_function(s: Structure, lay: _Layout) -> list[str]:
-    r"""A <- R^T of the QR factorization diag(scale) J = QR (Householder); TOT <- |J|_F^2 when ``plain``.
+    r"""A <- R^T of the QR factorization diag(scale) J = QR (Householder); TOT <- |J|_F^2 (unscaled).
+
+    TOT is the same number at every call of a block (J itself is not
+    scaled in place), so every call writes it: a flag saying which call
+    should would be a literal ``True`` or ``False`` at its call sites, and
+    numba compiles a function once for each literal (twice the time).
 
     Why :math:`R^T`: one-sided Jacobi on :math:`R^T` rotates its columns until
     :math:`R^T \tilde V = A` has orthogonal columns :math:`a_i`. Since
@@ -416,7 +426,7 @@ def _init_function(s: Structure, lay: _Layout) -> list[str]:
     """
     n, m = s.n, s.m
     x = [[f"x{i}_{j}" for j in range(n)] for i in range(m)]
-    out = [_DECORATOR, "def _init(W, scale, plain):"]
+    out = [_DECORATOR, "def _init(W, scale):"]
     out += [f"    f{i} = scale[{i}]" for i in range(m)]
     out.append("    for lane in range(L):")
     out.append("        tot = 0.0")
@@ -449,7 +459,7 @@ def _init_function(s: Structure, lay: _Layout) -> list[str]:
     for i in range(n):  # A = R^T
         for j in range(n):
             out.append(f"        {_row(lay.A + i * n + j)} = {r[j][i]}")
-    out.append(f"        {_row(lay.TOT)} = tot if plain else {_row(lay.TOT)}")
+    out.append(f"        {_row(lay.TOT)} = tot")
     return out
 
 
@@ -723,9 +733,12 @@ def _models_function(s: Structure, lay: _Layout) -> list[str]:
 
 
 def _store_function(s: Structure, lay: _Layout) -> list[str]:
-    """The block's results -> the output arrays (lanes below ``width``; leg vectors at u_near lanes only)."""
+    """The block's results -> the output arrays (lanes below ``width``; leg vectors at u_near lanes only).
+
+    ``_store_full``: the full matrices (``kernel_full`` only).
+    """
     n, m = s.n, s.m
-    out = [_DECORATOR, "def _store(W, start, width, out, leg_vectors, u_near, full):",
+    out = [_DECORATOR, "def _store(W, start, width, out, leg_vectors, u_near):",
            "    for lane in range(width):", "        b = start + lane"]
     for i in range(m):
         out.append(f"        out.leg_lengths[b, {i}] = {_row(lay.RHO + i)}")
@@ -747,16 +760,15 @@ def _store_function(s: Structure, lay: _Layout) -> list[str]:
     for i in range(m):
         for a in range(3):
             out.append(f"            leg_vectors[b, {i}, {a}] = {_row(lay.D + 3 * i + a)}")
-    out.append("    if full:")
-    out.append("        for lane in range(width):")
-    out.append("            b = start + lane")
+    out += ["", "", _DECORATOR, "def _store_full(W, start, width, out):",
+            "    for lane in range(width):", "        b = start + lane"]
     for i in range(n):
         for j in range(n):
             for key, row in (("tsm_C", lay.TSM_C), ("tsm_K", lay.TSM_K)):
-                out.append(f"            out.{key}[b, {i}, {j}] = {_row(row + i * n + j)}")
+                out.append(f"        out.{key}[b, {i}, {j}] = {_row(row + i * n + j)}")
     for i in range(6):
         for j in range(6):
-            out.append(f"            out.kcm_C[b, {i}, {j}] = {_row(lay.KCM_C + 6 * i + j)}")
+            out.append(f"        out.kcm_C[b, {i}, {j}] = {_row(lay.KCM_C + 6 * i + j)}")
     return out
 
 
@@ -788,62 +800,15 @@ def _store_kinematics_function(s: Structure, lay: _Layout) -> list[str]:
     return out
 
 
-_DRIVERS = '''\
+_BLOCK_KINEMATICS = '''\
 @numba.njit(cache=True, error_model="numpy", nogil=True)
 def _block_kinematics(q, start, width, W, geom):
     _load(q, start, width, W)
     _trig(W)
     _kinematics(W, geom)
+'''
 
-
-@numba.njit(cache=True, error_model="numpy", nogil=True)
-def kernel(q, geom, act, out, leg_vectors, u_near):
-    """Fill ``out`` (but outside_u_limits), ``leg_vectors`` and ``u_near`` from q (B, n), by blocks."""
-    count = q.shape[0]
-    full = out.tsm_K.shape[0] > 0
-    W = np.empty(SIZE * L)
-    ones = np.ones(M)
-    for start in range(0, count, L):
-        width = min(L, count - start)
-        _block_kinematics(q, start, width, W, geom)
-        _init(W, ones, True)
-        _svd(W)
-        _extremes(W)
-        _screen(W, geom)
-        # TSM: V diag(1 / (k sigma^2)) V^T with one k, else the SVD of K^1/2 J.
-        if act.uniform_k:
-            scale_k = 1.0 / act.k[0]
-        else:
-            scale_k = 1.0
-        if act.uniform_c:
-            scale_c = act.c[0]
-        else:
-            scale_c = 1.0
-        if act.uniform_c and act.uniform_k:  # one SVD serves both models
-            if full:
-                _cartesian_full(W, scale_c)
-                _joint_full(W, scale_k, act.k)
-            _models(W, scale_k, scale_c)
-        else:
-            if act.uniform_c:
-                if full:
-                    _cartesian_full(W, scale_c)
-                _cartesian(W, scale_c)
-            if not act.uniform_k:
-                _init(W, act.sqrt_k, False)
-                _svd(W)
-            if full:
-                _joint_full(W, scale_k, act.k)
-            _joint(W, scale_k, act.k)
-            if not act.uniform_c:
-                _init(W, act.inv_sqrt_c, False)
-                _svd(W)
-                if full:
-                    _cartesian_full(W, scale_c)
-                _cartesian(W, scale_c)
-        _store(W, start, width, out, leg_vectors, u_near, full)
-
-
+_KINEMATICS = '''\
 @numba.njit(cache=True, error_model="numpy", nogil=True)
 def kinematics(q, geom, P, Q, Js, J, lengths, leg_vectors):
     """Steps 1 to 3 at every pose of q, pose index first."""
@@ -854,6 +819,65 @@ def kinematics(q, geom, P, Q, Js, J, lengths, leg_vectors):
         _block_kinematics(q, start, width, W, geom)
         _store_kinematics(W, start, width, P, Q, Js, J, lengths, leg_vectors)
 '''
+
+
+def _driver(name: str, *, full: bool) -> str:
+    """The kernel's driver: ``kernel`` (diagonals and traces) or ``kernel_full`` (the full matrices too).
+
+    Two drivers, not one with a run-time flag: a sweep without full matrices
+    (the default) then never compiles the functions of the full matrices
+    (about a quarter of the generated code).
+    """
+    def only(line: str) -> list[str]:
+        return [line] if full else []
+
+    what = "and the full matrices " if full else ""
+    lines = [
+        '@numba.njit(cache=True, error_model="numpy", nogil=True)',
+        f"def {name}(q, geom, act, out, leg_vectors, u_near):",
+        f'    """Fill ``out`` (but outside_u_limits; its diagonals {what}), ``leg_vectors`` and ``u_near``'
+        ' from q (B, n), by blocks."""',
+        "    count = q.shape[0]",
+        "    W = np.empty(SIZE * L)",
+        "    ones = np.ones(M)",
+        "    for start in range(0, count, L):",
+        "        width = min(L, count - start)",
+        "        _block_kinematics(q, start, width, W, geom)",
+        "        _init(W, ones)",
+        "        _svd(W)",
+        "        _extremes(W)",
+        "        _screen(W, geom)",
+        "        # TSM: V diag(1 / (k sigma^2)) V^T with one k, else the SVD of K^1/2 J.",
+        "        if act.uniform_k:",
+        "            scale_k = 1.0 / act.k[0]",
+        "        else:",
+        "            scale_k = 1.0",
+        "        if act.uniform_c:",
+        "            scale_c = act.c[0]",
+        "        else:",
+        "            scale_c = 1.0",
+        "        if act.uniform_c and act.uniform_k:  # one SVD serves both models",
+        *only("            _cartesian_full(W, scale_c)"),
+        *only("            _joint_full(W, scale_k, act.k)"),
+        "            _models(W, scale_k, scale_c)",
+        "        else:",
+        "            if act.uniform_c:",
+        *only("                _cartesian_full(W, scale_c)"),
+        "                _cartesian(W, scale_c)",
+        "            if not act.uniform_k:",
+        "                _init(W, act.sqrt_k)",
+        "                _svd(W)",
+        *only("            _joint_full(W, scale_k, act.k)"),
+        "            _joint(W, scale_k, act.k)",
+        "            if not act.uniform_c:",
+        "                _init(W, act.inv_sqrt_c)",
+        "                _svd(W)",
+        *only("                _cartesian_full(W, scale_c)"),
+        "                _cartesian(W, scale_c)",
+        "        _store(W, start, width, out, leg_vectors, u_near)",
+        *only("        _store_full(W, start, width, out)"),
+    ]
+    return "\n".join(lines) + "\n"
 
 
 def module_source(s: Structure, *, tol: float, max_sweeps: int) -> str:
@@ -879,7 +903,9 @@ def module_source(s: Structure, *, tol: float, max_sweeps: int) -> str:
                           tol2=tol * tol, small2=SMALL_ANGLE * SMALL_ANGLE, max_sweeps=max_sweeps,
                           rule=rule_hash())
     body = "\n\n\n".join("\n".join(part) for part in parts)
-    return head + "\n\n" + body + "\n\n\n" + _DRIVERS
+    drivers = [_BLOCK_KINEMATICS, _driver("kernel", full=False), _driver("kernel_full", full=True),
+               _KINEMATICS]
+    return head + "\n\n" + body + "\n\n\n" + "\n\n".join(drivers)
 
 
 def rule_hash() -> str:

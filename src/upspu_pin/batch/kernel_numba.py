@@ -118,15 +118,18 @@ def _module_of(structure: codegen.Structure) -> ModuleType:
         return module
 
 
-def state(geom: KernelGeometry) -> str:
+def state(geom: KernelGeometry, *, full: bool = False) -> str:
     """Where ``geom``'s compiled kernel would come from: ``"loaded"``, ``"cached"`` or ``"compile"``.
 
     ``"loaded"``: compiled or loaded in this process (free); ``"cached"``: in
     numba's disk cache (a fraction of a second to load); ``"compile"``: the
-    first call compiles it (seconds). Reads numba's cache index through a
-    private attribute; if that moved, says ``"compile"`` (the worst case).
+    first call compiles it (seconds). ``full``: the kernel of sweeps with
+    full matrices (``kernel_full``, compiled on its own). Reads numba's cache
+    index through a private attribute; if that moved, says ``"compile"`` (the
+    worst case).
     """
-    dispatcher = module_for(geom).kernel
+    module = module_for(geom)
+    dispatcher = module.kernel_full if full else module.kernel
     if dispatcher.signatures:
         return "loaded"
     try:
@@ -142,12 +145,15 @@ def evaluate(
 ) -> None:
     """Fill ``out`` (but its ``outside_u_limits``), ``u_near`` and, at the ``u_near`` poses, ``leg_vectors``.
 
-    See :func:`upspu_pin.batch.kernel_numpy.evaluate`.
+    See :func:`upspu_pin.batch.kernel_numpy.evaluate`. With the full matrices
+    (``out.tsm_K`` has rows) the module's ``kernel_full`` runs, else its
+    ``kernel`` (which a default sweep compiles alone).
     """
     if q.shape[0] == 0:
         return
-    module_for(geom).kernel(np.ascontiguousarray(q, dtype=float), geom, act, out, leg_vectors,
-                            u_near)
+    module = module_for(geom)
+    kernel = module.kernel_full if out.tsm_K.shape[0] > 0 else module.kernel
+    kernel(np.ascontiguousarray(q, dtype=float), geom, act, out, leg_vectors, u_near)
 
 
 def jacobians(geom: KernelGeometry, q: np.ndarray) -> Kinematics:

@@ -85,21 +85,22 @@ def numba_available() -> bool:
     return True
 
 
-def numba_state(geom: KernelGeometry | None = None) -> str:
+def numba_state(geom: KernelGeometry | None = None, *, full: bool = False) -> str:
     """Where the numba kernel of ``geom`` would come from: ``"loaded"``, ``"cached"`` or ``"compile"``.
 
     ``"loaded"``: compiled or loaded in this process already (free);
     ``"cached"``: in numba's disk cache (a fraction of a second to load);
     ``"compile"``: neither, the first call compiles it (seconds). There is
     one compiled kernel per robot structure
-    (:mod:`upspu_pin.batch.codegen`); without ``geom``, the answer is
-    ``"compile"``. Call only when numba is available.
+    (:mod:`upspu_pin.batch.codegen`), and one more for sweeps with ``full``
+    matrices; without ``geom``, the answer is ``"compile"``. Call only when
+    numba is available.
     """
     if geom is None:
         return "compile"
     from upspu_pin.batch import kernel_numba
 
-    return kernel_numba.state(geom)
+    return kernel_numba.state(geom, full=full)
 
 
 def auto_kernel(count: int | None) -> str:
@@ -122,7 +123,7 @@ def _choose(count: int | None, *, numba: bool) -> str:
 
 def select_kernel(
     name: str, *, count: int | None = None, geom: KernelGeometry | None = None,
-    notify: Callable[[str], None] | None = None,
+    notify: Callable[[str], None] | None = None, full: bool = False,
 ) -> tuple[str, Kernel]:
     """The kernel called ``name``, and its actual name once ``"auto"`` is resolved.
 
@@ -135,6 +136,7 @@ def select_kernel(
         geom: The packed geometry (its structure names the compiled kernel).
         notify: Called once with :data:`COMPILE_MESSAGE` when the chosen numba
             kernel must be compiled first (nothing is said otherwise).
+        full: The sweep computes the full matrices (a kernel of its own).
 
     Raises:
         UnknownNameError: ``name`` is not one of :data:`KERNELS`.
@@ -152,6 +154,6 @@ def select_kernel(
         from upspu_pin.batch import kernel_numba
     except ImportError as exc:
         raise MissingDependencyError("numba", "fast", "kernel='numba'") from exc
-    if notify is not None and numba_state(geom) == "compile":
+    if notify is not None and numba_state(geom, full=full) == "compile":
         notify(COMPILE_MESSAGE)
     return "numba", kernel_numba.evaluate

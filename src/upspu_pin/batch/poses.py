@@ -188,7 +188,7 @@ def prepare(
     ):
         raise ParameterError("chunk_size", chunk_size, "a whole number >= 1")
     name, evaluate = select_kernel(kernel, count=count, geom=kernel_geometry(robot.geometry),
-                                   notify=notify)
+                                   notify=notify, full=full)
     step = chunk_size if chunk_size is not None else default_chunk(name)
     pipe = Pipeline.create(robot.geometry, actuators(kq, cq), name, evaluate, full=full,
                            limits=limits)

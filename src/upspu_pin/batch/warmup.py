@@ -37,8 +37,9 @@ class WarmUp:
     Attributes:
         structure: The structure's name (:attr:`upspu_pin.batch.codegen.Structure.key`):
             robots of one structure share one compiled kernel.
-        before: Where the kernel would have come from: ``"loaded"`` (in this
-            process already), ``"cached"`` (numba's disk cache) or ``"compile"``.
+        before: Where the kernel of a default sweep would have come from:
+            ``"loaded"`` (in this process already), ``"cached"`` (numba's disk
+            cache) or ``"compile"``.
         after: The same, afterwards (``"loaded"``).
         seconds: Time taken [s].
     """
@@ -50,7 +51,10 @@ class WarmUp:
 
 
 def warm_up(robot: Robot) -> WarmUp:
-    """Compile (or load from numba's cache) the numba kernel of ``robot``'s structure.
+    """Compile (or load from numba's cache) the numba kernels of ``robot``'s structure.
+
+    Both: the kernel of sweeps without full matrices (the default) and that
+    of sweeps with them (``full=True``).
 
     Safe to call from several threads (one at a time compiles); a structure
     already loaded costs microseconds.
@@ -65,8 +69,10 @@ def warm_up(robot: Robot) -> WarmUp:
     start = time.perf_counter()
     with _LOCK:
         before = numba_state(geom)
-        if before != "loaded":
-            sweep(robot, middle_pose(robot)[None, :], kernel="numba", workers=1)
+        pose = middle_pose(robot)[None, :]
+        for full in (False, True):  # two kernels: without and with the full matrices
+            if numba_state(geom, full=full) != "loaded":
+                sweep(robot, pose, kernel="numba", workers=1, full=full)
         after = kernel_numba.state(geom)
     return WarmUp(structure=codegen.structure_of(geom).key, before=before, after=after,
                   seconds=time.perf_counter() - start)
