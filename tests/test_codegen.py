@@ -303,3 +303,53 @@ def test_each_geometry_gets_the_module_of_its_own_structure_whatever_was_asked_b
             for g in (three, six, three, other_three, six, six, three)]
     assert seen == [(3, 3), (6, 6), (3, 3), (3, 3), (6, 6), (6, 6), (3, 3)]
     assert kernel_numba.module_for(other_three) is kernel_numba.module_for(three)
+
+
+# The pose code of 3ups_pu's kernel, in its optimized LLVM IR (a fresh compile: numba gives no IR
+# for cached code): every lane loop is SIMD code, and none of it calls a function. The argument
+# of the child says what to do first ("libm": generate the sines with libm's, a kernel that
+# must fail the check).
+_IR_CHILD = """
+import json, re, sys, numpy as np, upspu_pin as up
+from upspu_pin.batch import codegen, kernel_numba
+from upspu_pin.batch.geometry import kernel_geometry
+if sys.argv[1] == "libm":
+    codegen._SINCOS = "{s} = math.sin({x})\\n{c} = math.cos({x})"
+r = up.load("3ups_pu")
+up.sweep(r, np.array([up.VARIANTS["3ups_pu"].home]), kernel="numba", workers=1)
+ir = next(iter(kernel_numba.module_for(kernel_geometry(r.geometry)).kernel.inspect_llvm().values()))
+instructions = ("llvm.sqrt", "llvm.fabs", "llvm.floor", "llvm.copysign", "llvm.fma", "llvm.fmuladd",
+                "llvm.minnum", "llvm.maxnum", "llvm.smin", "llvm.smax", "llvm.lifetime", "llvm.assume",
+                "llvm.vector.reduce", "NRT_incref", "NRT_decref", "NRT_MemInfo_call_dtor")
+simd, calls = 0, set()
+for block in re.split(r"\\n(?=[\\w.$\\"-]+:)", ir):
+    if re.search(r"<\\d+ x double>", block):
+        simd += 1
+        calls |= {c for c in re.findall(r"call [^@\\n]*@\\"?([\\w.$]+)", block)
+                  if not c.startswith(instructions)}
+sines = len(re.findall(r"<\\d+ x double> @llvm\\.(?:sin|cos)\\.v|call [^@\\n]*@llvm\\.(?:sin|cos)\\.f64", ir))
+print(json.dumps({"simd": simd, "calls": sorted(calls), "sines": sines}))
+"""
+
+
+@pytest.mark.slow
+@needs_numba
+@pytest.mark.parametrize("sines", ["inline", "libm"])
+def test_the_pose_code_is_simd_code_without_calls(sines: str, tmp_path: Path) -> None:
+    """No call in the lane loops (numba's reference counts of the scratch array at a step's entry
+    and exit share their blocks, once per step and 32 poses); libm's sines would be calls."""
+    import json
+    import subprocess
+    import sys
+
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"),
+               UPSPU_KERNEL_DIR=str(tmp_path / "kernels"))
+    run = subprocess.run([sys.executable, "-c", _IR_CHILD, sines], env=env, capture_output=True,
+                         text=True, check=True, timeout=900)
+    found = json.loads(run.stdout)
+    assert found["simd"] > 10, found  # the steps' lane loops, vectorized
+    if sines == "inline":
+        assert found["calls"] == [], found  # libm's sines: only in the scalar fallback (> 1e5 rad)
+    else:  # the planted version: libm's sines are calls in the SIMD code
+        # (llvm.sin.v8f64 and the like: with no vector libm, 8 scalar calls each)
+        assert {c.split(".")[1] for c in found["calls"] if c.startswith("llvm.")} >= {"sin", "cos"}, found
