@@ -64,7 +64,7 @@ def test_every_name_is_checked_before_anything_compiles(
     monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
     warmed: list[object] = []
-    monkeypatch.setattr("upspu_pin.cli.warmup.warm_up", warmed.append)
+    monkeypatch.setattr(warmup, "warm_up", warmed.append)
     assert main(["warmup", "3ups_pu", "7ups_pu"]) == 2
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1 and "unknown variant '7ups_pu'" in err[0] and "3ups_pu" in err[0]
@@ -90,3 +90,29 @@ def test_the_warmup_pose_is_inside_the_passive_limits(name: str) -> None:
     g = robot.geometry
     assert q.shape == (robot.n,) and np.all(np.isfinite(q))
     assert np.all((g.lower <= q) & (q <= g.upper))
+
+
+_STATES = (
+    "import json, upspu_pin as up\n"
+    "from upspu_pin.batch.geometry import kernel_geometry\n"
+    "from upspu_pin.batch.kernels import numba_state\n"
+    "print(json.dumps({name: [numba_state(kernel_geometry(up.load(name).geometry), full=full)\n"
+    "                         for full in (False, True)] for name in ('3ups_pu', '4ups_pu')}))\n"
+)
+
+
+@pytest.mark.slow
+@needs_numba
+def test_warmup_compiles_structures_side_by_side_and_both_kernels_of_each(tmp_path: Path) -> None:
+    env = _env(tmp_path)
+    run = subprocess.run([sys.executable, "-m", "upspu_pin", "warmup", "3ups_pu", "4ups_pu", "3ups_pu",
+                          "--jobs", "2"], env=env, capture_output=True, text=True, check=True,
+                         timeout=900)
+    lines = run.stdout.splitlines()
+    assert [line.split(":")[0] for line in lines[:3]] == ["3ups_pu", "4ups_pu", "3ups_pu"]
+    assert "compiled in" in lines[0] and "compiled in" in lines[1], lines
+    assert "loaded from numba's cache" in lines[2], lines  # one compile per structure
+    states = subprocess.run([sys.executable, "-c", _STATES], env=env, capture_output=True,
+                            text=True, check=True, timeout=600)
+    assert json.loads(states.stdout) == {"3ups_pu": ["cached", "cached"],
+                                         "4ups_pu": ["cached", "cached"]}

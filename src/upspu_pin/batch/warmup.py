@@ -62,8 +62,7 @@ def warm_up(robot: Robot) -> WarmUp:
     Raises:
         MissingDependencyError: numba is not installed (the ``fast`` extra).
     """
-    if not numba_available():
-        raise MissingDependencyError("numba", "fast", "warming up the numba kernel")
+    require_numba()
     from upspu_pin.batch import codegen, kernel_numba
     geom = kernel_geometry(robot.geometry)
     start = time.perf_counter()
@@ -76,6 +75,16 @@ def warm_up(robot: Robot) -> WarmUp:
         after = kernel_numba.state(geom)
     return WarmUp(structure=codegen.structure_of(geom).key, before=before, after=after,
                   seconds=time.perf_counter() - start)
+
+
+def require_numba() -> None:
+    """Refuse to warm up without numba.
+
+    Raises:
+        MissingDependencyError: numba is not installed (the ``fast`` extra).
+    """
+    if not numba_available():
+        raise MissingDependencyError("numba", "fast", "warming up the numba kernel")
 
 
 def middle_pose(robot: Robot) -> np.ndarray:
