@@ -174,7 +174,7 @@ def prepare(robot: Robot, count: int, request: SweepRequest) -> tuple[Pipeline, 
     kq = np.array(per_leg("k", request.k, robot.m), dtype=float)
     cq = np.array(per_leg("c", request.c, robot.m), dtype=float)
     name, evaluate = select_kernel(request.kernel, count=count, geom=kernel_geometry(robot.geometry),
-                                   notify=request.notify)
+                                   notify=request.notify, full=request.full)
     step = request.chunk_size if request.chunk_size is not None else default_chunk(name)
     if request.models and request.chunk_size is None:
         step = min(step, PER_POSE_CHUNK)
