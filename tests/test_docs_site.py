@@ -9,6 +9,7 @@ site's own settings.
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -48,6 +49,16 @@ def test_every_module_has_a_page_and_every_area_is_listed(tmp_path: Path) -> Non
     for area in tops:
         assert f"upspu_pin.{area}\n" in index
     assert "upspu_pin.description" in index and "upspu_pin.errors" in index
+
+
+def test_every_page_of_docs_is_in_a_table_of_contents() -> None:
+    # a page left out of index.md's toctrees fails the -W build ("document isn't included in any
+    # toctree"), after minutes of executing notebooks; here it fails at once and names the page
+    index = (DOCS / "index.md").read_text(encoding="utf-8")
+    listed = {line.strip() for block in re.findall(r"```\{toctree\}\n(.*?)```", index, flags=re.S)
+              for line in block.splitlines() if line.strip() and not line.strip().startswith(":")}
+    pages = {path.stem for path in DOCS.glob("*.md")} - {"index"}
+    assert pages - listed == set(), f"docs pages in no toctree of docs/index.md: {sorted(pages - listed)}"
 
 
 def test_a_new_area_is_found_and_comes_after_the_known_ones() -> None:
