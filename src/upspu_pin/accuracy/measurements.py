@@ -4,21 +4,21 @@ One row is one measurement: the machine is commanded to an unloaded pose
 (passive coordinates, then arm joints for a hybrid machine), a known wrench is
 applied, and the displacement is measured.
 
-=========================  ==========  =====================================================
-columns                    units       meaning
-=========================  ==========  =====================================================
-pose (``z, theta2, ...``)  m, rad      the commanded, unloaded pose: the robot's passive
-                                       coordinates (joint names or their aliases, see
-                                       :mod:`upspu_pin.description.axes`), then the arm's
-                                       joints of a hybrid machine
-``fx, fy, fz``             N           the force, world axes, at the platform centre P (or
-                                       at the tool tip of a hybrid machine)
-``mx, my, mz``             N·m         the moment, world axes, a dead-load couple
-``dx, dy, dz``             m           measured displacement of P (or of the tool tip)
-``rx, ry, rz``             rad         measured rotation: log3(R R0^T), world axes
-``sigma_m``, ``sigma_rad`` m, rad      optional standard deviations of that row's
-                                       displacement and rotation components
-=========================  ==========  =====================================================
+===========================  ==========  =====================================================
+columns                      units       meaning
+===========================  ==========  =====================================================
+pose (``z, theta2, ...``)    m, rad      the commanded, unloaded pose: the robot's passive
+                                         coordinates (joint names or their aliases, see
+                                         :mod:`upspu_pin.description.axes`), then the arm's
+                                         joints of a hybrid machine
+``fx, fy, fz``               N           the force, world axes, at the platform centre P (or
+                                         at the tool tip of a hybrid machine)
+``mx, my, mz``               N·m         the moment, world axes, a dead-load couple
+``dx, dy, dz``               m           measured displacement of P (or of the tool tip)
+``rx, ry, rz``               rad         measured rotation: log3(R R0^T), world axes
+``sigma_m``, ``sigma_rad``   m, rad      optional standard deviations of that row's
+                                         displacement and rotation components
+===========================  ==========  =====================================================
 
 Every displacement column is optional and a cell may be empty: a row measures
 the components it has (position only, or a subset of the axes). The wrench

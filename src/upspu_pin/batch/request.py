@@ -24,7 +24,9 @@ from upspu_pin.errors import ParameterError, UnknownNameError
 from upspu_pin.stiffness import registry
 from upspu_pin.stiffness.registry import ModelParameters
 
+#: A progress callback, called as ``progress(done, total)``.
 Progress = Callable[[int, int], None]
+#: A message callback, called with a one-line message.
 Notify = Callable[[str], None]
 
 

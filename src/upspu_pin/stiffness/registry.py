@@ -355,8 +355,7 @@ def evaluate(name: str, robot: Robot, q: Sequence[float] | np.ndarray,
     """The model called ``name`` at passive coordinates ``q``, by its own per-pose function.
 
     Raises:
-        UnknownNameError: No such model.
-        And whatever the model's function raises at a bad pose.
+        UnknownNameError: No such model; at a bad pose, what the model's own function raises.
     """
     model = get(name)
     return model.evaluate(robot, np.asarray(q, dtype=float), parameters or ModelParameters())
