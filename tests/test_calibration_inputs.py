@@ -297,3 +297,19 @@ def test_cli_plan_refuses_a_set_that_identifies_nothing_in_one_line(
     assert main(argv) == 1
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "identify 0 of 3" in err, err
+
+
+@pytest.mark.parametrize("command", ["calibrate", "plan-measurements"])
+def test_both_commands_take_the_same_fit_options(
+    command: str, files: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from upspu_pin.accuracy.identification import FIT_PARAMETERS
+
+    assert main([command, "--help"]) == 0
+    fit_help = " ".join(capsys.readouterr().out.split()).split("--fit NAME [NAME ...]")[-1]
+    assert all(name in fit_help.split("--k")[0] for name in FIT_PARAMETERS), fit_help
+    argv = {"calibrate": [command, "3ups_pu", str(files / "good.csv")],
+            "plan-measurements": [command, "3ups_pu", "--grid", "z=0.66", "--n", "2"]}[command]
+    assert main([*argv, "--sigma-m", "1e-6", "--sigma-rad", "0"]) == 2
+    err = capsys.readouterr().err
+    assert "--sigma-rad" in err and "a standard deviation > 0" in err, err

@@ -18,10 +18,9 @@ from typing import Any
 
 from upspu_pin.accuracy.calibration import calibrate
 from upspu_pin.accuracy.csv_table import read_measurements
-from upspu_pin.accuracy.identification import FIT_PARAMETERS, NOT_IN_STATICS
-from upspu_pin.cli._extra_models import add_passive_option, parse_passive_stiffness
-from upspu_pin.cli.mount_options import add_mount_options, mounted
-from upspu_pin.cli.options import add_actuators, add_model, design_payload, load_model, number, scalar_or_list
+from upspu_pin.accuracy.identification import NOT_IN_STATICS
+from upspu_pin.cli.fit_options import add_fit_options, fit_machine, sigma_pair, start_passive
+from upspu_pin.cli.options import add_model, design_payload, number, scalar_or_list
 from upspu_pin.errors import ParameterError
 from upspu_pin.io.json_text import json_text
 
@@ -45,15 +44,6 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "measurements", metavar="MEASUREMENTS.csv", help="the measurements (CSV with a header row)"
     )
     p.add_argument(
-        "--fit",
-        nargs="+",
-        default=["k"],
-        metavar="NAME",
-        help=f"the parameters to fit: {', '.join(FIT_PARAMETERS)} (default k)",
-    )
-    add_actuators(p, compliance=False)
-    add_passive_option(p)
-    p.add_argument(
         "--bounds",
         nargs="+",
         default=[],
@@ -61,40 +51,21 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         help="bounds of a fitted parameter, in its unit (default: 1/100 to 100 times the start)",
     )
     p.add_argument(
-        "--sigma-m",
-        type=number,
-        default=None,
-        metavar="S",
-        help="standard deviation of a measured displacement [m], for rows without sigma_m",
-    )
-    p.add_argument(
-        "--sigma-rad",
-        type=number,
-        default=None,
-        metavar="S",
-        help="standard deviation of a measured rotation [rad], for rows without sigma_rad",
-    )
-    p.add_argument(
         "--plot", metavar="PNG", help="write the calibration plot (residuals, confidence ellipses)"
     )
-    p.add_argument("--json", action="store_true", help="print one JSON object")
-    add_mount_options(p, loads=False)
+    add_fit_options(p, sigma=None)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Read, fit and print."""
-    robot = load_model(args)
-    hybrid = mounted(robot, args)
-    machine = hybrid if hybrid is not None else robot
+    robot, machine = fit_machine(args)
     for name in args.fit:
         if name in NOT_IN_STATICS:
             raise ParameterError("--fit", name, NOT_IN_STATICS[name])
-    passive = parse_passive_stiffness(args.passive_stiffness) if args.passive_stiffness is not None else None
-    if passive is None and ({"lateral", "torsion"} & set(args.fit)):
-        passive = parse_passive_stiffness(None)  # the default springs as start values
+    passive = start_passive(args)
     table = read_measurements(machine, args.measurements)
-    sigma = _sigma(args)
+    sigma = sigma_pair(args)  # a missing one: only rows that measure that kind need it
     progress = _Progress() if sys.stderr.isatty() else None
     try:
         cal = calibrate(
@@ -131,15 +102,6 @@ def run(args: argparse.Namespace) -> int:
 
         print(render(payload), end="")
     return 0
-
-
-def _sigma(args: argparse.Namespace) -> tuple[float | None, float | None] | None:
-    for option, value in (("--sigma-m", args.sigma_m), ("--sigma-rad", args.sigma_rad)):
-        if value is not None and not value > 0:
-            raise ParameterError(option, value, "a standard deviation > 0")
-    if args.sigma_m is None and args.sigma_rad is None:
-        return None
-    return (args.sigma_m, args.sigma_rad)  # a missing one: only rows that measure that kind need it
 
 
 def _bounds(items: list[str]) -> dict[str, tuple[float, float]]:

@@ -22,17 +22,9 @@ from upspu_pin.accuracy.csv_table import write_plan
 from upspu_pin.accuracy.measurements import WRENCH_COLUMNS, Machine
 from upspu_pin.accuracy.plan import CRITERIA, candidate_table, plan_measurements
 from upspu_pin.batch.grid import pose_grid
-from upspu_pin.cli._extra_models import add_passive_option, parse_passive_stiffness
-from upspu_pin.cli.mount_options import add_mount_options, mounted, parse_arm_q
-from upspu_pin.cli.options import (
-    add_actuators,
-    add_model,
-    count,
-    design_payload,
-    load_model,
-    number,
-    scalar_or_list,
-)
+from upspu_pin.cli.fit_options import add_fit_options, fit_machine, sigma_pair, start_passive
+from upspu_pin.cli.mount_options import parse_arm_q
+from upspu_pin.cli.options import add_model, count, design_payload, number, scalar_or_list
 from upspu_pin.description.axes import fill_unset, parse_assignments
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ParameterError
@@ -76,35 +68,15 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     )
     p.add_argument("--n", type=count, required=True, metavar="N", help="how many measurements to choose")
     p.add_argument("--criterion", choices=CRITERIA, default="D", help="D-optimal (default) or G")
-    p.add_argument("--fit", nargs="+", default=["k"], metavar="NAME", help="the parameters to identify (k)")
-    add_actuators(p, compliance=False)
-    add_passive_option(p)
-    p.add_argument(
-        "--sigma-m",
-        type=number,
-        default=1e-6,
-        metavar="S",
-        help="standard deviation of a displacement measurement [m] (1e-6)",
-    )
-    p.add_argument(
-        "--sigma-rad",
-        type=number,
-        default=1e-5,
-        metavar="S",
-        help="standard deviation of a rotation measurement [rad] (1e-5)",
-    )
     p.add_argument("--out", metavar="PLAN.csv", help="write the plan as a measurements CSV to fill in")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
-    add_mount_options(p, loads=False)
+    add_fit_options(p, sigma=(1e-6, 1e-5))
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Build the candidates, plan, print (and write)."""
-    robot = load_model(args)
-    hybrid = mounted(robot, args)
-    machine: Machine = hybrid if hybrid is not None else robot
-    poses = _poses(robot, hybrid, args)
+    robot, machine = fit_machine(args)
+    poses = _poses(robot, machine, args)
     loads = _loads(args.loads, args.force_size, args.moment_size)
     if poses.shape[0] * loads.shape[0] > MAX_CANDIDATES:
         raise ParameterError(
@@ -112,13 +84,10 @@ def run(args: argparse.Namespace) -> int:
             " ".join(args.grid),
             f"at most {MAX_CANDIDATES:,} candidates (poses x loads), not {poses.shape[0] * loads.shape[0]:,}",
         )
-    for option, value in (("--sigma-m", args.sigma_m), ("--sigma-rad", args.sigma_rad)):
-        if not value > 0:
-            raise ParameterError(option, value, "a standard deviation > 0")
-    candidates = candidate_table(machine, poses, loads, sigma=(args.sigma_m, args.sigma_rad))
-    passive = parse_passive_stiffness(args.passive_stiffness) if args.passive_stiffness is not None else None
-    if passive is None and ({"lateral", "torsion"} & set(args.fit)):
-        passive = parse_passive_stiffness(None)
+    sigma_m, sigma_rad = sigma_pair(args)
+    assert sigma_m is not None and sigma_rad is not None  # both have defaults
+    candidates = candidate_table(machine, poses, loads, sigma=(sigma_m, sigma_rad))
+    passive = start_passive(args)
     if sys.stderr.isatty():  # progress on a terminal only: an error stays one line
         print(
             f"plan-measurements: {candidates.size} candidates ({poses.shape[0]} poses x "
@@ -149,8 +118,8 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _poses(robot: Robot, hybrid: HybridRobot | None, args: argparse.Namespace) -> np.ndarray:
-    if hybrid is None:
+def _poses(robot: Robot, machine: Machine, args: argparse.Namespace) -> np.ndarray:
+    if not isinstance(machine, HybridRobot):
         given = parse_assignments(robot, args.grid, option="--grid")
         fill_unset(robot, given, option="--grid")  # a robot without a home pose must give every axis
         grid = pose_grid(robot, given, max_poses=MAX_CANDIDATES)
@@ -158,6 +127,7 @@ def _poses(robot: Robot, hybrid: HybridRobot | None, args: argparse.Namespace) -
     from upspu_pin.hybrid.axes import parse_coordinates
     from upspu_pin.hybrid.sweep import hybrid_grid
 
+    hybrid = machine
     given = parse_coordinates(hybrid, args.grid, option="--grid")
     passive = {j: v for j, v in given.items() if j not in hybrid.arm_joints}
     values: dict[str, Any] = {j: v.values for j, v in passive.items()}
