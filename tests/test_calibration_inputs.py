@@ -83,103 +83,51 @@ def _cli(name: str, *extra: str) -> Callable[[Path], list[str]]:
 
 
 SIG = ("--sigma-m", "1e-6", "--sigma-rad", "1e-5")
+
+
+def _reading(
+    id: str, name: str, data: dict[str, object], error: type[up.UpspuError] = up.MeasurementError
+) -> Row:
+    """A row of a bad measurements file, read through both routes."""
+    return Row(id, _read(name), error, data, _cli(name, *SIG))
+
+
+def _fitting(
+    id: str,
+    name: str,
+    error: type[up.UpspuError],
+    data: dict[str, object],
+    *,
+    options: dict[str, object] | None = None,
+    argv: tuple[str, ...] = (),
+    exit_code: int = 1,
+) -> Row:
+    """A refused calibration of a file, through both routes, with the standard deviations given."""
+    call = _calibrate(name, sigma=(1e-6, 1e-5), **(options or {}))
+    return Row(id, call, error, data, _cli(name, *argv, *SIG), exit_code)
+
+
 ROWS = [
-    Row(
-        "measurements-unknown-column",
-        _read("unknown_column.csv"),
-        up.MeasurementError,
-        {"row": 0, "column": "Fz2"},
-        _cli("unknown_column.csv", *SIG),
-    ),
-    Row(
-        "measurements-bad-cell",
-        _read("bad_cell.csv"),
-        up.MeasurementError,
-        {"row": 3, "column": "fz", "value": "nan"},
-        _cli("bad_cell.csv", *SIG),
-    ),
-    Row(
-        "measurements-missing-pose-column",
-        _read("missing_pose.csv"),
-        up.MeasurementError,
-        {"row": 0, "column": "passive_ry"},
-        _cli("missing_pose.csv", *SIG),
-    ),
-    Row(
-        "measurements-repeated-column",
-        _read("duplicate.csv"),
-        up.MeasurementError,
-        {"row": 0, "column": "z"},
-        _cli("duplicate.csv", *SIG),
-    ),
-    Row(
-        "measurements-row-measures-nothing",
-        _read("nothing_measured.csv"),
-        up.MeasurementError,
-        {"row": 2, "column": "dx..rz"},
-        _cli("nothing_measured.csv", *SIG),
-    ),
-    Row(
-        "measurements-ragged-row",
-        _read("ragged.csv"),
-        up.MeasurementError,
-        {"row": 1},
-        _cli("ragged.csv", *SIG),
-    ),
-    Row(
-        "measurements-no-displacement",
-        _read("no_displacement.csv"),
-        up.MeasurementError,
-        {"row": 0, "column": "dx..rz"},
-        _cli("no_displacement.csv", *SIG),
-    ),
-    Row("measurements-not-a-regular-file", _read("fifo.csv"), up.ModelFileError, {}, _cli("fifo.csv", *SIG)),
-    Row(
-        "calibration-no-sigma",
-        _calibrate("good.csv"),
-        up.MissingOptionError,
-        {"name": "sigma"},
-        _cli("good.csv"),
-        2,
-    ),
-    Row(
-        "calibration-unidentifiable",
-        _calibrate("vertical_only.csv", sigma=(1e-6, 1e-5)),
-        up.UnidentifiableError,
-        {"rank": 1, "identified": ("1 k[leg1] + 1 k[leg2] + 1 k[leg3]",)},
-        _cli("vertical_only.csv", *SIG),
-    ),
-    Row(
-        "calibration-link-modulus",
-        _calibrate("good.csv", fit=("k", "E"), sigma=(1e-6, 1e-5)),
-        up.ParameterError,
-        {"name": "fit", "value": "E"},
-        _cli("good.csv", "--fit", "k", "E", *SIG),
-        2,
-    ),
-    Row(
-        "calibration-unknown-parameter",
-        _calibrate("good.csv", fit=("kk",), sigma=(1e-6, 1e-5)),
-        up.UnknownNameError,
-        {"kind": "fit parameter", "name": "kk"},
-        _cli("good.csv", "--fit", "kk", *SIG),
-        2,
-    ),
-    Row(
-        "calibration-load-not-held",
-        _calibrate("too_heavy.csv", sigma=(1e-6, 1e-5)),
-        up.MeasurementError,
-        {"row": 1},
-        _cli("too_heavy.csv", *SIG),
-    ),
-    Row(
-        "calibration-bad-bounds",
-        _calibrate("good.csv", bounds={"k": (2000.0, 10.0)}, sigma=(1e-6, 1e-5)),
-        up.ParameterError,
-        {"name": "bounds[k]"},
-        _cli("good.csv", "--bounds", "k=2000:10", *SIG),
-        2,
-    ),
+    _reading("measurements-unknown-column", "unknown_column.csv", {"row": 0, "column": "Fz2"}),
+    _reading("measurements-bad-cell", "bad_cell.csv", {"row": 3, "column": "fz", "value": "nan"}),
+    _reading("measurements-missing-pose-column", "missing_pose.csv", {"row": 0, "column": "passive_ry"}),
+    _reading("measurements-repeated-column", "duplicate.csv", {"row": 0, "column": "z"}),
+    _reading("measurements-row-measures-nothing", "nothing_measured.csv", {"row": 2, "column": "dx..rz"}),
+    _reading("measurements-ragged-row", "ragged.csv", {"row": 1}),
+    _reading("measurements-no-displacement", "no_displacement.csv", {"row": 0, "column": "dx..rz"}),
+    _reading("measurements-not-a-regular-file", "fifo.csv", {}, up.ModelFileError),
+    Row("calibration-no-sigma", _calibrate("good.csv"), up.MissingOptionError, {"name": "sigma"},
+        _cli("good.csv"), 2),
+    _fitting("calibration-unidentifiable", "vertical_only.csv", up.UnidentifiableError,
+             {"rank": 1, "identified": ("1 k[leg1] + 1 k[leg2] + 1 k[leg3]",)}),
+    _fitting("calibration-link-modulus", "good.csv", up.ParameterError, {"name": "fit", "value": "E"},
+             options={"fit": ("k", "E")}, argv=("--fit", "k", "E"), exit_code=2),
+    _fitting("calibration-unknown-parameter", "good.csv", up.UnknownNameError,
+             {"kind": "fit parameter", "name": "kk"},
+             options={"fit": ("kk",)}, argv=("--fit", "kk"), exit_code=2),
+    _fitting("calibration-load-not-held", "too_heavy.csv", up.MeasurementError, {"row": 1}),
+    _fitting("calibration-bad-bounds", "good.csv", up.ParameterError, {"name": "bounds[k]"},
+             options={"bounds": {"k": (2000.0, 10.0)}}, argv=("--bounds", "k=2000:10"), exit_code=2),
 ]
 
 
