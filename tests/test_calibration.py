@@ -260,6 +260,14 @@ def test_an_estimate_on_a_bound_warns(robot: up.Robot, exact: up.Measurements) -
     with pytest.warns(UserWarning, match=r"k\[leg3\] ended on a bound"):
         cal = up.calibrate(robot, exact, sigma=SIGMA, bounds={"k": (500.0, 1200.0)})
     assert cal.at_bound.tolist() == [False, False, True] and cal.value[2] == pytest.approx(1200.0)
+    # the names, units, start values and bounds are the fit's own (one home), read-only
+    assert cal.parameters == cal.fitted.names == ("k[leg1]", "k[leg2]", "k[leg3]")
+    assert cal.units == ("N/m",) * 3 and cal.groups == ("k",) * 3
+    assert cal.lower.tolist() == [500.0] * 3 and cal.upper.tolist() == [1200.0] * 3
+    assert cal.start.tolist() == [1000.0] * 3
+    for array in (cal.start, cal.lower, cal.upper):
+        with pytest.raises(ValueError, match="read-only"):
+            array[0] = 0.0
 
 
 def test_as_many_components_as_parameters_is_no_chi2_test(robot: up.Robot, exact: up.Measurements) -> None:

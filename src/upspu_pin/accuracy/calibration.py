@@ -34,7 +34,13 @@ from typing import Any
 import numpy as np
 from scipy import optimize, stats
 
-from upspu_pin.accuracy.identification import IdentificationModel, Prediction, identification_model, predict
+from upspu_pin.accuracy.identification import (
+    IdentificationModel,
+    ParameterSet,
+    Prediction,
+    identification_model,
+    predict,
+)
 from upspu_pin.accuracy.measurements import DISPLACEMENT_COLUMNS, Machine, Measurements, machine_coordinates
 from upspu_pin.errors import ConvergenceError, MissingOptionError, ParameterError, UnidentifiableError
 from upspu_pin.mechanics.actuators import DEFAULT_K
@@ -134,18 +140,20 @@ def _combination(v: np.ndarray, names: Sequence[str]) -> str:
 class Calibration:
     """The identified parameters, their uncertainty and the fit.
 
+    The names, groups, units, start values and bounds of the parameters are
+    those of the fit's :class:`~upspu_pin.accuracy.identification.ParameterSet`
+    (``fitted``), read through the properties :attr:`parameters`,
+    :attr:`groups`, :attr:`units`, :attr:`start`, :attr:`lower` and
+    :attr:`upper`.
+
     Attributes:
-        parameters: Parameter names (``k[leg1]``, ``lateral``, ``joint_stiffness[J1]``).
-        groups: The ``fit`` entry of each.
-        units: Their units.
+        fitted: The fitted parameters: names (``k[leg1]``, ``lateral``, ``joint_stiffness[J1]``),
+            their ``fit`` entries, units, start values and bounds.
         value: Estimates [their units].
         std: Standard errors [their units].
         covariance: (p, p) covariance of the estimates.
         interval: (p, 2) the ``confidence`` intervals [low, high].
         confidence: The intervals' level (0.95).
-        start: Start values; lower, upper: the bounds.
-        lower: Lower bounds.
-        upper: Upper bounds.
         at_bound: True for an estimate on a bound: its std and interval then assume it free, and
             :func:`calibrate` warns (widen the bounds).
         residuals: (N, 6) measured minus predicted displacement [m, rad], 0 where not measured.
@@ -163,17 +171,12 @@ class Calibration:
         axes: The columns of ``residuals``.
     """
 
-    parameters: tuple[str, ...]
-    groups: tuple[str, ...]
-    units: tuple[str, ...]
+    fitted: ParameterSet
     value: np.ndarray
     std: np.ndarray
     covariance: np.ndarray
     interval: np.ndarray
     confidence: float
-    start: np.ndarray
-    lower: np.ndarray
-    upper: np.ndarray
     at_bound: np.ndarray
     residuals: np.ndarray
     sigma: np.ndarray
@@ -187,6 +190,36 @@ class Calibration:
     robot: Machine
     evaluations: int
     axes: tuple[str, ...] = DISPLACEMENT_COLUMNS
+
+    @property
+    def parameters(self) -> tuple[str, ...]:
+        """Parameter names (``k[leg1]``, ``lateral``, ``joint_stiffness[J1]``)."""
+        return self.fitted.names
+
+    @property
+    def groups(self) -> tuple[str, ...]:
+        """The ``fit`` entry of each parameter."""
+        return self.fitted.groups
+
+    @property
+    def units(self) -> tuple[str, ...]:
+        """The parameters' units."""
+        return self.fitted.units
+
+    @property
+    def start(self) -> np.ndarray:
+        """Start values [their units] (read-only)."""
+        return self.fitted.start
+
+    @property
+    def lower(self) -> np.ndarray:
+        """Lower bounds [their units] (read-only)."""
+        return self.fitted.lower
+
+    @property
+    def upper(self) -> np.ndarray:
+        """Upper bounds [their units] (read-only)."""
+        return self.fitted.upper
 
     @property
     def normalized_residuals(self) -> np.ndarray:
@@ -457,17 +490,12 @@ def _calibration(
             stacklevel=3,
         )
     return Calibration(
-        parameters=params.names,
-        groups=params.groups,
-        units=params.units,
+        fitted=params,
         value=theta,
         std=std,
         covariance=cov,
         interval=np.column_stack([theta - z * std, theta + z * std]),
         confidence=confidence,
-        start=scale.copy(),
-        lower=params.lower.copy(),
-        upper=params.upper.copy(),
         at_bound=at_bound,
         residuals=residuals,
         sigma=sd,
