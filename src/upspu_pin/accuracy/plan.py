@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from upspu_pin.accuracy.calibration import component_sigma, identifiability
-from upspu_pin.accuracy.identification import identification_model, predict
+from upspu_pin.accuracy.identification import ParameterSet, identification_model, predict
 from upspu_pin.accuracy.measurements import Machine, Measurements, measurement_table
 from upspu_pin.errors import ParameterError, UnknownNameError
 from upspu_pin.mechanics.actuators import DEFAULT_K
@@ -52,8 +52,8 @@ class MeasurementPlan:
         index: (n,) the chosen rows of the candidate table.
         table: Those rows (poses and loads; nothing measured yet).
         criterion: ``"D"`` or ``"G"``.
-        parameters: The parameter names.
-        units: Their units.
+        fitted: The parameters identified (names, units, start values; read as
+            :attr:`parameters` and :attr:`units`).
         expected_std: (p,) the plan's expected standard errors at the start values [their units].
         random_std: (p,) the median over random plans of the same size [their units]; NaN
             when none of them identifies the parameters (``random_unidentifiable == random_plans``).
@@ -67,8 +67,7 @@ class MeasurementPlan:
     index: np.ndarray
     table: Measurements
     criterion: str
-    parameters: tuple[str, ...]
-    units: tuple[str, ...]
+    fitted: ParameterSet
     expected_std: np.ndarray
     random_std: np.ndarray
     ratio: np.ndarray
@@ -76,6 +75,16 @@ class MeasurementPlan:
     random_plans: int
     log_det: float
     worst_variance: float
+
+    @property
+    def parameters(self) -> tuple[str, ...]:
+        """The parameter names."""
+        return self.fitted.names
+
+    @property
+    def units(self) -> tuple[str, ...]:
+        """Their units."""
+        return self.fitted.units
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready data (the poses and loads of the plan, and the standard errors)."""
@@ -182,8 +191,7 @@ def plan_measurements(
         index=np.array(chosen),
         table=candidates.rows(chosen),
         criterion=criterion,
-        parameters=model.parameters.names,
-        units=model.parameters.units,
+        fitted=model.parameters,
         expected_std=std,
         random_std=random_std,
         ratio=std / random_std,
