@@ -175,7 +175,7 @@ def test_redundant_robot_goes_through_calibrate() -> None:
     table = synthetic(robot, POSES[:4], LOADS, truth=truth)
     cal = up.calibrate(robot, table, sigma=SIGMA)
     assert np.abs(cal.value / truth - 1).max() <= 1e-8
-    assert cal.parameters == ("k[leg1]", "k[leg2]", "k[leg3]", "k[leg4]")
+    assert cal.parameters.names == ("k[leg1]", "k[leg2]", "k[leg3]", "k[leg4]")
 
 
 def test_hybrid_machine_at_the_tool_tip(robot: up.Robot) -> None:
@@ -261,11 +261,12 @@ def test_an_estimate_on_a_bound_warns(robot: up.Robot, exact: up.Measurements) -
         cal = up.calibrate(robot, exact, sigma=SIGMA, bounds={"k": (500.0, 1200.0)})
     assert cal.at_bound.tolist() == [False, False, True] and cal.value[2] == pytest.approx(1200.0)
     # the names, units, start values and bounds are the fit's own (one home), read-only
-    assert cal.parameters == cal.fitted.names == ("k[leg1]", "k[leg2]", "k[leg3]")
-    assert cal.units == ("N/m",) * 3 and cal.groups == ("k",) * 3
-    assert cal.lower.tolist() == [500.0] * 3 and cal.upper.tolist() == [1200.0] * 3
-    assert cal.start.tolist() == [1000.0] * 3
-    for array in (cal.start, cal.lower, cal.upper):
+    params = cal.parameters
+    assert params.names == ("k[leg1]", "k[leg2]", "k[leg3]")
+    assert params.units == ("N/m",) * 3 and params.groups == ("k",) * 3
+    assert params.lower.tolist() == [500.0] * 3 and params.upper.tolist() == [1200.0] * 3
+    assert params.start.tolist() == [1000.0] * 3
+    for array in (params.start, params.lower, params.upper):
         with pytest.raises(ValueError, match="read-only"):
             array[0] = 0.0
 

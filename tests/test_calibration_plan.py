@@ -26,8 +26,8 @@ def test_d_optimal_plans_beat_random_plans(setup: tuple[up.Robot, up.Measurement
     plan = up.plan_measurements(robot, candidates, 8)
     assert plan.index.size == 8 and len(set(plan.index.tolist())) == 8
     assert plan.random_plans == RANDOM_PLANS
-    assert plan.parameters == plan.fitted.names == ("k[leg1]", "k[leg2]", "k[leg3]")  # the fit's (one home)
-    assert plan.units == plan.fitted.units == ("N/m",) * 3
+    assert plan.parameters.names == ("k[leg1]", "k[leg2]", "k[leg3]")  # the fit's ParameterSet (one home)
+    assert plan.parameters.units == ("N/m",) * 3
     assert (plan.ratio < 0.8).all(), plan.ratio  # measured: about 0.55 (see docs/calibration.md)
     np.testing.assert_allclose(plan.ratio, plan.expected_std / plan.random_std)
     # its expected std is what a calibration on those rows reports

@@ -140,15 +140,10 @@ def _combination(v: np.ndarray, names: Sequence[str]) -> str:
 class Calibration:
     """The identified parameters, their uncertainty and the fit.
 
-    The names, groups, units, start values and bounds of the parameters are
-    those of the fit's :class:`~upspu_pin.accuracy.identification.ParameterSet`
-    (``fitted``), read through the properties :attr:`parameters`,
-    :attr:`groups`, :attr:`units`, :attr:`start`, :attr:`lower` and
-    :attr:`upper`.
-
     Attributes:
-        fitted: The fitted parameters: names (``k[leg1]``, ``lateral``, ``joint_stiffness[J1]``),
-            their ``fit`` entries, units, start values and bounds.
+        parameters: The fitted parameters, as the fit had them: ``names`` (``k[leg1]``, ``lateral``,
+            ``joint_stiffness[J1]``), ``groups`` (their ``fit`` entries), ``units``, ``start``
+            and the bounds ``lower``, ``upper`` [their units] (read-only).
         value: Estimates [their units].
         std: Standard errors [their units].
         covariance: (p, p) covariance of the estimates.
@@ -171,7 +166,7 @@ class Calibration:
         axes: The columns of ``residuals``.
     """
 
-    fitted: ParameterSet
+    parameters: ParameterSet
     value: np.ndarray
     std: np.ndarray
     covariance: np.ndarray
@@ -190,36 +185,6 @@ class Calibration:
     robot: Machine
     evaluations: int
     axes: tuple[str, ...] = DISPLACEMENT_COLUMNS
-
-    @property
-    def parameters(self) -> tuple[str, ...]:
-        """Parameter names (``k[leg1]``, ``lateral``, ``joint_stiffness[J1]``)."""
-        return self.fitted.names
-
-    @property
-    def groups(self) -> tuple[str, ...]:
-        """The ``fit`` entry of each parameter."""
-        return self.fitted.groups
-
-    @property
-    def units(self) -> tuple[str, ...]:
-        """The parameters' units."""
-        return self.fitted.units
-
-    @property
-    def start(self) -> np.ndarray:
-        """Start values [their units] (read-only)."""
-        return self.fitted.start
-
-    @property
-    def lower(self) -> np.ndarray:
-        """Lower bounds [their units] (read-only)."""
-        return self.fitted.lower
-
-    @property
-    def upper(self) -> np.ndarray:
-        """Upper bounds [their units] (read-only)."""
-        return self.fitted.upper
 
     @property
     def normalized_residuals(self) -> np.ndarray:
@@ -242,13 +207,14 @@ class Calibration:
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready data: ``parameters.<group>.value/.std/.interval`` (one entry per leg or joint)."""
+        params = self.parameters
         groups: dict[str, Any] = {}
-        for c, group in enumerate(self.groups):
+        for c, group in enumerate(params.groups):
             entry = groups.setdefault(
                 group,
                 {
                     "names": [],
-                    "unit": self.units[c],
+                    "unit": params.units[c],
                     "value": [],
                     "std": [],
                     "interval": [],
@@ -257,17 +223,17 @@ class Calibration:
                     "at_bound": [],
                 },
             )
-            entry["names"].append(self.parameters[c])
+            entry["names"].append(params.names[c])
             entry["value"].append(float(self.value[c]))
             entry["std"].append(float(self.std[c]))
             entry["interval"].append(self.interval[c].tolist())
-            entry["start"].append(float(self.start[c]))
-            entry["bounds"].append([float(self.lower[c]), float(self.upper[c])])
+            entry["start"].append(float(params.start[c]))
+            entry["bounds"].append([float(params.lower[c]), float(params.upper[c])])
             entry["at_bound"].append(bool(self.at_bound[c]))
         return {
             "parameters": groups,
             "covariance": self.covariance.tolist(),
-            "covariance_axes": list(self.parameters),
+            "covariance_axes": list(params.names),
             "confidence": self.confidence,
             "fit": {
                 "chi2": self.chi2,
@@ -490,7 +456,7 @@ def _calibration(
             stacklevel=3,
         )
     return Calibration(
-        fitted=params,
+        parameters=params,
         value=theta,
         std=std,
         covariance=cov,

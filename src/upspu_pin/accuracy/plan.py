@@ -52,8 +52,7 @@ class MeasurementPlan:
         index: (n,) the chosen rows of the candidate table.
         table: Those rows (poses and loads; nothing measured yet).
         criterion: ``"D"`` or ``"G"``.
-        fitted: The parameters identified (names, units, start values; read as
-            :attr:`parameters` and :attr:`units`).
+        parameters: The parameters to identify, as the fit has them (``names``, ``units``, ``start``).
         expected_std: (p,) the plan's expected standard errors at the start values [their units].
         random_std: (p,) the median over random plans of the same size [their units]; NaN
             when none of them identifies the parameters (``random_unidentifiable == random_plans``).
@@ -67,7 +66,7 @@ class MeasurementPlan:
     index: np.ndarray
     table: Measurements
     criterion: str
-    fitted: ParameterSet
+    parameters: ParameterSet
     expected_std: np.ndarray
     random_std: np.ndarray
     ratio: np.ndarray
@@ -75,16 +74,6 @@ class MeasurementPlan:
     random_plans: int
     log_det: float
     worst_variance: float
-
-    @property
-    def parameters(self) -> tuple[str, ...]:
-        """The parameter names."""
-        return self.fitted.names
-
-    @property
-    def units(self) -> tuple[str, ...]:
-        """Their units."""
-        return self.fitted.units
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready data (the poses and loads of the plan, and the standard errors)."""
@@ -95,8 +84,8 @@ class MeasurementPlan:
             "pose": self.table.pose.tolist(),
             "wrench": self.table.wrench.tolist(),
             "wrench_axes": ["fx", "fy", "fz", "mx", "my", "mz"],
-            "parameters": list(self.parameters),
-            "units": list(self.units),
+            "parameters": list(self.parameters.names),
+            "units": list(self.parameters.units),
             "expected_std": self.expected_std.tolist(),
             "random_median_std": _finite(self.random_std),
             "ratio_to_random": _finite(self.ratio),
@@ -191,7 +180,7 @@ def plan_measurements(
         index=np.array(chosen),
         table=candidates.rows(chosen),
         criterion=criterion,
-        fitted=model.parameters,
+        parameters=model.parameters,
         expected_std=std,
         random_std=random_std,
         ratio=std / random_std,

@@ -1,7 +1,7 @@
 r"""The calibration plot: normalised residuals, and confidence ellipses of pairs of parameters.
 
 It takes any result with the attributes of :class:`upspu_pin.Calibration`
-(``parameters``, ``units``, ``value``, ``covariance``, ``confidence``,
+(``parameters.names``, ``parameters.units``, ``value``, ``covariance``, ``confidence``,
 ``residuals``, ``sigma``, ``measured``, ``axes``, ``chi2``, ``dof``,
 ``p_value``); it does not import the calibration itself.
 
@@ -77,7 +77,7 @@ def plot_calibration(
         OutputError: matplotlib is missing, or the file cannot be written.
         ParameterError: ``truth`` is not one value per parameter.
     """
-    names = list(calibration.parameters)
+    names = list(calibration.parameters.names)
     p = len(names)
     if truth is not None and len(truth) != p:
         raise ParameterError("truth", truth, f"{p} values, one per parameter ({', '.join(names)})")
@@ -128,8 +128,8 @@ def _ellipse(ax: Any, cal: Any, i: int, j: int, truth: Sequence[float] | None, *
     ax.plot(value[i], value[j], "o", color="C0", label="estimate")
     if truth is not None:
         ax.plot(truth[i], truth[j], "x", color="C3", markersize=8, label="truth")
-    ax.set_xlabel(f"{cal.parameters[i]} [{cal.units[i]}]")
-    ax.set_ylabel(f"{cal.parameters[j]} [{cal.units[j]}]")
+    ax.set_xlabel(f"{cal.parameters.names[i]} [{cal.parameters.units[i]}]")
+    ax.set_ylabel(f"{cal.parameters.names[j]} [{cal.parameters.units[j]}]")
     ax.ticklabel_format(useOffset=False)
     ax.locator_params(nbins=4)
     ax.tick_params(labelsize=7)
@@ -151,6 +151,6 @@ def _interval(ax: Any, cal: Any, truth: Sequence[float] | None) -> None:
     )
     if truth is not None:
         ax.plot([0], [truth[0]], "x", color="C3", markersize=8, label="truth")
-    ax.set_xticks([0], [cal.parameters[0]])
-    ax.set_ylabel(f"[{cal.units[0]}]")
+    ax.set_xticks([0], [cal.parameters.names[0]])
+    ax.set_ylabel(f"[{cal.parameters.units[0]}]")
     ax.legend(fontsize=7)
