@@ -261,3 +261,20 @@ def test_both_commands_take_the_same_fit_options(
     assert main([*argv, "--sigma-m", "1e-6", "--sigma-rad", "0"]) == 2
     err = capsys.readouterr().err
     assert "--sigma-rad" in err and "a standard deviation > 0" in err, err
+
+
+@pytest.mark.parametrize("command", ["calibrate", "plan-measurements"])
+def test_text_and_json_answers_hold_the_same_fields(
+    command: str, files: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    argv = {"calibrate": [command, "3ups_pu", str(files / "good.csv"), *SIG],
+            "plan-measurements": [command, "3ups_pu", "--grid", "z=0.55:0.75:2", "theta2=-0.2:0.2:2",
+                                  "--n", "4", "--loads", "fz", "mx", "my"]}[command]
+    assert main([*argv, "--json"]) == 0
+    fields = json.loads(capsys.readouterr().out)
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    starts = {line.split(":")[0].strip("[]") for line in text.splitlines() if not line.startswith(" ")}
+    assert set(fields) <= starts, set(fields) - starts
+    if command == "plan-measurements":  # the pose table is labelled with the coordinates
+        assert "passive_pz  passive_rx  passive_ry" in text

@@ -19,10 +19,9 @@ from typing import Any
 from upspu_pin.accuracy.calibration import calibrate
 from upspu_pin.accuracy.csv_table import read_measurements
 from upspu_pin.accuracy.identification import NOT_IN_STATICS
-from upspu_pin.cli.fit_options import add_fit_options, fit_machine, sigma_pair, start_passive
+from upspu_pin.cli.fit_options import add_fit_options, fit_machine, print_answer, sigma_pair, start_passive
 from upspu_pin.cli.options import add_model, design_payload, number, scalar_or_list
 from upspu_pin.errors import ParameterError
-from upspu_pin.io.json_text import json_text
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -95,12 +94,7 @@ def run(args: argparse.Namespace) -> int:
     payload |= cal.as_dict()
     if args.plot:
         payload["plot"] = args.plot
-    if args.json:
-        print(json_text(payload))
-    else:
-        from upspu_pin.cli.text import render
-
-        print(render(payload), end="")
+    print_answer(payload, as_json=args.json)
     return 0
 
 

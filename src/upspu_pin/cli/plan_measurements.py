@@ -22,14 +22,13 @@ from upspu_pin.accuracy.csv_table import write_plan
 from upspu_pin.accuracy.measurements import WRENCH_COLUMNS, Machine
 from upspu_pin.accuracy.plan import CRITERIA, candidate_table, plan_measurements
 from upspu_pin.batch.grid import pose_grid
-from upspu_pin.cli.fit_options import add_fit_options, fit_machine, sigma_pair, start_passive
+from upspu_pin.cli.fit_options import add_fit_options, fit_machine, print_answer, sigma_pair, start_passive
 from upspu_pin.cli.mount_options import parse_arm_q
 from upspu_pin.cli.options import add_model, count, design_payload, number, scalar_or_list
 from upspu_pin.description.axes import fill_unset, parse_assignments
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ParameterError
 from upspu_pin.hybrid.mount import HybridRobot
-from upspu_pin.io.json_text import json_text
 
 #: The largest candidate set [candidates]: each one is a solve of the statics.
 MAX_CANDIDATES = 20_000
@@ -109,12 +108,7 @@ def run(args: argparse.Namespace) -> int:
     payload |= plan.as_dict()
     if args.out:
         payload["out"] = args.out
-    if args.json:
-        print(json_text(payload))
-    else:
-        from upspu_pin.cli.text import render
-
-        print(render(payload, labels={"pose": ((), list(plan.table.coordinates))}), end="")
+    print_answer(payload, as_json=args.json, labels={"pose": ((), list(plan.table.coordinates))})
     return 0
 
 
