@@ -254,8 +254,11 @@ def test_both_commands_take_the_same_fit_options(
     from upspu_pin.accuracy.identification import FIT_PARAMETERS
 
     assert main([command, "--help"]) == 0
-    fit_help = " ".join(capsys.readouterr().out.split()).split("--fit NAME [NAME ...]")[-1]
+    help_text = " ".join(capsys.readouterr().out.split())
+    fit_help = help_text.split("--fit NAME [NAME ...]")[-1]
     assert all(name in fit_help.split("--k")[0] for name in FIT_PARAMETERS), fit_help
+    sigma_m = {"calibrate": "[m], for rows without sigma_m", "plan-measurements": "[m] (1e-06)"}[command]
+    assert f"--sigma-m S standard deviation of a measured displacement {sigma_m} --sigma-rad" in help_text
     argv = {"calibrate": [command, "3ups_pu", str(files / "good.csv")],
             "plan-measurements": [command, "3ups_pu", "--grid", "z=0.66", "--n", "2"]}[command]
     assert main([*argv, "--sigma-m", "1e-6", "--sigma-rad", "0"]) == 2

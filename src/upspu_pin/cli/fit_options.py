@@ -52,8 +52,8 @@ def add_fit_options(parser: argparse.ArgumentParser, *, sigma: tuple[float, floa
             type=number,
             default=default,
             metavar="S",
-            help=f"standard deviation of a measured {what} [{unit}], "
-            + (f"for rows without {column}" if default is None else f"({default:g})"),
+            help=f"standard deviation of a measured {what} [{unit}]"
+            + (f", for rows without {column}" if default is None else f" ({default:g})"),
         )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     add_mount_options(parser, loads=False)
