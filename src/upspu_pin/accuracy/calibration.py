@@ -34,7 +34,13 @@ from typing import Any
 import numpy as np
 from scipy import optimize, stats
 
-from upspu_pin.accuracy.identification import IdentificationModel, Prediction, identification_model, predict
+from upspu_pin.accuracy.identification import (
+    IdentificationModel,
+    ParameterSet,
+    Prediction,
+    identification_model,
+    predict,
+)
 from upspu_pin.accuracy.measurements import DISPLACEMENT_COLUMNS, Machine, Measurements, machine_coordinates
 from upspu_pin.errors import ConvergenceError, MissingOptionError, ParameterError, UnidentifiableError
 from upspu_pin.mechanics.actuators import DEFAULT_K
@@ -135,17 +141,14 @@ class Calibration:
     """The identified parameters, their uncertainty and the fit.
 
     Attributes:
-        parameters: Parameter names (``k[leg1]``, ``lateral``, ``joint_stiffness[J1]``).
-        groups: The ``fit`` entry of each.
-        units: Their units.
+        parameters: The fitted parameters, as the fit had them: ``names`` (``k[leg1]``, ``lateral``,
+            ``joint_stiffness[J1]``), ``groups`` (their ``fit`` entries), ``units``, ``start``
+            and the bounds ``lower``, ``upper`` [their units] (read-only).
         value: Estimates [their units].
         std: Standard errors [their units].
         covariance: (p, p) covariance of the estimates.
         interval: (p, 2) the ``confidence`` intervals [low, high].
         confidence: The intervals' level (0.95).
-        start: Start values; lower, upper: the bounds.
-        lower: Lower bounds.
-        upper: Upper bounds.
         at_bound: True for an estimate on a bound: its std and interval then assume it free, and
             :func:`calibrate` warns (widen the bounds).
         residuals: (N, 6) measured minus predicted displacement [m, rad], 0 where not measured.
@@ -163,17 +166,12 @@ class Calibration:
         axes: The columns of ``residuals``.
     """
 
-    parameters: tuple[str, ...]
-    groups: tuple[str, ...]
-    units: tuple[str, ...]
+    parameters: ParameterSet
     value: np.ndarray
     std: np.ndarray
     covariance: np.ndarray
     interval: np.ndarray
     confidence: float
-    start: np.ndarray
-    lower: np.ndarray
-    upper: np.ndarray
     at_bound: np.ndarray
     residuals: np.ndarray
     sigma: np.ndarray
@@ -209,13 +207,14 @@ class Calibration:
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready data: ``parameters.<group>.value/.std/.interval`` (one entry per leg or joint)."""
+        params = self.parameters
         groups: dict[str, Any] = {}
-        for c, group in enumerate(self.groups):
+        for c, group in enumerate(params.groups):
             entry = groups.setdefault(
                 group,
                 {
                     "names": [],
-                    "unit": self.units[c],
+                    "unit": params.units[c],
                     "value": [],
                     "std": [],
                     "interval": [],
@@ -224,17 +223,17 @@ class Calibration:
                     "at_bound": [],
                 },
             )
-            entry["names"].append(self.parameters[c])
+            entry["names"].append(params.names[c])
             entry["value"].append(float(self.value[c]))
             entry["std"].append(float(self.std[c]))
             entry["interval"].append(self.interval[c].tolist())
-            entry["start"].append(float(self.start[c]))
-            entry["bounds"].append([float(self.lower[c]), float(self.upper[c])])
+            entry["start"].append(float(params.start[c]))
+            entry["bounds"].append([float(params.lower[c]), float(params.upper[c])])
             entry["at_bound"].append(bool(self.at_bound[c]))
         return {
             "parameters": groups,
             "covariance": self.covariance.tolist(),
-            "covariance_axes": list(self.parameters),
+            "covariance_axes": list(params.names),
             "confidence": self.confidence,
             "fit": {
                 "chi2": self.chi2,
@@ -457,17 +456,12 @@ def _calibration(
             stacklevel=3,
         )
     return Calibration(
-        parameters=params.names,
-        groups=params.groups,
-        units=params.units,
+        parameters=params,
         value=theta,
         std=std,
         covariance=cov,
         interval=np.column_stack([theta - z * std, theta + z * std]),
         confidence=confidence,
-        start=scale.copy(),
-        lower=params.lower.copy(),
-        upper=params.upper.copy(),
         at_bound=at_bound,
         residuals=residuals,
         sigma=sd,

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from upspu_pin.accuracy.calibration import component_sigma, identifiability
-from upspu_pin.accuracy.identification import identification_model, predict
+from upspu_pin.accuracy.identification import ParameterSet, identification_model, predict
 from upspu_pin.accuracy.measurements import Machine, Measurements, measurement_table
 from upspu_pin.errors import ParameterError, UnknownNameError
 from upspu_pin.mechanics.actuators import DEFAULT_K
@@ -52,8 +52,7 @@ class MeasurementPlan:
         index: (n,) the chosen rows of the candidate table.
         table: Those rows (poses and loads; nothing measured yet).
         criterion: ``"D"`` or ``"G"``.
-        parameters: The parameter names.
-        units: Their units.
+        parameters: The parameters to identify, as the fit has them (``names``, ``units``, ``start``).
         expected_std: (p,) the plan's expected standard errors at the start values [their units].
         random_std: (p,) the median over random plans of the same size [their units]; NaN
             when none of them identifies the parameters (``random_unidentifiable == random_plans``).
@@ -67,8 +66,7 @@ class MeasurementPlan:
     index: np.ndarray
     table: Measurements
     criterion: str
-    parameters: tuple[str, ...]
-    units: tuple[str, ...]
+    parameters: ParameterSet
     expected_std: np.ndarray
     random_std: np.ndarray
     ratio: np.ndarray
@@ -86,8 +84,8 @@ class MeasurementPlan:
             "pose": self.table.pose.tolist(),
             "wrench": self.table.wrench.tolist(),
             "wrench_axes": ["fx", "fy", "fz", "mx", "my", "mz"],
-            "parameters": list(self.parameters),
-            "units": list(self.units),
+            "parameters": list(self.parameters.names),
+            "units": list(self.parameters.units),
             "expected_std": self.expected_std.tolist(),
             "random_median_std": _finite(self.random_std),
             "ratio_to_random": _finite(self.ratio),
@@ -182,8 +180,7 @@ def plan_measurements(
         index=np.array(chosen),
         table=candidates.rows(chosen),
         criterion=criterion,
-        parameters=model.parameters.names,
-        units=model.parameters.units,
+        parameters=model.parameters,
         expected_std=std,
         random_std=random_std,
         ratio=std / random_std,
