@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 #: Two objectives, one constraint, 48 evaluations over a 27-pose workspace.
 PROBLEM = """\
@@ -43,3 +44,27 @@ def problem_file(folder: Path, text: str = PROBLEM, name: str = "problem.toml") 
     path = folder / name
     path.write_text(text)
     return path
+
+
+class InterruptedRunError(Exception):
+    """Raised by a progress callback to stop an optimiser run half way."""
+
+
+def assert_resumes_to(whole: Any, problem: Any, tmp_path: Path, *, stop_at: int, **options: Any) -> None:
+    """A run stopped after ``stop_at`` evaluations, then resumed from its checkpoint, is ``whole``."""
+    import numpy as np
+    import pytest
+
+    from upspu_pin.design import optimize
+
+    def stop(done: int, total: int) -> None:
+        if done >= stop_at:
+            raise InterruptedRunError
+
+    checkpoint = tmp_path / "run.json"
+    with pytest.raises(InterruptedRunError):
+        optimize(problem, checkpoint=checkpoint, progress=stop, **options)
+    resumed = optimize(problem, checkpoint=checkpoint, resume=True, **options)
+    np.testing.assert_array_equal(resumed.X, whole.X)
+    np.testing.assert_array_equal(resumed.objectives, whole.objectives)
+    np.testing.assert_array_equal(resumed.front, whole.front)

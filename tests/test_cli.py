@@ -11,43 +11,8 @@ import numpy as np
 import pytest
 
 import upspu_pin as up
+from independent_models import independent_pu_models
 from upspu_pin.cli import main
-
-
-def _rx(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
-
-
-def _ry(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
-
-
-def independent_pu_models(q, *, m, rb, rp, base_angle, platform_angle, k, c):
-    """The paper's equations from scratch for an mUPS-PU (no Pinocchio, no package code)."""
-    z, t2, t3 = q
-    step = 360.0 / m
-    b = np.array([[rb * math.cos(math.radians(base_angle + i * step)),
-                   rb * math.sin(math.radians(base_angle + i * step)), 0.0] for i in range(m)])
-    r = np.array([[rp * math.cos(math.radians(platform_angle + i * step)),
-                   rp * math.sin(math.radians(platform_angle + i * step)), 0.0] for i in range(m)])
-    Q = _rx(t2) @ _ry(t3)
-    Qr = r @ Q.T
-    d = np.array([0.0, 0.0, z]) + Qr - b
-    rho = np.linalg.norm(d, axis=1)
-    A = np.hstack([d, np.cross(Qr, d)])
-    Js = np.zeros((6, 3))
-    Js[2, 0] = 1.0
-    Js[3:, 1] = [1.0, 0.0, 0.0]
-    Js[3:, 2] = _rx(t2) @ [0.0, 1.0, 0.0]
-    J = (A / rho[:, None]) @ Js
-    K = k * J.T @ J
-    C = np.linalg.inv(K)
-    Cc = Js @ np.linalg.inv(J.T @ J / c) @ Js.T
-    s = np.linalg.svd(J, compute_uv=False)
-    return {"leg_lengths": rho, "J": J, "tsm_K": K, "tsm_C": C, "kcm_C": Cc,
-            "dsm_K": K / (s @ s), "dsm_C": C * (s @ s)}
 
 
 def _run_json(capsys: pytest.CaptureFixture[str], argv: list[str]) -> dict:

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from design_problems import assert_resumes_to
 from upspu_pin.design.evaluate import evaluate_design
 from upspu_pin.design.optimize import optimize, pareto_front
 from upspu_pin.design.polish import SNAP, polish_budget, polish_front
@@ -97,20 +98,7 @@ def test_a_polished_run_repeats_and_resumes_to_the_same_bits(tmp_path: Path) -> 
     np.testing.assert_array_equal(again.X, whole.X)
     np.testing.assert_array_equal(again.objectives, whole.objectives)
 
-    class StopError(Exception):
-        pass
-
-    def stop(done: int, total: int) -> None:
-        if done == 48:
-            raise StopError
-
-    checkpoint = tmp_path / "run.json"
-    with pytest.raises(StopError):
-        optimize(problem, checkpoint=checkpoint, progress=stop, **options)  # type: ignore[arg-type]
-    resumed = optimize(problem, checkpoint=checkpoint, resume=True, **options)  # type: ignore[arg-type]
-    np.testing.assert_array_equal(resumed.X, whole.X)
-    np.testing.assert_array_equal(resumed.objectives, whole.objectives)
-    np.testing.assert_array_equal(resumed.front, whole.front)
+    assert_resumes_to(whole, problem, tmp_path, stop_at=48, **options)
 
 
 def test_the_bound_repair_snaps_near_bound_values_and_nothing_else() -> None:

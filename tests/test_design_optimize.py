@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import upspu_pin as up
+from design_problems import assert_resumes_to
 from upspu_pin.design import clearances, workspace_indices
 from upspu_pin.design.evaluate import evaluate_design
 from upspu_pin.design.optimize import optimize, pareto_front
@@ -141,10 +142,6 @@ def test_pareto_front_against_brute_force() -> None:
         assert (i in kept) == (not dominated and not duplicate), i
 
 
-class _InterruptedError(Exception):
-    pass
-
-
 def test_a_seeded_run_repeats_and_resumes_after_an_interruption(tmp_path: Path) -> None:
     problem = _problem()
     options = {"evaluations": 36, "population": 12, "seed": 5}
@@ -153,22 +150,13 @@ def test_a_seeded_run_repeats_and_resumes_after_an_interruption(tmp_path: Path) 
     again = optimize(problem, **options)  # type: ignore[arg-type]
     np.testing.assert_array_equal(again.X, whole.X)
 
-    def interrupt(done: int, total: int) -> None:
-        if done >= 24:
-            raise _InterruptedError
-
-    checkpoint = tmp_path / "run.json"
-    with pytest.raises(_InterruptedError):
-        optimize(problem, checkpoint=checkpoint, progress=interrupt, **options)  # type: ignore[arg-type]
-    resumed = optimize(problem, checkpoint=checkpoint, resume=True, **options)  # type: ignore[arg-type]
-    np.testing.assert_array_equal(resumed.X, whole.X)
-    np.testing.assert_array_equal(resumed.objectives, whole.objectives)
-    np.testing.assert_array_equal(resumed.front, whole.front)
+    assert_resumes_to(whole, problem, tmp_path, stop_at=24, **options)
     F = whole.objectives[whole.feasible]
     for f in whole.front_objectives:  # nothing evaluated dominates the front
         assert not ((f >= F).all(axis=1) & (f > F).any(axis=1)).any()
     with pytest.raises(up.ParameterError, match="another run"):
-        optimize(problem, checkpoint=checkpoint, resume=True, evaluations=36, population=12, seed=6)
+        optimize(problem, checkpoint=tmp_path / "run.json", resume=True, evaluations=36, population=12,
+                 seed=6)
 
 
 def test_a_dask_client_gives_the_same_run() -> None:

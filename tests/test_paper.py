@@ -14,6 +14,7 @@ import math
 import numpy as np
 import pytest
 
+from independent_models import independent_pu_models
 from upspu_pin.paper import reference as ref
 from upspu_pin.paper.compare import (
     Entry,
@@ -30,45 +31,12 @@ PAPER_ROWS = ("theta_y", "theta_x", "theta_z", "x", "y", "z")
 _WORLD = ("x", "y", "z", "theta_x", "theta_y", "theta_z")
 
 
-def _rx(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
-
-
-def _ry(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-
-
 def paper_models(*, flip_angular_A: bool = False) -> Section4Values:
-    """Section 4 from the paper's equations, from scratch (no Pinocchio, no package code).
-
-    The geometry is the documented fit (README): base points at 30, 150, 270
-    deg on Rb = 0.16 m, platform points at 90, 210, 330 deg on Rp = 0.07 m,
-    Q = Rx(theta2) Ry(theta3). ``flip_angular_A`` plants the bug of issue 9:
-    the angular part of A, ``(Q r_i) x d_i``, with the wrong sign.
-    """
-    z, t2, t3 = 0.66, math.radians(10.0), 0.0
-    k, c = 1000.0, 0.001
-    angles_b = np.radians([30.0, 150.0, 270.0])
-    angles_p = np.radians([90.0, 210.0, 330.0])
-    b = 0.16 * np.column_stack([np.cos(angles_b), np.sin(angles_b), np.zeros(3)])
-    r = 0.07 * np.column_stack([np.cos(angles_p), np.sin(angles_p), np.zeros(3)])
-    Qr = r @ (_rx(t2) @ _ry(t3)).T
-    d = np.array([0.0, 0.0, z]) + Qr - b
-    rho = np.linalg.norm(d, axis=1)
-    A = np.hstack([d, (-1.0 if flip_angular_A else 1.0) * np.cross(Qr, d)])
-    Js = np.zeros((6, 3))
-    Js[2, 0] = 1.0
-    Js[3:, 1] = (1.0, 0.0, 0.0)
-    Js[3:, 2] = _rx(t2) @ (0.0, 1.0, 0.0)
-    J = (A / rho[:, None]) @ Js
-    K = k * J.T @ J
-    C = np.linalg.inv(K)
-    Cc = Js @ np.linalg.inv(J.T @ J / c) @ Js.T
+    """Section 4 from the paper's equations, from scratch (``tests/independent_models.py``)."""
+    m = independent_pu_models((0.66, math.radians(10.0), 0.0), flip_angular_A=flip_angular_A)
     perm = [_WORLD.index(a) for a in PAPER_ROWS]
-    s2 = float(np.sum(np.linalg.svd(J, compute_uv=False) ** 2))
-    return Section4Values(K, C, Cc[np.ix_(perm, perm)], PAPER_ROWS, K / s2, C * s2)
+    return Section4Values(m["tsm_K"], m["tsm_C"], m["kcm_C"][np.ix_(perm, perm)], PAPER_ROWS,
+                          m["dsm_K"], m["dsm_C"])
 
 
 def _failures(entries: list[Entry]) -> list[str]:

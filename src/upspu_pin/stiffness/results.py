@@ -15,8 +15,24 @@ from dataclasses import dataclass
 import numpy as np
 
 
+class _ComplianceFigures:
+    """The paper's two figures of a compliance ``C`` (its diagonal and its trace)."""
+
+    C: np.ndarray
+
+    @property
+    def compliance_diagonal(self) -> np.ndarray:
+        """The compliance in each direction, diag(C), in ``axes`` order."""
+        return np.diag(self.C).copy()
+
+    @property
+    def compliance_sum(self) -> float:
+        """trace(C), the paper's "sum of the compliance"."""
+        return float(np.trace(self.C))
+
+
 @dataclass(frozen=True)
-class JointStiffness:
+class JointStiffness(_ComplianceFigures):
     """A stiffness model in passive coordinates (TSM or DSM).
 
     Attributes:
@@ -56,19 +72,9 @@ class JointStiffness:
         d["k"] = k
         d["scale"] = scale
 
-    @property
-    def compliance_diagonal(self) -> np.ndarray:
-        """The compliance in each direction, diag(C), in ``axes`` order."""
-        return np.diag(self.C).copy()
-
-    @property
-    def compliance_sum(self) -> float:
-        """trace(C), the paper's "sum of the compliance"."""
-        return float(np.trace(self.C))
-
 
 @dataclass(frozen=True)
-class CartesianCompliance:
+class CartesianCompliance(_ComplianceFigures):
     """Zhang's kinetostatic compliance (KCM): a 6 × 6 Cartesian compliance.
 
     With a rigid passive leg it has rank n: zero in the directions the passive
@@ -99,16 +105,6 @@ class CartesianCompliance:
         d["frame"] = frame
         d["order"] = order
         d["c"] = c
-
-    @property
-    def compliance_diagonal(self) -> np.ndarray:
-        """The compliance in each direction, diag(C), in ``axes`` order."""
-        return np.diag(self.C).copy()
-
-    @property
-    def compliance_sum(self) -> float:
-        """trace(C), the paper's "sum of the compliance"."""
-        return float(np.trace(self.C))
 
 
 @dataclass(frozen=True)
