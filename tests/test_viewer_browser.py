@@ -181,9 +181,13 @@ def check_ellipsoids(img: np.ndarray, viewer: Viewer, model: str) -> dict[str, f
 
 
 def test_paper_pose_html_in_chromium(robots: dict[str, up.Robot], tmp_path: Path) -> None:
-    """The issue's acceptance command, opened in Chromium: every ellipsoid is visible."""
+    """The issue's acceptance command, opened in Chromium: every ellipsoid of the paper's models is visible.
+
+    (``--ellipsoid all`` now draws every registered model, six with the defaults; the colours this
+    test tells apart are the paper's three.)
+    """
     html = tmp_path / "out.html"
-    args = ["view", "3ups_pu", "--q", *map(str, PAPER_Q), "--ellipsoid", "all", "--html", str(html)]
+    args = ["view", "3ups_pu", "--q", *map(str, PAPER_Q), "--ellipsoid", ",".join(ALL), "--html", str(html)]
     assert main(args) == 0
     img = screenshot(html.as_uri(), tmp_path / "out.png")
     robot = robots["3ups_pu"]

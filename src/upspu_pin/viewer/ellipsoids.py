@@ -48,7 +48,8 @@ SCALE_UNITS: dict[str, str] = {"translational": "N", "rotational": "N·m/rad"}
 #: Colour of each of the paper's models (0xRRGGBB), the same for both of its ellipsoids.
 COLORS: dict[str, int] = {"tsm": 0x9467BD, "kcm": 0xD62728, "dsm": 0x2CA02C}
 #: Colours of the other registered models, in order of registration.
-PALETTE = (0xFF7F0E, 0x1F77B4, 0x8C564B, 0xE377C2, 0x17BECF, 0xBCBD22, 0x7F7F7F)
+#: (No orange: the passive column is drawn orange.)
+PALETTE = (0x1F77B4, 0x8C564B, 0xE377C2, 0x17BECF, 0xBCBD22, 0x7F7F7F)
 
 
 def ellipsoid_models() -> tuple[str, ...]:
