@@ -25,12 +25,14 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any
 
 import numpy as np
 
 from upspu_pin.batch.export import columns
 from upspu_pin.batch.request import SweepRequest, request_of
+from upspu_pin.batch.result import SweepResult
 from upspu_pin.batch.stream import Poses, sweep_chunks
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ParameterError, UnknownNameError
@@ -158,15 +160,12 @@ def sweep_reduce(
                                  histogram=np.zeros(len(edges[name]) - 1, dtype=np.int64)
                                  if name in edges else None)
              for name in wanted}
-    start = valid_count = 0
-    for chunk in stream:
-        table = {name: values for name, _, values in columns(chunk) if name in stats}
-        index = np.flatnonzero(chunk.valid)
-        valid_count += len(index)
-        if len(index):
-            for name, figure in stats.items():
-                _fold(figure, np.asarray(table[name], dtype=float)[index], index, start, chunk.q)
-        start += len(chunk)
+    fold = partial(chunk_figures, tuple(wanted), edges)
+    valid_count = 0
+    for count, figures in stream.map_chunks(fold):
+        valid_count += count
+        for name, part in figures.items():
+            merge(stats[name], part)
     for figure in stats.values():
         if valid_count:
             figure.mean = figure._sum / valid_count
@@ -180,9 +179,7 @@ def sweep_reduce(
 
         def passes(name: str = name) -> Iterator[np.ndarray]:
             again = sweep_chunks(robot, poses, req, progress=None, notify=None)
-            for chunk in again:
-                table = {key: values for key, _, values in columns(chunk) if key == name}
-                yield np.asarray(table[name], dtype=float)[chunk.valid]
+            return again.map_chunks(partial(_valid_values, name))
 
         figure.percentiles = exact_percentiles(passes, wanted_levels, valid_count,
                                                figure.min, figure.max)
@@ -267,19 +264,88 @@ def select_ranks(passes: Callable[[], Iterator[np.ndarray]], ranks: Sequence[int
     return found
 
 
-def _fold(figure: QuantityStats, values: np.ndarray, index: np.ndarray, start: int,
-          q: np.ndarray) -> None:
-    """Fold a chunk's valid ``values`` (at chunk rows ``index``) into ``figure``."""
-    low, high = int(np.argmin(values)), int(np.argmax(values))
-    if figure.argmin < 0 or values[low] < figure.min:
-        figure.min, figure.argmin = float(values[low]), start + int(index[low])
-        figure.q_argmin = q[index[low]].copy()
-    if figure.argmax < 0 or values[high] > figure.max:
-        figure.max, figure.argmax = float(values[high]), start + int(index[high])
-        figure.q_argmax = q[index[high]].copy()
-    figure._sum += float(values.sum())
-    if figure.edges is not None and figure.histogram is not None:
-        figure.histogram += np.histogram(values, bins=figure.edges)[0]
+@dataclass(frozen=True)
+class ChunkFigures:
+    """One chunk's figures of one quantity over its valid poses: what a worker folds it into.
+
+    Attributes:
+        low: Smallest value (the first of ties, as :func:`numpy.argmin`; NaN if one is NaN).
+        low_at: Index in the sweep of its pose.
+        q_low: (n,) that pose.
+        high: Largest value (the first of ties).
+        high_at: Index in the sweep of its pose.
+        q_high: (n,) that pose.
+        total: ``values.sum()``, the chunk's valid values in pose order (numpy's pairwise sum).
+        histogram: Counts per bin of the quantity's edges, or None.
+    """
+
+    low: float
+    low_at: int
+    q_low: np.ndarray
+    high: float
+    high_at: int
+    q_high: np.ndarray
+    total: float
+    histogram: np.ndarray | None
+
+
+def chunk_figures(names: tuple[str, ...], edges: Mapping[str, np.ndarray], start: int,
+                  chunk: SweepResult) -> tuple[int, dict[str, ChunkFigures]]:
+    """The valid poses of ``chunk`` (poses ``start:``), and the figures of each of ``names`` over them.
+
+    Runs in the worker that computed the chunk (:meth:`ChunkStream.map_chunks`);
+    :func:`merge` folds the figures into the running ones, in chunk order.
+    """
+    index = np.flatnonzero(chunk.valid)
+    if not len(index):
+        return 0, {}
+    table = {name: values for name, _, values in columns(chunk) if name in names}
+    figures = {}
+    for name in names:
+        values = np.asarray(table[name], dtype=float)[index]
+        low, high = int(np.argmin(values)), int(np.argmax(values))
+        bins = edges.get(name)
+        figures[name] = ChunkFigures(
+            float(values[low]), start + int(index[low]), chunk.q[index[low]].copy(),
+            float(values[high]), start + int(index[high]), chunk.q[index[high]].copy(),
+            float(values.sum()), bin_counts(values, bins) if bins is not None else None)
+    return len(index), figures
+
+
+def merge(figure: QuantityStats, part: ChunkFigures) -> None:
+    """Fold the figures of the next chunk into ``figure`` (in chunk order: an earlier pose wins a tie).
+
+    The sum is the running sum of the chunks' sums, in chunk order: the same
+    additions, in the same order, whatever the number of workers.
+    """
+    if figure.argmin < 0 or part.low < figure.min:
+        figure.min, figure.argmin, figure.q_argmin = part.low, part.low_at, part.q_low
+    if figure.argmax < 0 or part.high > figure.max:
+        figure.max, figure.argmax, figure.q_argmax = part.high, part.high_at, part.q_high
+    figure._sum += part.total
+    if part.histogram is not None and figure.histogram is not None:
+        figure.histogram += part.histogram
+
+
+def bin_counts(values: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """``numpy.histogram(values, bins=edges)[0]``, by a binary search of each value among the edges.
+
+    The same counts: bin i holds ``edges[i] <= v < edges[i + 1]``, the last
+    also ``v == edges[-1]``; values outside the edges (and NaN) are not counted.
+    numpy's own sorts each block of values first, which took as long as the
+    kernel computing them.
+    """
+    index = np.searchsorted(edges, values, side="right") - 1
+    index[values == edges[-1]] = len(edges) - 2
+    inside = (index >= 0) & (index < len(edges) - 1)
+    return np.bincount(index[inside], minlength=len(edges) - 1)
+
+
+def _valid_values(name: str, start: int, chunk: SweepResult) -> np.ndarray:
+    """The values of quantity ``name`` at the valid poses of ``chunk`` (a percentile pass)."""
+    table = {key: values for key, _, values in columns(chunk) if key == name}
+    values: np.ndarray = np.asarray(table[name], dtype=float)[chunk.valid]
+    return values
 
 
 def _edges(name: str, value: Sequence[float] | np.ndarray) -> np.ndarray:

@@ -13,9 +13,9 @@ pipeline: concatenated, they are its arrays bit for bit.
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -30,6 +30,7 @@ from upspu_pin.description.robot import Robot
 from upspu_pin.errors import format_seconds
 
 Poses = PoseGrid | Sequence[Sequence[float]] | np.ndarray
+R = TypeVar("R")
 
 
 @dataclass(frozen=True)
@@ -108,11 +109,35 @@ class ChunkStream:
 
     def spans(self, bounds: list[tuple[int, int]]) -> Iterator[SweepResult]:
         """The results at the poses of each ``(start, stop)`` of ``bounds``, in order; progress after each."""
-        chunks = ordered_map(lambda span: self.chunk(*span), bounds, workers=self.workers)
-        for (_, stop), chunk in zip(bounds, chunks):
-            yield chunk
+        return self.map_chunks(_chunk_itself, bounds)
+
+    def map_chunks(self, fn: Callable[[int, SweepResult], R],
+                   bounds: list[tuple[int, int]] | None = None) -> Iterator[R]:
+        """``fn(start, chunk)`` of each chunk, in order, each computed by the worker that computed the chunk.
+
+        The per-chunk work of a consumer (a reduction's partial figures, a
+        writer's bytes) then runs in the worker threads, beside the kernel,
+        instead of in the consumer's thread between kernel calls; the
+        consumer only merges what ``fn`` returned, in chunk order. Progress is
+        reported after each result is handed over. ``fn`` runs on several
+        threads at once: it must only read the chunk and write what it returns.
+
+        Args:
+            fn: Called as ``fn(start, chunk)``, ``start`` the index of the chunk's first pose.
+            bounds: ``(start, stop)`` of each chunk (default: the stream's own chunks,
+                ``chunk_bounds(count, chunk_size)``).
+        """
+        spans = bounds if bounds is not None else chunk_bounds(self.count, self.chunk_size)
+        results = ordered_map(lambda span: fn(span[0], self.chunk(*span)), spans,
+                              workers=self.workers)
+        for (_, stop), result in zip(spans, results):
+            yield result
             if self._progress is not None:
                 self._progress(stop, self.count)
+
+
+def _chunk_itself(start: int, chunk: SweepResult) -> SweepResult:
+    return chunk
 
 
 def sweep_chunks(

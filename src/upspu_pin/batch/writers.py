@@ -97,6 +97,13 @@ class WriteSummary:
         self.out_of_limits += int((chunk.outside_joint_limits | chunk.outside_strokes
                                    | chunk.outside_u_limits).sum())
 
+    @classmethod
+    def of(cls, chunk: SweepResult) -> WriteSummary:
+        """The counts of one chunk."""
+        summary = cls()
+        summary.add(chunk)
+        return summary
+
     def merge(self, other: WriteSummary) -> None:
         """Add the counts of ``other`` (the summary of other chunks)."""
         self.poses += other.poses
@@ -150,24 +157,21 @@ def write_npz_stream(stream: ChunkStream, path: str | os.PathLike[str]) -> Write
         raise OutputError(os.fspath(path), os_reason(exc)) from exc
     try:
         files: dict[str, IO[bytes]] = {}
-        last: SweepResult | None = None
         try:
-            for chunk in stream:
-                for key, array in chunk.as_arrays().items():
+            for part, arrays in stream.map_chunks(_npz_part):
+                for key, array in arrays.items():
                     if key not in files:
                         files[key] = _npy_start(spool / f"{len(files)}.npy", array, stream.count)
-                    files[key].write(np.ascontiguousarray(array).tobytes())
-                summary.add(chunk)
-                last = chunk
-            if last is None:
-                last = _empty(stream)
-                for key, array in last.as_arrays().items():
+                    files[key].write(array.data)  # C-contiguous: its bytes, in order
+                summary.merge(part)
+            if not files:
+                for key, array in _empty(stream).as_arrays().items():
                     files[key] = _npy_start(spool / f"{len(files)}.npy", array, 0)
         finally:
             for handle in files.values():
                 handle.close()
         keys = list(files)
-        extra = metadata(last)
+        extra = metadata(_empty(stream))
 
         def writer(handle: IO[bytes]) -> None:
             with zipfile.ZipFile(handle, "w", zipfile.ZIP_STORED, allowZip64=True) as archive:
@@ -200,10 +204,14 @@ def write_zarr_stream(stream: ChunkStream, path: str | os.PathLike[str]) -> Writ
     summary = WriteSummary()
     with staged_folder(path) as tmp:
         arrays = zarr_layout(zarr.open_group(str(tmp), mode="w"), stream)
-        bounds = stream.store_bounds()
-        for (start, _), chunk in zip(bounds, stream.spans(bounds)):
-            write_zarr_chunk(arrays, start, chunk, blocks=stream.blocks)
-            summary.add(chunk)
+        blocks = stream.blocks
+
+        def write(start: int, chunk: SweepResult) -> WriteSummary:
+            write_zarr_chunk(arrays, start, chunk, blocks=blocks)  # in the worker: a chunk of its own
+            return WriteSummary.of(chunk)
+
+        for part in stream.map_chunks(write, stream.store_bounds()):
+            summary.merge(part)
     return summary
 
 
@@ -414,6 +422,17 @@ def _foreign_chunk(top: Path) -> str | None:
             if stat.S_ISDIR(kind):
                 pending.append(path)
     return None
+
+
+def _npz_part(start: int, chunk: SweepResult) -> tuple[WriteSummary, dict[str, np.ndarray]]:
+    """A chunk's counts and its arrays, each C-contiguous (its bytes as the ``.npy`` holds them).
+
+    Runs in the worker that computed the chunk (:meth:`ChunkStream.map_chunks`),
+    so the arrays formed from the outputs (the masks, the DSM's, any copy into a
+    contiguous buffer) are that worker's own; the writer only appends their bytes.
+    """
+    arrays = {key: np.ascontiguousarray(array) for key, array in chunk.as_arrays().items()}
+    return WriteSummary.of(chunk), arrays
 
 
 def _npy_start(path: Path, array: np.ndarray, count: int) -> IO[bytes]:

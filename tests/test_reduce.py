@@ -1,0 +1,168 @@
+"""Reductions and streams whose per-chunk work runs in the workers: the same bits, in chunk order."""
+
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import upspu_pin as up
+from upspu_pin.batch import PoseGrid, pose_grid, sweep
+from upspu_pin.batch.export import columns
+from upspu_pin.batch.reduce import SweepReduction, bin_counts, sweep_reduce
+from upspu_pin.batch.result import SweepResult
+from upspu_pin.batch.stream import sweep_chunks
+from upspu_pin.batch.writers import write_stream
+
+QUANTITIES = ["kcm_C_trace", "tsm_C_diag_passive_rz", "sigma_min", "condition", "passive_pz",
+              "leg_length_2"]
+BINS: dict[str, Any] = {"kcm_C_trace": np.linspace(0.0, 2.0, 17), "passive_pz": [0.0, 0.5, 0.8, 2.0],
+                        "condition": np.geomspace(1.0, 1e3, 9)}
+LEVELS = {"kcm_C_trace": [0.0, 12.5, 50.0, 99.9, 100.0], "passive_pz": [10.0, 50.0]}
+
+
+@pytest.fixture(scope="module")
+def robot() -> up.Robot:
+    return up.load("4ups_ps", u_limit=35.0)
+
+
+@pytest.fixture(scope="module")
+def grid(robot: up.Robot) -> PoseGrid:
+    # z runs past the upper limit (masked poses); passive_pz ties across chunks (first pose wins).
+    return pose_grid(robot, {"z": "0.3:1.7:15", "rx": "-0.2:0.2:5", "ry": "-0.3:0.3:7",
+                             "rz": "-0.4:0.4:3"})
+
+
+def reduce(robot: up.Robot, grid: PoseGrid, *, workers: int, chunk_size: int) -> SweepReduction:
+    return sweep_reduce(robot, grid, quantities=QUANTITIES, bins=BINS, percentiles=LEVELS,
+                        kernel="numpy", chunk_size=chunk_size, workers=workers)
+
+
+def figures(red: SweepReduction, *, mean: bool = True) -> list[Any]:
+    """Every figure of ``red`` as exact values (floats by their hex digits)."""
+    out: list[Any] = [red.poses, red.valid]
+    for name in QUANTITIES:
+        s = red[name]
+        hist = None if s.histogram is None else s.histogram.tolist()
+        out += [name, s.min.hex(), s.max.hex(), s.argmin, s.argmax, s.q_argmin.tobytes(),
+                s.q_argmax.tobytes(), hist, {p: v.hex() for p, v in s.percentiles.items()}]
+        out += [s.mean.hex()] if mean else []
+    return out
+
+
+def the_serial_fold(robot: up.Robot, grid: PoseGrid, *, chunk_size: int) -> dict[str, float]:
+    """The means as the consumer folded them before (chunk by chunk, each chunk's numpy sum added)."""
+    sums = dict.fromkeys(QUANTITIES, 0.0)
+    count = 0
+    for chunk in sweep_chunks(robot, grid, kernel="numpy", chunk_size=chunk_size, workers=1):
+        table = {name: values for name, _, values in columns(chunk)}
+        index = np.flatnonzero(chunk.valid)
+        count += len(index)
+        if len(index):
+            for name in QUANTITIES:
+                sums[name] += float(np.asarray(table[name], dtype=float)[index].sum())
+    return {name: total / count for name, total in sums.items()}
+
+
+def test_reductions_with_one_and_two_workers_are_the_same_bits(robot: up.Robot, grid: PoseGrid) -> None:
+    # 97 poses a chunk: 34 chunks, folded by 2 (and 3) workers and merged in chunk order.
+    one = reduce(robot, grid, workers=1, chunk_size=97)
+    assert 0 < one.valid < one.poses
+    for workers in (2, 3):
+        assert figures(reduce(robot, grid, workers=workers, chunk_size=97)) == figures(one), workers
+    # The mean is the running sum of the chunks' sums, in chunk order, as the consumer summed them.
+    means = the_serial_fold(robot, grid, chunk_size=97)
+    assert [one[name].mean.hex() for name in QUANTITIES] == [means[n].hex() for n in QUANTITIES]
+
+
+def test_other_chunk_sizes_give_the_same_bits_but_the_mean(robot: up.Robot, grid: PoseGrid) -> None:
+    # min, max, argmin/argmax, histograms and percentiles do not depend on the chunks; the
+    # mean's sums are associated by chunk, so it agrees to rounding only.
+    ref = sweep(robot, grid.q, kernel="numpy", workers=1)
+    base = reduce(robot, grid, workers=2, chunk_size=97)
+    for chunk_size in (13, 40, 4096):
+        other = reduce(robot, grid, workers=2, chunk_size=chunk_size)
+        assert figures(other, mean=False) == figures(base, mean=False), chunk_size
+        for name in QUANTITIES:
+            np.testing.assert_allclose(other[name].mean, base[name].mean, rtol=1e-13, atol=0)
+    valid = ref.valid
+    assert base["kcm_C_trace"].histogram is not None
+    np.testing.assert_array_equal(base["kcm_C_trace"].histogram,
+                                  np.histogram(ref.kcm_C_trace[valid], BINS["kcm_C_trace"])[0])
+    assert base["passive_pz"].argmin == int(np.flatnonzero(valid)[np.argmin(ref.q[valid, 0])])
+
+
+def test_map_chunks_runs_in_the_workers_and_hands_over_in_chunk_order(robot: up.Robot,
+                                                                        grid: PoseGrid) -> None:
+    stream = sweep_chunks(robot, grid, kernel="numpy", chunk_size=50, workers=2)
+    done: list[int] = []
+
+    def fn(start: int, chunk: SweepResult) -> tuple[int, str]:
+        if start == 0:
+            time.sleep(0.2)  # the first chunk finishes after later ones
+        return start, threading.current_thread().name
+
+    got = list(stream.map_chunks(fn))
+    starts = [start for start, _ in got]
+    assert starts == list(range(0, grid.size, 50))
+    assert all(name.startswith("upspu-sweep") for _, name in got), {name for _, name in got}
+    progress = sweep_chunks(robot, grid, kernel="numpy", chunk_size=50, workers=2,
+                            progress=lambda d, _: done.append(d))
+    assert len(list(progress.map_chunks(fn))) == len(starts)
+    assert done == [min(grid.size, s + 50) for s in starts]
+
+
+@settings(max_examples=200, deadline=None)
+@given(edges=st.lists(st.floats(-10, 10), min_size=2, max_size=8, unique=True),
+       extra=st.lists(st.sampled_from([np.nan, np.inf, -np.inf, -0.0, 0.0, 1e300]), max_size=4),
+       picks=st.lists(st.integers(0, 7), max_size=20), seed=st.integers(0, 2**32 - 1))
+def test_bin_counts_are_numpys_histogram(edges: list[float], extra: list[float], picks: list[int],
+                                         seed: int) -> None:
+    # Values on the edges (the last edge counts in the last bin), outside them, NaN and infinities.
+    e = np.sort(np.asarray(edges))
+    rng = np.random.default_rng(seed)
+    on_edges = e[np.minimum(np.asarray(picks, dtype=int), len(e) - 1)]
+    values = np.concatenate([rng.uniform(e[0] - 1, e[-1] + 1, 30), on_edges,
+                             np.asarray(extra, dtype=float)])
+    rng.shuffle(values)
+    got = bin_counts(values, e)
+    expected = np.histogram(values[~np.isnan(values)], bins=e)[0]
+    np.testing.assert_array_equal(got, expected)
+    assert got.dtype == expected.dtype
+
+
+def test_an_npz_stream_with_two_workers_writes_the_in_memory_sweep(robot: up.Robot, grid: PoseGrid,
+                                                                   tmp_path: Path) -> None:
+    ref = sweep(robot, grid.q, kernel="numpy", workers=1)
+    counts = []
+    for workers in (1, 2):
+        path = tmp_path / f"w{workers}.npz"
+        summary = write_stream(sweep_chunks(robot, grid, kernel="numpy", chunk_size=97,
+                                            workers=workers), path)
+        counts.append((summary.poses, summary.valid, summary.singular, summary.out_of_limits))
+        with np.load(path) as data:
+            for key, array in ref.as_arrays().items():
+                np.testing.assert_array_equal(data[key], array, err_msg=key)
+                assert data[key].dtype == array.dtype, key
+            assert data["passive_joints"].tolist() == list(ref.passive_joints)
+    valid = int(ref.valid.sum())
+    assert counts[0] == counts[1] and counts[0][:2] == (len(ref), valid) and valid < len(ref)
+
+
+def test_a_zarr_stream_written_by_two_workers_is_the_in_memory_sweep(robot: up.Robot, grid: PoseGrid,
+                                                                     tmp_path: Path) -> None:
+    zarr = pytest.importorskip("zarr")
+    ref = sweep(robot, grid.q, kernel="numpy", workers=1)
+    path = tmp_path / "w2.zarr"
+    stream = sweep_chunks(robot, ref.q, kernel="numpy", chunk_size=97, workers=2)
+    summary = write_stream(stream, path)
+    group = zarr.open_group(str(path), mode="r")
+    for key, array in ref.as_arrays().items():
+        np.testing.assert_array_equal(np.asarray(group[key][...]), array, err_msg=key)
+    assert (summary.poses, summary.valid) == (len(ref), int(ref.valid.sum()))
