@@ -1,7 +1,8 @@
 """Sweeps at scale: a streamed 10⁷-pose file, a 10⁸-pose reduction, the 6-D workspace.
 
 Run: ``python benchmarks/bench_scale.py [--out-dir DIR] [--zarr] [--reduce-poses 100000000]
-[--workspace 20]``.
+[--workspace 20]``, or ``python benchmarks/bench_scale.py --scaling [--rounds 5] [--old-src SRC]``
+for the workers table alone (below).
 
 Each job runs in a child process, which reports its own peak resident set
 size (``resource.getrusage(RUSAGE_SELF).ru_maxrss``, and ``VmHWM`` of
@@ -19,6 +20,15 @@ started by a parent that had read 2 GB back reported the parent's peak
 3. the 6-D workspace of issue 12: a ``sweep_reduce`` over the full grid of
    6ups_ppps at ``--workspace`` samples per axis (20: 6.4×10⁷ poses; x, y in
    ±0.1 m, z in 0.4..0.9 m, rx, ry, rz in ±0.3 rad).
+
+``--scaling`` times, with 1 and with 2 workers, a streamed reduction (2·10⁶
+poses of 3ups_pu, numba), an NPZ stream (5·10⁵ poses, numba, into ``--out-dir``)
+and the in-memory sweep with the numpy kernel (2·10⁵ poses), each run in a
+fresh child process (best of 3 runs after a warm-up), the 1- and 2-worker runs
+(and, with ``--old-src``, another tree's code, e.g. ``/work/main/src``)
+interleaved round by round so that a change of the machine's load hits them
+alike; it prints the median and the range of each, and the median ratio of
+the rounds.
 
 Figures are printed, not asserted: the machine may be shared and noisy.
 """
@@ -103,11 +113,68 @@ _WORKSPACE = (
 )
 
 
-def child(code: str, *args: str) -> Any:
+_SCALING = (
+    "import json, os, sys, tempfile, time\n"
+    "import numpy as np, upspu_pin as up\n"
+    "from upspu_pin.batch import pose_grid, sweep\n"
+    "from upspu_pin.batch.reduce import sweep_reduce\n"
+    "from upspu_pin.batch.stream import sweep_chunks\n"
+    "from upspu_pin.batch.writers import write_stream\n"
+    "job, workers, folder = sys.argv[1], int(sys.argv[2]), sys.argv[3]\n"
+    "r = up.load('3ups_pu')\n"
+    "def grid(count):\n"
+    "    b = max(1, count // 100000)\n"
+    "    return pose_grid(r, {'z': '0.2:1.2:1000', 'theta2': f'-0.3:0.3:{b}',\n"
+    "                         'theta3': '-0.3:0.3:100'}, max_poses=10**8, stored=False)\n"
+    "def run(g):\n"
+    "    if job == 'reduce':\n"
+    "        sweep_reduce(r, g, quantities=['kcm_C_trace', 'sigma_min', 'condition'],\n"
+    "                     bins={'kcm_C_trace': np.linspace(0, 2, 41)}, kernel='numba',\n"
+    "                     workers=workers, max_poses=g.size)\n"
+    "    elif job == 'npz':\n"
+    "        with tempfile.TemporaryDirectory(dir=folder) as out:\n"
+    "            write_stream(sweep_chunks(r, g, kernel='numba', workers=workers, max_poses=g.size),\n"
+    "                         os.path.join(out, 'out.npz'))\n"
+    "    else:\n"
+    "        sweep(r, g, kernel='numpy', workers=workers, max_poses=g.size)\n"
+    "count = {'reduce': 2_000_000, 'npz': 500_000, 'numpy': 200_000}[job]\n"
+    "run(grid(100_000))\n"
+    "best = float('inf')\n"
+    "for _ in range(3):\n"
+    "    t = time.perf_counter(); run(grid(count)); best = min(best, time.perf_counter() - t)\n"
+    "print(json.dumps({'rate': count / best}))\n"
+)
+
+
+def child(code: str, *args: str, env: dict[str, str] | None = None) -> Any:
     """Run ``code`` in a fresh Python; its last stdout line, as JSON."""
     run = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
-                         check=True)
+                         check=True, env=env)
     return json.loads(run.stdout.strip().splitlines()[-1])
+
+
+def scaling(rounds: int, folder: str, old_src: str | None) -> None:
+    """The workers table: 1 against 2 workers (and ``old_src``'s code), interleaved; see the module."""
+    here = os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "src")
+    trees = {"new": os.path.abspath(here)} | ({"old": os.path.abspath(old_src)} if old_src else {})
+    print(f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} at the start (shared "
+          f"machine: noisy); M poses/s, median [range] of {rounds} interleaved rounds")
+    for job in ("reduce", "npz", "numpy"):
+        runs = [(tree, workers) for tree in trees for workers in (1, 2)]
+        rates: dict[tuple[str, int], list[float]] = {run: [] for run in runs}
+        for index in range(rounds):
+            for tree, workers in runs if index % 2 == 0 else runs[::-1]:
+                env = dict(os.environ, PYTHONPATH=trees[tree])
+                report = child(_SCALING, job, str(workers), folder, env=env)
+                rates[(tree, workers)].append(float(report["rate"]) / 1e6)
+        cells = []
+        for tree in trees:
+            one, two = np.asarray(rates[(tree, 1)]), np.asarray(rates[(tree, 2)])
+            cells.append(f"{tree}: 1 worker {np.median(one):.2f} [{one.min():.2f}-{one.max():.2f}], "
+                         f"2 workers {np.median(two):.2f} [{two.min():.2f}-{two.max():.2f}], "
+                         f"ratio {np.median(two / one):.2f}x")
+        print(f"  {job:<6} " + "; ".join(cells))
+    print(f"load average {os.getloadavg()[0]:.1f} at the end")
 
 
 def read_back(path: str, zarr_store: bool) -> tuple[int, float]:
@@ -144,7 +211,14 @@ def main() -> None:
     parser.add_argument("--workspace", type=int, default=20,
                         help="samples per axis of the 6-D workspace of 6ups_ppps (0: skip)")
     parser.add_argument("--skip-file", action="store_true", help="skip the 10^7-pose file")
+    parser.add_argument("--scaling", action="store_true", help="only the 1 against 2 workers table")
+    parser.add_argument("--rounds", type=int, default=5, help="rounds of --scaling")
+    parser.add_argument("--old-src", default=None, help="--scaling: also time this tree's code")
     args = parser.parse_args()
+    if args.scaling:
+        with tempfile.TemporaryDirectory(dir=args.out_dir) as folder:
+            scaling(args.rounds, folder, args.old_src)
+        return
     print(f"{os.cpu_count()} cores; shared machine, so timings are noisy")
     with tempfile.TemporaryDirectory(dir=args.out_dir) as folder:
         outs = [] if args.skip_file else ["big.npz"] + (["big.zarr"] if args.zarr else [])

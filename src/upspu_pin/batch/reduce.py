@@ -3,7 +3,13 @@
 :func:`sweep_reduce` runs a sweep chunk by chunk
 (:func:`upspu_pin.batch.stream.sweep_chunks`) and folds every chunk into
 running figures over the valid poses, so that memory does not grow with the
-number of poses: a design study over 10⁹ poses needs no file. The quantities
+number of poses: a design study over 10⁹ poses needs no file. Each worker
+folds the chunk it computed into that chunk's figures (:func:`chunk_figures`:
+numpy calls on the chunk's arrays, beside the kernel, not in the consumer's
+thread between kernel calls); the consumer merges them in chunk order
+(:func:`merge`), so the figures are the same bits whatever ``workers`` is.
+With another chunk size they are the same bits too, but the mean: it is the
+running sum, in chunk order, of each chunk's sum, rounded by chunk. The quantities
 are named as the CSV columns of :func:`upspu_pin.batch.export.columns`
 (``kcm_C_trace``, ``kcm_C_diag_z``, ``sigma_min``, ``leg_length_1``,
 ``passive_pz``, ...). The figures equal the same reductions of the in-memory
