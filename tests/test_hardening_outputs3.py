@@ -196,7 +196,8 @@ def test_a_sigkilled_sweep_leaves_a_staging_folder_that_the_next_run_removes(
     assert proc.stdout is not None and proc.stdout.readline().strip() == "writing"
     live = _hidden(tmp_path)
     assert len(live) == 1 and live[0].startswith(f".{name}.{proc.pid}.")
-    assert live[0].endswith(tempname.SUFFIX) and (tmp_path / live[0]).is_dir()
+    # an NPZ is written in place in the atomic write's temporary file; a Zarr store in a folder
+    assert live[0].endswith(tempname.SUFFIX) and (tmp_path / live[0]).is_dir() == name.endswith(".zarr")
     assert _sweep(tmp_path / name) == 0  # the writer lives: its folder is left alone
     assert _hidden(tmp_path) == live
     proc.kill()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import threading
 import time
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -14,7 +15,7 @@ from hypothesis import strategies as st
 
 import upspu_pin as up
 from upspu_pin.batch import PoseGrid, pose_grid, sweep
-from upspu_pin.batch.export import columns
+from upspu_pin.batch.export import columns, write_npz
 from upspu_pin.batch.reduce import SweepReduction, bin_counts, sweep_reduce
 from upspu_pin.batch.result import SweepResult
 from upspu_pin.batch.stream import sweep_chunks
@@ -140,6 +141,7 @@ def test_bin_counts_are_numpys_histogram(edges: list[float], extra: list[float],
 def test_an_npz_stream_with_two_workers_writes_the_in_memory_sweep(robot: up.Robot, grid: PoseGrid,
                                                                    tmp_path: Path) -> None:
     ref = sweep(robot, grid.q, kernel="numpy", workers=1)
+    write_npz(ref, tmp_path / "ref.npz")
     counts = []
     for workers in (1, 2):
         path = tmp_path / f"w{workers}.npz"
@@ -151,6 +153,9 @@ def test_an_npz_stream_with_two_workers_writes_the_in_memory_sweep(robot: up.Rob
                 np.testing.assert_array_equal(data[key], array, err_msg=key)
                 assert data[key].dtype == array.dtype, key
             assert data["passive_joints"].tolist() == list(ref.passive_joints)
+        with zipfile.ZipFile(path) as archive, zipfile.ZipFile(tmp_path / "ref.npz") as expected:
+            assert archive.testzip() is None  # every member's CRC-32
+            assert archive.namelist() == expected.namelist()
     valid = int(ref.valid.sum())
     assert counts[0] == counts[1] and counts[0][:2] == (len(ref), valid) and valid < len(ref)
 

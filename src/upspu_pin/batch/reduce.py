@@ -7,7 +7,7 @@ number of poses: a design study over 10⁹ poses needs no file. Each worker
 folds the chunk it computed into that chunk's figures (:func:`chunk_figures`:
 numpy calls on the chunk's arrays, beside the kernel, not in the consumer's
 thread between kernel calls); the consumer merges them in chunk order
-(:func:`merge`), so the figures are the same bits whatever ``workers`` is.
+(:func:`merge_figures`), so the figures are the same bits whatever ``workers`` is.
 With another chunk size they are the same bits too, but the mean: it is the
 running sum, in chunk order, of each chunk's sum, rounded by chunk. The quantities
 are named as the CSV columns of :func:`upspu_pin.batch.export.columns`
@@ -171,7 +171,7 @@ def sweep_reduce(
     for count, figures in stream.map_chunks(fold):
         valid_count += count
         for name, part in figures.items():
-            merge(stats[name], part)
+            merge_figures(stats[name], part)
     for figure in stats.values():
         if valid_count:
             figure.mean = figure._sum / valid_count
@@ -300,7 +300,7 @@ def chunk_figures(names: tuple[str, ...], edges: Mapping[str, np.ndarray], start
     """The valid poses of ``chunk`` (poses ``start:``), and the figures of each of ``names`` over them.
 
     Runs in the worker that computed the chunk (:meth:`ChunkStream.map_chunks`);
-    :func:`merge` folds the figures into the running ones, in chunk order.
+    :func:`merge_figures` folds the figures into the running ones, in chunk order.
     """
     index = np.flatnonzero(chunk.valid)
     if not len(index):
@@ -318,7 +318,7 @@ def chunk_figures(names: tuple[str, ...], edges: Mapping[str, np.ndarray], start
     return len(index), figures
 
 
-def merge(figure: QuantityStats, part: ChunkFigures) -> None:
+def merge_figures(figure: QuantityStats, part: ChunkFigures) -> None:
     """Fold the figures of the next chunk into ``figure`` (in chunk order: an earlier pose wins a tie).
 
     The sum is the running sum of the chunks' sums, in chunk order: the same

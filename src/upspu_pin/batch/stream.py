@@ -13,7 +13,7 @@ pipeline: concatenated, they are its arrays bit for bit.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Generator, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
@@ -112,7 +112,7 @@ class ChunkStream:
         return self.map_chunks(_chunk_itself, bounds)
 
     def map_chunks(self, fn: Callable[[int, SweepResult], R],
-                   bounds: list[tuple[int, int]] | None = None) -> Iterator[R]:
+                   bounds: list[tuple[int, int]] | None = None) -> Generator[R, None, None]:
         """``fn(start, chunk)`` of each chunk, in order, each computed by the worker that computed the chunk.
 
         The per-chunk work of a consumer (a reduction's partial figures, a

@@ -7,11 +7,12 @@ number of poses. What is written equals what the in-memory writers of
 
 * CSV (``.csv``): the header, then each chunk's rows appended, through one
   atomic file (:mod:`upspu_pin.io.atomic`);
-* NPZ (``.npz``): every array is spooled to its own ``.npy`` file (a
-  :mod:`numpy.lib.format` header for the final shape, then each chunk's bytes
-  appended) in a hidden folder beside the destination; the zip (stored, ZIP64)
-  is then assembled from them by streaming copies, atomically, and the spool
-  removed. ``numpy.load`` reads it like the output of ``numpy.savez``;
+* NPZ (``.npz``): a zip (stored, ZIP64) of one ``.npy`` member per array (a
+  :mod:`numpy.lib.format` header for the final shape, then every chunk's
+  rows), laid out before the first chunk (:mod:`upspu_pin.batch.npz_layout`),
+  so that the worker that computed a chunk writes its rows in place, in the
+  temporary file of one atomic write; ``numpy.load`` reads it like the output
+  of ``numpy.savez``;
 * Zarr (a folder ending in ``.zarr``, the ``zarr`` extra): a group with one
   chunked array per key, with the dimension names, coordinates and units of
   :meth:`SweepResult.to_xarray` (:mod:`upspu_pin.batch.labels`; a grid's
@@ -25,7 +26,7 @@ number of poses. What is written equals what the in-memory writers of
   replaced; a link is followed to its target; anything else is refused
   untouched.
 
-The spool and the staging folder are named and locked as the temporary files
+The staging folder is named and locked as the temporary files
 of atomic writes (:mod:`upspu_pin.io.tempname`): those a killed writer left
 are removed by the next write to the same destination.
 
@@ -39,14 +40,12 @@ uses them.
 from __future__ import annotations
 
 import contextlib
-import io
 import json
 import os
-import shutil
 import stat
 import threading
 import warnings
-import zipfile
+import zlib
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 from types import ModuleType
@@ -57,12 +56,12 @@ import numpy as np
 from upspu_pin.batch.export import METADATA_KEYS, csv_header, metadata, write_csv_rows
 from upspu_pin.batch.grid import GridBlocks
 from upspu_pin.batch.labels import layout
+from upspu_pin.batch.npz_layout import NpzLayout, finish, pwrite_all
 from upspu_pin.batch.result import SweepResult
 from upspu_pin.batch.stream import ChunkStream
 from upspu_pin.errors import MissingDependencyError, OutputError
-from upspu_pin.io import tempname
 from upspu_pin.io.atomic import atomic_folder, atomic_write_with
-from upspu_pin.io.target import os_reason, resolve_folder, resolve_target
+from upspu_pin.io.target import os_reason, resolve_folder
 
 #: File name endings of the streamed outputs.
 SUFFIXES = (".csv", ".npz", ".zarr")
@@ -73,7 +72,6 @@ ZARR_ACCEPTED = ("a Zarr store written by upspu-pin (a folder whose zarr.json is
                  "with the sweep's attributes, and which holds only its arrays)")
 #: The most bytes of a ``zarr.json`` read to recognise a store.
 _METADATA_MAX = 1 << 20
-_COPY_BLOCK = 1 << 22
 
 
 class WriteSummary:
@@ -147,49 +145,39 @@ def write_csv_stream(stream: ChunkStream, path: str | os.PathLike[str]) -> Write
 
 
 def write_npz_stream(stream: ChunkStream, path: str | os.PathLike[str]) -> WriteSummary:
-    """The NPZ of :func:`upspu_pin.batch.export.write_npz`, chunk by chunk (see the module)."""
+    """The NPZ of :func:`upspu_pin.batch.export.write_npz`, chunk by chunk (see the module).
+
+    The file is laid out first (:class:`~upspu_pin.batch.npz_layout.NpzLayout`):
+    each worker writes the rows of the chunk it computed at their place in the
+    temporary file of the atomic write, and this thread carries each member's
+    CRC-32 on in chunk order; then the headers and the directory are written.
+    """
     summary = WriteSummary()
-    dest, _ = resolve_target(path)
-    tempname.remove_stale(dest)
-    try:
-        lock, spool = tempname.create_folder(dest)
-    except OSError as exc:
-        raise OutputError(os.fspath(path), os_reason(exc)) from exc
-    try:
-        files: dict[str, IO[bytes]] = {}
-        try:
-            for part, arrays in stream.map_chunks(_npz_part):
+    template = _empty(stream)
+    plan = NpzLayout.plan(template.as_arrays(), stream.count)
+
+    def writer(handle: IO[bytes]) -> None:
+        handle.flush()
+        fd = handle.fileno()
+        crcs = {}
+        for key, member in plan.members.items():
+            pwrite_all(fd, member.npy_header, member.data_offset)
+            crcs[key] = zlib.crc32(member.npy_header)
+
+        def write(start: int, chunk: SweepResult) -> tuple[WriteSummary, dict[str, np.ndarray]]:
+            arrays = {key: np.ascontiguousarray(array) for key, array in chunk.as_arrays().items()}
+            for key, array in arrays.items():  # in the worker: the chunk's own rows of the file
+                pwrite_all(fd, array.data, plan.members[key].rows_offset(start))
+            return WriteSummary.of(chunk), arrays
+
+        with contextlib.closing(stream.map_chunks(write)) as parts:
+            for part, arrays in parts:
                 for key, array in arrays.items():
-                    if key not in files:
-                        files[key] = _npy_start(spool / f"{len(files)}.npy", array, stream.count)
-                    files[key].write(array.data)  # C-contiguous: its bytes, in order
+                    crcs[key] = zlib.crc32(array.data, crcs[key])  # releases the GIL
                 summary.merge(part)
-            if not files:
-                for key, array in _empty(stream).as_arrays().items():
-                    files[key] = _npy_start(spool / f"{len(files)}.npy", array, 0)
-        finally:
-            for handle in files.values():
-                handle.close()
-        keys = list(files)
-        extra = metadata(_empty(stream))
+        finish(fd, plan, crcs, metadata(template))
 
-        def writer(handle: IO[bytes]) -> None:
-            with zipfile.ZipFile(handle, "w", zipfile.ZIP_STORED, allowZip64=True) as archive:
-                for i, key in enumerate(keys):
-                    with archive.open(f"{key}.npy", "w", force_zip64=True) as member, \
-                            open(spool / f"{i}.npy", "rb") as source:
-                        shutil.copyfileobj(source, member, _COPY_BLOCK)
-                for key, value in extra.items():
-                    buffer = io.BytesIO()
-                    np.save(buffer, value)
-                    archive.writestr(f"{key}.npy", buffer.getvalue())
-
-        atomic_write_with(path, writer)
-    except OSError as exc:
-        raise OutputError(os.fspath(path), os_reason(exc)) from exc
-    finally:
-        os.close(lock)
-        shutil.rmtree(spool, ignore_errors=True)
+    atomic_write_with(path, writer)
     return summary
 
 
@@ -422,26 +410,6 @@ def _foreign_chunk(top: Path) -> str | None:
             if stat.S_ISDIR(kind):
                 pending.append(path)
     return None
-
-
-def _npz_part(start: int, chunk: SweepResult) -> tuple[WriteSummary, dict[str, np.ndarray]]:
-    """A chunk's counts and its arrays, each C-contiguous (its bytes as the ``.npy`` holds them).
-
-    Runs in the worker that computed the chunk (:meth:`ChunkStream.map_chunks`),
-    so the arrays formed from the outputs (the masks, the DSM's, any copy into a
-    contiguous buffer) are that worker's own; the writer only appends their bytes.
-    """
-    arrays = {key: np.ascontiguousarray(array) for key, array in chunk.as_arrays().items()}
-    return WriteSummary.of(chunk), arrays
-
-
-def _npy_start(path: Path, array: np.ndarray, count: int) -> IO[bytes]:
-    """Open ``path`` and write the ``.npy`` header of ``count`` rows like ``array``; return the file."""
-    header = np.lib.format.header_data_from_array_1_0(np.ascontiguousarray(array))
-    header["shape"] = (count, *array.shape[1:])
-    handle = open(path, "wb")  # noqa: SIM115  (closed by the caller)
-    np.lib.format.write_array_header_1_0(handle, header)
-    return handle
 
 
 def _empty(stream: ChunkStream) -> SweepResult:

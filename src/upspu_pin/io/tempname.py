@@ -1,7 +1,7 @@
 """Temporary files and folders of atomic writes: names that fit, that say whose they are, clean-up.
 
-A temporary file (or folder: the staging folder of a Zarr store, the spool of
-an NPZ file) is named ``.<name>.<pid>.<random>.upspu.tmp`` beside its
+A temporary file (or folder: the staging folder of a Zarr store) is named
+``.<name>.<pid>.<random>.upspu.tmp`` beside its
 destination ``<name>``, with ``<name>`` shortened (on a UTF-8 character
 boundary) so that the whole name fits the usual limit of 255 bytes. While it
 is written, the writer holds an exclusive :func:`fcntl.flock` on it.
