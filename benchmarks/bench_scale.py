@@ -114,7 +114,7 @@ _WORKSPACE = (
 
 
 _SCALING = (
-    "import json, os, sys, tempfile, time\n"
+    "import json, os, shutil, sys, tempfile, time\n"
     "import numpy as np, upspu_pin as up\n"
     "from upspu_pin.batch import pose_grid, sweep\n"
     "from upspu_pin.batch.reduce import sweep_reduce\n"
@@ -132,16 +132,19 @@ _SCALING = (
     "                     bins={'kcm_C_trace': np.linspace(0, 2, 41)}, kernel='numba',\n"
     "                     workers=workers, max_poses=g.size)\n"
     "    elif job == 'npz':\n"
-    "        with tempfile.TemporaryDirectory(dir=folder) as out:\n"
-    "            write_stream(sweep_chunks(r, g, kernel='numba', workers=workers, max_poses=g.size),\n"
-    "                         os.path.join(out, 'out.npz'))\n"
+    "        out = tempfile.mkdtemp(dir=folder)  # removed untimed, below\n"
+    "        write_stream(sweep_chunks(r, g, kernel='numba', workers=workers, max_poses=g.size),\n"
+    "                     os.path.join(out, 'out.npz'))\n"
+    "        return out\n"
     "    else:\n"
     "        sweep(r, g, kernel='numpy', workers=workers, max_poses=g.size)\n"
     "count = {'reduce': 2_000_000, 'npz': 500_000, 'numpy': 200_000}[job]\n"
-    "run(grid(100_000))\n"
+    "warm = run(grid(100_000))\n"
+    "if warm: shutil.rmtree(warm)\n"
     "best = float('inf')\n"
     "for _ in range(3):\n"
-    "    t = time.perf_counter(); run(grid(count)); best = min(best, time.perf_counter() - t)\n"
+    "    t = time.perf_counter(); out = run(grid(count)); best = min(best, time.perf_counter() - t)\n"
+    "    if out: shutil.rmtree(out)\n"
     "print(json.dumps({'rate': count / best}))\n"
 )
 
@@ -153,13 +156,13 @@ def child(code: str, *args: str, env: dict[str, str] | None = None) -> Any:
     return json.loads(run.stdout.strip().splitlines()[-1])
 
 
-def scaling(rounds: int, folder: str, old_src: str | None) -> None:
+def scaling(rounds: int, folder: str, old_src: str | None, jobs: list[str]) -> None:
     """The workers table: 1 against 2 workers (and ``old_src``'s code), interleaved; see the module."""
     here = os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "src")
     trees = {"new": os.path.abspath(here)} | ({"old": os.path.abspath(old_src)} if old_src else {})
     print(f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} at the start (shared "
           f"machine: noisy); M poses/s, median [range] of {rounds} interleaved rounds")
-    for job in ("reduce", "npz", "numpy"):
+    for job in jobs:
         runs = [(tree, workers) for tree in trees for workers in (1, 2)]
         rates: dict[tuple[str, int], list[float]] = {run: [] for run in runs}
         for index in range(rounds):
@@ -214,10 +217,11 @@ def main() -> None:
     parser.add_argument("--scaling", action="store_true", help="only the 1 against 2 workers table")
     parser.add_argument("--rounds", type=int, default=5, help="rounds of --scaling")
     parser.add_argument("--old-src", default=None, help="--scaling: also time this tree's code")
+    parser.add_argument("--jobs", default="reduce,npz,numpy", help="--scaling: which (comma-separated)")
     args = parser.parse_args()
     if args.scaling:
         with tempfile.TemporaryDirectory(dir=args.out_dir) as folder:
-            scaling(args.rounds, folder, args.old_src)
+            scaling(args.rounds, folder, args.old_src, args.jobs.split(","))
         return
     print(f"{os.cpu_count()} cores; shared machine, so timings are noisy")
     with tempfile.TemporaryDirectory(dir=args.out_dir) as folder:

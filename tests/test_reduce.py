@@ -5,6 +5,7 @@ from __future__ import annotations
 import threading
 import time
 import zipfile
+import zlib
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +17,7 @@ from hypothesis import strategies as st
 import upspu_pin as up
 from upspu_pin.batch import PoseGrid, pose_grid, sweep
 from upspu_pin.batch.export import columns, write_npz
+from upspu_pin.batch.npz_layout import Crc32
 from upspu_pin.batch.reduce import SweepReduction, bin_counts, sweep_reduce
 from upspu_pin.batch.result import SweepResult
 from upspu_pin.batch.stream import sweep_chunks
@@ -136,6 +138,15 @@ def test_bin_counts_are_numpys_histogram(edges: list[float], extra: list[float],
     expected = np.histogram(values[~np.isnan(values)], bins=e)[0]
     np.testing.assert_array_equal(got, expected)
     assert got.dtype == expected.dtype
+
+
+@settings(max_examples=100, deadline=None)
+@given(parts=st.lists(st.binary(max_size=300), max_size=6), head=st.binary(max_size=20))
+def test_crc32_of_parts_joined_in_order_is_the_crc32_of_the_whole(parts: list[bytes], head: bytes) -> None:
+    crc = Crc32(zlib.crc32(head))
+    for part in parts:
+        crc.join(zlib.crc32(part), len(part))
+    assert crc.value == zlib.crc32(head + b"".join(parts))
 
 
 def test_an_npz_stream_with_two_workers_writes_the_in_memory_sweep(robot: up.Robot, grid: PoseGrid,

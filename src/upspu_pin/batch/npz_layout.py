@@ -6,8 +6,10 @@ knows every array's key, dtype, row shape and number of rows before its
 first chunk (a sweep of no pose gives them), hence the size of every member
 and the offset of every chunk's bytes in the final file (:meth:`NpzLayout.plan`).
 So the worker that computed a chunk writes its rows straight into the file
-at their offsets (:func:`pwrite_all`, which releases the GIL), the consumer
-only carries each member's CRC-32 on in chunk order, and at the end the
+at their offsets (:func:`pwrite_all`, which releases the GIL) and takes
+their CRC-32 (:func:`zlib.crc32`, which releases it too); the consumer only
+joins those in chunk order (:class:`Crc32`: zlib's ``crc32_combine``, a few
+microseconds a chunk), and at the end the
 local headers, the small members after the arrays and the central directory
 are written (:func:`finish`). Nothing is spooled or copied twice.
 """
@@ -91,6 +93,59 @@ class NpzLayout:
         now = time.localtime()
         stamp = (max(now.tm_year, 1980), now.tm_mon, now.tm_mday, now.tm_hour, now.tm_min, now.tm_sec)
         return cls(members, offset, stamp)
+
+
+#: CRC-32's reflected polynomial.
+_POLY = 0xEDB88320
+
+
+def _multiply(a: int, b: int) -> int:
+    """a(x) b(x) modulo the CRC-32 polynomial (zlib's ``multmodp``; ``a`` not 0)."""
+    m, p = 1 << 31, 0
+    while True:
+        if a & m:
+            p ^= b
+            if not a & (m - 1):
+                return p
+        m >>= 1
+        b = (b >> 1) ^ _POLY if b & 1 else b >> 1
+
+
+def _shift(length: int) -> int:
+    """x^(8 length) modulo the polynomial: what ``length`` more bytes do to a CRC (zlib's ``x2nmodp``)."""
+    p, square = 1 << 31, 1 << 30  # x^0; x^1
+    powers = [square]  # x^(2^k), k = 0, 1, ...
+    for _ in range(63):
+        square = _multiply(square, square)
+        powers.append(square)
+    k = 3
+    while length:
+        if length & 1:
+            p = _multiply(powers[k], p)
+        length >>= 1
+        k += 1
+    return p
+
+
+class Crc32:
+    """The CRC-32 of bytes given in parts, each part's CRC taken elsewhere (a worker).
+
+    ``crc.join(part_crc, part_length)`` is zlib's ``crc32_combine``: the CRC
+    of the bytes so far followed by the part. The factor of a length is
+    computed once, so a chunk costs one product (32 steps).
+    """
+
+    def __init__(self, crc: int = 0) -> None:
+        self.value = crc
+        self._shifts: dict[int, int] = {}
+
+    def join(self, crc: int, length: int) -> None:
+        """Append a part of ``length`` bytes whose own CRC-32 is ``crc``."""
+        if length:
+            shift = self._shifts.get(length)
+            if shift is None:
+                shift = self._shifts[length] = _shift(length)
+            self.value = _multiply(shift, self.value) ^ crc
 
 
 def pwrite_all(fd: int, data: bytes | memoryview, offset: int) -> None:

@@ -56,7 +56,7 @@ import numpy as np
 from upspu_pin.batch.export import METADATA_KEYS, csv_header, metadata, write_csv_rows
 from upspu_pin.batch.grid import GridBlocks
 from upspu_pin.batch.labels import layout
-from upspu_pin.batch.npz_layout import NpzLayout, finish, pwrite_all
+from upspu_pin.batch.npz_layout import Crc32, NpzLayout, finish, pwrite_all
 from upspu_pin.batch.result import SweepResult
 from upspu_pin.batch.stream import ChunkStream
 from upspu_pin.errors import MissingDependencyError, OutputError
@@ -149,8 +149,8 @@ def write_npz_stream(stream: ChunkStream, path: str | os.PathLike[str]) -> Write
 
     The file is laid out first (:class:`~upspu_pin.batch.npz_layout.NpzLayout`):
     each worker writes the rows of the chunk it computed at their place in the
-    temporary file of the atomic write, and this thread carries each member's
-    CRC-32 on in chunk order; then the headers and the directory are written.
+    temporary file of the atomic write and takes their CRC-32; this thread joins
+    the CRC-32s in chunk order; then the headers and the directory are written.
     """
     summary = WriteSummary()
     template = _empty(stream)
@@ -162,20 +162,22 @@ def write_npz_stream(stream: ChunkStream, path: str | os.PathLike[str]) -> Write
         crcs = {}
         for key, member in plan.members.items():
             pwrite_all(fd, member.npy_header, member.data_offset)
-            crcs[key] = zlib.crc32(member.npy_header)
+            crcs[key] = Crc32(zlib.crc32(member.npy_header))
 
-        def write(start: int, chunk: SweepResult) -> tuple[WriteSummary, dict[str, np.ndarray]]:
-            arrays = {key: np.ascontiguousarray(array) for key, array in chunk.as_arrays().items()}
-            for key, array in arrays.items():  # in the worker: the chunk's own rows of the file
-                pwrite_all(fd, array.data, plan.members[key].rows_offset(start))
-            return WriteSummary.of(chunk), arrays
+        def write(start: int, chunk: SweepResult) -> tuple[WriteSummary, dict[str, tuple[int, int]]]:
+            written = {}
+            for key, array in chunk.as_arrays().items():  # in the worker: the chunk's rows of the file
+                rows = np.ascontiguousarray(array)
+                pwrite_all(fd, rows.data, plan.members[key].rows_offset(start))
+                written[key] = (zlib.crc32(rows.data), rows.nbytes)  # both release the GIL
+            return WriteSummary.of(chunk), written
 
         with contextlib.closing(stream.map_chunks(write)) as parts:
-            for part, arrays in parts:
-                for key, array in arrays.items():
-                    crcs[key] = zlib.crc32(array.data, crcs[key])  # releases the GIL
+            for part, written in parts:
+                for key, (crc, length) in written.items():
+                    crcs[key].join(crc, length)
                 summary.merge(part)
-        finish(fd, plan, crcs, metadata(template))
+        finish(fd, plan, {key: crc.value for key, crc in crcs.items()}, metadata(template))
 
     atomic_write_with(path, writer)
     return summary
