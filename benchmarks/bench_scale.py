@@ -27,8 +27,9 @@ and the in-memory sweep with the numpy kernel (2·10⁵ poses), each run in a
 fresh child process (best of 3 runs after a warm-up), the 1- and 2-worker runs
 (and, with ``--old-src``, another tree's code, e.g. ``/work/main/src``)
 interleaved round by round so that a change of the machine's load hits them
-alike; it prints the median and the range of each, and the median ratio of
-the rounds.
+alike; it prints the median and the range of each, the median ratio of
+the rounds, and the CPU time of the consuming thread with 2 workers (what
+runs outside the workers, beside them), which the load changes less.
 
 Figures are printed, not asserted: the machine may be shared and noisy.
 """
@@ -141,11 +142,12 @@ _SCALING = (
     "count = {'reduce': 2_000_000, 'npz': 500_000, 'numpy': 200_000}[job]\n"
     "warm = run(grid(100_000))\n"
     "if warm: shutil.rmtree(warm)\n"
-    "best = float('inf')\n"
+    "best = mine = float('inf')\n"
     "for _ in range(3):\n"
-    "    t = time.perf_counter(); out = run(grid(count)); best = min(best, time.perf_counter() - t)\n"
+    "    t, c = time.perf_counter(), time.thread_time(); out = run(grid(count))\n"
+    "    best, mine = min(best, time.perf_counter() - t), min(mine, time.thread_time() - c)\n"
     "    if out: shutil.rmtree(out)\n"
-    "print(json.dumps({'rate': count / best}))\n"
+    "print(json.dumps({'rate': count / best, 'consumer_ns': mine / count * 1e9}))\n"
 )
 
 
@@ -165,17 +167,21 @@ def scaling(rounds: int, folder: str, old_src: str | None, jobs: list[str]) -> N
     for job in jobs:
         runs = [(tree, workers) for tree in trees for workers in (1, 2)]
         rates: dict[tuple[str, int], list[float]] = {run: [] for run in runs}
+        consumer: dict[str, list[float]] = {tree: [] for tree in trees}  # CPU of the 2-worker consumer
         for index in range(rounds):
             for tree, workers in runs if index % 2 == 0 else runs[::-1]:
                 env = dict(os.environ, PYTHONPATH=trees[tree])
                 report = child(_SCALING, job, str(workers), folder, env=env)
                 rates[(tree, workers)].append(float(report["rate"]) / 1e6)
+                if workers == 2:
+                    consumer[tree].append(float(report["consumer_ns"]))
         cells = []
         for tree in trees:
             one, two = np.asarray(rates[(tree, 1)]), np.asarray(rates[(tree, 2)])
             cells.append(f"{tree}: 1 worker {np.median(one):.2f} [{one.min():.2f}-{one.max():.2f}], "
                          f"2 workers {np.median(two):.2f} [{two.min():.2f}-{two.max():.2f}], "
-                         f"ratio {np.median(two / one):.2f}x")
+                         f"ratio {np.median(two / one):.2f}x, consumer thread "
+                         f"{np.median(consumer[tree]):.0f} ns CPU a pose")
         print(f"  {job:<6} " + "; ".join(cells))
     print(f"load average {os.getloadavg()[0]:.1f} at the end")
 
