@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import io
+import os
 import threading
 import time
 import zipfile
@@ -17,7 +19,7 @@ from hypothesis import strategies as st
 import upspu_pin as up
 from upspu_pin.batch import PoseGrid, pose_grid, sweep
 from upspu_pin.batch.export import columns, write_npz
-from upspu_pin.batch.npz_layout import Crc32
+from upspu_pin.batch.npz_layout import Crc32, NpzLayout, finish, pwrite_all
 from upspu_pin.batch.reduce import SweepReduction, bin_counts, sweep_reduce
 from upspu_pin.batch.result import SweepResult
 from upspu_pin.batch.stream import sweep_chunks
@@ -182,3 +184,47 @@ def test_a_zarr_stream_written_by_two_workers_is_the_in_memory_sweep(robot: up.R
     for key, array in ref.as_arrays().items():
         np.testing.assert_array_equal(np.asarray(group[key][...]), array, err_msg=key)
     assert (summary.poses, summary.valid) == (len(ref), int(ref.valid.sum()))
+
+
+def test_an_npz_layout_past_4_gib_is_a_zip64_file_that_zipfile_and_numpy_read(tmp_path: Path) -> None:
+    # A sparse file: the member of 2^29 + 5 rows of 8 bytes passes 4 GiB; only its headers and
+    # last row are written, the rest is a hole (zeros), whose CRC-32 is joined block by block.
+    count = (1 << 29) + 5
+    template = {"a": np.empty((0,)), "b": np.empty((0, 2), dtype=bool)}
+    plan = NpzLayout.plan(template, count)
+    last = {"a": np.array([3.25]), "b": np.array([[True, False]])}
+    path = tmp_path / "big.npz"
+    fd = os.open(path, os.O_CREAT | os.O_WRONLY, 0o600)
+    try:
+        crcs = {}
+        zeros = bytes(1 << 20)
+        block = zlib.crc32(zeros)
+        for key, member in plan.members.items():
+            pwrite_all(fd, member.npy_header, member.data_offset)
+            pwrite_all(fd, last[key].tobytes(), member.rows_offset(count - 1))
+            crc = Crc32(zlib.crc32(member.npy_header))
+            hole = (count - 1) * member.row_bytes
+            for _ in range(hole >> 20):
+                crc.join(block, 1 << 20)
+            crc.join(zlib.crc32(bytes(hole & ((1 << 20) - 1))), hole & ((1 << 20) - 1))
+            crc.join(zlib.crc32(last[key].tobytes()), last[key].nbytes)
+            crcs[key] = crc.value
+        finish(fd, plan, crcs, {"k": np.array([1.0, 2.0])})
+    finally:
+        os.close(fd)
+    assert plan.members["b"].header_offset > 1 << 32
+    with zipfile.ZipFile(path) as archive:
+        assert archive.namelist() == ["a.npy", "b.npy", "k.npy"]
+        infos = {info.filename: info for info in archive.infolist()}
+        for key, member in plan.members.items():
+            info = infos[f"{key}.npy"]
+            assert (info.file_size, info.header_offset, info.CRC) == (member.size, member.header_offset,
+                                                                      crcs[key])
+            with archive.open(info) as handle:  # the local header is read and checked
+                np.lib.format.read_magic(handle)
+                shape, _, dtype = np.lib.format.read_array_header_1_0(handle)
+            assert shape == (count, *template[key].shape[1:]) and dtype == template[key].dtype
+        np.testing.assert_array_equal(np.load(io.BytesIO(archive.read("k.npy"))), [1.0, 2.0])
+    with open(path, "rb") as raw:
+        raw.seek(plan.members["a"].rows_offset(count - 1))
+        assert raw.read(8) == last["a"].tobytes()
