@@ -27,9 +27,12 @@ and the in-memory sweep with the numpy kernel (2·10⁵ poses), each run in a
 fresh child process (best of 3 runs after a warm-up), the 1- and 2-worker runs
 (and, with ``--old-src``, another tree's code, e.g. ``/work/main/src``)
 interleaved round by round so that a change of the machine's load hits them
-alike; it prints the median and the range of each, the median ratio of
-the rounds, and the CPU time of the consuming thread with 2 workers (what
-runs outside the workers, beside them), which the load changes less.
+alike. The first job, ``kernel``, is the control: the numba kernel called
+from 1 or 2 plain threads with nothing between its calls, so its ratio is
+what the machine gave a process at the time (2x at best; less under load).
+It prints the median and the range of each, the median ratio of the rounds,
+and the CPU time of the consuming thread with 2 workers (what runs outside
+the workers, beside them), which the load changes less.
 
 Figures are printed, not asserted: the machine may be shared and noisy.
 """
@@ -115,7 +118,7 @@ _WORKSPACE = (
 
 
 _SCALING = (
-    "import json, os, shutil, sys, tempfile, time\n"
+    "import json, os, shutil, sys, tempfile, threading, time\n"
     "import numpy as np, upspu_pin as up\n"
     "from upspu_pin.batch import pose_grid, sweep\n"
     "from upspu_pin.batch.reduce import sweep_reduce\n"
@@ -137,9 +140,19 @@ _SCALING = (
     "        write_stream(sweep_chunks(r, g, kernel='numba', workers=workers, max_poses=g.size),\n"
     "                     os.path.join(out, 'out.npz'))\n"
     "        return out\n"
+    "    elif job == 'kernel':  # the control: the numba kernel alone, no Python between calls\n"
+    "        s = sweep_chunks(r, g, kernel='numba', workers=1, max_poses=g.size); p = s.pipeline\n"
+    "        spans = [(i, min(g.size, i + s.chunk_size)) for i in range(0, g.size, s.chunk_size)]\n"
+    "        def work(k):\n"
+    "            for a, b in spans[k::workers]:\n"
+    "                q = s.poses(a, b); out = p.allocate(b - a).out\n"
+    "                p.evaluate(p.packed, q, p.actuators, out, np.empty((b - a, p.m, 3)),\n"
+    "                           np.empty(b - a, dtype=bool))\n"
+    "        threads = [threading.Thread(target=work, args=(k,)) for k in range(workers)]\n"
+    "        [t.start() for t in threads]; [t.join() for t in threads]\n"
     "    else:\n"
     "        sweep(r, g, kernel='numpy', workers=workers, max_poses=g.size)\n"
-    "count = {'reduce': 2_000_000, 'npz': 500_000, 'numpy': 200_000}[job]\n"
+    "count = {'kernel': 2_000_000, 'reduce': 2_000_000, 'npz': 500_000, 'numpy': 200_000}[job]\n"
     "warm = run(grid(100_000))\n"
     "if warm: shutil.rmtree(warm)\n"
     "best = mine = float('inf')\n"
@@ -223,7 +236,8 @@ def main() -> None:
     parser.add_argument("--scaling", action="store_true", help="only the 1 against 2 workers table")
     parser.add_argument("--rounds", type=int, default=5, help="rounds of --scaling")
     parser.add_argument("--old-src", default=None, help="--scaling: also time this tree's code")
-    parser.add_argument("--jobs", default="reduce,npz,numpy", help="--scaling: which (comma-separated)")
+    parser.add_argument("--jobs", default="kernel,reduce,npz,numpy",
+                        help="--scaling: which (comma-separated)")
     args = parser.parse_args()
     if args.scaling:
         with tempfile.TemporaryDirectory(dir=args.out_dir) as folder:
