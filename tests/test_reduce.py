@@ -173,6 +173,26 @@ def test_an_npz_stream_with_two_workers_writes_the_in_memory_sweep(robot: up.Rob
     assert counts[0] == counts[1] and counts[0][:2] == (len(ref), valid) and valid < len(ref)
 
 
+def test_an_npz_stream_refuses_a_chunk_that_does_not_fit_its_layout(
+    robot: up.Robot, grid: PoseGrid, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # The layout comes from a sweep of no pose; chunks without one of its arrays would leave zeros.
+    original = SweepResult.as_arrays
+
+    def fewer(self: SweepResult) -> dict[str, np.ndarray]:
+        arrays = original(self)
+        if len(self):
+            del arrays["condition"]
+        return arrays
+
+    monkeypatch.setattr(SweepResult, "as_arrays", fewer)
+    path = tmp_path / "x.npz"
+    path.write_bytes(b"old")
+    with pytest.raises(up.OutputError, match="layout"):
+        write_stream(sweep_chunks(robot, grid, kernel="numpy", chunk_size=97, workers=2), path)
+    assert path.read_bytes() == b"old" and sorted(p.name for p in tmp_path.iterdir()) == ["x.npz"]
+
+
 def test_a_zarr_stream_written_by_two_workers_is_the_in_memory_sweep(robot: up.Robot, grid: PoseGrid,
                                                                      tmp_path: Path) -> None:
     zarr = pytest.importorskip("zarr")

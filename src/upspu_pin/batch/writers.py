@@ -174,6 +174,11 @@ def write_npz_stream(stream: ChunkStream, path: str | os.PathLike[str]) -> Write
 
         with contextlib.closing(stream.map_chunks(write)) as parts:
             for part, written in parts:
+                sizes = {key: length for key, (_, length) in written.items()}
+                if sizes != {key: part.poses * m.row_bytes for key, m in plan.members.items()}:
+                    # a chunk whose arrays are not the template's would leave zeros in the file
+                    raise OutputError(os.fspath(path), "a chunk's arrays do not fit the file's layout "
+                                      f"(poses {summary.poses}:{summary.poses + part.poses})")
                 for key, (crc, length) in written.items():
                     crcs[key].join(crc, length)
                 summary.merge(part)
