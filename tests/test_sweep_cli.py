@@ -213,7 +213,7 @@ def test_cli_says_once_that_numba_compiles(
 
     # Nothing is compiled: the "numba" kernel is the numpy one in disguise.
     monkeypatch.setattr(kernel_numba, "evaluate", kernel_numpy.evaluate)
-    monkeypatch.setattr(kernels, "numba_state", lambda geom=None: "compile")
+    monkeypatch.setattr(kernels, "numba_state", lambda geom=None, *, full=False: "compile")
     grid = ["--grid", "z=0.4:0.9:101", "theta2=0", "theta3=0"]
     assert main(["sweep", "3ups_pu", *grid, "--kernel", "numba", "--out", str(tmp_path / "a.csv")]) == 0
     err = capsys.readouterr().err
@@ -221,6 +221,6 @@ def test_cli_says_once_that_numba_compiles(
     assert main(["sweep", "3ups_pu", *grid, "--out", str(tmp_path / "b.csv")]) == 0  # auto: numpy
     err = capsys.readouterr().err
     assert "compiling" not in err and "kernel numpy" in err
-    monkeypatch.setattr(kernels, "numba_state", lambda geom=None: "cached")
+    monkeypatch.setattr(kernels, "numba_state", lambda geom=None, *, full=False: "cached")
     assert main(["sweep", "3ups_pu", *grid, "--kernel", "numba", "--out", str(tmp_path / "c.csv")]) == 0
     assert "compiling" not in capsys.readouterr().err
