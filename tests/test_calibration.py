@@ -166,7 +166,7 @@ def test_redundant_legs_one_pose_one_direction_leave_one_combination() -> None:
     with pytest.raises(up.UnidentifiableError) as info:
         up.calibrate(robot, one, sigma=SIGMA)
     assert info.value.rank == 3
-    assert info.value.unidentified == ("- 1 k[leg1] + 1 k[leg2] - 1 k[leg3] + 1 k[leg4]",)
+    assert info.value.unidentified == ("1 k[leg1] - 1 k[leg2] + 1 k[leg3] - 1 k[leg4]",)
 
 
 def test_redundant_robot_goes_through_calibrate() -> None:

@@ -130,7 +130,15 @@ def identifiability(A: np.ndarray, names: Sequence[str]) -> Identifiability:
 
 
 def _combination(v: np.ndarray, names: Sequence[str]) -> str:
-    v = v / np.abs(v).max() * np.sign(v[np.argmax(np.abs(v))])
+    """``v`` as text: scaled so its largest term is 1 and its first term is positive.
+
+    The sign is fixed by the first term, not by the largest: terms of equal size (a self-stress
+    pattern, ``k1 - k2 + k3 - k4``) differ by rounding, and which is "largest" would then depend
+    on the LAPACK build that computed ``v``.
+    """
+    v = v / np.abs(v).max()
+    first = next((c for c in v if abs(c) > _TERM), 1.0)
+    v = v * np.sign(first)
     terms = [(c, n) for c, n in zip(v, names) if abs(c) > _TERM]
     out = " ".join(f"{'-' if c < 0 else '+'} {abs(c):.3g} {n}" for c, n in terms)
     return out.removeprefix("+ ")
