@@ -47,7 +47,7 @@ from upspu_pin.kinematics import validity as _validity
 LANES = 32
 #: Version of the generated code; part of every module's name.
 VERSION = 8
-#: The largest |gamma / (beta - alpha)| of a Jacobi pair that a lane rotates by the series of
+#: The largest ``|gamma / (beta - alpha)|`` of a Jacobi pair that a lane rotates by the series of
 #: :func:`_series_rotation` (above it, by the exact rotation).
 SMALL_ANGLE = 1e-3
 

@@ -7,7 +7,7 @@ first chunk (a sweep of no pose gives them), hence the size of every member
 and the offset of every chunk's bytes in the final file (:meth:`NpzLayout.plan`).
 So the worker that computed a chunk writes its rows straight into the file
 at their offsets (:func:`pwrite_all`, which releases the GIL) and takes
-their CRC-32 (:func:`zlib.crc32`, which releases it too); the consumer only
+their CRC-32 (``zlib.crc32``, which releases it too); the consumer only
 joins those in chunk order (:class:`Crc32`: zlib's ``crc32_combine``, a few
 microseconds a chunk), and at the end the
 local headers, the small members after the arrays and the central directory
@@ -69,7 +69,7 @@ class NpzLayout:
     Attributes:
         members: By array key, in the file's order.
         end: Where the members after the arrays start.
-        date_time: The members' modification time (as :class:`zipfile.ZipInfo`).
+        date_time: The members' modification time (as ``zipfile.ZipInfo`` takes it).
     """
 
     members: dict[str, Member]
