@@ -60,14 +60,6 @@ class PerPoseModels:
         """The quantities of ``model`` this sweep stores."""
         return model.quantities(self.robot.passive_joints, self.robot.passive.units, full=self.full)
 
-    def keys(self) -> tuple[str, ...]:
-        """The arrays this adds to a sweep, in order."""
-        out: list[str] = []
-        for model in self.models:
-            out += [q.name for q in self.quantities(model)]
-            out.append(failed_key(model.name))
-        return tuple(out)
-
     def allocate(self, count: int) -> dict[str, np.ndarray]:
         """Empty arrays for ``count`` poses, by key."""
         out: dict[str, np.ndarray] = {}
@@ -82,13 +74,12 @@ class PerPoseModels:
         for model in self.models:
             name = model.name
             diag, trace = out[f"{name}_C_diag"], out[f"{name}_C_trace"]
+            C, K = out.get(f"{name}_C"), out.get(f"{name}_K")  # with full matrices only
             failed = out[failed_key(name)]
-            matrices = [out[key] for key in (f"{name}_C", f"{name}_K") if self.full and key in out]
-            diag[...] = np.nan
-            trace[...] = np.nan
             failed[...] = False
-            for matrix in matrices:
-                matrix[...] = np.nan
+            for array in (diag, trace, C, K):
+                if array is not None:
+                    array[...] = np.nan
             for i in np.flatnonzero(~invalid).tolist():
                 try:
                     value = model.evaluate(self.robot, q[i], self.parameters)
@@ -97,7 +88,7 @@ class PerPoseModels:
                     continue
                 diag[i] = np.diag(value.C)
                 trace[i] = np.trace(value.C)
-                if matrices:
-                    matrices[0][i] = value.C
-                    if len(matrices) > 1 and value.K is not None:
-                        matrices[1][i] = value.K
+                if C is not None:
+                    C[i] = value.C
+                if K is not None and value.K is not None:
+                    K[i] = value.K

@@ -112,10 +112,5 @@ def request_of(request: SweepRequest | None, options: Mapping[str, Any]) -> Swee
     for name in options:
         if name not in FIELDS:
             raise UnknownNameError("sweep option", name, FIELDS)
-    if not options:
-        return request if request is not None else SweepRequest()
-    if "models" in options:
-        models = options["models"]
-        options = {**options, "models": (models,) if isinstance(models, str) else tuple(models)}
     base = request if request is not None else SweepRequest()
-    return dataclasses.replace(base, **options)
+    return dataclasses.replace(base, **options) if options else base

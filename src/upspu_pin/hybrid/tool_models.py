@@ -15,7 +15,6 @@ from typing import Any
 
 import numpy as np
 
-from upspu_pin.errors import UnknownNameError
 from upspu_pin.hybrid.mount import HybridRobot
 from upspu_pin.hybrid.stiffness import tool_compliance, tool_congruence_stiffness
 from upspu_pin.stiffness.registry import ModelParameters
@@ -64,18 +63,6 @@ TOOL_MODELS: tuple[ToolModel, ...] = (
     ToolModel("vjm", "tool-tip compliance with elastic links (the VJM carried by the lever)",
               ("k", "links"), "vjm", _vjm),
 )
-
-
-def tool_model(name: str) -> ToolModel:
-    """The tool-tip model called ``name``.
-
-    Raises:
-        UnknownNameError: No such model.
-    """
-    for model in TOOL_MODELS:
-        if model.name == name:
-            return model
-    raise UnknownNameError("tool-tip model", name, tuple(m.name for m in TOOL_MODELS))
 
 
 def asked_tool_models(models: Sequence[str]) -> tuple[ToolModel, ...]:

@@ -24,6 +24,7 @@ TSM and the DSM, :math:`J_s C J_s^T` with their n × n compliance.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -163,9 +164,7 @@ def cartesian_compliances(
     sm = stiffness_models(robot, q, k=k, c=c)
     Js = platform_jacobian(robot, sm.q).Js
     out: dict[str, np.ndarray] = {}
-    base = parameters or ModelParameters()
-    given = ModelParameters(k=k, c=c, passive=base.passive, links=base.links, force=base.force,
-                            moment=base.moment)
+    given = dataclasses.replace(parameters or ModelParameters(), k=k, c=c)
     for name in names:
         if name == "kcm":
             out[name] = sm.kcm.C
