@@ -557,7 +557,9 @@ def test_working_memory_is_bounded(robots: dict[str, up.Robot]) -> None:
     for count in (20_000, 60_000):
         q = random_poses(robot, home, np.random.default_rng(6), count)
         tracemalloc.start()
-        result = sweep(robot, q, kernel="numpy", full=True)
+        # One thread: the peak is then one chunk's temporaries, not however many chunks the
+        # scheduler happened to run at once (with 2 threads a loaded CI machine gave 63 MB and 119 MB).
+        result = sweep(robot, q, kernel="numpy", full=True, workers=1)
         _, peak = tracemalloc.get_traced_memory()
         tracemalloc.stop()
         kept = sum(a.nbytes for a in result.as_arrays().values()) + 2 * result.sigma_min.nbytes
