@@ -234,6 +234,7 @@ def test_cli_prints_one_line_and_exits_with_the_documented_code(
     assert not (folder / "pwned").exists()
 
 
+@pytest.mark.slow
 def test_data_attributes_of_the_numeric_errors(evenly_spaced_six: Path) -> None:
     """sigma_min and the residual are carried, and they show the problem."""
     with pytest.raises(up.SingularConfigurationError) as singular:
@@ -335,6 +336,7 @@ def test_a_pose_beyond_the_singular_threshold_is_refused() -> None:
     assert info.value.sigma_min <= SINGULAR_RTOL * info.value.sigma_max
 
 
+@pytest.mark.slow
 def test_a_pose_just_inside_the_threshold_is_accurate() -> None:
     """The same robot at theta = 3e-3 rad: cond(J) = 9.4e4, just regular."""
     five = up.load("3ups_pu", m=5, passive="PPPU")

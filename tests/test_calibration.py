@@ -70,6 +70,7 @@ def test_sensitivities_match_finite_differences(robot: up.Robot, case: str) -> N
         assert np.abs(fd - exact_s[:, :, c]).max() <= 1e-6 * scale, model.parameters.names[c]
 
 
+@pytest.mark.slow
 def test_noise_free_data_recover_unequal_k_to_1e8(robot: up.Robot, exact: up.Measurements) -> None:
     cal = up.calibrate(robot, exact, sigma=SIGMA)  # start: 1000 N/m for every leg
     assert np.abs(cal.value / TRUE_K - 1).max() <= 1e-8
@@ -86,6 +87,7 @@ def test_large_deflections_are_not_biased(robot: up.Robot) -> None:
     assert np.abs(cal.value / TRUE_K - 1).max() <= 1e-8
 
 
+@pytest.mark.slow
 def test_the_passive_legs_springs_and_k_together(robot: up.Robot) -> None:
     truth = up.PassiveLegStiffness(3e3, 80.0)
     loads = [*LOADS, [15.0, 0, 0, 0, 0, 0], [0, 15.0, 0, 0, 0, 0], [0, 0, 0, 0, 0, 1.0]]
@@ -121,6 +123,7 @@ def _coverage(
     return covered, mahalanobis
 
 
+@pytest.mark.slow
 def test_intervals_cover_the_truth_quick(robot: up.Robot, exact: up.Measurements) -> None:
     # The same estimator as the 500-trial test, started at the truth (fewer iterations, same minimum).
     # 60 trials x 3 parameters: a 95 % interval covers 171 of 180 on average (binomial sd 2.9);
@@ -178,6 +181,7 @@ def test_redundant_robot_goes_through_calibrate() -> None:
     assert cal.parameters.names == ("k[leg1]", "k[leg2]", "k[leg3]", "k[leg4]")
 
 
+@pytest.mark.slow
 def test_hybrid_machine_at_the_tool_tip(robot: up.Robot) -> None:
     start = mount(robot, "asr_twodof", joint_stiffness=[150.0, 150.0])
     true_arm = np.array([120.0, 260.0])
@@ -206,6 +210,7 @@ def test_link_modulus_is_refused_not_faked(robot: up.Robot, exact: up.Measuremen
     assert info.value.name == "fit" and info.value.value == "E"
 
 
+@pytest.mark.slow
 def test_threads_give_the_serial_answer(robot: up.Robot, exact: up.Measurements) -> None:
     table = exact.rows(range(0, exact.size, 3))
     serial = up.calibrate(robot, table, sigma=SIGMA).value
@@ -222,6 +227,7 @@ def test_threads_give_the_serial_answer(robot: up.Robot, exact: up.Measurements)
     assert len(out) == 3 and all(np.array_equal(v, serial) for v in out)
 
 
+@pytest.mark.slow
 def test_the_plot_draws_residuals_and_ellipses(robot: up.Robot, exact: up.Measurements, tmp_path) -> None:
     pytest.importorskip("matplotlib")
     from upspu_pin.figures.calibration_plot import confidence_ellipse
@@ -244,6 +250,7 @@ def test_the_plot_draws_residuals_and_ellipses(robot: up.Robot, exact: up.Measur
     )
 
 
+@pytest.mark.slow
 def test_simulated_measurements_are_the_statics_plus_seeded_noise(
     robot: up.Robot, exact: up.Measurements
 ) -> None:
@@ -256,6 +263,7 @@ def test_simulated_measurements_are_the_statics_plus_seeded_noise(
     assert 0.8 < z.std() < 1.2 and abs(z.mean()) < 0.3  # 144 standard normal draws
 
 
+@pytest.mark.slow
 def test_an_estimate_on_a_bound_warns(robot: up.Robot, exact: up.Measurements) -> None:
     with pytest.warns(UserWarning, match=r"k\[leg3\] ended on a bound"):
         cal = up.calibrate(robot, exact, sigma=SIGMA, bounds={"k": (500.0, 1200.0)})

@@ -170,6 +170,7 @@ def test_aliases_and_partial_columns(robot: up.Robot, tmp_path: Path) -> None:
     assert table.sigma[0, 0] == 2e-6 and np.isnan(table.sigma[0, 1])
 
 
+@pytest.mark.slow
 def test_cli_calibrate_json_holds_value_std_interval_per_leg(
     files: Path, capsys: pytest.CaptureFixture[str], tmp_path: Path
 ) -> None:
@@ -266,6 +267,7 @@ def test_both_commands_take_the_same_fit_options(
     assert "--sigma-rad" in err and "a standard deviation > 0" in err, err
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command", ["calibrate", "plan-measurements"])
 def test_text_and_json_answers_hold_the_same_fields(
     command: str, files: Path, capsys: pytest.CaptureFixture[str]

@@ -21,6 +21,7 @@ def setup() -> tuple[up.Robot, up.Measurements]:
     return robot, up.candidate_table(robot, poses, loads, sigma=SIGMA)
 
 
+@pytest.mark.slow
 def test_d_optimal_plans_beat_random_plans(setup: tuple[up.Robot, up.Measurements]) -> None:
     robot, candidates = setup
     plan = up.plan_measurements(robot, candidates, 8)
@@ -35,6 +36,7 @@ def test_d_optimal_plans_beat_random_plans(setup: tuple[up.Robot, up.Measurement
     assert model_rows.size == 8 and np.array_equal(model_rows.pose, candidates.pose[plan.index])
 
 
+@pytest.mark.slow
 def test_expected_std_is_the_calibrations_std(setup: tuple[up.Robot, up.Measurements]) -> None:
     from upspu_pin.accuracy.identification import identification_model, predict
 
@@ -46,6 +48,7 @@ def test_expected_std_is_the_calibrations_std(setup: tuple[up.Robot, up.Measurem
     np.testing.assert_allclose(cal.std, plan.expected_std, rtol=1e-9)
 
 
+@pytest.mark.slow
 def test_g_plan_has_the_lowest_worst_prediction_variance(setup: tuple[up.Robot, up.Measurements]) -> None:
     robot, candidates = setup
     d_plan = up.plan_measurements(robot, candidates, 6, criterion="D")
@@ -53,6 +56,7 @@ def test_g_plan_has_the_lowest_worst_prediction_variance(setup: tuple[up.Robot, 
     assert g_plan.worst_variance <= d_plan.worst_variance
 
 
+@pytest.mark.slow
 def test_d_plan_is_a_local_optimum_of_the_exchange(setup: tuple[up.Robot, up.Measurements]) -> None:
     from upspu_pin.accuracy.identification import identification_model, predict
 

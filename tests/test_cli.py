@@ -230,6 +230,7 @@ def test_statics_per_leg_k_is_the_api(capsys: pytest.CaptureFixture[str]) -> Non
     assert not np.allclose(same["q_loaded"], out["q_loaded"], rtol=1e-6)
 
 
+@pytest.mark.slow
 def test_json_names_the_design(capsys: pytest.CaptureFixture[str]) -> None:
     for command, extra in (("stiffness", []), ("statics", ["--force", "0", "0", "-10"])):
         out = _run_json(capsys, [command, "3ups_pu", "--q", "0.66", "10deg", "0", "--param", "m=4",
@@ -255,6 +256,7 @@ def test_duplicate_param_is_refused(capsys: pytest.CaptureFixture[str]) -> None:
     assert "given too" in _one_error_line(capsys, "stiffness")
 
 
+@pytest.mark.slow
 def test_urdf_all_variants_creates_its_folder(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     folder = tmp_path / "a" / "b"
     assert main(["urdf", "--all-variants", str(folder)]) == 0

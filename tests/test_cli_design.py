@@ -26,6 +26,7 @@ def _one_error_line(capsys: pytest.CaptureFixture[str]) -> str:
     return lines[0]
 
 
+@pytest.mark.slow
 def test_json_rows_are_the_api(capsys: pytest.CaptureFixture[str]) -> None:
     assert main([*ARGV, "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
@@ -44,6 +45,7 @@ def test_json_rows_are_the_api(capsys: pytest.CaptureFixture[str]) -> None:
         np.testing.assert_allclose(row["kcm_C_diag_max"], summary.kcm_C_diag_max, rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_text_table_and_csv(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "d.csv"
     assert main([*ARGV, "--out", str(out)]) == 0
@@ -60,6 +62,7 @@ def test_text_table_and_csv(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     assert float(rows[0]["sigma_min_min"]) > 0
 
 
+@pytest.mark.slow
 def test_progress_counts_the_designs(capsys: pytest.CaptureFixture[str],
                                      monkeypatch: pytest.MonkeyPatch) -> None:
     class Forced(command.ProgressBar):
@@ -99,6 +102,7 @@ def test_every_input_is_checked_before_any_work(change: list[str], words: str,
     assert calls == []
 
 
+@pytest.mark.slow
 def test_a_design_failing_at_run_time_keeps_the_others(capsys: pytest.CaptureFixture[str],
                                                         monkeypatch: pytest.MonkeyPatch) -> None:
     real = command.design_sweep
@@ -117,6 +121,7 @@ def test_a_design_failing_at_run_time_keeps_the_others(capsys: pytest.CaptureFix
     assert "4 designs (1 failed)" in captured.err
 
 
+@pytest.mark.slow
 def test_per_leg_k_is_the_api(capsys: pytest.CaptureFixture[str]) -> None:
     argv = ["design", "3ups_pu", "--vary", "rb=0.15,0.17", "--grid", "z=0.5:0.7:3", "--kernel", "numpy",
             "--k", "1000", "1500", "800", "--json"]
@@ -129,6 +134,7 @@ def test_per_leg_k_is_the_api(capsys: pytest.CaptureFixture[str]) -> None:
     assert rows[0]["tsm_C_trace_max"] != pytest.approx(plain.designs[0].tsm_C_trace_max, rel=1e-6)
 
 
+@pytest.mark.slow
 def test_a_failure_reported_by_the_api_is_kept_in_its_row(capsys: pytest.CaptureFixture[str],
                                                           monkeypatch: pytest.MonkeyPatch) -> None:
     import dataclasses

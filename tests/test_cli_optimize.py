@@ -103,6 +103,7 @@ class _StopError(Exception):
     pass
 
 
+@pytest.mark.slow
 def test_resume_continues_an_interrupted_run_to_the_same_front(tmp_path: Path) -> None:
     whole, part = tmp_path / "whole", tmp_path / "part"
     path = _file(tmp_path)
@@ -122,6 +123,7 @@ def test_resume_continues_an_interrupted_run_to_the_same_front(tmp_path: Path) -
     assert (part / "evaluations.csv").read_text() == (whole / "evaluations.csv").read_text()
 
 
+@pytest.mark.slow
 def test_view_opens_a_design_of_the_front_by_its_index(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -113,6 +113,7 @@ def _calls(source: str) -> dict[str, list[ast.Call]]:
     return found
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("joints", [("Pz", "Rx", "Ry"), ("Px", "Py", "Pz", "Rx", "Ry", "Rz")])
 def test_a_sweep_without_full_matrices_compiles_none_of_their_code(joints: tuple[str, ...]) -> None:
     """Two drivers, and no flag a call passes as a literal (numba compiles a function once per literal)."""
@@ -185,6 +186,7 @@ def test_the_series_rotation_is_the_exact_rotation_to_rounding() -> None:
     assert tested > 300 and worst < 1e-15, (tested, worst)
 
 
+@pytest.mark.slow
 def test_each_lane_rotates_by_its_own_rule_whether_the_block_needs_the_exact_rotation_or_not() -> None:
     """A small-angle pair gets the same bits from the sweep's two branches; a large one the exact rotation."""
     rng = np.random.default_rng(8)

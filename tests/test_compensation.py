@@ -209,6 +209,7 @@ def test_bad_paths_and_wrenches_are_refused(robot3: up.Robot) -> None:
         up.compensate(robot3, circle(3), wrench=WRENCH, tol=0.0)
 
 
+@pytest.mark.slow
 def test_compensate_is_safe_from_threads(robot3: up.Robot) -> None:
     path = circle(8)
     serial = up.compensate(robot3, path, wrench=WRENCH)
@@ -242,6 +243,7 @@ def test_a_residual_above_the_tolerance_is_refused_not_returned(robot3: up.Robot
     assert 1e-20 < exc.cause.residual < 1e-10
 
 
+@pytest.mark.slow
 @settings(max_examples=40, deadline=None, derandomize=True)
 @given(
     robot_name=st.sampled_from(["3ups_pu", "4ups_pu"]),

@@ -62,6 +62,7 @@ def test_compensate_a_redundant_robot_writes_its_preload(tmp_path: Path) -> None
     assert header[-1] == "preload_1" and "command_leg4" in header
 
 
+@pytest.mark.slow
 def test_compensate_a_hybrid_machine_at_the_tool_tip(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -107,6 +108,7 @@ def test_compensate_errors_are_one_line(
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_place_prints_the_offset_and_writes_the_placed_path(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -21,6 +21,7 @@ def result() -> up.Compensation:
     return up.compensate(up.load("3ups_pu"), path, wrench=(20, -10, -100, 0.1, 0.2, 0.05))
 
 
+@pytest.mark.slow
 def test_the_plot_draws_the_errors_before_and_after(result: up.Compensation) -> None:
     fig = plot_compensation(result, title="circle")
     assert result.uncompensated is not None
@@ -34,6 +35,7 @@ def test_the_plot_draws_the_errors_before_and_after(result: up.Compensation) -> 
     assert "[rad]" in rotation.get_ylabel()
 
 
+@pytest.mark.slow
 def test_plain_arrays_and_bad_ones(result: up.Compensation, tmp_path: Path) -> None:
     assert result.uncompensated is not None
     fig = plot_compensation(uncompensated=result.uncompensated, residual=np.zeros((10, 6)))

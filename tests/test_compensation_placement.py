@@ -31,6 +31,7 @@ def worst(robot: up.Robot, path: np.ndarray) -> float:
                for q in path)
 
 
+@pytest.mark.slow
 def test_placement_lowers_the_worst_deflection_within_its_bounds(robot3: up.Robot) -> None:
     path = short_path()
     found = up.place_path(robot3, path, wrench=WRENCH, bounds={"z": (-0.3, 0.3), "theta2": (-0.1, 0.1)},
@@ -53,6 +54,7 @@ def test_rms_objective(robot3: up.Robot) -> None:
     assert found.value == pytest.approx(float(np.sqrt(np.mean(found.deflection**2))))
 
 
+@pytest.mark.slow
 def test_every_point_stays_valid(robot3: up.Robot) -> None:
     path = short_path()
     # z + 0.69 leaves the stroke for every z of the path (legs over 1.45 m): nothing is valid

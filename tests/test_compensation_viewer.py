@@ -31,6 +31,7 @@ def hybrid_result() -> tuple[up.HybridRobot, up.Compensation]:
     return hybrid, up.compensate(hybrid, path, wrench=(2.0, -1.0, -10.0, 0.0, 0.0, 0.0))
 
 
+@pytest.mark.slow
 def test_the_lines_are_the_target_plus_the_scaled_deflections(
     hybrid_result: tuple[up.HybridRobot, up.Compensation],
 ) -> None:
@@ -58,6 +59,7 @@ def comp_hybrid(pair: tuple[up.HybridRobot, up.Compensation]) -> up.HybridRobot:
     return pair[0]
 
 
+@pytest.mark.slow
 def test_the_legend_names_the_paths_and_the_scale(
     hybrid_result: tuple[up.HybridRobot, up.Compensation],
 ) -> None:

@@ -14,6 +14,7 @@ from upspu_pin.design.problem import DesignProblem, Objective, Parameter
 FIELDS = ("tsm_C_trace", "kcm_C_trace", "dsm_C_trace", "condition")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("variant", "seed"), [("3ups_pu", 1), ("4ups_ps", 2), ("5ups_pppu", 3),
                                                ("6ups_ppps", 4)])
 def test_the_fast_build_is_the_xacro_build(variant: str, seed: int) -> None:
@@ -53,6 +54,7 @@ def test_a_problem_uses_the_fast_build_only_without_inertia() -> None:
                              q).fast_build
 
 
+@pytest.mark.slow
 def test_categorical_m_and_passive_code_are_the_chosen_designs() -> None:
     """m in (4, 6), passive in (PU, PS): each decoded design is ``up.load``'s, over its own workspace."""
     rng = np.random.default_rng(5)

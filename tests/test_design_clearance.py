@@ -39,6 +39,7 @@ def _special_cases(rng: np.random.Generator) -> list[tuple[np.ndarray, ...]]:
     ]
 
 
+@pytest.mark.slow
 def test_segment_distance_matches_sampling() -> None:
     rng = np.random.default_rng(61)
     cases = [tuple(rng.normal(size=(4, 3))) for _ in range(40)] + _special_cases(rng)
@@ -73,6 +74,7 @@ def _reference(robot: up.Robot, q: np.ndarray, r_leg: float, r_col: float) -> tu
     return leg_leg - 2 * r_leg, leg_col - r_leg - r_col, radius
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["3ups_pu", "4ups_pu", "6ups_ppps"])
 def test_clearances_match_sampling(name: str) -> None:
     robot = up.load(name)

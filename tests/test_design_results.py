@@ -28,6 +28,7 @@ def _rows(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(handle))
 
 
+@pytest.mark.slow
 def test_the_files_hold_the_front_every_evaluation_and_the_history(tmp_path: Path) -> None:
     problem, run = read_problem(_file(tmp_path))
     result = optimize(problem, evaluations=run.evaluations, population=run.population, seed=run.seed)

@@ -53,12 +53,14 @@ def test_designs_with_other_passive_codes_use_their_home_for_missing_axes() -> N
         design_sweep(designs, {"yaw": [0.0]}, kernel="numpy")
 
 
+@pytest.mark.slow
 def test_chunking_of_designs_does_not_change_results() -> None:
     one = design_sweep(PARAMS, Q_GRID, kernel="numpy", chunk_designs=1).as_arrays()
     four = design_sweep(PARAMS, Q_GRID, kernel="numpy", chunk_designs=4).as_arrays()
     assert_same(one, four)
 
 
+@pytest.mark.slow
 def test_dask_cluster_gives_identical_results() -> None:
     distributed = pytest.importorskip("distributed")
     local = design_sweep(PARAMS, Q_GRID, kernel="numpy", chunk_designs=2).as_arrays()

@@ -28,6 +28,7 @@ def designs() -> up.DesignSweepResult:
     return up.design_sweep({"rb": [0.14, 0.18], "rp": [0.06, 0.07, 0.08]}, Q_GRID, kernel="numpy")
 
 
+@pytest.mark.slow
 def test_a_design_sweep_has_one_dimension_per_varied_parameter(designs: up.DesignSweepResult) -> None:
     ds = designs.to_xarray()
     assert ds.tsm_C_trace_max.dims == ("rb", "rp") and ds.kcm_C_diag_max.dims == ("rb", "rp", "twist_axis")

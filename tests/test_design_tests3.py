@@ -84,6 +84,7 @@ def test_design_sweep_sigma_min_min_is_over_the_workspace_with_its_singular_pose
     assert direct.sigma_min[direct.valid].min() > 1e-4
 
 
+@pytest.mark.slow
 def test_design_sweep_sigma_min_min_leaves_out_the_poses_outside_the_limits() -> None:
     """Poses beyond the z limits are not in the workspace, even where their sigma_min is the smallest.
 

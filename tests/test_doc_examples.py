@@ -150,6 +150,7 @@ def _shell_blocks() -> list[object]:
             for b in _examples() if b.language in ("sh", "console") and b.marker not in ("not run", "file")]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("session", _python_sessions())
 def test_python_blocks_run(session: list[Block], workdir: Path) -> None:
     _write_files(session[0].page, workdir)

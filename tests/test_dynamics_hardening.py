@@ -108,6 +108,7 @@ def test_linear_error_at_the_paper_pose() -> None:
                                up.platform_jacobian(robot, PAPER).Js @ linear.deflection)
 
 
+@pytest.mark.slow
 def test_a_design_that_collapses_under_its_weight_is_an_error() -> None:
     robot = up.load("3ups_pu")
     weight = gravity_load(robot, PAPER).wrench

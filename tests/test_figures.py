@@ -143,6 +143,7 @@ def _png_size(path: Path) -> tuple[int, int]:
     return int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
 
 
+@pytest.mark.slow
 def test_write_paper_figures(tmp_path: Path, robot: up.Robot) -> None:
     pytest.importorskip("matplotlib")
     paths = write_paper_figures(tmp_path, robot=robot, kcm_axes="physical")
@@ -234,6 +235,7 @@ def test_readme_map_draws_contours_inside_its_condition_range(robot: up.Robot) -
     assert contour_levels(flat, [100.0])[0] == [] and "constant" in contour_levels(flat, [100.0])[1]
 
 
+@pytest.mark.slow
 def test_cli_map_example_draws_contours(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """``upspu-pin map`` as in the README (fewer samples): the figure it saves has contours."""
     figures: list[object] = []

@@ -144,6 +144,7 @@ def _json_values(draw_floats: st.SearchStrategy[float]) -> st.SearchStrategy[Any
                         max_leaves=20)
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None, derandomize=True)
 @given(payload=_json_values(st.floats(allow_nan=False, allow_infinity=False)))
 def test_json_text_of_finite_data_is_strict_json_of_the_same_data(payload: Any) -> None:

@@ -519,6 +519,7 @@ def test_a_run_stopped_by_a_signal_resumes_to_the_same_bits(
     assert not [p.name for p in part.iterdir() if p.name.endswith(".upspu.tmp")]
 
 
+@pytest.mark.slow
 def test_any_flipped_bit_or_signed_json_is_a_clear_checkpoint_error(tmp_path: Path) -> None:
     import json
 

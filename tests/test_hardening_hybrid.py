@@ -111,6 +111,7 @@ def test_the_cli_refuses_what_the_api_refuses(command: str, options: list[str],
     assert ("--mount-frame" in err and "rigidly on the platform" in err) or "tool frame" in err
 
 
+@pytest.mark.slow
 def test_cli_stiffness_and_statics_agree_on_a_socket(capsys: pytest.CaptureFixture[str]) -> None:
     options = [*CLI, "--joint-stiffness", "30", "--mount-frame", "leg2_socket", "--tool", "Link1"]
     assert main(["stiffness", *options, "--json"]) == 0
@@ -350,6 +351,7 @@ def test_an_oversized_or_odd_package_xml_is_not_read(tmp_path: Path) -> None:
     assert load_arm(path).packages == ()
 
 
+@pytest.mark.slow
 def test_missing_options_say_they_are_required(robot: up.Robot, capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(up.MissingOptionError) as exc:
         mount(robot, "asr_twodof")
@@ -363,6 +365,7 @@ def test_missing_options_say_they_are_required(robot: up.Robot, capsys: pytest.C
     assert "--arm-q is required" in err and "None" not in err
 
 
+@pytest.mark.slow
 def test_cli_max_poses_reaches_the_hybrid_sweep(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
                                                 capsys: pytest.CaptureFixture[str]) -> None:
     monkeypatch.setenv("UPSPU_MAX_POSES", "3")  # --max-poses overrides it for the grid and the sweep alike

@@ -187,6 +187,7 @@ def _start_writer(path: Path) -> subprocess.Popen[str]:
     return proc
 
 
+@pytest.mark.slow
 def test_a_sigkilled_writer_leaves_a_recognisable_temporary_that_the_next_write_removes(
     tmp_path: Path,
 ) -> None:
@@ -231,6 +232,7 @@ def test_other_destinations_temporaries_are_not_touched(tmp_path: Path) -> None:
     assert other.exists() and mine.exists()
 
 
+@pytest.mark.slow
 def test_sigterm_during_a_cli_write_removes_the_temporary(tmp_path: Path) -> None:
     """The CLI turns SIGTERM into a clean stop: the old file whole, no temporary, exit 143."""
     path = tmp_path / "out.urdf"

@@ -61,6 +61,7 @@ def test_a_folder_that_is_not_a_store_is_refused_untouched(
     assert _files(folder) == {"thesis.tex": b"x"} and _hidden(tmp_path) == []
 
 
+@pytest.mark.slow
 def test_a_store_with_a_foreign_file_inside_is_refused_untouched(
     tmp_path: Path, robot: up.Robot, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -85,6 +86,7 @@ def test_a_store_of_another_writer_is_refused(tmp_path: Path) -> None:
     assert problem is not None and "not that of a sweep's Zarr store" in problem
 
 
+@pytest.mark.slow
 def test_a_store_we_wrote_and_an_empty_folder_are_replaced(tmp_path: Path) -> None:
     store = tmp_path / "d.zarr"
     assert _sweep(store) == 0
@@ -97,6 +99,7 @@ def test_a_store_we_wrote_and_an_empty_folder_are_replaced(tmp_path: Path) -> No
     assert _hidden(tmp_path) == []
 
 
+@pytest.mark.slow
 def test_a_link_to_a_store_stays_a_link_and_its_target_is_written(tmp_path: Path) -> None:
     real = tmp_path / "data" / "real.zarr"
     real.parent.mkdir()
@@ -142,6 +145,7 @@ def test_anything_else_is_refused_without_being_touched(
     assert sorted(p.name for p in tmp_path.iterdir()) == ["x.zarr"]
 
 
+@pytest.mark.slow
 def test_the_cluster_route_refuses_the_same(tmp_path: Path, robot: up.Robot) -> None:
     distributed = pytest.importorskip("distributed")
     folder = tmp_path / "d.zarr"
@@ -380,6 +384,7 @@ def test_the_progress_bar_shows_an_eta(monkeypatch: pytest.MonkeyPatch) -> None:
     assert "ETA 30 s" in first and "ETA" not in last and last.endswith("\n")
 
 
+@pytest.mark.slow
 def test_without_renameat2_the_store_is_replaced_by_two_renames(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:

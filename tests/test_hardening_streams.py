@@ -29,6 +29,7 @@ def _one_error_line(stderr: str, prog: str) -> str:
     return lines[0]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command, prog", [
     ("urdf --variant 3ups_pu", "urdf"),
     (STIFFNESS, "stiffness"),
@@ -39,6 +40,7 @@ def test_a_closed_stdout_is_an_error_not_lost_output(command: str, prog: str) ->
     assert "standard output" in _one_error_line(done.stderr, prog)
 
 
+@pytest.mark.slow
 def test_with_out_the_file_is_written_and_the_lost_message_is_reported(tmp_path: Any) -> None:
     """As ``cp -v x y >&-``: the file is written, the lost "wrote ..." line makes it exit 1."""
     out = tmp_path / "x.urdf"
@@ -47,6 +49,7 @@ def test_with_out_the_file_is_written_and_the_lost_message_is_reported(tmp_path:
     assert "standard output" in _one_error_line(done.stderr, "urdf")
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full")
 def test_a_full_stdout_is_an_error() -> None:
     done = _shell(f"{CLI} {STIFFNESS} >/dev/full")
@@ -54,12 +57,14 @@ def test_a_full_stdout_is_an_error() -> None:
     assert "No space left" in _one_error_line(done.stderr, "stiffness")
 
 
+@pytest.mark.slow
 def test_an_ascii_terminal_gets_escapes_not_a_traceback() -> None:
     done = _shell(f"{CLI} view --help", PYTHONIOENCODING="ascii")
     assert done.returncode == 0 and done.stderr == ""
     assert done.stdout.isascii() and "usage: upspu-pin view" in done.stdout
 
 
+@pytest.mark.slow
 def test_an_ascii_terminal_error_line_is_escaped_too() -> None:
     done = _shell(f"{CLI} urdf --param rb=0.2\u00b7", PYTHONIOENCODING="ascii")
     assert done.returncode == 2
@@ -110,6 +115,7 @@ def test_an_urdfdom_error_line_never_leaks_for_density_1e308(capsys: pytest.Capt
     assert "density" in _one_error_line(err, "urdf") and "Error:" not in err
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command", ["--help >&-", "urdf --help >&-", "--version >&-"]
                          + (["--version >/dev/full"] if os.path.exists("/dev/full") else []))
 def test_help_and_version_that_cannot_be_written_are_errors(command: str) -> None:
@@ -120,6 +126,7 @@ def test_help_and_version_that_cannot_be_written_are_errors(command: str) -> Non
     assert len(lines) == 1 and lines[0].startswith("upspu-pin: error: ") and "Traceback" not in done.stderr
 
 
+@pytest.mark.slow
 def test_help_into_a_closed_pipe_is_quiet() -> None:
     done = _shell(f"{CLI} view --help | head -c 10 >/dev/null")
     assert done.returncode == 0 and done.stderr == ""

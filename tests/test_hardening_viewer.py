@@ -81,6 +81,7 @@ def _port(url: str) -> int:
     return int(url.rsplit(":", 1)[1].split("/")[0])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("websocket, path", [(True, "/"), (False, "/static/")])
 def test_a_foreign_host_header_is_forbidden(server: MeshcatServer, websocket: bool, path: str) -> None:
     port = _port(server.web_url)
@@ -276,6 +277,7 @@ def _sphere(n: int) -> tuple[np.ndarray, np.ndarray]:
     return v.reshape(-1, 3), faces
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("budget", [50, 500, 5000])
 def test_decimation_keeps_the_shape_within_the_budget(budget: int) -> None:
     vertices, faces = _sphere(120)  # 28,800 triangles
@@ -315,6 +317,7 @@ def head_page() -> tuple[str, list[bytes], object]:
         return viewer.html(), recorded, viewer
 
 
+@pytest.mark.slow
 def test_the_hybrid_page_embeds_each_mesh_once_and_is_small(
         head_page: tuple[str, list[bytes], object]) -> None:
     """The README's hybrid example: 37 MB before (three meshes embedded twice or three times, undecimated)."""

@@ -19,6 +19,7 @@ def hybrid() -> hy.HybridRobot:
     return hy.mount(up.load("3ups_pu"), "asr_twodof", joint_stiffness=[30.0, 20.0])
 
 
+@pytest.mark.slow
 def test_names_resolve_to_coordinates_with_their_units(hybrid: hy.HybridRobot) -> None:
     assert [coordinate_unit(hybrid, c) for c in hybrid.coordinates] == ["m", "rad", "rad", "rad", "rad"]
     joint, values = parse_coordinate(hybrid, "j1=-90deg:90deg:61", option="--x")

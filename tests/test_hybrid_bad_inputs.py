@@ -46,6 +46,7 @@ def test_arm_that_is_not_one(robot: up.Robot, tmp_path: Path, text: str, message
     assert message in _one_line(exc)
 
 
+@pytest.mark.slow
 def test_unknown_arm_name_lists_the_available_ones(robot: up.Robot) -> None:
     with pytest.raises(up.UnknownNameError) as exc:
         mount(robot, "ur55", joint_stiffness=10.0)

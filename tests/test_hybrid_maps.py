@@ -142,6 +142,7 @@ def test_masks_are_the_sweeps(hybrid: hy.HybridRobot) -> None:
             assert hy.tool_compliance(hybrid, qp[i], qa[i], k=K).C[1, 1] == m.values.ravel()[i]
 
 
+@pytest.mark.slow
 def test_singular_poses_are_flagged() -> None:
     singular = up.load("6ups_ppps", base_stagger=0, platform_stagger=0)  # singular everywhere
     machine = hy.mount(singular, "asr_twodof", joint_stiffness=30.0)
@@ -156,6 +157,7 @@ def _png_size(path: Path) -> tuple[int, int]:
     return int(width), int(height)
 
 
+@pytest.mark.slow
 def test_cli_writes_the_png(hybrid: hy.HybridRobot, tmp_path: Path, capsys: pytest.CaptureFixture[str],
                             monkeypatch: pytest.MonkeyPatch) -> None:
     pytest.importorskip("matplotlib")

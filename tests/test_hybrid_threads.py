@@ -5,6 +5,7 @@ from __future__ import annotations
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
+import pytest
 
 import upspu_pin as up
 from upspu_pin.hybrid import (
@@ -16,6 +17,7 @@ from upspu_pin.hybrid import (
 )
 
 
+@pytest.mark.slow
 def test_threads_agree_with_serial() -> None:
     hybrid = mount(up.load("3ups_pu"), "asr_twodof", at=(0, 0, 0.03, np.pi / 2, 0, 0), joint_stiffness=20.0)
     rng = np.random.default_rng(8)

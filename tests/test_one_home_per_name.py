@@ -13,6 +13,8 @@ import importlib.util
 from collections import defaultdict
 from pathlib import Path
 
+import pytest
+
 import upspu_pin
 
 SRC = Path(upspu_pin.__file__).resolve().parent
@@ -36,6 +38,7 @@ def _homes() -> dict[str, set[str]]:
     return homes
 
 
+@pytest.mark.slow
 def test_a_public_name_has_one_home() -> None:
     allowed = INTERFACES | NOT_YET
     shared = {name: sorted(where) for name, where in _homes().items()
@@ -43,6 +46,7 @@ def test_a_public_name_has_one_home() -> None:
     assert not shared, shared
 
 
+@pytest.mark.slow
 def test_the_renamed_names_have_one_home_each() -> None:
     homes = _homes()
     assert homes["evaluate_designs"] == {"design/evaluate.py"}  # the optimiser's designs of a DesignProblem
@@ -59,6 +63,7 @@ def test_design_sweeps_live_in_design() -> None:
     assert upspu_pin.design_sweep.__module__ == "upspu_pin.design.sweep"
 
 
+@pytest.mark.slow
 def test_workspace_means_task_poses_and_scratch_means_scratch() -> None:
     assert importlib.util.find_spec("upspu_pin.description.workspace") is None
     methods = {

@@ -86,6 +86,7 @@ def array_rule(geom: RobotGeometry, values: np.ndarray) -> bool:
     return bool(outside(values, geom.pose_lower, geom.pose_upper).any())
 
 
+@pytest.mark.slow
 def test_the_quick_test_is_the_array_rule_on_every_pose() -> None:
     rng = np.random.default_rng(9)
     seen: Counter[str] = Counter()
@@ -141,6 +142,7 @@ def _first_failing_part(robot: up.Robot, q: np.ndarray, lengths: np.ndarray, d: 
     return "valid"
 
 
+@pytest.mark.slow
 def test_check_pose_is_pose_masks_on_every_pose() -> None:
     rng = np.random.default_rng(10)
     seen: Counter[str] = Counter()

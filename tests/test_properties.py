@@ -172,6 +172,7 @@ def _check_error(exc: Exception) -> None:
 # ---------------------------------------------------------------- properties
 
 
+@pytest.mark.slow
 @PROFILE
 @given(data=st.data(), robot=robots, k=st.floats(1.0, 1e7), c=st.floats(1e-7, 1.0))
 def test_stiffness_models_are_finite_and_consistent(
@@ -203,6 +204,7 @@ def test_stiffness_models_are_finite_and_consistent(
     assert np.abs(dsm.K * total - tsm.K).max() <= 1e-12 * np.abs(tsm.K).max()
 
 
+@pytest.mark.slow
 @PROFILE
 @given(data=st.data(), robot=robots, k=st.floats(1.0, 1e7))
 def test_single_models_agree_with_the_fast_path(data: st.DataObject, robot: up.Robot, k: float) -> None:
@@ -239,6 +241,7 @@ def test_single_models_agree_with_the_fast_path(data: st.DataObject, robot: up.R
         assert np.abs(a - b).max() <= max(1e-10, 1e-14 * cond) * np.abs(b).max()
 
 
+@pytest.mark.slow
 @PROFILE
 @given(data=st.data(), robot=robots)
 def test_inverse_kinematics_closes_every_loop(data: st.DataObject, robot: up.Robot) -> None:
@@ -257,6 +260,7 @@ def test_inverse_kinematics_closes_every_loop(data: st.DataObject, robot: up.Rob
         assert leg.length_limits[0] <= rho <= leg.length_limits[1]
 
 
+@pytest.mark.slow
 @PROFILE
 @given(data=st.data(), robot=robots, seed=st.integers(0, 2**32 - 1))
 def test_forward_kinematics_round_trip(data: st.DataObject, robot: up.Robot, seed: int) -> None:
@@ -284,6 +288,7 @@ def test_forward_kinematics_round_trip(data: st.DataObject, robot: up.Robot, see
     assert np.abs(solution.q - q).max() <= 1e-8 * max(1.0, sigma[0] / sigma[-1])
 
 
+@pytest.mark.slow
 @PROFILE
 @given(data=st.data(), robot=robots)
 def test_forward_kinematics_never_returns_a_silent_failure(data: st.DataObject, robot: up.Robot) -> None:

@@ -75,6 +75,7 @@ def the_serial_fold(robot: up.Robot, grid: PoseGrid, *, chunk_size: int) -> dict
     return {name: total / count for name, total in sums.items()}
 
 
+@pytest.mark.slow
 def test_reductions_with_one_and_two_workers_are_the_same_bits(robot: up.Robot, grid: PoseGrid) -> None:
     # 97 poses a chunk: 34 chunks, folded by 2 (and 3) workers and merged in chunk order.
     one = reduce(robot, grid, workers=1, chunk_size=97)
@@ -86,6 +87,7 @@ def test_reductions_with_one_and_two_workers_are_the_same_bits(robot: up.Robot, 
     assert [one[name].mean.hex() for name in QUANTITIES] == [means[n].hex() for n in QUANTITIES]
 
 
+@pytest.mark.slow
 def test_other_chunk_sizes_give_the_same_bits_but_the_mean(robot: up.Robot, grid: PoseGrid) -> None:
     # min, max, argmin/argmax, histograms and percentiles do not depend on the chunks; the
     # mean's sums are associated by chunk, so it agrees to rounding only.
@@ -103,6 +105,7 @@ def test_other_chunk_sizes_give_the_same_bits_but_the_mean(robot: up.Robot, grid
     assert base["passive_pz"].argmin == int(np.flatnonzero(valid)[np.argmin(ref.q[valid, 0])])
 
 
+@pytest.mark.slow
 def test_map_chunks_runs_in_the_workers_and_hands_over_in_chunk_order(robot: up.Robot,
                                                                         grid: PoseGrid) -> None:
     stream = sweep_chunks(robot, grid, kernel="numpy", chunk_size=50, workers=2)
@@ -123,6 +126,7 @@ def test_map_chunks_runs_in_the_workers_and_hands_over_in_chunk_order(robot: up.
     assert done == [min(grid.size, s + 50) for s in starts]
 
 
+@pytest.mark.slow
 @settings(max_examples=200, deadline=None)
 @given(edges=st.lists(st.floats(-10, 10), min_size=2, max_size=8, unique=True),
        extra=st.lists(st.sampled_from([np.nan, np.inf, -np.inf, -0.0, 0.0, 1e300]), max_size=4),
@@ -193,6 +197,7 @@ def test_an_npz_stream_refuses_a_chunk_that_does_not_fit_its_layout(
     assert path.read_bytes() == b"old" and sorted(p.name for p in tmp_path.iterdir()) == ["x.npz"]
 
 
+@pytest.mark.slow
 def test_a_zarr_stream_written_by_two_workers_is_the_in_memory_sweep(robot: up.Robot, grid: PoseGrid,
                                                                      tmp_path: Path) -> None:
     zarr = pytest.importorskip("zarr")

@@ -110,6 +110,7 @@ def test_zero_load_leaves_the_pose() -> None:
                                rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_buckling_load_raises_with_the_fraction_carried() -> None:
     with pytest.raises(LoadCapacityError) as info:
         loaded_equilibrium(up.load("3ups_pu"), HOME_3, force=[0, 0, -5000.0])
@@ -125,6 +126,7 @@ def test_leaving_the_stroke_raises() -> None:
     assert info.value.value > 1.45  # leg_max
 
 
+@pytest.mark.slow
 def test_cli_statics_json(capsys: pytest.CaptureFixture[str]) -> None:
     argv = ["statics", "3ups_pu", "--q", *map(str, HOME_3), "--force", "0", "0", "-50", "--json"]
     assert main(argv) == 0
@@ -179,6 +181,7 @@ def test_cli_statics_json_is_loaded_equilibrium(case: str, capsys: pytest.Captur
         assert len(out["tangent_K"]) == 6
 
 
+@pytest.mark.slow
 def test_deflection_curve_shows_where_linear_models_stop(tmp_path: object) -> None:
     from pathlib import Path
 

@@ -72,6 +72,7 @@ def test_redundant_kcm_is_the_compatible_virtual_work_solution(robots: dict[str,
     assert kcm.C @ w == pytest.approx(Js @ dtheta, abs=1e-14)
 
 
+@pytest.mark.slow
 def test_stiffness_at_random_geometries() -> None:
     rng = np.random.default_rng(22)
     for _ in range(3):

@@ -142,6 +142,7 @@ def stroke_cases(name: str) -> tuple[up.Robot, np.ndarray, np.ndarray]:
     return robot, np.array(poses), np.array(which)
 
 
+@pytest.mark.slow
 def test_the_independent_geometry_is_the_models(robots: dict[str, up.Robot]) -> None:
     """The numpy leg lengths and U angles equal inverse kinematics' at random poses of every variant."""
     rng = np.random.default_rng(7)

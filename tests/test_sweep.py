@@ -110,6 +110,7 @@ def assert_matches_per_pose(robot: up.Robot, q: np.ndarray, kernel: str, **kc: o
 # ---------------------------------------------------------------- the definitions
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kernel", KERNELS)
 @pytest.mark.parametrize("name", VARIANT_NAMES)
 def test_kernel_jacobians_equal_the_definition_at_random_geometry(name: str, kernel: str) -> None:
@@ -127,6 +128,7 @@ def test_kernel_jacobians_equal_the_definition_at_random_geometry(name: str, ker
             assert_rel(kin.leg_vectors[i], ref.A[:, :3], "leg vectors")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kernel", KERNELS)
 @pytest.mark.parametrize("name", VARIANT_NAMES)
 def test_sweep_equals_the_definition_at_random_geometry(name: str, kernel: str) -> None:
@@ -215,6 +217,7 @@ def full_range_poses(robot: up.Robot, rng: np.random.Generator, count: int) -> n
     return q
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kernel", KERNELS)
 def test_masks_agree_with_the_per_pose_route_in_the_full_ranges(kernel: str) -> None:
     rng = np.random.default_rng(7)
@@ -375,8 +378,16 @@ def pinocchio_reference(
     return P, Q, Js, d, (A / B[:, None]) @ Js
 
 
-@pytest.mark.parametrize("kernel", KERNELS)
-@pytest.mark.parametrize("name", VARIANT_NAMES)
+#: The edited structures the numba kernel is compiled for here (each a cold compile): the paper's
+#: and 6ups_ppps, whose passive chain has every joint kind (P and R about x, y and z); the numpy
+#: kernel runs on every variant.
+_EDITED_NUMBA = ("3ups_pu", "6ups_ppps")
+
+
+@pytest.mark.parametrize(("name", "kernel"), [
+    *[(name, "numpy") for name in VARIANT_NAMES],
+    *[pytest.param(name, "numba", marks=KERNELS[1].marks) for name in _EDITED_NUMBA],
+])
 def test_sweep_follows_an_edited_model(name: str, kernel: str) -> None:
     rng = np.random.default_rng(5 + VARIANT_NAMES.index(name))
     robot = up.load(name)
@@ -428,6 +439,7 @@ def test_editing_robot_model_changes_nothing(kernel: str) -> None:
 # ---------------------------------------------------------------- the two kernels, chunks, memory
 
 
+@pytest.mark.slow
 def test_kernels_agree_on_many_poses(robots: dict[str, up.Robot]) -> None:
     if _NO_NUMBA:
         pytest.skip("no numba")
@@ -498,6 +510,7 @@ def test_a_bad_pose_is_named_by_its_index_in_the_sweep_whatever_its_chunk(
         sweep(robot, q, kernel="numpy", chunk_size=64, workers=workers)
 
 
+@pytest.mark.slow
 def test_the_result_keeps_its_own_copy_of_the_poses_in_any_layout(robots: dict[str, up.Robot]) -> None:
     robot = robots["3ups_pu"]
     q = full_range_poses(robot, np.random.default_rng(8), 300)
@@ -515,6 +528,7 @@ def test_the_result_keeps_its_own_copy_of_the_poses_in_any_layout(robots: dict[s
     np.testing.assert_array_equal(result.q, q)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kernel", KERNELS)
 def test_chunking_does_not_change_results(kernel: str) -> None:
     robot = up.load("5ups_pppu", u_limit=30.0)
@@ -550,6 +564,7 @@ def test_progress_is_reported_per_chunk(robots: dict[str, up.Robot]) -> None:
     assert calls == [(100, 250), (200, 250), (250, 250)]
 
 
+@pytest.mark.slow
 def test_working_memory_is_bounded(robots: dict[str, up.Robot]) -> None:
     robot = robots["6ups_ppps"]
     home = up.VARIANTS["6ups_ppps"].home

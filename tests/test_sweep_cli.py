@@ -123,6 +123,7 @@ def test_progress_bar_draws_on_a_stream() -> None:
     assert quiet.getvalue() == ""
 
 
+@pytest.mark.slow
 def test_cli_param_changes_the_design(tmp_path: Path) -> None:
     grid = ["--grid", "z=0.66", "theta2=10deg", "theta3=0", "--kernel", "numpy"]
     assert main(["sweep", "3ups_pu", *grid, "--out", str(tmp_path / "a.npz")]) == 0
@@ -183,6 +184,7 @@ def test_cli_max_poses(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> No
     assert main(["sweep", "3ups_pu", *grid, "--max-poses", "0", "--out", str(tmp_path / "b.csv")]) == 2
 
 
+@pytest.mark.slow
 def test_cli_streams_npz_and_zarr_equal_to_the_api(tmp_path: Path) -> None:
     zarr = pytest.importorskip("zarr")
     grid = ["--grid", "z=0.3:1.6:13", "rx=-0.2:0.2:5", "ry=0:20:3deg", "rz=0.1"]

@@ -116,6 +116,7 @@ def test_a_failed_stream_leaves_the_old_file_and_no_spool(
     assert [p.name for p in tmp_path.iterdir()] == ["out.npz"] and out.read_bytes() == b"old"
 
 
+@pytest.mark.slow
 def test_zarr_store_is_chunked_and_equal_to_the_in_memory_sweep(
     robot: up.Robot, tmp_path: Path
 ) -> None:
@@ -144,6 +145,7 @@ def test_zarr_store_is_chunked_and_equal_to_the_in_memory_sweep(
     assert [p.name for p in tmp_path.iterdir()] == ["out.zarr"]  # the old store replaced, no litter
 
 
+@pytest.mark.slow
 def test_streamed_memory_does_not_grow_with_the_poses(tmp_path: Path) -> None:
     robot = up.load("3ups_pu")
     excess = []
@@ -223,6 +225,7 @@ def test_the_size_guard_counts_streamed_results_as_not_held() -> None:
         sweep_chunks(robot, grid_of(up.load("4ups_ps")))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("limit", "bins"), [(1 << 20, 4096), (7, 3)])
 def test_percentiles_are_exact(
     robot: up.Robot, monkeypatch: pytest.MonkeyPatch, limit: int, bins: int

@@ -110,6 +110,7 @@ CASES: dict[str, tuple[Callable[[up.Robot], Callable[[np.ndarray], object]], int
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_threads_give_the_serial_answer_bit_for_bit(robot: up.Robot, name: str) -> None:
     make, count = CASES[name]

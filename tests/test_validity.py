@@ -125,6 +125,7 @@ def test_u_limit_violations_is_the_box_of_the_u_limits(name: str, count: int, ho
     np.testing.assert_array_equal(single, expected[0])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("count", [3, 500])
 def test_the_safe_cone_only_saves_work(count: int) -> None:
     robot = u_robot("5ups_pppu", 5, u_limit=40.0)

@@ -65,6 +65,7 @@ def test_attachment_points_follow_the_parameters() -> None:
         assert leg.socket_point == pytest.approx([0.05 * math.cos(b), 0.05 * math.sin(b), 0.0], abs=1e-15)
 
 
+@pytest.mark.slow
 def test_load_a_users_urdf_and_a_xacro(tmp_path: Path) -> None:
     path = tmp_path / "mine.urdf"
     up.generate_urdf({"m": 4, "rb": 0.3}, out=path)

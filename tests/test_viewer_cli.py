@@ -28,6 +28,7 @@ def test_html_export(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None
     assert "wrote" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_sweep_export_with_degrees(tmp_path: Path) -> None:
     out = tmp_path / "sweep.html"
     args = ["view", "3ups_pu", "--q", "0.66", "10deg", "0", "--ellipsoid", "kcm",
@@ -53,6 +54,7 @@ def test_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str], args: list[s
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_html_binds_no_port(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     """``view --html`` writes the page with no server: no bind, no listen, no process."""
     import zmq
@@ -72,6 +74,7 @@ def test_html_binds_no_port(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> 
     assert "MeshCat.Viewer" in text and "3 frames" in text
 
 
+@pytest.mark.slow
 def test_html_page_is_the_servers(robots: dict, tmp_path: Path) -> None:
     """The offline page holds exactly the drawing commands a meshcat server would hand out."""
     from upspu_pin.viewer import Viewer
@@ -89,6 +92,7 @@ def test_html_page_is_the_servers(robots: dict, tmp_path: Path) -> None:
     assert decoded[0] == decoded[1]
 
 
+@pytest.mark.slow
 def test_non_local_host_warns(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
     # Pretend 127.0.0.1 is not loopback, so that no test listens on a public address.
     monkeypatch.setattr("upspu_pin.viewer.server.is_loopback", lambda host: False)

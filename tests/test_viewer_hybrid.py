@@ -126,6 +126,7 @@ def test_a_bad_pose_draws_nothing(hybrid: hy.HybridRobot) -> None:
         assert "J2 = 0.6 rad" in viewer.legend and "tool-tip compliance ellipsoids" in viewer.legend
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("extra", "words"), [
     (["--arm-q", "0", "0"], ["--arm-q", "--mount"]),
     (["--mount", "asr_twodof", "--joint-stiffness", "3", "--arm-q", "0", "0", "--sweep", "z=0.5:0.6:3"],

@@ -70,6 +70,7 @@ def non_loopback_address() -> str | None:
     return None if is_loopback(addr) else addr
 
 
+@pytest.mark.slow
 def test_listens_on_loopback_only(server: MeshcatServer) -> None:
     addresses = listening_addresses(server.pid)
     ports = {port for _, port in addresses}
@@ -84,6 +85,7 @@ def test_listens_on_loopback_only(server: MeshcatServer) -> None:
             socket.create_connection((other, _port(server.web_url)), timeout=2).close()
 
 
+@pytest.mark.slow
 def test_busy_port_is_a_clear_error() -> None:
     with socket.socket() as busy:
         busy.bind(("127.0.0.1", 0))
@@ -94,6 +96,7 @@ def test_busy_port_is_a_clear_error() -> None:
     assert info.value.port == port and "already in use" in str(info.value)
 
 
+@pytest.mark.slow
 def test_no_port_takes_a_free_one(server: MeshcatServer) -> None:
     second = MeshcatServer()
     try:
@@ -103,6 +106,7 @@ def test_no_port_takes_a_free_one(server: MeshcatServer) -> None:
         second.close()
 
 
+@pytest.mark.slow
 def test_close_frees_the_ports() -> None:
     s = MeshcatServer()
     web, zmq = _port(s.web_url), _port(s.zmq_url)

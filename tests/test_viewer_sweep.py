@@ -74,6 +74,7 @@ def _summary(html: str) -> str:
     return match.group(1) or match.group(2)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("spec", "shown"), [
     ("z=0.4:1.0:7", "passive_pz = 0.4 to 1 m"),
     ("rx=10deg:-10deg:5", "passive_rx = 0.174533 to -0.174533 rad"),

@@ -54,6 +54,7 @@ def test_import_does_not_import_meshcat() -> None:
     assert out.stdout.split() == ["False", "False"]
 
 
+@pytest.mark.slow
 def test_display_draws_every_part_at_the_closed_pose(viewer: Viewer) -> None:
     pose = viewer.display(PAPER_Q)
     assert up.closure_residual(viewer.robot, pose.q) < 1e-9
@@ -147,6 +148,7 @@ def test_hide_and_toggle_models(viewer: Viewer) -> None:
     assert viewer.ellipsoids == ()
 
 
+@pytest.mark.slow
 def test_animation_is_in_the_static_html(viewer: Viewer, tmp_path: Path) -> None:
     path = np.tile(PAPER_Q, (11, 1))
     path[:, 0] = np.linspace(0.4, 1.0, 11)
@@ -192,6 +194,7 @@ def test_attach_to_a_running_server(viewer: Viewer, robots: dict[str, up.Robot])
     np.testing.assert_allclose(T["/meshcat/robot/platform/disc"][:3, 3], [0, 0, 0.9])
 
 
+@pytest.mark.slow
 def test_attach_to_nothing_fails_fast(robots: dict[str, up.Robot]) -> None:
     with pytest.raises(ViewerError, match="no meshcat server"):
         Viewer(robots["3ups_pu"], zmq_url="tcp://127.0.0.1:1", timeout=0.5)
@@ -206,6 +209,7 @@ def test_jupyter_cells(viewer: Viewer) -> None:
     assert viewer.url in viewer._repr_html_()
 
 
+@pytest.mark.slow
 def test_a_urdf_without_visuals_gets_primitives(robots: dict[str, up.Robot], tmp_path: Path) -> None:
     urdf = re.sub(r"<visual>.*?</visual>", "", robots["3ups_pu"].urdf, flags=re.S)
     path = tmp_path / "bare.urdf"

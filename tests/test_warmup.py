@@ -20,12 +20,14 @@ from upspu_pin.errors import MissingDependencyError
 _NO_NUMBA = not numba_available() and not os.environ.get("CI")
 needs_numba = pytest.mark.skipif(_NO_NUMBA, reason="no numba")
 
-# A fresh process: where 3ups_pu's kernel would come from, then a large sweep, saying what it says.
+# A fresh process: where 3ups_pu's kernel would come from, then (argument "sweep") a large sweep,
+# saying what it says.
 _LATER_SWEEP = (
-    "import json, numpy as np, upspu_pin as up\n"
+    "import json, sys, numpy as np, upspu_pin as up\n"
     "from upspu_pin.batch.geometry import kernel_geometry\n"
     "from upspu_pin.batch.kernels import numba_state\n"
     "r = up.load('3ups_pu'); state = numba_state(kernel_geometry(r.geometry)); said = []\n"
+    "if sys.argv[1:] != ['sweep']: print(json.dumps({'state': state})); raise SystemExit\n"
     "q = np.tile(np.array(up.VARIANTS['3ups_pu'].home), (1_000_000, 1))\n"
     "res = up.sweep(r, q, notify=said.append)\n"
     "print(json.dumps({'state': state, 'said': said, 'kernel': res.kernel}))\n"
@@ -39,8 +41,9 @@ def _env(tmp_path: Path) -> dict[str, str]:
                 PYTHONPATH=os.pathsep.join([src, os.environ.get("PYTHONPATH", "")]))
 
 
-def _later_sweep(env: dict[str, str]) -> dict[str, object]:
-    run = subprocess.run([sys.executable, "-c", _LATER_SWEEP], env=env, capture_output=True,
+def _later_sweep(env: dict[str, str], *, sweep: bool = True) -> dict[str, object]:
+    run = subprocess.run([sys.executable, "-c", _LATER_SWEEP, *(["sweep"] if sweep else [])],
+                         env=env, capture_output=True,
                          text=True, check=True, timeout=600)
     result: dict[str, object] = json.loads(run.stdout)
     return result
@@ -50,9 +53,9 @@ def _later_sweep(env: dict[str, str]) -> dict[str, object]:
 @needs_numba
 def test_a_sweep_after_warmup_starts_without_compiling(tmp_path: Path) -> None:
     env = _env(tmp_path)
-    before = _later_sweep(env)  # an empty cache: this sweep compiles (and says so)
-    assert before["state"] == "compile" and len(before["said"]) == 1  # type: ignore[arg-type]
-    env["NUMBA_CACHE_DIR"] = str(tmp_path / "numba2")  # empty again; now warm it up first
+    # The control: with an empty cache a sweep would compile (test_sweep.py checks that it says
+    # so); not run here, a cold compile costs seconds.
+    assert _later_sweep(env, sweep=False) == {"state": "compile"}
     run = subprocess.run([sys.executable, "-m", "upspu_pin", "warmup", "3ups_pu"], env=env,
                          capture_output=True, text=True, check=True, timeout=600)
     assert run.stdout.startswith("3ups_pu: compiled in "), run.stdout

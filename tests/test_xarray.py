@@ -119,6 +119,7 @@ def test_a_grid_of_other_axes_is_refused(robot: up.Robot) -> None:
         up.sweep(robot, other)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("models", [(), ("ksm",)])
 def test_open_zarr_of_a_streamed_grid_store_is_the_in_memory_dataset(
     robot: up.Robot, grid: PoseGrid, tmp_path: Path, models: tuple[str, ...]
@@ -133,6 +134,7 @@ def test_open_zarr_of_a_streamed_grid_store_is_the_in_memory_dataset(
         assert ds.passive_pz.attrs["units"] == "m" and ds.tsm_C_diag.attrs["units"] == "mixed"
 
 
+@pytest.mark.slow
 def test_open_zarr_of_an_array_store_is_the_in_memory_dataset(robot: up.Robot, tmp_path: Path) -> None:
     rng = np.random.default_rng(5)
     q = np.array([0.66, 0.17, 0.0]) + rng.uniform(-0.5, 0.5, (57, 3))
@@ -189,6 +191,7 @@ def test_without_xarray_the_error_names_the_extra(robot: up.Robot, monkeypatch: 
     assert (info.value.package, info.value.extra) == ("xarray", "xarray")
 
 
+@pytest.mark.slow
 @settings(max_examples=200, deadline=None)
 @given(st.lists(st.integers(1, 9), min_size=1, max_size=4), st.integers(1, 400))
 def test_grid_blocks_tile_the_grid_in_pose_order(shape: list[int], target: int) -> None:
