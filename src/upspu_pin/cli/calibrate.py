@@ -19,8 +19,9 @@ from typing import Any
 from upspu_pin.accuracy.calibration import calibrate
 from upspu_pin.accuracy.csv_table import read_measurements
 from upspu_pin.accuracy.identification import NOT_IN_STATICS
-from upspu_pin.cli.fit_options import add_fit_options, fit_machine, print_answer, sigma_pair, start_passive
+from upspu_pin.cli.fit_options import add_fit_options, fit_machine, sigma_pair, start_passive
 from upspu_pin.cli.options import add_model, design_payload, number, scalar_or_list
+from upspu_pin.cli.text import print_answer
 from upspu_pin.errors import ParameterError
 
 

@@ -17,20 +17,16 @@ import argparse
 
 from upspu_pin.cli._extra_models import add_link_option, parse_links
 from upspu_pin.cli.options import (
-    add_actuators,
-    add_model,
-    add_pose,
+    add_pose_command,
     design_payload,
-    load_model,
+    load_pose,
     number,
     parse_list,
     scalar_or_list,
 )
-from upspu_pin.cli.text import Labels, pose_labels, render
-from upspu_pin.description.axes import parse_pose
+from upspu_pin.cli.text import Labels, pose_labels, print_answer
 from upspu_pin.dynamics.frequencies import FREQUENCY_STIFFNESS, natural_frequencies
 from upspu_pin.dynamics.self_weight import self_weight_deflection
-from upspu_pin.io.json_text import json_text
 
 #: The parts ``--parts`` can ask for.
 PARTS = ("frequencies", "self_weight")
@@ -38,18 +34,15 @@ PARTS = ("frequencies", "self_weight")
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Register the subcommand."""
-    p = sub.add_parser(
-        "dynamics",
-        help="natural frequencies and mode shapes, and the deflection under self-weight and payload",
+    p = add_pose_command(
+        sub, "dynamics", what="unloaded passive coordinates", compliance=False,
+        summary="natural frequencies and mode shapes, and the deflection under self-weight and payload",
         description="At passive coordinates q: the natural frequencies and mode shapes of small "
         "free vibrations (the URDF's inertias, the TSM or VJM stiffness), and the deflection under "
         "the weight of every moving body plus --payload, both linear (CCT) and exact (the "
         "equilibrium under the configuration-dependent weights), with the linear answer's error. "
         "Text and --json show the same content.",
     )
-    add_model(p)
-    add_pose(p, what="unloaded passive coordinates")
-    add_actuators(p, compliance=False)
     p.add_argument("--stiffness", type=str.upper, choices=FREQUENCY_STIFFNESS, default="TSM",
                    help="stiffness of the frequencies: TSM (rigid links) or VJM (flexible links) "
                         "(default TSM)")
@@ -70,8 +63,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
 def run(args: argparse.Namespace) -> int:
     """Compute and print (text and --json show the same content)."""
-    robot = load_model(args)
-    q = parse_pose(robot, args.q)
+    robot, q = load_pose(args)
     parts = parse_list(args.parts or ["all"], PARTS, kind="part")
     k = scalar_or_list(args.k)
     payload = design_payload(robot) | {
@@ -89,10 +81,7 @@ def run(args: argparse.Namespace) -> int:
         payload["self_weight"] = self_weight_deflection(
             robot, q, payload_mass=float(args.payload), payload_com=args.payload_com, k=k,
             nonlinear=bool(args.nonlinear)).as_dict()
-    if args.json:
-        print(json_text(payload))
-    else:
-        print(render(payload, labels=dynamics_labels(robot.passive_joints, robot.m)), end="")
+    print_answer(payload, as_json=args.json, labels=dynamics_labels(robot.passive_joints, robot.m))
     return 0
 
 

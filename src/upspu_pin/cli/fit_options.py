@@ -4,25 +4,21 @@ Both commands take ``--fit``, the start values ``--k`` and
 ``--passive-stiffness`` (and a hybrid machine's ``--joint-stiffness`` with
 ``--mount``), ``--sigma-m``/``--sigma-rad`` and ``--json``, and read them
 the same way: :func:`add_fit_options` declares them, :func:`fit_machine`,
-:func:`start_passive` and :func:`sigma_pair` read them; :func:`print_answer`
-prints the answer of either.
+:func:`start_passive` and :func:`sigma_pair` read them; both print their answer
+with :func:`upspu_pin.cli.text.print_answer`.
 """
 
 from __future__ import annotations
 
 import argparse
-from collections.abc import Mapping
-from typing import Any
 
 from upspu_pin.accuracy.identification import FIT_PARAMETERS
 from upspu_pin.accuracy.measurements import Machine
 from upspu_pin.cli._extra_models import add_passive_option, parse_passive_stiffness
 from upspu_pin.cli.mount_options import add_mount_options, mounted
 from upspu_pin.cli.options import add_actuators, load_model, number
-from upspu_pin.cli.text import Labels, render
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ParameterError
-from upspu_pin.io.json_text import json_text
 from upspu_pin.mechanics.passive_leg import PassiveLegStiffness
 
 
@@ -88,11 +84,3 @@ def sigma_pair(args: argparse.Namespace) -> tuple[float | None, float | None]:
         if value is not None and not value > 0:
             raise ParameterError(option, value, "a standard deviation > 0")
     return (args.sigma_m, args.sigma_rad)
-
-
-def print_answer(payload: Mapping[str, Any], *, as_json: bool, labels: Labels | None = None) -> None:
-    """Print ``payload`` as one JSON object (``--json``), or as text with the same content."""
-    if as_json:
-        print(json_text(payload))
-    else:
-        print(render(payload, labels=labels), end="")

@@ -14,7 +14,9 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from upspu_pin.description.axes import NEGATIVE_VALUE
+import numpy as np
+
+from upspu_pin.description.axes import NEGATIVE_VALUE, parse_pose
 from upspu_pin.description.load import load
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ParameterError, UnknownNameError
@@ -84,6 +86,38 @@ def add_actuators(parser: argparse.ArgumentParser, *, compliance: bool = True, l
                             "(default 0.001)")
     else:
         parser.add_argument("--c", action=Refused, nargs="*", reason=NO_COMPLIANCE, help=argparse.SUPPRESS)
+
+
+def add_pose_command(
+    sub: argparse._SubParsersAction[argparse.ArgumentParser],
+    name: str,
+    *,
+    summary: str,
+    description: str,
+    what: str = "passive coordinates",
+    compliance: bool = True,
+) -> argparse.ArgumentParser:
+    """A subcommand at one pose: its parser, with ``MODEL``, ``--q`` and the actuators' options first.
+
+    Args:
+        sub: The subparsers of ``upspu-pin``.
+        name: The subcommand.
+        summary: Its line in ``upspu-pin --help``.
+        description: Its ``--help`` text.
+        what: What ``--q`` is (:func:`add_pose`).
+        compliance: Whether it takes ``--c`` (:func:`add_actuators`).
+    """
+    parser = sub.add_parser(name, help=summary, description=description)
+    add_model(parser)
+    add_pose(parser, what=what)
+    add_actuators(parser, compliance=compliance)
+    return parser
+
+
+def load_pose(args: argparse.Namespace) -> tuple[Robot, np.ndarray]:
+    """The robot of ``MODEL`` and ``--param``, and the pose ``--q`` [m, rad] on it."""
+    robot = load_model(args)
+    return robot, parse_pose(robot, args.q)
 
 
 def add_limit(parser: argparse.ArgumentParser, option: str, what: str) -> None:

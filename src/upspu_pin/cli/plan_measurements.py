@@ -22,9 +22,10 @@ from upspu_pin.accuracy.csv_table import write_plan
 from upspu_pin.accuracy.measurements import WRENCH_COLUMNS, Machine
 from upspu_pin.accuracy.plan import CRITERIA, candidate_table, plan_measurements
 from upspu_pin.batch.grid import pose_grid
-from upspu_pin.cli.fit_options import add_fit_options, fit_machine, print_answer, sigma_pair, start_passive
+from upspu_pin.cli.fit_options import add_fit_options, fit_machine, sigma_pair, start_passive
 from upspu_pin.cli.mount_options import parse_arm_q
 from upspu_pin.cli.options import add_model, count, design_payload, number, scalar_or_list
+from upspu_pin.cli.text import print_answer
 from upspu_pin.description.axes import fill_unset, parse_assignments
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ParameterError

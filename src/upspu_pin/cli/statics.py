@@ -20,27 +20,18 @@ from upspu_pin.cli.mount_options import (
     statics_tool_block,
     tool_labels,
 )
-from upspu_pin.cli.options import (
-    add_actuators,
-    add_model,
-    add_pose,
-    design_payload,
-    load_model,
-    scalar_or_list,
-)
-from upspu_pin.cli.text import TWIST_UNITS, block_units, pose_labels, render
-from upspu_pin.description.axes import parse_pose
+from upspu_pin.cli.options import add_pose_command, design_payload, load_pose, scalar_or_list
+from upspu_pin.cli.text import TWIST_UNITS, block_units, pose_labels, print_answer
 from upspu_pin.errors import ParameterError
 from upspu_pin.hybrid.statics import hybrid_equilibrium
-from upspu_pin.io.json_text import json_text
 from upspu_pin.statics.equilibrium import loaded_equilibrium
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Register the subcommand."""
-    p = sub.add_parser(
-        "statics",
-        help="loaded equilibrium under a wrench (nonlinear statics, Newton)",
+    p = add_pose_command(
+        sub, "statics", what="unloaded passive coordinates", compliance=False,
+        summary="loaded equilibrium under a wrench (nonlinear statics, Newton)",
         description="Solve the nonlinear statics: the actuators are linear springs (--k) about "
         "their lengths at --q; the wrench is a dead load (world axes, force at the platform "
         "centre). The passive leg is rigid unless --compliant-passive or --passive-stiffness. "
@@ -48,9 +39,6 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "platform centre), the actuator forces (positive in tension) and the tangent stiffness; "
         "text and --json show the same content.",
     )
-    add_model(p)
-    add_pose(p, what="unloaded passive coordinates")
-    add_actuators(p, compliance=False)
     add_load_options(p)
     add_passive_option(p)
     p.add_argument("--compliant-passive", action="store_true",
@@ -62,8 +50,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
 def run(args: argparse.Namespace) -> int:
     """Solve and print (text and --json show the same content)."""
-    robot = load_model(args)
-    q = parse_pose(robot, args.q)
+    robot, q = load_pose(args)
     compliant = args.compliant_passive or args.passive_stiffness is not None
     hybrid = mounted(robot, args)
     if hybrid is not None:
@@ -76,11 +63,8 @@ def run(args: argparse.Namespace) -> int:
         tool = statics_tool_block(hybrid, q, arm_q, heq, at=parse_at(args.at))
         payload = design_payload(robot) | {"passive_joints": list(robot.passive_joints),
                                            "passive_leg": "rigid", "tool": tool}
-        if args.json:
-            print(json_text(payload))
-        else:
-            labels = pose_labels(robot.passive_joints, robot.m) | tool_labels(hybrid)
-            print(render(payload, labels=labels), end="")
+        print_answer(payload, as_json=args.json,
+                     labels=pose_labels(robot.passive_joints, robot.m) | tool_labels(hybrid))
         return 0
     passive = parse_passive_stiffness(args.passive_stiffness) if compliant else None
     eq = loaded_equilibrium(robot, q, force=args.force, moment=args.moment, k=scalar_or_list(args.k),
@@ -93,9 +77,6 @@ def run(args: argparse.Namespace) -> int:
             payload["tangent_K_units"] = block_units("stiffness", list(eq.units))
         elif key == "tangent_C_cartesian":
             payload["tangent_C_cartesian_units"] = block_units("compliance", list(TWIST_UNITS))
-    if args.json:
-        print(json_text(payload))
-    else:
-        labels = pose_labels(robot.passive_joints, robot.m) | {"x_loaded": list(eq.coordinates)}
-        print(render(payload, labels=labels), end="")
+    print_answer(payload, as_json=args.json,
+                 labels=pose_labels(robot.passive_joints, robot.m) | {"x_loaded": list(eq.coordinates)})
     return 0

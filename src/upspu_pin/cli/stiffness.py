@@ -31,18 +31,8 @@ from upspu_pin.cli.mount_options import (
     tool_block,
     tool_labels,
 )
-from upspu_pin.cli.options import (
-    DeprecatedAlias,
-    add_actuators,
-    add_model,
-    add_pose,
-    design_payload,
-    load_model,
-    scalar_or_list,
-)
-from upspu_pin.cli.text import TWIST_UNITS, block_units, pose_labels, render
-from upspu_pin.description.axes import parse_pose
-from upspu_pin.io.json_text import json_text
+from upspu_pin.cli.options import DeprecatedAlias, add_pose_command, design_payload, load_pose, scalar_or_list
+from upspu_pin.cli.text import TWIST_UNITS, block_units, pose_labels, print_answer
 from upspu_pin.stiffness import registry
 from upspu_pin.stiffness.models import stiffness_models
 
@@ -52,17 +42,14 @@ KCM_AXES = ("pinocchio", "paper")
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Register the subcommand."""
-    p = sub.add_parser(
-        "stiffness",
-        help="TSM, KCM and DSM at one pose (and KSM, CCT, VJM with --models)",
+    p = add_pose_command(
+        sub, "stiffness",
+        summary="TSM, KCM and DSM at one pose (and KSM, CCT, VJM with --models)",
         description="Compute the paper's three stiffness models at passive coordinates q "
         "(SI units: m, rad; angles also in degrees, -15deg). KCM axes are [linear; angular] in "
         "LOCAL_WORLD_ALIGNED at the platform centre unless --kcm-axes paper. Text and --json "
         "show the same content.",
     )
-    add_model(p)
-    add_pose(p)
-    add_actuators(p)
     add_kcm_axes(p, default="pinocchio")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     add_extra_model_options(p)
@@ -81,8 +68,7 @@ def add_kcm_axes(parser: argparse.ArgumentParser, *, default: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Compute and print."""
-    robot = load_model(args)
-    q = parse_pose(robot, args.q)
+    robot, q = load_pose(args)
     k, c = scalar_or_list(args.k), scalar_or_list(args.c)
     hybrid = mounted(robot, args)
     tool: dict[str, object] | None = None
@@ -113,10 +99,7 @@ def run(args: argparse.Namespace) -> int:
     if hybrid is not None:
         payload["tool"] = tool
         labels |= tool_labels(hybrid)
-    if args.json:
-        print(json_text(payload))
-    else:
-        print(render(payload, labels=labels), end="")
+    print_answer(payload, as_json=args.json, labels=labels)
     return 0
 
 

@@ -31,6 +31,7 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from upspu_pin.io.json_text import json_text
 from upspu_pin.kinematics.jacobians import TWIST_AXES
 
 #: Digits of every printed number.
@@ -87,6 +88,14 @@ def render(payload: Mapping[str, Any], *, labels: Labels | None = None) -> str:
             rows and columns) or to ``(row_labels, column_labels)``.
     """
     return "\n".join(_section(payload, "", labels or {})) + "\n"
+
+
+def print_answer(payload: Mapping[str, Any], *, as_json: bool, labels: Labels | None = None) -> None:
+    """Print ``payload`` as one JSON object (``--json``), or as text with the same content."""
+    if as_json:
+        print(json_text(payload))
+    else:
+        print(render(payload, labels=labels), end="")
 
 
 def _section(node: Mapping[str, Any], path: str, labels: Labels) -> list[str]:
