@@ -68,3 +68,19 @@ def assert_resumes_to(whole: Any, problem: Any, tmp_path: Path, *, stop_at: int,
     np.testing.assert_array_equal(resumed.X, whole.X)
     np.testing.assert_array_equal(resumed.objectives, whole.objectives)
     np.testing.assert_array_equal(resumed.front, whole.front)
+
+
+def assert_a_client_gives_the_same_run(problem: Any, **options: Any) -> None:
+    """``optimize`` on a Dask client (two in-process workers) repeats the in-process run exactly."""
+    import numpy as np
+    import pytest
+
+    from upspu_pin.design import optimize
+
+    distributed = pytest.importorskip("distributed")
+    here = optimize(problem, **options)
+    with distributed.Client(processes=False, n_workers=2, threads_per_worker=1,
+                            dashboard_address=None) as client:
+        there = optimize(problem, client=client, **options)
+    np.testing.assert_array_equal(there.X, here.X)
+    np.testing.assert_array_equal(there.objectives, here.objectives)

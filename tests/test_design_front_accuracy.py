@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from design_problems import assert_resumes_to
+from design_problems import assert_a_client_gives_the_same_run, assert_resumes_to
 from upspu_pin.design.evaluate import evaluate_design
 from upspu_pin.design.optimize import optimize, pareto_front
 from upspu_pin.design.polish import SNAP, polish_budget, polish_front
@@ -157,12 +157,4 @@ def test_the_polish_leaves_categorical_parameters_alone() -> None:
 @pytest.mark.slow
 def test_a_dask_client_gives_the_same_polished_run() -> None:
     """The polish evaluates on the client too, with the same designs and figures as in-process."""
-    distributed = pytest.importorskip("distributed")
-    problem = _problem(PROBLEMS["bound"])
-    options = {"evaluations": 60, "population": 4, "seed": 7}
-    here = optimize(problem, **options)  # type: ignore[arg-type]
-    with distributed.Client(processes=False, n_workers=2, threads_per_worker=1,
-                            dashboard_address=None) as client:
-        there = optimize(problem, client=client, **options)  # type: ignore[arg-type]
-    np.testing.assert_array_equal(there.X, here.X)
-    np.testing.assert_array_equal(there.objectives, here.objectives)
+    assert_a_client_gives_the_same_run(_problem(PROBLEMS["bound"]), evaluations=60, population=4, seed=7)

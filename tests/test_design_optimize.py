@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import upspu_pin as up
-from design_problems import assert_resumes_to
+from design_problems import assert_a_client_gives_the_same_run, assert_resumes_to
 from upspu_pin.design import clearances, workspace_indices
 from upspu_pin.design.evaluate import evaluate_design
 from upspu_pin.design.optimize import optimize, pareto_front
@@ -160,12 +160,4 @@ def test_a_seeded_run_repeats_and_resumes_after_an_interruption(tmp_path: Path) 
 
 
 def test_a_dask_client_gives_the_same_run() -> None:
-    distributed = pytest.importorskip("distributed")
-    problem = _problem()
-    options = {"evaluations": 24, "population": 12, "seed": 9}
-    here = optimize(problem, **options)  # type: ignore[arg-type]
-    with distributed.Client(processes=False, n_workers=2, threads_per_worker=1,
-                            dashboard_address=None) as client:
-        there = optimize(problem, client=client, **options)  # type: ignore[arg-type]
-    np.testing.assert_array_equal(there.X, here.X)
-    np.testing.assert_array_equal(there.objectives, here.objectives)
+    assert_a_client_gives_the_same_run(_problem(), evaluations=24, population=12, seed=9)
