@@ -75,45 +75,46 @@ _READ = (
     "print(json.dumps(read_back(sys.argv[1], sys.argv[2] == 'zarr')))\n"
 )
 
-_REDUCE = (
-    "import json, resource, sys, time\n" + _HWM
-    + "import numpy as np, upspu_pin as up\n"
-    "from upspu_pin.batch import pose_grid\n"
-    "from upspu_pin.batch.reduce import sweep_reduce\n"
+def _reduction(setup: str, bins: str) -> str:
+    """A child that reduces over the robot ``r`` and grid ``g`` that ``setup`` makes, and prints its report.
+
+    The reduction: ``kcm_C_trace``, ``sigma_min`` and ``condition``, with ``bins``
+    (a dict literal) for its histograms; the report: the pose counts, the kernel,
+    the seconds, the memory, the trace's min/max/mean and argmin, the largest condition.
+    """
+    return (
+        "import json, resource, sys, time\n" + _HWM
+        + "import numpy as np, upspu_pin as up\n"
+        "from upspu_pin.batch import pose_grid\n"
+        "from upspu_pin.batch.reduce import sweep_reduce\n"
+        + setup
+        + "t = time.perf_counter()\n"
+        "red = sweep_reduce(r, g, quantities=['kcm_C_trace', 'sigma_min', 'condition'],\n"
+        f"                   bins={bins}, max_poses=g.size)\n"
+        "s = red['kcm_C_trace']\n"
+        "print(json.dumps({'poses': red.poses, 'valid': red.valid, 'kernel': red.kernel,\n"
+        "                  'seconds': time.perf_counter() - t, 'hwm_kb': hwm(),\n"
+        "                  'rss_kb': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss,\n"
+        "                  'kcm_C_trace': [s.min, s.max, s.mean], 'argmin_q': s.q_argmin.tolist(),\n"
+        "                  'condition_max': red['condition'].max}))\n"
+    )
+
+
+_REDUCE = _reduction(
     "count = int(sys.argv[1]); a = 1000; b = max(1, count // (a * 100))\n"
     "r = up.load('3ups_pu')\n"
     "g = pose_grid(r, {'z': f'0.2:1.2:{a}', 'theta2': f'-0.3:0.3:{b}', 'theta3': '-0.3:0.3:100'},\n"
-    "              max_poses=a * b * 100, stored=False)\n"
-    "t = time.perf_counter()\n"
-    "red = sweep_reduce(r, g, quantities=['kcm_C_trace', 'sigma_min', 'condition'],\n"
-    "                   bins={'kcm_C_trace': np.linspace(0, 2, 41)}, max_poses=g.size)\n"
-    "s = red['kcm_C_trace']\n"
-    "print(json.dumps({'poses': red.poses, 'valid': red.valid, 'kernel': red.kernel,\n"
-    "                  'seconds': time.perf_counter() - t, 'hwm_kb': hwm(),\n"
-    "                  'rss_kb': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss,\n"
-    "                  'kcm_C_trace': [s.min, s.max, s.mean], 'argmin_q': s.q_argmin.tolist()}))\n"
+    "              max_poses=a * b * 100, stored=False)\n",
+    "{'kcm_C_trace': np.linspace(0, 2, 41)}",
 )
 
-
-_WORKSPACE = (
-    "import json, resource, sys, time\n" + _HWM
-    + "import numpy as np, upspu_pin as up\n"
-    "from upspu_pin.batch import pose_grid\n"
-    "from upspu_pin.batch.reduce import sweep_reduce\n"
+_WORKSPACE = _reduction(
     "s = int(sys.argv[1]); r = up.load('6ups_ppps')\n"
     "axes = {'passive_px': f'-0.1:0.1:{s}', 'passive_py': f'-0.1:0.1:{s}',\n"
     "        'passive_pz': f'0.4:0.9:{s}', 'passive_rx': f'-0.3:0.3:{s}',\n"
     "        'passive_ry': f'-0.3:0.3:{s}', 'passive_rz': f'-0.3:0.3:{s}'}\n"
-    "g = pose_grid(r, axes, max_poses=s ** 6, stored=False)\n"
-    "t = time.perf_counter()\n"
-    "red = sweep_reduce(r, g, quantities=['kcm_C_trace', 'sigma_min', 'condition'],\n"
-    "                   bins={'condition': np.geomspace(1, 1e4, 41)}, max_poses=g.size)\n"
-    "s = red['kcm_C_trace']\n"
-    "print(json.dumps({'poses': red.poses, 'valid': red.valid, 'kernel': red.kernel,\n"
-    "                  'seconds': time.perf_counter() - t, 'hwm_kb': hwm(),\n"
-    "                  'rss_kb': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss,\n"
-    "                  'kcm_C_trace': [s.min, s.max, s.mean],\n"
-    "                  'condition_max': red['condition'].max}))\n"
+    "g = pose_grid(r, axes, max_poses=s ** 6, stored=False)\n",
+    "{'condition': np.geomspace(1, 1e4, 41)}",
 )
 
 
@@ -225,6 +226,15 @@ def mb(kb: object) -> str:
     return f"{int(str(kb)) / 1024:.0f} MB"
 
 
+def reduction_summary(report: dict[str, Any]) -> str:
+    """A reduction child's report as ``N poses (V valid, kernel K): T s (R M poses/s), memory; trace``."""
+    rate = int(report["poses"]) / float(report["seconds"])
+    return (f"{report['poses']:,} poses ({report['valid']:,} valid, kernel {report['kernel']}): "
+            f"{report['seconds']:.1f} s ({rate / 1e6:.2f} M poses/s), "
+            f"peak RSS {mb(report['rss_kb'])} (VmHWM {mb(report['hwm_kb'])}); "
+            f"kcm_C_trace min/max/mean {report['kcm_C_trace']}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--out-dir", default=None, help="where the big files go (default: a temp dir)")
@@ -263,19 +273,11 @@ def main() -> None:
                 os.unlink(out)
     if args.reduce_poses:
         report = child(_REDUCE, str(args.reduce_poses))
-        rate = int(report["poses"]) / float(report["seconds"])
-        print(f"reduction over {report['poses']:,} poses ({report['valid']:,} valid, kernel "
-              f"{report['kernel']}): {report['seconds']:.1f} s ({rate / 1e6:.2f} M poses/s), "
-              f"peak RSS {mb(report['rss_kb'])} (VmHWM {mb(report['hwm_kb'])}); "
-              f"kcm_C_trace min/max/mean {report['kcm_C_trace']}")
+        print(f"reduction over {reduction_summary(report)}")
     if args.workspace:
         report = child(_WORKSPACE, str(args.workspace))
-        rate = int(report["poses"]) / float(report["seconds"])
-        print(f"6-D workspace of 6ups_ppps, {args.workspace}^6 = {report['poses']:,} poses "
-              f"({report['valid']:,} valid, kernel {report['kernel']}): "
-              f"{report['seconds']:.1f} s ({rate / 1e6:.2f} M poses/s), peak RSS "
-              f"{mb(report['rss_kb'])} (VmHWM {mb(report['hwm_kb'])}); kcm_C_trace "
-              f"min/max/mean {report['kcm_C_trace']}, condition max {report['condition_max']}")
+        print(f"6-D workspace of 6ups_ppps, {args.workspace}^6 = {reduction_summary(report)}, "
+              f"condition max {report['condition_max']}")
 
 if __name__ == "__main__":
     main()
