@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from upspu_pin.figures.style import pyplot, save_png
+from upspu_pin.figures.style import figure_and_axes, pyplot, save_png
 
 if TYPE_CHECKING:
     from upspu_pin.figures.maps import StiffnessMap
@@ -65,11 +65,7 @@ def plot_pareto_front(
     Raises:
         OutputError: matplotlib is not installed.
     """
-    plt = pyplot()
-    if ax is None:
-        fig, ax = plt.subplots(figsize=(5.5, 4.2), layout="constrained")
-    else:
-        fig = ax.figure
+    fig, ax = figure_and_axes(ax, figsize=(5.5, 4.2))
     F = np.asarray(objectives, dtype=float)
     ok = np.asarray(feasible, dtype=bool)
     front = np.asarray(front, dtype=int)

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from upspu_pin.figures.maps import StiffnessMap
-from upspu_pin.figures.style import pyplot, save_png
+from upspu_pin.figures.style import figure_and_axes, pyplot, save_png
 
 #: The default condition numbers at which contour lines are drawn.
 CONDITION_LEVELS = (100.0, 1000.0)
@@ -59,14 +59,11 @@ def plot_stiffness_map(
     Raises:
         OutputError: matplotlib is not installed.
     """
+    fig, ax = figure_and_axes(ax, figsize=(5.6, 4.6))
     plt = pyplot()
     from matplotlib.colors import LogNorm
     from matplotlib.patches import Patch
 
-    if ax is None:
-        fig, ax = plt.subplots(figsize=(5.6, 4.6), layout="constrained")
-    else:
-        fig = ax.figure
     X0, Y0 = result.grid()
     X, Yd = _display(result.x.unit, X0), _display(result.y.unit, Y0)
     values = np.ma.masked_invalid(result.values)

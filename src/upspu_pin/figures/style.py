@@ -1,4 +1,4 @@
-"""Matplotlib, imported lazily on the Agg backend, and the one way figures are saved.
+"""Matplotlib, imported lazily on the Agg backend, a plot's figure and axes, and the one way to save a figure.
 
 matplotlib is optional (the ``plots`` extra). Only the plotting functions call
 :func:`pyplot`; computing a figure's data never imports it.
@@ -40,6 +40,20 @@ def pyplot() -> ModuleType:
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def figure_and_axes(ax: Any, *, figsize: tuple[float, float]) -> tuple[Any, Any]:
+    """The figure of ``ax`` and ``ax``; with ``ax=None``, a new figure of ``figsize`` [inch] and its axes.
+
+    The new figure's layout is matplotlib's ``"constrained"`` one.
+
+    Raises:
+        OutputError: matplotlib is not installed.
+    """
+    plt = pyplot()
+    if ax is None:
+        return plt.subplots(figsize=figsize, layout="constrained")  # type: ignore[no-any-return]
+    return ax.figure, ax
 
 
 def save_png(fig: Any, path: str | os.PathLike[str], *, dpi: int = DPI) -> None:
