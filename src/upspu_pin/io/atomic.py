@@ -33,11 +33,13 @@ import stat
 import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import IO
+from typing import IO, TypeVar
 
 from upspu_pin.errors import OutputError
 from upspu_pin.io import tempname
 from upspu_pin.io.target import os_reason, resolve_folder, resolve_target
+
+_Staged = TypeVar("_Staged", str, Path)  # a staging file's name, or a staging folder
 
 
 @contextlib.contextmanager
@@ -59,11 +61,7 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[IO[b
     """
     shown = os.fspath(path)
     dest, old = resolve_target(path)
-    tempname.remove_stale(dest)
-    try:
-        fd, tmp = tempname.create(dest)
-    except OSError as exc:
-        raise OutputError(shown, os_reason(exc)) from exc
+    fd, tmp = _staging(dest, shown, tempname.create)
     try:
         _copy_metadata(fd, old)
         with tempname.handle_of(fd, mode) as handle:
@@ -104,11 +102,7 @@ def atomic_folder(
     """
     shown = os.fspath(path)
     dest, _ = resolve_folder(path, problem=problem, accepted=accepted)
-    tempname.remove_stale(dest)
-    try:
-        fd, tmp = tempname.create_folder(dest)
-    except OSError as exc:
-        raise OutputError(shown, os_reason(exc)) from exc
+    fd, tmp = _staging(dest, shown, tempname.create_folder)
     try:
         yield tmp
         dest, exists = resolve_folder(path, problem=problem, accepted=accepted)  # again, just before
@@ -123,6 +117,19 @@ def atomic_folder(
         with contextlib.suppress(OSError):
             if tmp.is_dir() and not tmp.is_symlink():
                 shutil.rmtree(tmp)
+
+
+def _staging(dest: Path, shown: str, create: Callable[[Path], tuple[int, _Staged]]) -> tuple[int, _Staged]:
+    """What a killed writer left beside ``dest`` removed, a new staging file or folder from ``create``.
+
+    Raises:
+        OutputError: ``create`` fails (it names ``shown``, the path as the caller gave it).
+    """
+    tempname.remove_stale(dest)
+    try:
+        return create(dest)
+    except OSError as exc:
+        raise OutputError(shown, os_reason(exc)) from exc
 
 
 _RENAME_EXCHANGE = 2
