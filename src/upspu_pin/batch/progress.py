@@ -1,4 +1,4 @@
-"""A tiny progress bar on standard error, for long sweeps (no dependency)."""
+"""A tiny progress bar on standard error, for long sweeps (no dependency), and the status line it draws on."""
 
 from __future__ import annotations
 
@@ -9,7 +9,28 @@ from typing import TextIO
 from upspu_pin.errors import format_seconds
 
 
-class ProgressBar:
+class StatusLine:
+    """One line on ``stream`` (default standard error), rewritten in place; :meth:`close` ends it."""
+
+    def __init__(self, stream: TextIO | None = None) -> None:
+        self.stream = stream if stream is not None else sys.stderr
+        self._drawn = False
+
+    def draw(self, text: str) -> None:
+        """Put ``text`` in the line's place (after a carriage return)."""
+        self.stream.write("\r" + text)
+        self.stream.flush()
+        self._drawn = True
+
+    def close(self) -> None:
+        """End the line, if one was drawn."""
+        if self._drawn:
+            self.stream.write("\n")
+            self.stream.flush()
+            self._drawn = False
+
+
+class ProgressBar(StatusLine):
     """Call as ``bar(done, total)``; draws ``label [#####.....] 52% 1.2e+06/s ETA 3.1 s`` on one line.
 
     It draws at most every ``interval`` seconds, and only when ``stream``
@@ -25,14 +46,13 @@ class ProgressBar:
         force: bool = False,
         width: int = 30,
     ) -> None:
+        super().__init__(stream)
         self.label = label
-        self.stream = stream if stream is not None else sys.stderr
         self.interval = interval
         self.enabled = force or self.stream.isatty()
         self.width = width
         self._start = time.perf_counter()
         self._last = -float("inf")
-        self._drawn = False
         self._length = 0
 
     def __call__(self, done: int, total: int) -> None:
@@ -46,18 +66,8 @@ class ProgressBar:
         rate = done / max(now - self._start, 1e-9)
         bar = "#" * filled + "." * (self.width - filled)
         line = f"{self.label} [{bar}] {100 * fraction:3.0f}% {rate:.3g}/s{eta(done, total, rate)}"
-        self.stream.write("\r" + line.ljust(self._length))  # blanks over a longer last line
+        self.draw(line.ljust(self._length))  # blanks over a longer last line
         self._length = len(line)
-        self.stream.flush()
-        self._drawn = True
-
-    def close(self) -> None:
-        """End the bar's line, if one was drawn."""
-        if self._drawn:
-            self.stream.write("\n")
-            self.stream.flush()
-            self._drawn = False
-
 
 
 def eta(done: int, total: int, rate: float) -> str:

@@ -19,6 +19,7 @@ from typing import Any
 from upspu_pin.accuracy.calibration import calibrate
 from upspu_pin.accuracy.csv_table import read_measurements
 from upspu_pin.accuracy.identification import NOT_IN_STATICS
+from upspu_pin.batch.progress import StatusLine
 from upspu_pin.cli.fit_options import add_fit_options, fit_machine, sigma_pair, start_passive
 from upspu_pin.cli.options import add_model, design_payload, number, scalar_or_list
 from upspu_pin.cli.text import print_answer
@@ -115,18 +116,8 @@ def _bounds(items: list[str]) -> dict[str, tuple[float, float]]:
     return out
 
 
-class _Progress:
+class _Progress(StatusLine):
     """One line on standard error, rewritten after each evaluation of the fit."""
 
-    def __init__(self) -> None:
-        self._drawn = False
-
     def __call__(self, evaluations: int, chi2: float) -> None:
-        sys.stderr.write(f"\rcalibrate: evaluation {evaluations}, chi2 = {chi2:.6g}   ")
-        sys.stderr.flush()
-        self._drawn = True
-
-    def close(self) -> None:
-        if self._drawn:
-            sys.stderr.write("\n")
-            sys.stderr.flush()
+        self.draw(f"calibrate: evaluation {evaluations}, chi2 = {chi2:.6g}   ")
