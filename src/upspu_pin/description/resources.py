@@ -10,12 +10,12 @@ from __future__ import annotations
 import contextlib
 import errno
 import os
-import stat
 from collections.abc import Iterator
 from importlib import resources
 from pathlib import Path
 
 from upspu_pin.errors import ModelFileError
+from upspu_pin.io.target import file_kind
 
 #: The package that holds the xacro sources and the generated URDFs.
 URDF_PACKAGE = "upspu_pin.urdf"
@@ -44,13 +44,13 @@ def models_dir() -> Iterator[Path]:
         yield Path(path).parent
 
 
-_KINDS = (
-    (stat.S_ISDIR, "it is a folder, not a file"),
-    (stat.S_ISCHR, "it is a character device (such as /dev/null), not a model file"),
-    (stat.S_ISBLK, "it is a block device, not a model file"),
-    (stat.S_ISFIFO, "it is a FIFO (named pipe), not a model file; upspu-pin reads regular files only"),
-    (stat.S_ISSOCK, "it is a socket, not a model file"),
-)
+#: Why a path of each kind (:func:`upspu_pin.io.target.file_kind`) is no model file.
+_NOT_A_MODEL_FILE = {
+    "a folder": "it is a folder, not a file",
+    "a character device": "it is a character device (such as /dev/null), not a model file",
+    "a FIFO (named pipe)": "it is a FIFO (named pipe), not a model file; upspu-pin reads regular files only",
+    "not a regular file": "it is not a regular file",
+}
 
 
 def model_file_problem(path: str | os.PathLike[str]) -> str:
@@ -74,7 +74,7 @@ def model_file_problem(path: str | os.PathLike[str]) -> str:
         if exc.errno == errno.ENAMETOOLONG:
             return "the file name is too long"
         return f"cannot read it: {exc.strerror or exc}"
-    for test, reason in _KINDS:
-        if test(status.st_mode):
-            return reason
-    return "" if stat.S_ISREG(status.st_mode) else "it is not a regular file"
+    kind = file_kind(status.st_mode)
+    if kind == "a regular file":
+        return ""
+    return _NOT_A_MODEL_FILE.get(kind, f"it is {kind}, not a model file")
