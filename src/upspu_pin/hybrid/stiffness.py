@@ -44,7 +44,6 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from upspu_pin.errors import LoadCapacityError
 from upspu_pin.hybrid.kinematics import TOOL_FRAME, check_arm, hybrid_configuration, tool_kinematics
 from upspu_pin.hybrid.mount import HybridRobot
 from upspu_pin.hybrid.statics import leg_kinematics, tangent_stiffness
@@ -52,6 +51,7 @@ from upspu_pin.kinematics.coordinates import check_passive
 from upspu_pin.kinematics.jacobians import TWIST_AXES
 from upspu_pin.kinematics.validity import check_regular
 from upspu_pin.mechanics.actuators import DEFAULT_K, per_leg
+from upspu_pin.mechanics.congruence import check_stable, load_distribution
 from upspu_pin.mechanics.loads import applied_wrench
 from upspu_pin.mechanics.small_linalg import symmetrize
 from upspu_pin.stiffness.models import stiffness_models
@@ -248,14 +248,9 @@ def tool_congruence_stiffness(
     tool = tool_kinematics(hybrid, x)
     n_p = hybrid.parallel.n
     load = tool.J.T @ wrench
-    K_legs = legs.J.T @ (kq[:, None] * legs.J)
-    tau = kq * (legs.J @ np.linalg.solve(K_legs, load[:n_p]))
+    tau = load_distribution(legs.J, kq, load[:n_p])
     K, K_el, K_g, K_load = tangent_stiffness(hybrid, legs, tool, k=kq, tau=tau, wrench=wrench)
-    sym = symmetrize(K)
-    eig = np.linalg.eigvalsh(sym)
-    if not eig[0] > 1e-12 * abs(eig[-1]):
-        raise LoadCapacityError("unstable", load_fraction=float("nan"), residual=float("nan"), iterations=0,
-                                joint="smallest eigenvalue of K_CCT", value=float(eig[0]))
+    check_stable(symmetrize(K))
     C = np.linalg.inv(K)
     return ToolCongruenceStiffness(
         K=K, C=C, K_elastic=K_el, K_geometric=K_g, K_load=K_load,

@@ -35,11 +35,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from upspu_pin.description.robot import Robot
-from upspu_pin.errors import LoadCapacityError, ParameterError
+from upspu_pin.errors import ParameterError
 from upspu_pin.kinematics.coordinates import check_passive
 from upspu_pin.kinematics.validity import check_pose, check_regular
 from upspu_pin.mechanics.actuators import DEFAULT_K, per_leg
 from upspu_pin.mechanics.chain_kinematics import chain_kinematics
+from upspu_pin.mechanics.congruence import check_stable, load_distribution
 from upspu_pin.mechanics.loads import applied_wrench
 from upspu_pin.mechanics.small_linalg import symmetrize
 
@@ -120,9 +121,8 @@ def congruence_stiffness(
     check_pose(robot, qp, lengths=kin.lengths, leg_vectors=kin.vectors)
     check_regular(np.linalg.svd(kin.J, compute_uv=False))
     K_el = kin.J.T @ (kq[:, None] * kin.J)
-    generalised = kin.Js.T @ wrench
     if actuator_forces is None:
-        tau = kq * (kin.J @ np.linalg.solve(K_el, generalised))
+        tau = load_distribution(kin.J, kq, kin.Js.T @ wrench)
     else:
         tau = np.asarray(actuator_forces, dtype=float)
         if tau.shape != (robot.m,) or not np.isfinite(tau).all():
@@ -130,12 +130,7 @@ def congruence_stiffness(
     K_g = np.tensordot(tau, kin.H, axes=1)
     K_load = -np.tensordot(wrench, kin.Js_dx, axes=1)
     K = symmetrize(K_el + K_g)
-    eig = np.linalg.eigvalsh(K)
-    if not eig[0] > 1e-12 * abs(eig[-1]):  # negative or zero: the load buckles the structure
-        raise LoadCapacityError(
-            "unstable", load_fraction=float("nan"), residual=float("nan"), iterations=0,
-            joint="smallest eigenvalue of K_CCT", value=float(eig[0]),
-        )
+    check_stable(K)
     C = symmetrize(np.linalg.inv(K))
     return CongruenceStiffness(
         K=K, C=C, K_elastic=symmetrize(K_el), K_g=symmetrize(K_g), K_load=K_load,
