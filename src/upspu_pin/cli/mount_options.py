@@ -207,23 +207,23 @@ def add_hybrid_sweep_options(parser: argparse.ArgumentParser) -> None:
                         help="with --mount: a moment [N m], world axes, for the stiffness ratio")
 
 
-def run_hybrid_sweep(robot: Robot, hybrid: HybridRobot, args: argparse.Namespace, out: str) -> int:
-    """``sweep --mount``: passive and arm axes in ``--grid``, the tool-tip compliance to ``out``.
+def hybrid_grid_values(
+    robot: Robot, hybrid: HybridRobot, args: argparse.Namespace
+) -> tuple[dict[str, Any], dict[str, float]]:
+    """The values of each coordinate of ``hybrid`` that ``--grid`` and ``--arm-q`` give.
 
-    Arm joints not in ``--grid`` take their ``--arm-q`` value; passive axes
-    not given stay at the home pose. ``--workers`` threads (default 1).
+    Passive axes not in ``--grid`` take the home pose of ``robot`` (the
+    parallel module); arm joints not in it take their ``--arm-q`` value.
+
+    Returns:
+        ``{coordinate: values}`` [m, rad] for :func:`upspu_pin.hybrid.sweep.hybrid_grid`, and the
+        passive axes filled in at the home pose (``{axis: value}``).
 
     Raises:
-        ParameterError: A bad grid, a kernel other than ``auto``, or ``out`` not .csv/.npz.
+        ParameterError: A bad ``--grid`` item, or arm joints in neither ``--grid`` nor ``--arm-q``.
     """
     from upspu_pin.hybrid.axes import parse_coordinates
-    from upspu_pin.hybrid.export import SUFFIXES, write_result
-    from upspu_pin.hybrid.sweep import hybrid_grid, hybrid_sweep
 
-    if not out.endswith(SUFFIXES):
-        raise ParameterError("--out", out, f"a file name ending in {' or '.join(SUFFIXES)} with --mount")
-    if args.kernel != "auto":
-        raise ParameterError("--kernel", args.kernel, "auto with --mount (the hybrid sweep is per pose)")
     given = parse_coordinates(hybrid, args.grid, option="--grid")
     passive = {j: v for j, v in given.items() if j not in hybrid.arm_joints}
     filled = fill_unset(robot, passive, option="--grid")
@@ -237,6 +237,26 @@ def run_hybrid_sweep(robot: Robot, hybrid: HybridRobot, args: argparse.Namespace
                                  f"the arm joints ({', '.join(unset)}) in --grid, or --arm-q for them")
         arm_q = parse_arm_q(hybrid, args.arm_q)
         values |= {j: [float(arm_q[hybrid.arm_joints.index(j)])] for j in unset}
+    return values, filled
+
+
+def run_hybrid_sweep(robot: Robot, hybrid: HybridRobot, args: argparse.Namespace, out: str) -> int:
+    """``sweep --mount``: passive and arm axes in ``--grid``, the tool-tip compliance to ``out``.
+
+    Arm joints not in ``--grid`` take their ``--arm-q`` value; passive axes
+    not given stay at the home pose. ``--workers`` threads (default 1).
+
+    Raises:
+        ParameterError: A bad grid, a kernel other than ``auto``, or ``out`` not .csv/.npz.
+    """
+    from upspu_pin.hybrid.export import SUFFIXES, write_result
+    from upspu_pin.hybrid.sweep import hybrid_grid, hybrid_sweep
+
+    if not out.endswith(SUFFIXES):
+        raise ParameterError("--out", out, f"a file name ending in {' or '.join(SUFFIXES)} with --mount")
+    if args.kernel != "auto":
+        raise ParameterError("--kernel", args.kernel, "auto with --mount (the hybrid sweep is per pose)")
+    values, filled = hybrid_grid_values(robot, hybrid, args)
     qp, qa = hybrid_grid(hybrid, values, max_poses=args.max_poses)
     result = hybrid_sweep(hybrid, qp, qa, k=scalar_or_list(args.k), force=args.force or (0.0, 0.0, 0.0),
                           moment=args.moment or (0.0, 0.0, 0.0), full=args.full,

@@ -23,7 +23,7 @@ from upspu_pin.accuracy.measurements import WRENCH_COLUMNS, Machine
 from upspu_pin.accuracy.plan import CRITERIA, candidate_table, plan_measurements
 from upspu_pin.batch.grid import pose_grid
 from upspu_pin.cli.fit_options import add_fit_options, fit_machine, sigma_pair, start_passive
-from upspu_pin.cli.mount_options import parse_arm_q
+from upspu_pin.cli.mount_options import hybrid_grid_values
 from upspu_pin.cli.options import add_model, count, design_payload, number, scalar_or_list
 from upspu_pin.cli.text import print_answer
 from upspu_pin.description.axes import fill_unset, parse_assignments
@@ -119,26 +119,10 @@ def _poses(robot: Robot, machine: Machine, args: argparse.Namespace) -> np.ndarr
         fill_unset(robot, given, option="--grid")  # a robot without a home pose must give every axis
         grid = pose_grid(robot, given, max_poses=MAX_CANDIDATES)
         return grid.q
-    from upspu_pin.hybrid.axes import parse_coordinates
     from upspu_pin.hybrid.sweep import hybrid_grid
 
-    hybrid = machine
-    given = parse_coordinates(hybrid, args.grid, option="--grid")
-    passive = {j: v for j, v in given.items() if j not in hybrid.arm_joints}
-    values: dict[str, Any] = {j: v.values for j, v in passive.items()}
-    values |= {j: [v] for j, v in fill_unset(robot, passive, option="--grid").items()}
-    values |= {j: v.values for j, v in given.items() if j in hybrid.arm_joints}
-    unset = [j for j in hybrid.arm_joints if j not in values]
-    if unset:
-        if not args.arm_q:
-            raise ParameterError(
-                "--grid",
-                " ".join(args.grid),
-                f"the arm joints ({', '.join(unset)}) in --grid, or --arm-q for them",
-            )
-        arm_q = parse_arm_q(hybrid, args.arm_q)
-        values |= {j: [float(arm_q[hybrid.arm_joints.index(j)])] for j in unset}
-    qp, qa = hybrid_grid(hybrid, values, max_poses=MAX_CANDIDATES)
+    values, _ = hybrid_grid_values(robot, machine, args)
+    qp, qa = hybrid_grid(machine, values, max_poses=MAX_CANDIDATES)
     return np.hstack([qp, qa])
 
 
