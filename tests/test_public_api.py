@@ -5,6 +5,8 @@ from __future__ import annotations
 import importlib
 import inspect
 import pkgutil
+import subprocess
+import sys
 import typing
 
 import pytest
@@ -88,3 +90,16 @@ def test_no_public_function_takes_more_than_eight_parameters() -> None:
                 if count > MAX_PARAMETERS:
                     wide.append(f"{module.__name__}.{label}: {count}")  # type: ignore[attr-defined]
     assert not wide, wide
+
+
+@pytest.mark.slow
+def test_import_leaves_scipy_optimize_and_stats_to_the_calls_that_use_them() -> None:
+    """``import upspu_pin`` (every command's start) does not load scipy.optimize or scipy.stats.
+
+    They cost about 0.5 s at import; calibration, placement and the calibration plot import
+    them where they run.
+    """
+    code = ("import sys, upspu_pin, upspu_pin.cli\n"
+            "print(*(m in sys.modules for m in ('scipy.optimize', 'scipy.stats')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "False"]

@@ -29,10 +29,9 @@ from __future__ import annotations
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from scipy import optimize, stats
 
 from upspu_pin.accuracy.identification import (
     IdentificationModel,
@@ -45,6 +44,9 @@ from upspu_pin.accuracy.measurements import DISPLACEMENT_COLUMNS, Machine, Measu
 from upspu_pin.errors import ConvergenceError, MissingOptionError, ParameterError, UnidentifiableError
 from upspu_pin.mechanics.actuators import DEFAULT_K
 from upspu_pin.mechanics.passive_leg import PassiveLegStiffness
+
+if TYPE_CHECKING:
+    from scipy import optimize  # imported where it runs: scipy.optimize and .stats cost 0.5 s at import
 
 #: A combination with a singular value below this times the largest is not identified (numerical rank).
 RANK_RTOL = 1e-8
@@ -400,6 +402,8 @@ def _fit(
 
     lo = model.parameters.lower / scale
     hi = model.parameters.upper / scale
+    from scipy import optimize
+
     try:
         fitted = optimize.least_squares(
             residual,
@@ -434,6 +438,8 @@ def _calibration(
     weights: np.ndarray,
     fitted: optimize.OptimizeResult,
 ) -> Calibration:
+    from scipy import stats
+
     params = model.parameters
     scale = params.start
     theta = fitted.x * scale

@@ -31,7 +31,6 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from scipy.optimize import differential_evolution
 
 from upspu_pin.accuracy.compensation import Progress, path_targets, path_wrenches, uncompensated_error
 from upspu_pin.accuracy.paths import coordinate_names, resolve_name
@@ -160,6 +159,8 @@ def place_path(
         if progress is not None:
             progress(min(count[0], total), total)
         return value
+
+    from scipy.optimize import differential_evolution  # here: scipy.optimize costs 0.3 s at import
 
     zero = np.clip(np.zeros(len(index)), box[:, 0], box[:, 1])
     popsize = search.popsize

@@ -17,7 +17,6 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from scipy import stats
 
 from upspu_pin.errors import ParameterError
 from upspu_pin.figures.style import pyplot, save_png
@@ -50,6 +49,8 @@ def confidence_ellipse(
         raise ParameterError(
             "covariance", covariance, f"positive definite (its smallest eigenvalue is {w[0]:g})"
         )
+    from scipy import stats  # here: scipy.stats costs 0.5 s at import
+
     radius = np.sqrt(stats.chi2.ppf(confidence, 2))
     t = np.linspace(0, 2 * np.pi, points)
     circle = np.stack([np.cos(t), np.sin(t)])
@@ -140,6 +141,8 @@ def _ellipse(ax: Any, cal: Any, i: int, j: int, truth: Sequence[float] | None, *
 def _interval(ax: Any, cal: Any, truth: Sequence[float] | None) -> None:
     value = float(np.asarray(cal.value)[0])
     std = float(np.sqrt(np.asarray(cal.covariance)[0, 0]))
+    from scipy import stats
+
     z = float(stats.norm.ppf(0.5 + cal.confidence / 2))
     ax.errorbar(
         [0],
