@@ -10,6 +10,16 @@ import upspu_pin as up
 VARIANT_NAMES = tuple(up.VARIANTS)
 
 
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Run the slow tests first (a stable sort: the order within each tier is the files').
+
+    pytest-xdist hands tests out in this order, so the long ones (seconds to a minute each)
+    start early on every worker and the many short ones fill in the end: the whole suite
+    ends sooner than when a minute-long test starts last.
+    """
+    items.sort(key=lambda item: item.get_closest_marker("slow") is None)
+
+
 @pytest.fixture(scope="session")
 def robots() -> dict[str, up.Robot]:
     """Every registered variant, loaded once."""
