@@ -3,7 +3,8 @@ r"""The generated numba kernel of every variant: flops a pose (counted), through
 Run: ``python benchmarks/bench_kernel.py [--poses 1000000] [--repeats 3] [--peak-gflops 83.2]``,
 ``python benchmarks/bench_kernel.py --ir [VARIANT...]`` for the check of the machine code,
 ``python benchmarks/bench_kernel.py --trig [--poses 1000000]`` for what polynomial sines and
-cosines change.
+cosines change, ``python benchmarks/bench_kernel.py --cold [VARIANT...] [--repeats 3]`` for the
+cold compile times.
 
 * **Flops, counted.** The generated module's functions are run as plain
   Python (their ``py_func``) on values that count every floating-point
@@ -24,6 +25,15 @@ cosines change.
   code (``<N x double>``): the lane loops, which LLVM turns into straight
   SIMD code. ``llvm.*`` intrinsics that become instructions (sqrt, fabs,
   floor, copysign, fma) are not calls; ``llvm.sin`` and the like are.
+* ``--cold``: the cold compile of each variant's two kernels, each in a fresh
+  process with a private, empty numba cache and kernel folder: the first
+  one-pose sweep with ``kernel="numba"`` (``kernel``: writes the module,
+  compiles it and writes numba's cache), then the first with ``full=True``
+  (``kernel_full``, compiled on its own), then the same two in a second fresh
+  process on that cache (the load), best of ``--repeats``, the variants
+  interleaved round by round. numba's own split of the first compile (its
+  typing and lowering passes, and LLVM's optimisation, which runs under its
+  "LLVM lock") is printed beside it.
 * ``--trig``: the kernel's inline sines and cosines against the x87's
   80-bit ``np.sin``/``np.cos`` (ulps), and every output of the sweep with the
   kernel as it is against the same kernel with libm's ``math.sin``/``math.cos``:
@@ -286,6 +296,55 @@ def check_ir(names: list[str]) -> None:
             print(run.stdout.strip())
 
 
+_COLD_CHILD = (
+    "import sys, time, numpy as np, upspu_pin as up\n"
+    "from numba.core import event\n"
+    "sys.path.insert(0, sys.argv[2]); import bench_kernel as b\n"
+    "r = up.load(sys.argv[1]); q = np.zeros((1, r.n)) + b.middle(r)\n"
+    "up.sweep(r, q, kernel='numpy', workers=1)\n"
+    "times = []\n"
+    "for full in (False, True):\n"
+    "    with event.install_recorder('numba:llvm_lock') as rec:\n"
+    "        start = time.perf_counter()\n"
+    "        up.sweep(r, q, kernel='numba', workers=1, full=full)\n"
+    "        times.append(time.perf_counter() - start)\n"
+    "    depth, since, held = 0, 0.0, 0.0\n"
+    "    for stamp, e in rec.buffer:  # the lock is reentrant: the outermost holds only\n"
+    "        if e.is_start:\n"
+    "            depth, since = depth + 1, (stamp if depth == 0 else since)\n"
+    "        else:\n"
+    "            depth -= 1\n"
+    "            held += (stamp - since) if depth == 0 else 0.0\n"
+    "    times.append(held)\n"
+    "print(' '.join(f'{t:.3f}' for t in times))\n"
+)
+
+
+def cold_table(names: list[str], repeats: int) -> None:
+    """Cold compile and cache load of each variant's two kernels, in fresh processes (see ``--cold``)."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    best: dict[str, list[float]] = {name: [math.inf] * 6 for name in names}
+    for index in range(repeats):
+        for name in (names if index % 2 == 0 else list(reversed(names))):
+            with tempfile.TemporaryDirectory() as cache:
+                env = dict(os.environ, NUMBA_CACHE_DIR=cache, UPSPU_KERNEL_DIR=os.path.join(cache, "k"))
+                figures = []
+                for _ in ("compile", "load"):
+                    run = subprocess.run([sys.executable, "-c", _COLD_CHILD, name, here], env=env,
+                                         capture_output=True, text=True, check=True)
+                    figures.append([float(v) for v in run.stdout.split()])
+            cold, load = figures
+            row = [cold[0], cold[1], cold[2], cold[3], load[0], load[2]]
+            best[name] = [min(a, b) for a, b in zip(best[name], row)]
+    print(f"cold compile [s] in a fresh process and an empty numba cache, best of {repeats} "
+          "interleaved (LLVM: the part under numba's LLVM lock); load: a second process on that cache")
+    print(f"{'variant':<10} {'kernel':>7} {'(LLVM)':>7} {'full':>7} {'(LLVM)':>7} {'load':>6} "
+          f"{'load full':>9}")
+    for name in names:
+        b = best[name]
+        print(f"{name:<10} {b[0]:>7.2f} {b[1]:>7.2f} {b[2]:>7.2f} {b[3]:>7.2f} {b[4]:>6.2f} {b[5]:>9.2f}")
+
+
 _LIBM = "{s} = math.sin({x})\n{c} = math.cos({x})"
 
 
@@ -362,9 +421,12 @@ def main() -> None:
     parser.add_argument("--peak-gflops", type=float, default=83.2)
     parser.add_argument("--ir", nargs="*", metavar="VARIANT")
     parser.add_argument("--trig", action="store_true")
+    parser.add_argument("--cold", nargs="*", metavar="VARIANT")
     args = parser.parse_args()
     if args.ir is not None:
         check_ir(args.ir or list(up.VARIANTS))
+    elif args.cold is not None:
+        cold_table(args.cold or list(up.VARIANTS), args.repeats)
     elif args.trig:
         trig_table(args.poses)
     else:

@@ -46,7 +46,7 @@ from upspu_pin.kinematics import validity as _validity
 #: Poses per block (SIMD lanes of the loops).
 LANES = 32
 #: Version of the generated code; part of every module's name.
-VERSION = 8
+VERSION = 9
 #: The largest ``|gamma / (beta - alpha)|`` of a Jacobi pair that a lane rotates by the series of
 #: :func:`_series_rotation` (above it, by the exact rotation).
 SMALL_ANGLE = 1e-3
@@ -182,8 +182,11 @@ class _Layout:
         self.J = self._take(m * n)
         self.D = self._take(3 * m)
         self.RHO = self._take(m)
-        self.A = self._take(n * n)
-        self.NRM = self._take(n)
+        # A and its column norms, column by column: column j of A is the n + 2 rows from
+        # COL + j (n + 2): its n entries, its squared norm, and g, a Jacobi pair's gamma from its
+        # test to its rotation (:func:`_sweep_function` passes a column as one 1-D view)
+        self.stride = n + 2
+        self.COL = self._take(n * self.stride)
         self.TOT = self._take(1)
         self.SMIN = self._take(1)
         self.SMAX = self._take(1)
@@ -198,7 +201,14 @@ class _Layout:
         self.OST = self._take(1)
         self.UN = self._take(1)
         self.SG = self._take(1)
-        self.G = self._take(1)  # a Jacobi pair's gamma, from its test to its rotation
+
+    def a(self, i: int, j: int) -> int:
+        """The row of entry (i, j) of A."""
+        return self.COL + j * self.stride + i
+
+    def nrm(self, j: int) -> int:
+        """The row of the squared norm of column j of A."""
+        return self.COL + j * self.stride + self.n
 
     def _take(self, rows: int) -> int:
         start = self.size
@@ -458,7 +468,7 @@ def _init_function(s: Structure, lay: _Layout) -> list[str]:
             r[k][j] = x[k][j]
     for i in range(n):  # A = R^T
         for j in range(n):
-            out.append(f"        {_row(lay.A + i * n + j)} = {r[j][i]}")
+            out.append(f"        {_row(lay.a(i, j))} = {r[j][i]}")
     out.append(f"        {_row(lay.TOT)} = tot")
     return out
 
@@ -473,9 +483,9 @@ def _singular_vectors(s: Structure, lay: _Layout, weights: dict[str, str]) -> li
     ``sum_a v{i}_a v{j}_a w{a}`` is ``scale`` times entry (i, j) of V Sigma^-2 V^T.
     """
     n = s.n
-    lines = [f"        iw{a} = 1.0 / ({_row(lay.NRM + a)} * {_row(lay.NRM + a)})" for a in range(n)]
+    lines = [f"        iw{a} = 1.0 / ({_row(lay.nrm(a))} * {_row(lay.nrm(a))})" for a in range(n)]
     lines += [f"        {prefix}{a} = {scale} * iw{a}" for prefix, scale in weights.items() for a in range(n)]
-    return lines + [f"        v{i}_{a} = {_row(lay.A + i * n + a)}" for i in range(n) for a in range(n)]
+    return lines + [f"        v{i}_{a} = {_row(lay.a(i, a))}" for i in range(n) for a in range(n)]
 
 
 def _off(a: int, b: int) -> str:
@@ -572,7 +582,15 @@ def _sweep_function(s: Structure, lay: _Layout) -> list[str]:
     * else both, and each lane takes its own.
 
     It returns the number of (lane, pair) rotations, so 0 means that every
-    pair of every lane is orthogonal to the tolerance: converged. Measured
+    pair of every lane is orthogonal to the tolerance: converged.
+
+    The pair's code is written once, not once a pair: ``_pair_test``,
+    ``_pair_exact`` and ``_pair_series`` take the two columns as 1-D views of
+    the scratch (:class:`_Layout`: a column's entries, its squared norm and
+    the pair's g are rows of one view, at constant offsets), and ``_sweep``
+    loops over the pairs. The lane loops, and so the numbers, are those of
+    one pair's code written out, but numba types and lowers about n^3 lines
+    fewer (its front end, not LLVM, is most of a cold compile). Measured
     (8192 random poses around each variant's home, 32-pose blocks): after the
     QR step, 3ups_pu's second sweep has angles below 1e-7, and 89-100 % of the
     (block, pair) cases of the third and later sweeps of the other variants
@@ -581,31 +599,45 @@ def _sweep_function(s: Structure, lay: _Layout) -> list[str]:
     version before) were measured 0-8 % slower overall, so there are none.
     """
     n = s.n
-    a_ = [[f"a{i}_{j}" for j in range(n)] for i in range(n)]
-    out = [_DECORATOR, "def _sweep(W):", "    rotated = 0", "    for lane in range(L):"]
+    col = [[f"a{i}_{c}" for c in range(2)] for i in range(n)]
+    views = ("X", "Y")
+    load = [f"{col[i][c]} = {views[c]}[{i * LANES} + lane]" for i in range(n) for c in (0, 1)]
+    load += [f"n{c} = {views[c]}[{n * LANES} + lane]" for c in (0, 1)]
+    store = [f"{views[c]}[{i * LANES} + lane] = {col[i][c]}" for i in range(n) for c in (0, 1)]
+    store += [f"{views[c]}[{n * LANES} + lane] = n{c}" for c in (0, 1)]
+    g_row = f"Y[{(n + 1) * LANES} + lane]"
+    out = [_DECORATOR, "def _pair_test(X, Y):", "    count = 0", "    large = 0", "    for lane in range(L):"]
+    out += ["        " + line for line in load]
+    out += ["        g = " + " + ".join(f"{col[i][0]} * {col[i][1]}" for i in range(n)),
+            f"        {g_row} = g", f"        {_off(0, 1)}", "        d = n1 - n0",
+            "        count += 1 if off else 0",
+            f"        large += 1 if off and not ({_SMALL}) else 0",
+            "    return count, large"]
+    for name, large in (("_pair_exact", True), ("_pair_series", False)):
+        out += ["", "", _DECORATOR, f"def {name}(X, Y):", "    for lane in range(L):"]
+        out += ["        " + line for line in load]
+        out += [f"        g = {g_row}"]
+        out += _rotation_lines(0, 1, col, "        ", large=large)
+        out += ["        " + line for line in store]
+    first, step = lay.COL * LANES, lay.stride * LANES
+    out += ["", "", _DECORATOR, "def _sweep(W):", "    rotated = 0", "    for lane in range(L):"]
     for j in range(n):
-        out.append(f"        {_row(lay.NRM + j)} = " + " + ".join(
-            f"{_row(lay.A + i * n + j)} * {_row(lay.A + i * n + j)}" for i in range(n)))
-    for a in range(n - 1):
-        for b in range(a + 1, n):
-            load = [f"{a_[i][c]} = {_row(lay.A + i * n + c)}" for i in range(n) for c in (a, b)]
-            load += [f"n{a} = {_row(lay.NRM + a)}", f"n{b} = {_row(lay.NRM + b)}"]
-            dot = "g = " + " + ".join(f"{a_[i][a]} * {a_[i][b]}" for i in range(n))
-            store = [f"{_row(lay.A + i * n + c)} = {a_[i][c]}" for i in range(n) for c in (a, b)]
-            store += [f"{_row(lay.NRM + a)} = n{a}", f"{_row(lay.NRM + b)} = n{b}"]
-            out += ["    count = 0", "    large = 0", "    for lane in range(L):"]
-            out += ["        " + line for line in load]
-            out += [f"        {dot}", f"        {_row(lay.G)} = g", f"        {_off(a, b)}",
-                    f"        d = n{b} - n{a}",
-                    "        count += 1 if off else 0",
-                    f"        large += 1 if off and not ({_SMALL}) else 0"]
-            for branch, large in (("if large", True), ("elif count", False)):
-                out += [f"    {branch}:", "        rotated += count", "        for lane in range(L):"]
-                out += ["            " + line for line in load]
-                out += [f"            g = {_row(lay.G)}"]
-                out += _rotation_lines(a, b, a_, "            ", large=large)
-                out += ["            " + line for line in store]
-    out.append("    return rotated")
+        out.append(f"        {_row(lay.nrm(j))} = " + " + ".join(
+            f"{_row(lay.a(i, j))} * {_row(lay.a(i, j))}" for i in range(n)))
+    out += [
+        "    for a in range(N - 1):",
+        f"        X = W[{first} + a * {step}:{first} + (a + 1) * {step}]",
+        "        for b in range(a + 1, N):",
+        f"            Y = W[{first} + b * {step}:{first} + (b + 1) * {step}]",
+        "            count, large = _pair_test(X, Y)",
+        "            if large:",
+        "                rotated += count",
+        "                _pair_exact(X, Y)",
+        "            elif count:",
+        "                rotated += count",
+        "                _pair_series(X, Y)",
+        "    return rotated",
+    ]
     return out
 
 
@@ -617,7 +649,7 @@ def _sigma_function(s: Structure, lay: _Layout) -> list[str]:
     """
     n = s.n
     out = [_DECORATOR, "def _extremes(W):", "    for lane in range(L):"]
-    out += [f"        s{j} = {_row(lay.NRM + j)}" for j in range(n)]
+    out += [f"        s{j} = {_row(lay.nrm(j))}" for j in range(n)]
     out.append("        hi = s0")
     out.append("        lo = s0")
     for j in range(1, n):
@@ -636,28 +668,27 @@ def _screen_function(s: Structure, lay: _Layout) -> list[str]:
     (:func:`~upspu_pin.kinematics.validity.singular`), and whether a leg
     lies outside its U's safe cone (:func:`~upspu_pin.kinematics.validity.u_near`
     of the cosine ``(d_i . z_i) / rho_i``): the sweep solves those poses' U angles.
+
+    One loop over the joints (and one over the legs) calls each function at
+    one place, so numba inlines it once, not once a joint or leg.
     """
-    n, m = s.n, s.m
-    out = [_DECORATOR, "def _screen(W, geom):"]
-    out += [f"    lo{j} = geom.lower[{j}]\n    hi{j} = geom.upper[{j}]" for j in range(n)]
-    out += [f"    ll{i} = geom.length_lower[{i}]\n    lu{i} = geom.length_upper[{i}]\n"
-            f"    cn{i} = geom.u_cone_cos[{i}]" for i in range(m)]
-    out += [f"    z{i}_{a} = geom.u_zero_directions[{i}, {a}]" for i in range(m) for a in range(3)]
-    out.append("    for lane in range(L):")
-    out.append("        bad = False")
-    out += [f"        bad = bad | _outside({_row(lay.TH + j)}, lo{j}, hi{j})" for j in range(n)]
-    out.append(f"        {_row(lay.OJL)} = 1.0 if bad else 0.0")
-    out.append("        bad = False")
-    for i in range(m):
-        out.append(f"        bad = bad | _outside({_row(lay.RHO + i)}, ll{i}, lu{i})")
-    out.append(f"        {_row(lay.OST)} = 1.0 if bad else 0.0")
-    out.append("        bad = False")
-    for i in range(m):
-        dot = " + ".join(f"z{i}_{a} * {_row(lay.D + 3 * i + a)}" for a in range(3))
-        out.append(f"        bad = bad | _u_near(({dot}) / {_row(lay.RHO + i)}, cn{i})")
-    out.append(f"        {_row(lay.UN)} = 1.0 if bad else 0.0")
-    out.append(f"        {_row(lay.SG)} = 1.0 if _singular({_row(lay.SMIN)}, {_row(lay.SMAX)}) else 0.0")
-    out.append(f"        {_row(lay.COND)} = {_row(lay.SMAX)} / {_row(lay.SMIN)}")
+    def row(r: int, index: str = "") -> str:  # row r (+ index rows) of the lane
+        return f"W[{r * LANES}{index} + lane]"
+
+    out = [_DECORATOR, "def _screen(W, geom):", "    z = geom.u_zero_directions",
+           "    for lane in range(L):", "        bad = False", "        for j in range(N):",
+           f"            bad = bad | _outside({row(lay.TH, ' + j * L')}, geom.lower[j], geom.upper[j])",
+           f"        {row(lay.OJL)} = 1.0 if bad else 0.0", "        bad = False",
+           "        for i in range(M):",
+           f"            bad = bad | _outside({row(lay.RHO, ' + i * L')}, geom.length_lower[i], "
+           "geom.length_upper[i])",
+           f"        {row(lay.OST)} = 1.0 if bad else 0.0", "        bad = False",
+           "        for i in range(M):"]
+    dot = " + ".join(f"z[i, {a}] * {row(lay.D + a, ' + 3 * i * L')}" for a in range(3))
+    out += [f"            bad = bad | _u_near(({dot}) / {row(lay.RHO, ' + i * L')}, geom.u_cone_cos[i])",
+            f"        {row(lay.UN)} = 1.0 if bad else 0.0",
+            f"        {row(lay.SG)} = 1.0 if _singular({row(lay.SMIN)}, {row(lay.SMAX)}) else 0.0",
+            f"        {row(lay.COND)} = {row(lay.SMAX)} / {row(lay.SMIN)}"]
     return out
 
 
@@ -732,6 +763,24 @@ def _models_function(s: Structure, lay: _Layout) -> list[str]:
     return out + _joint_lines(s, lay, False, "wk") + _cartesian_lines(s, lay, False, "wc")
 
 
+def _copy_lines(target: str, first: int, shape: tuple[int, ...], *, flag: bool = False,
+                indent: str = "        ") -> list[str]:
+    """Lines that copy rows from ``first`` (row-major over ``shape``) to ``target[b, ...]``, at ``lane``.
+
+    A loop over each axis, not a line per entry: numba types and lowers one
+    store, whatever the shape. ``flag``: the row is a 0.0 / 1.0 flag, stored
+    as a bool.
+    """
+    value = f"W[{first * LANES}{{}} + lane]" + (" != 0.0" if flag else "")
+    if not shape:
+        return [f"{indent}{target}[b] = {value.format('')}"]
+    if len(shape) == 1:
+        return [f"{indent}for i in range({shape[0]}):",
+                f"{indent}    {target}[b, i] = {value.format(' + i * L')}"]
+    return [f"{indent}for i in range({shape[0]}):", f"{indent}    for j in range({shape[1]}):",
+            f"{indent}        {target}[b, i, j] = {value.format(f' + (i * {shape[1]} + j) * L')}"]
+
+
 def _store_function(s: Structure, lay: _Layout) -> list[str]:
     """The block's results -> the output arrays (lanes below ``width``; leg vectors at u_near lanes only).
 
@@ -740,73 +789,59 @@ def _store_function(s: Structure, lay: _Layout) -> list[str]:
     n, m = s.n, s.m
     out = [_DECORATOR, "def _store(W, start, width, out, leg_vectors, u_near):",
            "    for lane in range(width):", "        b = start + lane"]
-    for i in range(m):
-        out.append(f"        out.leg_lengths[b, {i}] = {_row(lay.RHO + i)}")
-    for i in range(n):
-        out.append(f"        out.tsm_C_diag[b, {i}] = {_row(lay.TSM + i)}")
-    for i in range(6):
-        out.append(f"        out.kcm_C_diag[b, {i}] = {_row(lay.KCM + i)}")
-    out += [f"        out.tsm_C_trace[b] = {_row(lay.TR)}",
-            f"        out.kcm_C_trace[b] = {_row(lay.TR + 1)}",
-            f"        out.sigma_sq_sum[b] = {_row(lay.TOT)}",
-            f"        out.sigma_min[b] = {_row(lay.SMIN)}",
-            f"        out.condition[b] = {_row(lay.COND)}",
-            f"        out.outside_joint_limits[b] = {_row(lay.OJL)} != 0.0",
-            f"        out.outside_strokes[b] = {_row(lay.OST)} != 0.0",
-            f"        out.singular[b] = {_row(lay.SG)} != 0.0",
-            f"        u_near[b] = {_row(lay.UN)} != 0.0",
-            # the leg vectors of the poses whose U angles the sweep solves only (few)
-            f"        if {_row(lay.UN)} != 0.0:"]
-    for i in range(m):
-        for a in range(3):
-            out.append(f"            leg_vectors[b, {i}, {a}] = {_row(lay.D + 3 * i + a)}")
+    out += _copy_lines("out.leg_lengths", lay.RHO, (m,))
+    out += _copy_lines("out.tsm_C_diag", lay.TSM, (n,))
+    out += _copy_lines("out.kcm_C_diag", lay.KCM, (6,))
+    for key, row in (("tsm_C_trace", lay.TR), ("kcm_C_trace", lay.TR + 1), ("sigma_sq_sum", lay.TOT),
+                     ("sigma_min", lay.SMIN), ("condition", lay.COND)):
+        out += _copy_lines(f"out.{key}", row, ())
+    for key, row in (("out.outside_joint_limits", lay.OJL), ("out.outside_strokes", lay.OST),
+                     ("out.singular", lay.SG), ("u_near", lay.UN)):
+        out += _copy_lines(key, row, (), flag=True)
+    # the leg vectors of the poses whose U angles the sweep solves only (few)
+    out.append(f"        if {_row(lay.UN)} != 0.0:")
+    out += _copy_lines("leg_vectors", lay.D, (m, 3), indent="            ")
     out += ["", "", _DECORATOR, "def _store_full(W, start, width, out):",
             "    for lane in range(width):", "        b = start + lane"]
-    for i in range(n):
-        for j in range(n):
-            for key, row in (("tsm_C", lay.TSM_C), ("tsm_K", lay.TSM_K)):
-                out.append(f"        out.{key}[b, {i}, {j}] = {_row(row + i * n + j)}")
-    for i in range(6):
-        for j in range(6):
-            out.append(f"        out.kcm_C[b, {i}, {j}] = {_row(lay.KCM_C + 6 * i + j)}")
+    out += _copy_lines("out.tsm_C", lay.TSM_C, (n, n))
+    out += _copy_lines("out.tsm_K", lay.TSM_K, (n, n))
+    out += _copy_lines("out.kcm_C", lay.KCM_C, (6, 6))
     return out
 
 
-def _svd_function(s: Structure) -> list[str]:
-    """``_svd``: :func:`_sweep_function`'s sweeps until one rotates nothing (at most ``_MAX_SWEEPS``)."""
-    return ['@numba.njit(cache=True, error_model="numpy", nogil=True)', "def _svd(W):",
-            "    for _ in range(_MAX_SWEEPS):",
-            "        if _sweep(W) == 0:",
-            "            return"]
+def _flat(lines: list[str]) -> list[str]:
+    """A driver's lines with its steps written out: ``_block_kinematics(...)`` and ``_svd(W)``.
+
+    ``_svd(W)`` is :func:`_sweep_function`'s sweeps until one rotates nothing
+    (at most ``_MAX_SWEEPS``). The drivers call the steps themselves, not
+    functions that call them: numba links a callee's code into its caller's
+    and LLVM optimizes it again there, once a level of calls.
+    """
+    out = []
+    for line in lines:
+        indent = line[:len(line) - len(line.lstrip())]
+        step = line.strip()
+        if step == "_block_kinematics(q, start, width, W, geom)":
+            out += [indent + "_load(q, start, width, W)", indent + "_trig(W)",
+                    indent + "_kinematics(W, geom)"]
+        elif step == "_svd(W)":
+            out += [indent + "for _ in range(_MAX_SWEEPS):", indent + "    if _sweep(W) == 0:",
+                    indent + "        break"]
+        else:
+            out.append(line)
+    return out
 
 
 def _store_kinematics_function(s: Structure, lay: _Layout) -> list[str]:
     n, m = s.n, s.m
     out = [_DECORATOR, "def _store_kinematics(W, start, width, P, Q, Js, J, lengths, leg_vectors):",
            "    for lane in range(width):", "        b = start + lane"]
-    for i in range(3):
-        out.append(f"        P[b, {i}] = {_row(lay.P + i)}")
-        for j in range(3):
-            out.append(f"        Q[b, {i}, {j}] = {_row(lay.Q + 3 * i + j)}")
-    for i in range(6):
-        for j in range(n):
-            out.append(f"        Js[b, {i}, {j}] = {_row(lay.JS + i * n + j)}")
-    for i in range(m):
-        out.append(f"        lengths[b, {i}] = {_row(lay.RHO + i)}")
-        for a in range(3):
-            out.append(f"        leg_vectors[b, {i}, {a}] = {_row(lay.D + 3 * i + a)}")
-        for j in range(n):
-            out.append(f"        J[b, {i}, {j}] = {_row(lay.J + i * n + j)}")
+    for target, row, shape in (("P", lay.P, (3,)), ("Q", lay.Q, (3, 3)), ("Js", lay.JS, (6, n)),
+                               ("lengths", lay.RHO, (m,)), ("leg_vectors", lay.D, (m, 3)),
+                               ("J", lay.J, (m, n))):
+        out += _copy_lines(target, row, shape)
     return out
 
-
-_BLOCK_KINEMATICS = '''\
-@numba.njit(cache=True, error_model="numpy", nogil=True)
-def _block_kinematics(q, start, width, W, geom):
-    _load(q, start, width, W)
-    _trig(W)
-    _kinematics(W, geom)
-'''
 
 _KINEMATICS = '''\
 @numba.njit(cache=True, error_model="numpy", nogil=True)
@@ -877,7 +912,7 @@ def _driver(name: str, *, full: bool) -> str:
         "        _store(W, start, width, out, leg_vectors, u_near)",
         *only("        _store_full(W, start, width, out)"),
     ]
-    return "\n".join(lines) + "\n"
+    return "\n".join(_flat(lines)) + "\n"
 
 
 def module_source(s: Structure, *, tol: float, max_sweeps: int) -> str:
@@ -897,14 +932,13 @@ def module_source(s: Structure, *, tol: float, max_sweeps: int) -> str:
         _models_function(s, lay),
         _store_function(s, lay),
         _store_kinematics_function(s, lay),
-        _svd_function(s),
     ]
     head = _HEADER.format(version=VERSION, key=s.key, lanes=LANES, n=s.n, m=s.m, size=lay.size,
                           tol2=tol * tol, small2=SMALL_ANGLE * SMALL_ANGLE, max_sweeps=max_sweeps,
                           rule=rule_hash())
     body = "\n\n\n".join("\n".join(part) for part in parts)
-    drivers = [_BLOCK_KINEMATICS, _driver("kernel", full=False), _driver("kernel_full", full=True),
-               _KINEMATICS]
+    drivers = [_driver("kernel", full=False), _driver("kernel_full", full=True),
+               "\n".join(_flat(_KINEMATICS.splitlines())) + "\n"]
     return head + "\n\n" + body + "\n\n\n" + "\n\n".join(drivers)
 
 
