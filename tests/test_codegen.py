@@ -134,6 +134,33 @@ def test_a_sweep_without_full_matrices_compiles_none_of_their_code(joints: tuple
                 assert not literals, f"{name} calls {call.func.id} with a literal {literals[0].value!r}"
 
 
+@pytest.mark.parametrize("joints", [("Pz", "Rx", "Ry"), ("Px", "Py", "Pz", "Rx", "Ry", "Rz")])
+def test_the_code_numba_compiles_does_not_grow_with_the_jacobi_pairs(joints: tuple[str, ...]) -> None:
+    """A cold compile is mostly numba typing and lowering each line, and LLVM optimizing a
+    callee's code again in each caller: the Jacobi pair's code is written once (not once a
+    pair), each output array is stored by one loop, and the drivers call the steps themselves."""
+    source = codegen.module_source(codegen.Structure(m=len(joints), joints=joints, platform=""),
+                                   tol=1e-14, max_sweeps=30)
+    assert source.count("r = 1.0 / math.sqrt(2.0 * h * w)") == 1  # the exact rotation: 1 pair's
+    assert source.count("u = g / d") == 2  # the series: in the exact pair's code and the series'
+    calls = _calls(source)
+    generated = set(calls)
+
+    def callees(name: str) -> set[str]:
+        return {c.func.id for c in calls[name] if isinstance(c.func, ast.Name) and c.func.id in generated}
+
+    pair = {"_pair_test", "_pair_exact", "_pair_series"}
+    assert callees("_sweep") == pair
+    for driver in ("kernel", "kernel_full", "kinematics"):
+        for step in callees(driver):
+            assert callees(step) <= (pair if step == "_sweep" else set()), (driver, step)
+    functions = {node.name: node for node in ast.parse(source).body if isinstance(node, ast.FunctionDef)}
+    for name, targets in (("_store", 13), ("_store_full", 3), ("_store_kinematics", 6)):
+        stores = [node for node in ast.walk(functions[name]) if isinstance(node, ast.Assign)
+                  and isinstance(node.targets[0], ast.Subscript)]
+        assert len(stores) == targets, name  # one store an output array
+
+
 def _run_lines(lines: list[str], x: np.ndarray, y: np.ndarray) -> dict[str, object]:
     """Run generated lines of one lane on scalars: columns x, y as x0.. and y0.., their norms and g."""
     scope: dict[str, object] = {"math": math, "_TOL2": 1e-28, "_SMALL2": codegen.SMALL_ANGLE ** 2,

@@ -668,27 +668,28 @@ def _screen_function(s: Structure, lay: _Layout) -> list[str]:
     (:func:`~upspu_pin.kinematics.validity.singular`), and whether a leg
     lies outside its U's safe cone (:func:`~upspu_pin.kinematics.validity.u_near`
     of the cosine ``(d_i . z_i) / rho_i``): the sweep solves those poses' U angles.
-
-    One loop over the joints (and one over the legs) calls each function at
-    one place, so numba inlines it once, not once a joint or leg.
     """
-    def row(r: int, index: str = "") -> str:  # row r (+ index rows) of the lane
-        return f"W[{r * LANES}{index} + lane]"
-
-    out = [_DECORATOR, "def _screen(W, geom):", "    z = geom.u_zero_directions",
-           "    for lane in range(L):", "        bad = False", "        for j in range(N):",
-           f"            bad = bad | _outside({row(lay.TH, ' + j * L')}, geom.lower[j], geom.upper[j])",
-           f"        {row(lay.OJL)} = 1.0 if bad else 0.0", "        bad = False",
-           "        for i in range(M):",
-           f"            bad = bad | _outside({row(lay.RHO, ' + i * L')}, geom.length_lower[i], "
-           "geom.length_upper[i])",
-           f"        {row(lay.OST)} = 1.0 if bad else 0.0", "        bad = False",
-           "        for i in range(M):"]
-    dot = " + ".join(f"z[i, {a}] * {row(lay.D + a, ' + 3 * i * L')}" for a in range(3))
-    out += [f"            bad = bad | _u_near(({dot}) / {row(lay.RHO, ' + i * L')}, geom.u_cone_cos[i])",
-            f"        {row(lay.UN)} = 1.0 if bad else 0.0",
-            f"        {row(lay.SG)} = 1.0 if _singular({row(lay.SMIN)}, {row(lay.SMAX)}) else 0.0",
-            f"        {row(lay.COND)} = {row(lay.SMAX)} / {row(lay.SMIN)}"]
+    n, m = s.n, s.m
+    out = [_DECORATOR, "def _screen(W, geom):"]
+    out += [f"    lo{j} = geom.lower[{j}]\n    hi{j} = geom.upper[{j}]" for j in range(n)]
+    out += [f"    ll{i} = geom.length_lower[{i}]\n    lu{i} = geom.length_upper[{i}]\n"
+            f"    cn{i} = geom.u_cone_cos[{i}]" for i in range(m)]
+    out += [f"    z{i}_{a} = geom.u_zero_directions[{i}, {a}]" for i in range(m) for a in range(3)]
+    out.append("    for lane in range(L):")
+    out.append("        bad = False")
+    out += [f"        bad = bad | _outside({_row(lay.TH + j)}, lo{j}, hi{j})" for j in range(n)]
+    out.append(f"        {_row(lay.OJL)} = 1.0 if bad else 0.0")
+    out.append("        bad = False")
+    for i in range(m):
+        out.append(f"        bad = bad | _outside({_row(lay.RHO + i)}, ll{i}, lu{i})")
+    out.append(f"        {_row(lay.OST)} = 1.0 if bad else 0.0")
+    out.append("        bad = False")
+    for i in range(m):
+        dot = " + ".join(f"z{i}_{a} * {_row(lay.D + 3 * i + a)}" for a in range(3))
+        out.append(f"        bad = bad | _u_near(({dot}) / {_row(lay.RHO + i)}, cn{i})")
+    out.append(f"        {_row(lay.UN)} = 1.0 if bad else 0.0")
+    out.append(f"        {_row(lay.SG)} = 1.0 if _singular({_row(lay.SMIN)}, {_row(lay.SMAX)}) else 0.0")
+    out.append(f"        {_row(lay.COND)} = {_row(lay.SMAX)} / {_row(lay.SMIN)}")
     return out
 
 
