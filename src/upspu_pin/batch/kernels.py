@@ -33,7 +33,8 @@ KERNELS = ("auto", "numba", "numpy")
 #: bits whenever and on whichever thread it runs (the two kernels agree only to rounding,
 #: about 1e-15). At 10^6 poses numpy takes about 1.4 s (1.1-1.4 us a pose, 3ups_pu, one core)
 #: and numba about 0.15 s once loaded (0.2-0.5 s from its disk cache); its first use compiles it,
-#: 8-25 s once per structure, said through ``notify``.
+#: 5-21 s once per structure (version 9 of the generated code, a loaded 2-core VM), said
+#: through ``notify``.
 AUTO_NUMBA_FROM = 1_000_000
 #: The one line said (through a ``notify`` callback) before numba compiles.
 COMPILE_MESSAGE = "compiling the numba kernel (first use; cached afterwards) ..."
