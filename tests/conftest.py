@@ -2,12 +2,48 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 import upspu_pin as up
 
 VARIANT_NAMES = tuple(up.VARIANTS)
+
+
+TESTS = Path(__file__).resolve().parent
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Compile the variants' numba kernels once per run of the whole suite, before the tests.
+
+    In a run of the whole suite (no paths or just ``tests``, the slow tier included) on the
+    controlling process -- not on each pytest-xdist worker -- ``upspu-pin warmup`` compiles
+    both kernels of every variant into numba's cache, one structure a core, where every test
+    then loads them: without it, the tests and the README's ``upspu-pin warmup`` block compiled
+    the same kernels two or three times, on both workers at once. Tests of a cold compile use
+    caches of their own (``NUMBA_CACHE_DIR``/``UPSPU_KERNEL_DIR`` in ``tmp_path``).
+    ``UPSPU_TEST_WARMUP=0`` turns it off.
+    """
+    from upspu_pin.batch.kernels import numba_available
+
+    whole = all(Path(arg).resolve() == TESTS for arg in config.args) or not config.args
+    slow = "not slow" not in (config.option.markexpr or "")
+    if (hasattr(config, "workerinput") or not whole or not slow or config.option.collectonly
+            or os.environ.get("UPSPU_TEST_WARMUP") == "0" or not numba_available()):
+        return
+    start = time.perf_counter()
+    done = subprocess.run([sys.executable, "-m", "upspu_pin", "warmup"], capture_output=True,
+                          text=True, check=False)
+    said = f"numba kernels warmed up in {time.perf_counter() - start:.1f} s"
+    if done.returncode:  # the tests then compile them themselves (and fail where it is broken)
+        said = f"upspu-pin warmup failed ({done.returncode}): {done.stderr.strip()[-300:]}"
+    print(said, file=sys.stderr)
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
