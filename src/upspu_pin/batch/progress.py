@@ -34,7 +34,7 @@ class ProgressBar(StatusLine):
     """Call as ``bar(done, total)``; draws ``label [#####.....] 52% 1.2e+06/s ETA 3.1 s`` on one line.
 
     It draws at most every ``interval`` seconds, and only when ``stream``
-    is a terminal unless ``force`` is True. :meth:`close` ends the line.
+    is a terminal unless ``force`` is True. :meth:`StatusLine.close` ends the line.
     """
 
     def __init__(
