@@ -155,3 +155,13 @@ def test_six_and_seven_axis_arms_match_the_statics(name: str) -> None:
     w = 1e-6 * np.array([1.0, -2.0, 1.5, 0.3, -0.2, 0.5])
     eq = hybrid_equilibrium(hybrid, q, arm_q, force=w[:3], moment=w[3:])
     assert np.abs(eq.deflection - tc.C @ w).max() < 1e-6 * np.abs(tc.C @ w).max()
+
+
+def test_a_tool_load_that_buckles_the_arm_is_refused_with_its_eigenvalue(hybrid: HybridRobot) -> None:
+    """The tool-tip CCT under a load its joints cannot hold: LoadCapacityError, not an indefinite K."""
+    small = tool_congruence_stiffness(hybrid, Q, ARM_Q, force=[0.0, 0.0, -1.0], k=K_LEGS)
+    assert np.linalg.eigvalsh(small.K + small.K.T)[0] > 0  # the control: a small load is carried
+    with pytest.raises(up.LoadCapacityError) as info:
+        tool_congruence_stiffness(hybrid, Q, ARM_Q, force=[0.0, 0.0, -1e3], k=K_LEGS)
+    assert info.value.reason == "unstable" and info.value.value < 0
+    assert f"{info.value.value:g}" in str(info.value)

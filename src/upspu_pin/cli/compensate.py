@@ -17,9 +17,8 @@ from upspu_pin.accuracy.compensation import COMPENSATION_TOL, compensate
 from upspu_pin.batch.progress import ProgressBar
 from upspu_pin.cli.options import scalar_or_list
 from upspu_pin.cli.path_options import add_path_options, machine, path_and_wrench, write_table
-from upspu_pin.cli.text import render
+from upspu_pin.cli.text import print_answer
 from upspu_pin.hybrid.mount import HybridRobot
-from upspu_pin.io.json_text import json_text
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -62,8 +61,6 @@ def run(args: argparse.Namespace) -> int:
         "summary": comp.summary(), "seconds_per_point": seconds / len(comp.targets),
         "preload_count": int(comp.preload.shape[1]),
     }
-    print(json_text(payload) if args.json else render(payload, labels={"k": list(comp.legs)}), end="")
-    if args.json:
-        print()
+    print_answer(payload, as_json=args.json, labels={"k": list(comp.legs)})
     print(f"{args.out}: {len(comp.targets)} targets compensated", file=sys.stderr)
     return 0
