@@ -61,6 +61,21 @@ def _sincos(x: float) -> tuple[float, float]:
     return (-s0 if quad >= 2.0 else s0), (-c0 if (quad == 1.0) | (quad == 2.0) else c0)
 
 
+@numba.njit(inline="always", **_JIT)
+def _leg_row(q00: float, q02: float, q10: float, q11: float, q12: float, q20: float, q21: float,
+             q22: float, s0: float, s1: float, s2: float, b0: float, b1: float, b2: float, z: float,
+             ca: float, sa: float) -> tuple[float, float, float]:
+    """One leg's row of J_rigid: r = Q r', d = P + r - B, u = d / |d|, and the row
+    (u_z, (r x u)_x, (r x u).(0, ca, sa))."""
+    rx = q00 * s0 + q02 * s2
+    ry = q10 * s0 + q11 * s1 + q12 * s2
+    rz = q20 * s0 + q21 * s1 + q22 * s2
+    dx, dy, dz = rx - b0, ry - b1, z + rz - b2
+    inv = 1.0 / math.sqrt(dx * dx + dy * dy + dz * dz)
+    ux, uy, uz = dx * inv, dy * inv, dz * inv
+    return uz, ry * uz - rz * uy, ca * (rz * ux - rx * uz) + sa * (rx * uy - ry * ux)
+
+
 @numba.njit(parallel=True, **_JIT)
 def peer(q: np.ndarray, base: np.ndarray, socket: np.ndarray, k: float, c: float,
          out: np.ndarray) -> None:
@@ -86,31 +101,13 @@ def peer(q: np.ndarray, base: np.ndarray, socket: np.ndarray, k: float, c: float
         q00, q02 = cb, sb
         q10, q11, q12 = sa * sb, ca, -sa * cb
         q20, q21, q22 = -ca * sb, sa, ca * cb
-        # leg 0..2: r = Q r', d = P + r - B, u = d / |d|, row (u_z, (r x u)_x, (r x u).(0, ca, sa))
-        rx = q00 * s00 + q02 * s02
-        ry = q10 * s00 + q11 * s01 + q12 * s02
-        rz = q20 * s00 + q21 * s01 + q22 * s02
-        dx, dy, dz = rx - b00, ry - b01, z + rz - b02
-        inv = 1.0 / math.sqrt(dx * dx + dy * dy + dz * dz)
-        ux, uy, uz = dx * inv, dy * inv, dz * inv
-        j00, j01 = uz, ry * uz - rz * uy
-        j02 = ca * (rz * ux - rx * uz) + sa * (rx * uy - ry * ux)
-        rx = q00 * s10 + q02 * s12
-        ry = q10 * s10 + q11 * s11 + q12 * s12
-        rz = q20 * s10 + q21 * s11 + q22 * s12
-        dx, dy, dz = rx - b10, ry - b11, z + rz - b12
-        inv = 1.0 / math.sqrt(dx * dx + dy * dy + dz * dz)
-        ux, uy, uz = dx * inv, dy * inv, dz * inv
-        j10, j11 = uz, ry * uz - rz * uy
-        j12 = ca * (rz * ux - rx * uz) + sa * (rx * uy - ry * ux)
-        rx = q00 * s20 + q02 * s22
-        ry = q10 * s20 + q11 * s21 + q12 * s22
-        rz = q20 * s20 + q21 * s21 + q22 * s22
-        dx, dy, dz = rx - b20, ry - b21, z + rz - b22
-        inv = 1.0 / math.sqrt(dx * dx + dy * dy + dz * dz)
-        ux, uy, uz = dx * inv, dy * inv, dz * inv
-        j20, j21 = uz, ry * uz - rz * uy
-        j22 = ca * (rz * ux - rx * uz) + sa * (rx * uy - ry * ux)
+        # the legs' rows of J_rigid
+        j00, j01, j02 = _leg_row(q00, q02, q10, q11, q12, q20, q21, q22, s00, s01, s02,
+                                    b00, b01, b02, z, ca, sa)
+        j10, j11, j12 = _leg_row(q00, q02, q10, q11, q12, q20, q21, q22, s10, s11, s12,
+                                    b10, b11, b12, z, ca, sa)
+        j20, j21, j22 = _leg_row(q00, q02, q10, q11, q12, q20, q21, q22, s20, s21, s22,
+                                    b20, b21, b22, z, ca, sa)
         # adj(J) (the cofactors, transposed) and det J
         a00 = j11 * j22 - j12 * j21
         a01 = j02 * j21 - j01 * j22

@@ -1,45 +1,18 @@
 """Named results of the stiffness models, carrying their axes, frames and units.
 
-The result classes are frozen dataclasses whose ``__init__`` fills the
-instance's ``__dict__`` directly (:func:`_fills_its_dict`), where the one
-generated for a frozen dataclass calls ``object.__setattr__`` once per field,
-about 0.6 µs more per object on the per-pose path. Its parameters are the
-fields, in order, with their defaults (tested); the fields are declared once,
-in the class.
+The result classes are frozen dataclasses with a hand-written ``__init__``
+(a dataclass keeps an ``__init__`` its class defines): it fills the
+instance's ``__dict__`` directly, where the one generated for a frozen
+dataclass calls ``object.__setattr__`` once per field, about 0.6 µs more per
+object on the per-pose path. Its parameters are the fields, in order, with
+their defaults (tested).
 """
 
 from __future__ import annotations
 
-import dataclasses
-import sys
 from dataclasses import dataclass
-from typing import Any, TypeVar
 
 import numpy as np
-
-_T = TypeVar("_T")
-
-
-def _fills_its_dict(cls: type[_T]) -> type[_T]:
-    """Give the frozen dataclass ``cls`` an ``__init__`` that fills the instance's ``__dict__``.
-
-    Its parameters are the fields, in order, with their defaults. It is
-    compiled from the field list, as :mod:`dataclasses` compiles its own
-    ``__init__``: ``d = self.__dict__`` and one ``d[name] = name`` per field.
-    """
-    fields = dataclasses.fields(cls)  # type: ignore[arg-type]
-    defaults = {f"_default_{f.name}": f.default for f in fields if f.default is not dataclasses.MISSING}
-    params = ", ".join(f.name if f.default is dataclasses.MISSING else f"{f.name}=_default_{f.name}"
-                       for f in fields)
-    body = "".join(f"\n    d[{f.name!r}] = {f.name}" for f in fields)
-    scope: dict[str, Any] = vars(sys.modules[cls.__module__]) | defaults  # the annotations' names
-    local: dict[str, Any] = {}
-    exec(f"def __init__(self, {params}):\n    d = self.__dict__{body}", scope, local)
-    init = local["__init__"]
-    init.__qualname__ = f"{cls.__qualname__}.__init__"
-    init.__annotations__ = {f.name: f.type for f in fields} | {"return": "None"}
-    setattr(cls, "__init__", init)  # noqa: B010 (mypy refuses assigning to a method)
-    return cls
 
 
 class _ComplianceFigures:
@@ -58,7 +31,6 @@ class _ComplianceFigures:
         return float(np.trace(self.C))
 
 
-@_fills_its_dict
 @dataclass(frozen=True)
 class JointStiffness(_ComplianceFigures):
     """A stiffness model in passive coordinates (TSM or DSM).
@@ -81,9 +53,26 @@ class JointStiffness(_ComplianceFigures):
     k: np.ndarray
     scale: float = 1.0
 
+    def __init__(
+        self,
+        model: str,
+        K: np.ndarray,
+        C: np.ndarray,
+        axes: tuple[str, ...],
+        units: tuple[str, ...],
+        k: np.ndarray,
+        scale: float = 1.0,
+    ) -> None:
+        d = self.__dict__
+        d["model"] = model
+        d["K"] = K
+        d["C"] = C
+        d["axes"] = axes
+        d["units"] = units
+        d["k"] = k
+        d["scale"] = scale
 
 
-@_fills_its_dict
 @dataclass(frozen=True)
 class CartesianCompliance(_ComplianceFigures):
     """Zhang's kinetostatic compliance (KCM): a 6 × 6 Cartesian compliance.
@@ -109,9 +98,15 @@ class CartesianCompliance(_ComplianceFigures):
     order: str
     c: np.ndarray
 
+    def __init__(self, C: np.ndarray, axes: tuple[str, ...], frame: str, order: str, c: np.ndarray) -> None:
+        d = self.__dict__
+        d["C"] = C
+        d["axes"] = axes
+        d["frame"] = frame
+        d["order"] = order
+        d["c"] = c
 
 
-@_fills_its_dict
 @dataclass(frozen=True)
 class StiffnessModels:
     """The three models of the paper at one pose, from one Jacobian evaluation.
@@ -134,6 +129,24 @@ class StiffnessModels:
     kcm: CartesianCompliance
     dsm: JointStiffness
 
+    def __init__(
+        self,
+        q: np.ndarray,
+        leg_lengths: np.ndarray,
+        J: np.ndarray,
+        sigma: np.ndarray,
+        tsm: JointStiffness,
+        kcm: CartesianCompliance,
+        dsm: JointStiffness,
+    ) -> None:
+        d = self.__dict__
+        d["q"] = q
+        d["leg_lengths"] = leg_lengths
+        d["J"] = J
+        d["sigma"] = sigma
+        d["tsm"] = tsm
+        d["kcm"] = kcm
+        d["dsm"] = dsm
 
     @property
     def sigma_min(self) -> float:
