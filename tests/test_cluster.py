@@ -143,12 +143,12 @@ def test_a_failed_task_leaves_nothing_at_the_destination(
     fill = Pipeline.fill
     lock = threading.Lock()
 
-    def failing(self: Pipeline, q: np.ndarray, *args: Any) -> None:
+    def failing(self: Pipeline, q: np.ndarray, *args: Any, **kwargs: Any) -> None:
         with lock:  # the last block of the store is 1 x 7 x 5 = 35 poses
             bad = q.shape[0] == 35 if bad_chunk == "last" else q[0].tolist() == grid.rows(0, 1)[0].tolist()
         if bad:
             raise RuntimeError("boom")
-        fill(self, q, *args)
+        fill(self, q, *args, **kwargs)
 
     monkeypatch.setattr(Pipeline, "fill", failing)  # the workers run in this process
     with pytest.raises(RuntimeError, match="boom"):

@@ -101,11 +101,11 @@ def test_a_failed_stream_leaves_the_old_file_and_no_spool(
     fill = Pipeline.fill
     calls: list[int] = []
 
-    def failing(self: Pipeline, *args: object) -> None:
+    def failing(self: Pipeline, *args: object, **kwargs: object) -> None:
         calls.append(1)
         if len(calls) == 3:
             raise RuntimeError("boom")
-        fill(self, *args)  # type: ignore[arg-type]
+        fill(self, *args, **kwargs)  # type: ignore[arg-type]
 
     monkeypatch.setattr(Pipeline, "fill", failing)
     for name in ("out.npz", "out.csv"):
@@ -293,3 +293,70 @@ def test_big_output_arrays_start_on_huge_pages_and_are_plain_arrays_otherwise() 
         array[...] = i % 2
     for i, array in enumerate(out):
         assert (array == i % 2).all(), Outputs._fields[i]
+
+
+def test_grid_rows_into_a_buffer_are_the_rows() -> None:
+    grid = PoseGrid(axes=("a", "b", "c"), values=(np.arange(3.0), np.arange(4.0) / 7, np.arange(5.0) / 3),
+                    units=("m", "rad", "rad"))
+    buffer = np.full((60, 3), np.nan)
+    for start, stop in ((0, 60), (7, 31), (59, 60), (12, 12), (55, 99)):
+        got = grid.rows(start, stop, out=buffer)
+        np.testing.assert_array_equal(got, grid.rows(start, stop))
+        assert got.shape[0] == 0 or np.shares_memory(got, buffer)
+    for bad in (np.empty((20, 3)), np.empty((60, 2)), np.empty((60, 3), dtype=np.float32)):
+        with pytest.raises(up.ParameterError, match="at least 24 rows and 3 columns"):
+            grid.rows(7, 31, out=bad)
+
+
+def _copies(start: int, chunk: up.SweepResult) -> tuple[int, dict[str, np.ndarray]]:
+    return start, {key: np.array(value, copy=True) for key, value in chunk.as_arrays().items()}
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+@pytest.mark.parametrize(("full", "models"), [(False, ()), (True, ("ksm",))])
+def test_chunks_computed_into_reused_buffers_are_the_fresh_chunks_bit_for_bit(
+    robot: up.Robot, workers: int, full: bool, models: tuple[str, ...]
+) -> None:
+    """Each worker computing chunk after chunk into its own buffers leaves nothing of the last one.
+
+    The chunks alternate between poses that are all valid and poses beyond the limits
+    (NaN, masks, per-pose models skipped), and the last chunk is shorter: whatever a chunk
+    does not write would show the previous chunk's values.
+    """
+    home = np.asarray(up.VARIANTS["4ups_ps"].home)
+    q = np.repeat(home[None, :], 7 * 12 + 5, axis=0)
+    q[:, 0] += np.linspace(-0.05, 0.05, len(q))
+    beyond = (np.arange(len(q)) // 12) % 2 == 1
+    q[beyond, 0] += 5.0  # z far beyond its limit
+    grid = pose_grid(robot, {"z": "0.5:2.5:9", "rx": "-0.2:0.2:3", "ry": "0", "rz": "-0.3:0.3:4"})
+    for poses in (q, grid):
+        stream = sweep_chunks(robot, poses, kernel="numpy", chunk_size=12, workers=workers, full=full,
+                              models=models)
+        fresh = list(stream.map_chunks(_copies))
+        reused = list(sweep_chunks(robot, poses, kernel="numpy", chunk_size=12, workers=workers, full=full,
+                                   models=models).map_chunks(_copies, keeps_chunk=False))
+        assert [s for s, _ in reused] == [s for s, _ in fresh]
+        assert any(not a["valid"].any() for _, a in fresh) and any(a["valid"].all() for _, a in fresh)
+        for (_, a), (_, b) in zip(fresh, reused):
+            assert a.keys() == b.keys()
+            for key in a:
+                np.testing.assert_array_equal(b[key], a[key], err_msg=key)
+
+
+def test_only_the_columns_asked_for_are_those_of_every_column(robot: up.Robot) -> None:
+    from upspu_pin.batch.export import columns
+
+    home = np.asarray(up.VARIANTS["4ups_ps"].home)
+    q = home + np.linspace(-0.1, 2.0, 9)[:, None] * np.array([1.0, 0.0, 0.0, 0.0])  # some beyond the limits
+    for result in (sweep(robot, q, kernel="numpy"),
+                   sweep(robot, q, kernel="numpy", full=True, models=("ksm",))):
+        every = columns(result)
+        names = [name for name, _, _ in every]
+        assert len(set(names)) == len(names)
+        for pick in (names, names[::3], ["dsm_C_trace", "valid", names[-1]], []):
+            got = columns(result, only=pick)
+            assert [name for name, _, _ in got] == [name for name in names if name in pick]
+            table = {name: (unit, values) for name, unit, values in every}
+            for name, unit, values in got:
+                assert unit == table[name][0]
+                np.testing.assert_array_equal(values, table[name][1], err_msg=name)

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import io
 import os
+from collections.abc import Callable, Collection
 from typing import IO
 
 import numpy as np
@@ -19,8 +20,8 @@ from upspu_pin.stiffness import registry
 _ROWS_PER_WRITE = 65536
 
 
-def columns(result: SweepResult) -> list[tuple[str, str, np.ndarray]]:
-    """``(name, unit, values)`` for every CSV column, in order.
+def columns(result: SweepResult, *, only: Collection[str] | None = None) -> list[tuple[str, str, np.ndarray]]:
+    """``(name, unit, values)`` for every CSV column, in order (or for those named in ``only``).
 
     The passive coordinates, the leg lengths, each model's diagonal (columns
     ``<model>_C_diag_<axis>``) and trace, sigma_min and the condition number,
@@ -29,35 +30,57 @@ def columns(result: SweepResult) -> list[tuple[str, str, np.ndarray]]:
     Units: ``mixed`` for the traces (a sum over axes of different units, the
     paper's "sum of the compliance") and for sigma_min of a chain with both
     joint kinds; ``1`` for masks (0 or 1) and the condition number.
+
+    Args:
+        result: The sweep.
+        only: Column names: only these columns' values are computed (a reduction of a few
+            quantities needs neither the others nor their derived arrays). None: every column.
     """
+    return [(name, unit, values()) for name, unit, values in _column_specs(result)
+            if only is None or name in only]
+
+
+def _column_specs(result: SweepResult) -> list[tuple[str, str, Callable[[], np.ndarray]]]:
+    """``(name, unit, values)`` of every column of :func:`columns`, ``values()`` computing them."""
     joints, units = result.passive_joints, result.units
     sigma_unit = sigma_min_unit(units)
     models = [registry.get(name) for name in result.models]
-    arrays = result.as_arrays()
-    out: list[tuple[str, str, np.ndarray]] = []
-    out += [(j, u, result.q[:, i]) for i, (j, u) in enumerate(zip(joints, units))]
-    out += [(f"leg_length_{i + 1}", "m", result.leg_lengths[:, i])
-            for i in range(result.leg_lengths.shape[1])]
+    keys = set(result.extra) | (set(result.full) if result.full is not None else set())
+
+    def array(key: str) -> np.ndarray:  # result.as_arrays()[key], computed alone
+        if key in result.extra:
+            return result.extra[key]
+        if result.full is not None and key in result.full:
+            return result.full[key]
+        return np.asarray(getattr(result, key))
+
+    def part(key: str, *index: int | slice) -> Callable[[], np.ndarray]:
+        return lambda: array(key)[(slice(None), *index)]
+
+    def mask(key: str) -> Callable[[], np.ndarray]:
+        return lambda: array(key).astype(np.int8)
+
+    out: list[tuple[str, str, Callable[[], np.ndarray]]] = []
+    out += [(j, u, part("q", i)) for i, (j, u) in enumerate(zip(joints, units))]
+    out += [(f"leg_length_{i + 1}", "m", part("leg_lengths", i)) for i in range(result.leg_lengths.shape[1])]
     quantities = {model.name: model.quantities(joints, units, full=result.full is not None)
                   for model in models}
     for model in models:
         diag = quantities[model.name][0]
-        values = arrays[diag.name]
-        out += [(f"{diag.name}_{a}", str(u), values[:, i])
+        out += [(f"{diag.name}_{a}", str(u), part(diag.name, i))
                 for i, (a, u) in enumerate(zip(diag.labels[0], diag.units))]
-    out += [(q.name, str(q.units), arrays[q.name]) for model in models for q in quantities[model.name][1:2]]
-    out += [("sigma_min", sigma_unit, result.sigma_min), ("condition", "1", result.condition)]
-    out += [(key, "1", arrays[key].astype(np.int8)) for key in MASK_KEYS]
-    out += [(failed_key(m.name), "1", arrays[failed_key(m.name)].astype(np.int8))
-            for m in models if failed_key(m.name) in arrays]
+    out += [(q.name, str(q.units), part(q.name)) for model in models for q in quantities[model.name][1:2]]
+    out += [("sigma_min", sigma_unit, part("sigma_min")), ("condition", "1", part("condition"))]
+    out += [(key, "1", mask(key)) for key in MASK_KEYS]
+    out += [(failed_key(m.name), "1", mask(failed_key(m.name))) for m in models if failed_key(m.name) in keys]
     if result.full is not None:
         matrices = {q.name: q for model in models for q in quantities[model.name][2:]}
-        for key in [k for k in arrays if k in matrices]:
-            quantity, matrix = matrices[key], arrays[key]
+        for key in [k for k in dict.fromkeys([*result.full, *result.extra]) if k in matrices]:
+            quantity = matrices[key]
             rows, cols = quantity.labels
             for i, ai in enumerate(rows):
                 for j, aj in enumerate(cols):
-                    out.append((f"{key}_{ai}_{aj}", str(quantity.units[i, j]), matrix[:, i, j]))
+                    out.append((f"{key}_{ai}_{aj}", str(quantity.units[i, j]), part(key, i, j)))
     return out
 
 

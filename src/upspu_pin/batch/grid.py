@@ -59,11 +59,27 @@ class PoseGrid:
         mesh = np.meshgrid(*self.values, indexing="ij")
         return np.stack([m.reshape(-1) for m in mesh], axis=1)
 
-    def rows(self, start: int, stop: int) -> np.ndarray:
-        """``q[start:stop]`` without materialising the grid: (stop - start, n) poses."""
+    def rows(self, start: int, stop: int, *, out: np.ndarray | None = None) -> np.ndarray:
+        """``q[start:stop]`` without materialising the grid: (stop - start, n) poses.
+
+        Args:
+            start: The first pose.
+            stop: One past the last.
+            out: An (at least stop - start, n) float array to write them into (its first
+                rows are returned), or None for a new one.
+
+        Raises:
+            ParameterError: ``out`` has too few rows, or not n columns of floats.
+        """
         stop = min(max(stop, start), self.size)
         count = stop - start
-        out = np.empty((count, len(self.values)))
+        if out is None:
+            out = np.empty((count, len(self.values)))
+        elif out.ndim != 2 or out.shape[0] < count or out.shape[1] != len(self.values) or out.dtype != float:
+            raise ParameterError("out", f"a {out.dtype} array of shape {out.shape}",
+                                 f"a float array of at least {count} rows and {len(self.values)} columns")
+        else:
+            out = out[:count]
         if count == 0:
             return out
         stride = 1  # poses per step of axis j: the product of the later axes' lengths

@@ -1,8 +1,9 @@
 r"""The chunk pipeline of a sweep: kernel, validity masks and NaN masking of one chunk of poses.
 
 A sweep is a sequence of chunks of poses; each chunk is independent of the
-others (its own leg-vector buffer, its own slice of the outputs), so chunks
-can run in threads: the numba kernel releases the GIL (``nogil=True``) and
+others (its own leg-vector buffer, its own slice of the outputs, or, in a
+stream whose consumer keeps no chunk, the buffers of the one thread that
+computes it, :class:`ChunkScratch`), so chunks can run in threads: the numba kernel releases the GIL (``nogil=True``) and
 numpy's ufuncs release it on big arrays. :func:`ordered_map` runs them on a
 :class:`concurrent.futures.ThreadPoolExecutor` and hands the results back in
 chunk order, with a bounded number of chunks in flight, so that progress is
@@ -170,6 +171,26 @@ class Buffers(NamedTuple):
         return Buffers(self.out.rows(start, stop), {key: a[start:stop] for key, a in self.extra.items()})
 
 
+class ChunkScratch(NamedTuple):
+    """One thread's buffers for chunk after chunk of a stream whose consumer keeps no chunk.
+
+    Reusing them saves, per chunk, the allocation of every output array and
+    the first touch of its pages, which hold the GIL or the process's memory
+    map: what kept two workers from twice the speed of one.
+
+    Attributes:
+        q: (B, n) the poses of a chunk of a grid.
+        buffers: (B rows) the outputs.
+        vectors: (B, m, 3) the leg vectors of :meth:`Pipeline.fill`.
+        near: (B,) its flags.
+    """
+
+    q: np.ndarray
+    buffers: Buffers
+    vectors: np.ndarray
+    near: np.ndarray
+
+
 @dataclass(frozen=True)
 class Pipeline:
     """What every chunk of one sweep shares (read only): geometry, kernel, actuators, options.
@@ -216,18 +237,28 @@ class Pipeline:
         extra = self.per_pose.allocate(count) if self.per_pose is not None else {}
         return Buffers(Outputs.allocate(count, self.n, self.m, full=self.full), extra)
 
-    def fill(self, q: np.ndarray, buffers: Buffers) -> None:
+    def scratch(self, count: int) -> ChunkScratch:
+        """Every buffer a chunk of up to ``count`` poses is computed in, for one thread to reuse."""
+        return ChunkScratch(np.empty((count, self.n)), self.allocate(count), np.empty((count, self.m, 3)),
+                            np.empty(count, dtype=bool))
+
+    def fill(self, q: np.ndarray, buffers: Buffers, *, scratch: ChunkScratch | None = None) -> None:
         """Compute one chunk of poses ``q`` (B, n) into ``buffers`` (B rows).
 
         The kernel (values, and the validity rule's screen), then part 3 of
         the rule at the poses the screen leaves open, then NaN at the invalid
-        poses, then the models computed per pose at the valid ones. The leg vectors and flags live
-        in buffers of this call only: no scratch is shared between chunks (or threads).
+        poses, then the models computed per pose at the valid ones. Every
+        value of ``buffers`` is written, whatever it held before. The leg
+        vectors and flags live in buffers of this call, or in ``scratch``,
+        one thread's own (:meth:`scratch`): no scratch is shared between threads.
         """
         out = buffers.out
         count = q.shape[0]
-        vectors = np.empty((count, self.m, 3))  # written at the u_near poses (those read)
-        near = np.empty(count, dtype=bool)
+        if scratch is None:
+            vectors = np.empty((count, self.m, 3))  # written at the u_near poses (those read)
+            near = np.empty(count, dtype=bool)
+        else:
+            vectors, near = scratch.vectors[:count], scratch.near[:count]
         self.evaluate(self.packed, q, self.actuators, out, vectors, near)
         out.outside_u_limits[:] = u_limits_at(self.geometry, vectors, out.leg_lengths, near)
         invalid = out.singular.copy()

@@ -168,7 +168,7 @@ def sweep_reduce(
              for name in wanted}
     fold = partial(chunk_figures, tuple(wanted), edges)
     valid_count = 0
-    for count, figures in stream.map_chunks(fold):
+    for count, figures in stream.map_chunks(fold, keeps_chunk=False):  # figures are copies
         valid_count += count
         for name, part in figures.items():
             merge_figures(stats[name], part)
@@ -185,7 +185,7 @@ def sweep_reduce(
 
         def passes(name: str = name) -> Iterator[np.ndarray]:
             again = sweep_chunks(robot, poses, req, progress=None, notify=None)
-            return again.map_chunks(partial(_valid_values, name))
+            return again.map_chunks(partial(_valid_values, name), keeps_chunk=False)
 
         figure.percentiles = exact_percentiles(passes, wanted_levels, valid_count,
                                                figure.min, figure.max)
@@ -305,7 +305,7 @@ def chunk_figures(names: tuple[str, ...], edges: Mapping[str, np.ndarray], start
     index = np.flatnonzero(chunk.valid)
     if not len(index):
         return 0, {}
-    table = {name: values for name, _, values in columns(chunk) if name in names}
+    table = {name: values for name, _, values in columns(chunk, only=names)}
     figures = {}
     for name in names:
         values = np.asarray(table[name], dtype=float)[index]
@@ -349,7 +349,7 @@ def bin_counts(values: np.ndarray, edges: np.ndarray) -> np.ndarray:
 
 def _valid_values(name: str, start: int, chunk: SweepResult) -> np.ndarray:
     """The values of quantity ``name`` at the valid poses of ``chunk`` (a percentile pass)."""
-    table = {key: values for key, _, values in columns(chunk) if key == name}
+    table = {key: values for key, _, values in columns(chunk, only=(name,))}
     values: np.ndarray = np.asarray(table[name], dtype=float)[chunk.valid]
     return values
 

@@ -13,6 +13,7 @@ pipeline: concatenated, they are its arrays bit for bit.
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable, Generator, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any, TypeVar
@@ -22,7 +23,7 @@ import numpy as np
 from upspu_pin.batch import budget
 from upspu_pin.batch.grid import GridBlocks, PoseGrid, check_grid
 from upspu_pin.batch.kernels import numba_available
-from upspu_pin.batch.pipeline import Pipeline, chunk_bounds, ordered_map, resolve_workers
+from upspu_pin.batch.pipeline import ChunkScratch, Pipeline, chunk_bounds, ordered_map, resolve_workers
 from upspu_pin.batch.poses import assemble, checked_poses, prepare
 from upspu_pin.batch.request import Progress, SweepRequest, request_of
 from upspu_pin.batch.result import SweepResult
@@ -83,9 +84,19 @@ class ChunkStream:
         (``chunk_bounds(count, chunk_size)``), it is that chunk bit for bit:
         this is how :meth:`__iter__` computes each one.
         """
-        q = self.poses(start, stop)
-        out = self.pipeline.allocate(stop - start)
-        self.pipeline.fill(q, out)
+        return self._computed(start, stop, None)
+
+    def _computed(self, start: int, stop: int, scratch: ChunkScratch | None) -> SweepResult:
+        """The chunk ``start:stop``, in new arrays or in the first rows of ``scratch``."""
+        if scratch is None:
+            q = self.poses(start, stop)
+            out = self.pipeline.allocate(stop - start)
+            self.pipeline.fill(q, out)
+        else:
+            q = (self._rows.rows(start, stop, out=scratch.q) if isinstance(self._rows, PoseGrid)
+                 else self._rows[start:stop])
+            out = scratch.buffers.rows(0, stop - start)
+            self.pipeline.fill(q, out, scratch=scratch)
         return assemble(self.robot, self.pipeline, q, out)
 
     @property
@@ -112,7 +123,8 @@ class ChunkStream:
         return self.map_chunks(_chunk_itself, bounds)
 
     def map_chunks(self, fn: Callable[[int, SweepResult], R],
-                   bounds: list[tuple[int, int]] | None = None) -> Generator[R, None, None]:
+                   bounds: list[tuple[int, int]] | None = None, *,
+                   keeps_chunk: bool = True) -> Generator[R, None, None]:
         """``fn(start, chunk)`` of each chunk, in order, each computed by the worker that computed the chunk.
 
         The per-chunk work of a consumer (a reduction's partial figures, a
@@ -126,10 +138,26 @@ class ChunkStream:
             fn: Called as ``fn(start, chunk)``, ``start`` the index of the chunk's first pose.
             bounds: ``(start, stop)`` of each chunk (default: the stream's own chunks,
                 ``chunk_bounds(count, chunk_size)``).
+            keeps_chunk: Whether what ``fn`` returns may hold the chunk's arrays (or views
+                of them). False: it holds copies only, and each worker then computes
+                chunk after chunk into the same buffers of its own
+                (:class:`~upspu_pin.batch.pipeline.ChunkScratch`), the same bits.
         """
         spans = bounds if bounds is not None else chunk_bounds(self.count, self.chunk_size)
-        results = ordered_map(lambda span: fn(span[0], self.chunk(*span)), spans,
-                              workers=self.workers)
+        if keeps_chunk:
+            results = ordered_map(lambda span: fn(span[0], self.chunk(*span)), spans,
+                                  workers=self.workers)
+        else:
+            size = max((stop - start for start, stop in spans), default=0)
+            local = threading.local()  # this map's buffers, one set per worker thread
+
+            def reusing(span: tuple[int, int]) -> R:
+                scratch = getattr(local, "scratch", None)
+                if scratch is None:
+                    scratch = local.scratch = self.pipeline.scratch(size)
+                return fn(span[0], self._computed(*span, scratch))
+
+            results = ordered_map(reusing, spans, workers=self.workers)
         for (_, stop), result in zip(spans, results):
             yield result
             if self._progress is not None:

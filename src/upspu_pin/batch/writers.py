@@ -172,7 +172,7 @@ def write_npz_stream(stream: ChunkStream, path: str | os.PathLike[str]) -> Write
                 written[key] = (zlib.crc32(rows.data), rows.nbytes)  # both release the GIL
             return WriteSummary.of(chunk), written
 
-        with contextlib.closing(stream.map_chunks(write)) as parts:
+        with contextlib.closing(stream.map_chunks(write, keeps_chunk=False)) as parts:  # written now
             for part, written in parts:
                 sizes = {key: length for key, (_, length) in written.items()}
                 if sizes != {key: part.poses * m.row_bytes for key, m in plan.members.items()}:
@@ -205,7 +205,7 @@ def write_zarr_stream(stream: ChunkStream, path: str | os.PathLike[str]) -> Writ
             write_zarr_chunk(arrays, start, chunk, blocks=blocks)  # in the worker: a chunk of its own
             return WriteSummary.of(chunk)
 
-        for part in stream.map_chunks(write, stream.store_bounds()):
+        for part in stream.map_chunks(write, stream.store_bounds(), keeps_chunk=False):
             summary.merge(part)
     return summary
 
