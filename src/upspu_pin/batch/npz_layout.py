@@ -127,25 +127,39 @@ def _shift(length: int) -> int:
     return p
 
 
+def _nibble_tables(length: int) -> tuple[tuple[int, ...], ...]:
+    """The product by :func:`_shift` ``(length)`` as 8 tables of 16, one per 4 bits of the CRC.
+
+    The product is linear in the CRC (over GF(2)): the CRC's product is the XOR of
+    those of its eight nibbles, each looked up.
+    """
+    shift = _shift(length)
+    return tuple(tuple(_multiply(shift, v << (4 * k)) for v in range(16)) for k in range(8))
+
+
 class Crc32:
     """The CRC-32 of bytes given in parts, each part's CRC taken elsewhere (a worker).
 
     ``crc.join(part_crc, part_length)`` is zlib's ``crc32_combine``: the CRC
-    of the bytes so far followed by the part. The factor of a length is
-    computed once, so a chunk costs one product (32 steps).
+    of the bytes so far followed by the part. The product of a length is
+    tabulated once (:func:`_nibble_tables`), so a chunk costs eight lookups
+    (the consumer of a stream joins every member of every chunk, holding the GIL).
     """
 
     def __init__(self, crc: int = 0) -> None:
         self.value = crc
-        self._shifts: dict[int, int] = {}
+        self._tables: dict[int, tuple[tuple[int, ...], ...]] = {}
 
     def join(self, crc: int, length: int) -> None:
         """Append a part of ``length`` bytes whose own CRC-32 is ``crc``."""
         if length:
-            shift = self._shifts.get(length)
-            if shift is None:
-                shift = self._shifts[length] = _shift(length)
-            self.value = _multiply(shift, self.value) ^ crc
+            t = self._tables.get(length)
+            if t is None:
+                t = self._tables[length] = _nibble_tables(length)
+            v = self.value
+            self.value = (t[0][v & 15] ^ t[1][v >> 4 & 15] ^ t[2][v >> 8 & 15] ^ t[3][v >> 12 & 15]
+                          ^ t[4][v >> 16 & 15] ^ t[5][v >> 20 & 15] ^ t[6][v >> 24 & 15]
+                          ^ t[7][v >> 28 & 15] ^ crc)
 
 
 def pwrite_all(fd: int, data: bytes | memoryview, offset: int) -> None:
