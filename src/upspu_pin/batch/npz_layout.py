@@ -16,6 +16,7 @@ are written (:func:`finish`). Nothing is spooled or copied twice.
 
 from __future__ import annotations
 
+import functools
 import io
 import os
 import struct
@@ -111,13 +112,20 @@ def _multiply(a: int, b: int) -> int:
         b = (b >> 1) ^ _POLY if b & 1 else b >> 1
 
 
-def _shift(length: int) -> int:
-    """x^(8 length) modulo the polynomial: what ``length`` more bytes do to a CRC (zlib's ``x2nmodp``)."""
-    p, square = 1 << 31, 1 << 30  # x^0; x^1
-    powers = [square]  # x^(2^k), k = 0, 1, ...
+@functools.cache
+def _powers() -> tuple[int, ...]:
+    """x^(2^k) modulo the polynomial, k = 0 .. 63."""
+    square = 1 << 30  # x^1
+    powers = [square]
     for _ in range(63):
         square = _multiply(square, square)
         powers.append(square)
+    return tuple(powers)
+
+
+def _shift(length: int) -> int:
+    """x^(8 length) modulo the polynomial: what ``length`` more bytes do to a CRC (zlib's ``x2nmodp``)."""
+    p, powers = 1 << 31, _powers()  # x^0
     k = 3
     while length:
         if length & 1:
@@ -127,14 +135,28 @@ def _shift(length: int) -> int:
     return p
 
 
+@functools.lru_cache(maxsize=256)
 def _nibble_tables(length: int) -> tuple[tuple[int, ...], ...]:
-    """The product by :func:`_shift` ``(length)`` as 8 tables of 16, one per 4 bits of the CRC.
+    """The product by :func:`_shift` ``(length)`` as 8 tables of 16, one per 4 bits of a CRC.
 
-    The product is linear in the CRC (over GF(2)): the CRC's product is the XOR of
-    those of its eight nibbles, each looked up.
+    The product is linear in the CRC (over GF(2)), so it is the XOR of the
+    products of the CRC's eight nibbles, each looked up. Bit p of a CRC stands
+    for x^(31 - p); the products by x^i are the shift times x, i times (one
+    step each), and a table's entries are XORs of those.
     """
-    shift = _shift(length)
-    return tuple(tuple(_multiply(shift, v << (4 * k)) for v in range(16)) for k in range(8))
+    by_power = []  # shift x^i, i = 0 .. 31
+    v = _shift(length)
+    for _ in range(32):
+        by_power.append(v)
+        v = (v >> 1) ^ _POLY if v & 1 else v >> 1
+    tables = []
+    for k in range(8):
+        table = [0] * 16
+        for nibble in range(1, 16):
+            low = nibble & -nibble
+            table[nibble] = table[nibble ^ low] ^ by_power[31 - (4 * k + low.bit_length() - 1)]
+        tables.append(tuple(table))
+    return tuple(tables)
 
 
 class Crc32:
@@ -142,21 +164,18 @@ class Crc32:
 
     ``crc.join(part_crc, part_length)`` is zlib's ``crc32_combine``: the CRC
     of the bytes so far followed by the part. The product of a length is
-    tabulated once (:func:`_nibble_tables`), so a chunk costs eight lookups
-    (the consumer of a stream joins every member of every chunk, holding the GIL).
+    tabulated once per process (:func:`_nibble_tables`, some 0.1 ms), so a
+    chunk costs eight lookups (the consumer of a stream joins every member of
+    every chunk, holding the GIL; the 32-step product took some 30 us).
     """
 
     def __init__(self, crc: int = 0) -> None:
         self.value = crc
-        self._tables: dict[int, tuple[tuple[int, ...], ...]] = {}
 
     def join(self, crc: int, length: int) -> None:
         """Append a part of ``length`` bytes whose own CRC-32 is ``crc``."""
         if length:
-            t = self._tables.get(length)
-            if t is None:
-                t = self._tables[length] = _nibble_tables(length)
-            v = self.value
+            t, v = _nibble_tables(length), self.value
             self.value = (t[0][v & 15] ^ t[1][v >> 4 & 15] ^ t[2][v >> 8 & 15] ^ t[3][v >> 12 & 15]
                           ^ t[4][v >> 16 & 15] ^ t[5][v >> 20 & 15] ^ t[6][v >> 24 & 15]
                           ^ t[7][v >> 28 & 15] ^ crc)

@@ -3,8 +3,9 @@ r"""The chunk pipeline of a sweep: kernel, validity masks and NaN masking of one
 A sweep is a sequence of chunks of poses; each chunk is independent of the
 others (its own leg-vector buffer, its own slice of the outputs, or, in a
 stream whose consumer keeps no chunk, the buffers of the one thread that
-computes it, :class:`ChunkScratch`), so chunks can run in threads: the numba kernel releases the GIL (``nogil=True``) and
-numpy's ufuncs release it on big arrays. :func:`ordered_map` runs them on a
+computes it, :class:`ChunkScratch`), so chunks can run in threads: the numba
+kernel releases the GIL (``nogil=True``) and numpy's ufuncs release it on big
+arrays. :func:`ordered_map` runs them on a
 :class:`concurrent.futures.ThreadPoolExecutor` and hands the results back in
 chunk order, with a bounded number of chunks in flight, so that progress is
 reported in order and a streamed sweep holds only a few chunks at a time.
