@@ -253,3 +253,63 @@ def test_an_npz_layout_past_4_gib_is_a_zip64_file_that_zipfile_and_numpy_read(tm
     with open(path, "rb") as raw:
         raw.seek(plan.members["a"].rows_offset(count - 1))
         assert raw.read(8) == last["a"].tobytes()
+
+
+@pytest.mark.slow
+def test_the_compiled_fold_is_numpys_argmin_argmax_and_sum_bit_for_bit() -> None:
+    """Every size class of numpy's pairwise sum (< 8, <= 128, halved above); strides, ties, -0, NaN."""
+    fold = pytest.importorskip("upspu_pin.batch.fold_numba").fold
+    rng = np.random.default_rng(3)
+    sizes = [*range(1, 140), 255, 256, 257, 1000, 1023, 1024, 1025, 4097, 16384, 20011]
+    for trial, n in enumerate(sizes * 3):
+        size = n + int(rng.integers(0, 40))
+        table = rng.normal(size=(size, 3)) * 10.0 ** rng.integers(-6, 6, size=(size, 3))
+        column = table[:, trial % 3] if trial % 2 else np.ascontiguousarray(table[:, 0])
+        if trial % 5 == 0:
+            column[rng.integers(0, size, size=max(1, size // 3))] = -0.0
+        if trial % 7 == 0:
+            column[rng.integers(0, size, size=max(1, size // 4))] = column[0]  # ties
+        if trial % 11 == 0:
+            column[int(rng.integers(0, size))] = np.nan
+        index = np.sort(rng.choice(size, size=n, replace=False))
+        values = column[index]
+        low, high, total = fold(column, index)
+        assert (low, high) == (int(np.argmin(values)), int(np.argmax(values))), (n, trial)
+        assert np.float64(total).tobytes() == values.sum().tobytes(), (n, trial, total, values.sum())
+
+
+def test_a_reduction_folded_in_compiled_code_is_the_numpy_fold_bit_for_bit(
+    robot: up.Robot, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    pytest.importorskip("numba")
+    from upspu_pin.batch import reduce
+
+    grid = pose_grid(robot, {"z": "0.3:1.7:41", "rx": "-0.2:0.2:9", "ry": "-0.3:0.3:7", "rz": "-0.4:0.4:3"})
+    names = ("tsm_C_trace", "kcm_C_diag_theta_x", "dsm_C_trace", "sigma_min", "condition", "leg_length_2")
+    options: dict[str, Any] = {"quantities": names, "chunk_size": 500, "kernel": "numba"}
+    calls: list[bool] = []
+    chunk_figures = reduce.chunk_figures
+
+    def spy(*args: Any, compiled: bool = False, **kwargs: Any) -> Any:
+        calls.append(compiled)
+        return chunk_figures(*args, compiled=compiled, **kwargs)
+
+    monkeypatch.setattr(reduce, "chunk_figures", spy)
+    runs = {}
+    for workers in (1, 2):
+        runs["compiled", workers] = sweep_reduce(robot, grid, workers=workers, **options)
+    assert calls and all(calls)
+    monkeypatch.setattr(reduce, "chunk_figures",
+                        lambda *a, compiled=False, **k: chunk_figures(*a, compiled=False, **k))
+    runs["numpy", 1] = sweep_reduce(robot, grid, workers=1, **options)
+    reference = runs["numpy", 1]
+    assert 0 < reference.valid < reference.poses
+    for run in runs.values():
+        assert run.valid == reference.valid
+        for name in names:
+            a, b = run.stats[name], reference.stats[name]
+            for key in ("min", "max", "mean", "argmin", "argmax"):
+                same = np.float64(getattr(a, key)).tobytes() == np.float64(getattr(b, key)).tobytes()
+                assert same, (name, key)
+            np.testing.assert_array_equal(a.q_argmin, b.q_argmin)
+            np.testing.assert_array_equal(a.q_argmax, b.q_argmax)

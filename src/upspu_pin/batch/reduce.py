@@ -5,8 +5,9 @@
 running figures over the valid poses, so that memory does not grow with the
 number of poses: a design study over 10⁹ poses needs no file. Each worker
 folds the chunk it computed into that chunk's figures (:func:`chunk_figures`:
-numpy calls on the chunk's arrays, beside the kernel, not in the consumer's
-thread between kernel calls); the consumer merges them in chunk order
+numpy calls on the chunk's arrays, or with the numba kernel one compiled pass
+a quantity, :mod:`upspu_pin.batch.fold_numba`, beside the kernel, not in the
+consumer's thread between kernel calls); the consumer merges them in chunk order
 (:func:`merge_figures`), so the figures are the same bits whatever ``workers`` is.
 With another chunk size they are the same bits too, but the mean: it is the
 running sum, in chunk order, of each chunk's sum, rounded by chunk. The quantities
@@ -166,7 +167,7 @@ def sweep_reduce(
                                  histogram=np.zeros(len(edges[name]) - 1, dtype=np.int64)
                                  if name in edges else None)
              for name in wanted}
-    fold = partial(chunk_figures, tuple(wanted), edges)
+    fold = partial(chunk_figures, tuple(wanted), edges, compiled=stream.kernel == "numba")
     valid_count = 0
     for count, figures in stream.map_chunks(fold, keeps_chunk=False):  # figures are copies
         valid_count += count
@@ -296,11 +297,13 @@ class ChunkFigures:
 
 
 def chunk_figures(names: tuple[str, ...], edges: Mapping[str, np.ndarray], start: int,
-                  chunk: SweepResult) -> tuple[int, dict[str, ChunkFigures]]:
+                  chunk: SweepResult, *, compiled: bool = False) -> tuple[int, dict[str, ChunkFigures]]:
     """The valid poses of ``chunk`` (poses ``start:``), and the figures of each of ``names`` over them.
 
     Runs in the worker that computed the chunk (:meth:`ChunkStream.map_chunks`);
     :func:`merge_figures` folds the figures into the running ones, in chunk order.
+    With ``compiled`` (numba installed), a quantity without a histogram is folded
+    by :func:`upspu_pin.batch.fold_numba.fold`, without the GIL: the same bits.
     """
     index = np.flatnonzero(chunk.valid)
     if not len(index):
@@ -308,14 +311,27 @@ def chunk_figures(names: tuple[str, ...], edges: Mapping[str, np.ndarray], start
     table = {name: values for name, _, values in columns(chunk, only=names)}
     figures = {}
     for name in names:
-        values = np.asarray(table[name], dtype=float)[index]
-        low, high = int(np.argmin(values)), int(np.argmax(values))
+        column = np.asarray(table[name], dtype=float)
         bins = edges.get(name)
+        if compiled and bins is None:
+            low, high, total = _compiled_fold()(column, index)
+            low_value, high_value = float(column[index[low]]), float(column[index[high]])
+            counts = None
+        else:
+            values = column[index]
+            low, high = int(np.argmin(values)), int(np.argmax(values))
+            low_value, high_value, total = float(values[low]), float(values[high]), float(values.sum())
+            counts = bin_counts(values, bins) if bins is not None else None
         figures[name] = ChunkFigures(
-            float(values[low]), start + int(index[low]), chunk.q[index[low]].copy(),
-            float(values[high]), start + int(index[high]), chunk.q[index[high]].copy(),
-            float(values.sum()), bin_counts(values, bins) if bins is not None else None)
+            low_value, start + int(index[low]), chunk.q[index[low]].copy(),
+            high_value, start + int(index[high]), chunk.q[index[high]].copy(), float(total), counts)
     return len(index), figures
+
+
+def _compiled_fold() -> Callable[[np.ndarray, np.ndarray], tuple[int, int, float]]:
+    from upspu_pin.batch.fold_numba import fold
+
+    return fold  # type: ignore[no-any-return]
 
 
 def merge_figures(figure: QuantityStats, part: ChunkFigures) -> None:

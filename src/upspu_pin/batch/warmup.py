@@ -54,7 +54,8 @@ def warm_up(robot: Robot) -> WarmUp:
     """Compile (or load from numba's cache) the numba kernels of ``robot``'s structure.
 
     Both: the kernel of sweeps without full matrices (the default) and that
-    of sweeps with them (``full=True``).
+    of sweeps with them (``full=True``); and the streamed reductions' fold
+    (:mod:`upspu_pin.batch.fold_numba`), which every structure shares.
 
     Safe to call from several threads (one at a time compiles); a structure
     already loaded costs microseconds.
@@ -63,7 +64,7 @@ def warm_up(robot: Robot) -> WarmUp:
         MissingDependencyError: numba is not installed (the ``fast`` extra).
     """
     require_numba()
-    from upspu_pin.batch import codegen, kernel_numba
+    from upspu_pin.batch import codegen, fold_numba, kernel_numba
     geom = kernel_geometry(robot.geometry)
     start = time.perf_counter()
     with _LOCK:
@@ -73,6 +74,7 @@ def warm_up(robot: Robot) -> WarmUp:
             if numba_state(geom, full=full) != "loaded":
                 sweep(robot, pose, kernel="numba", workers=1, full=full)
         after = kernel_numba.state(geom)
+        fold_numba.warm_up()  # the reductions' fold
     return WarmUp(structure=codegen.structure_of(geom).key, before=before, after=after,
                   seconds=time.perf_counter() - start)
 
