@@ -273,9 +273,20 @@ def test_the_compiled_fold_is_numpys_argmin_argmax_and_sum_bit_for_bit() -> None
             column[int(rng.integers(0, size))] = np.nan
         index = np.sort(rng.choice(size, size=n, replace=False))
         values = column[index]
-        low, high, total = fold(column, index)
+        finite = values[np.isfinite(values)]
+        spread = (finite.min(), finite.max()) if len(finite) else (0.0, 1.0)
+        edges = np.unique(np.concatenate([np.linspace(*spread, int(rng.integers(2, 30))) * 0.9,
+                                          values[: int(rng.integers(0, 4))]]))  # some values on edges
+        edges = edges[np.isfinite(edges)]
+        if len(edges) < 2:
+            edges = np.array([-1.0, 1.0])
+        counts = np.zeros(len(edges) - 1, dtype=np.int64)
+        low, high, total = fold(column, index, edges, counts)
         assert (low, high) == (int(np.argmin(values)), int(np.argmax(values))), (n, trial)
         assert np.float64(total).tobytes() == values.sum().tobytes(), (n, trial, total, values.sum())
+        np.testing.assert_array_equal(counts, bin_counts(values, edges))
+        empty = np.zeros(0, dtype=np.int64)
+        assert fold(column, index, np.empty(0), empty)[:2] == (low, high)
 
 
 def test_a_reduction_folded_in_compiled_code_is_the_numpy_fold_bit_for_bit(
@@ -286,7 +297,8 @@ def test_a_reduction_folded_in_compiled_code_is_the_numpy_fold_bit_for_bit(
 
     grid = pose_grid(robot, {"z": "0.3:1.7:41", "rx": "-0.2:0.2:9", "ry": "-0.3:0.3:7", "rz": "-0.4:0.4:3"})
     names = ("tsm_C_trace", "kcm_C_diag_theta_x", "dsm_C_trace", "sigma_min", "condition", "leg_length_2")
-    options: dict[str, Any] = {"quantities": names, "chunk_size": 500, "kernel": "numba"}
+    bins = {"tsm_C_trace": np.linspace(1.0, 15.0, 17), "kcm_C_diag_theta_x": np.geomspace(1e-6, 1.0, 9)}
+    options: dict[str, Any] = {"quantities": names, "chunk_size": 500, "kernel": "numba", "bins": bins}
     calls: list[bool] = []
     chunk_figures = reduce.chunk_figures
 
@@ -313,3 +325,6 @@ def test_a_reduction_folded_in_compiled_code_is_the_numpy_fold_bit_for_bit(
                 assert same, (name, key)
             np.testing.assert_array_equal(a.q_argmin, b.q_argmin)
             np.testing.assert_array_equal(a.q_argmax, b.q_argmax)
+            if name in bins:
+                assert a.histogram is not None and b.histogram is not None and b.histogram.sum() > 0
+                np.testing.assert_array_equal(a.histogram, b.histogram)

@@ -360,3 +360,31 @@ def test_only_the_columns_asked_for_are_those_of_every_column(robot: up.Robot) -
             for name, unit, values in got:
                 assert unit == table[name][0]
                 np.testing.assert_array_equal(values, table[name][1], err_msg=name)
+
+
+@pytest.mark.slow
+def test_compiled_grid_rows_are_the_grid_rows_bit_for_bit() -> None:
+    grid_numba = pytest.importorskip("upspu_pin.batch.grid_numba")
+    rng = np.random.default_rng(8)
+    for _ in range(300):
+        axes = int(rng.integers(1, 7))
+        values = tuple(rng.normal(size=int(rng.integers(1, 9))) for _ in range(axes))
+        grid = PoseGrid(axes=tuple("abcdefg"[:axes]), values=values, units=("m",) * axes)
+        start = int(rng.integers(0, grid.size + 1))
+        stop = int(rng.integers(start, grid.size + 3))
+        buffer = np.full((stop - start + 2, axes), np.nan)
+        got = grid_numba.rows_into(grid, start, stop, buffer)
+        np.testing.assert_array_equal(got, grid.rows(start, stop))
+    with pytest.raises(up.ParameterError, match="at least"):
+        grid_numba.rows_into(grid, 0, grid.size, np.empty((0, axes)))
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_a_numba_stream_of_a_grid_is_the_in_memory_sweep_bit_for_bit(robot: up.Robot, workers: int) -> None:
+    pytest.importorskip("numba")
+    grid = grid_of(robot, z=23)
+    whole = sweep(robot, grid.q, kernel="numba", workers=1).as_arrays()
+    stream = sweep_chunks(robot, grid, kernel="numba", chunk_size=97, workers=workers)
+    parts = list(stream.map_chunks(_copies, keeps_chunk=False))
+    for key, array in whole.items():
+        np.testing.assert_array_equal(np.concatenate([p[key] for _, p in parts]), array, err_msg=key)

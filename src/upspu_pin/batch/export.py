@@ -5,9 +5,10 @@ Both are written atomically (:mod:`upspu_pin.io.atomic`).
 
 from __future__ import annotations
 
+import functools
 import io
 import os
-from collections.abc import Callable, Collection
+from collections.abc import Collection
 from typing import IO
 
 import numpy as np
@@ -36,52 +37,72 @@ def columns(result: SweepResult, *, only: Collection[str] | None = None) -> list
         only: Column names: only these columns' values are computed (a reduction of a few
             quantities needs neither the others nor their derived arrays). None: every column.
     """
-    return [(name, unit, values()) for name, unit, values in _column_specs(result)
+    layout = column_layout(result.passive_joints, result.units, result.models, result.leg_lengths.shape[1],
+                           tuple(result.full) if result.full is not None else None, tuple(result.extra))
+    return [(name, unit, _values(result, key, index, mask)) for name, unit, key, index, mask in layout
             if only is None or name in only]
 
 
-def _column_specs(result: SweepResult) -> list[tuple[str, str, Callable[[], np.ndarray]]]:
-    """``(name, unit, values)`` of every column of :func:`columns`, ``values()`` computing them."""
-    joints, units = result.passive_joints, result.units
+#: One column of :func:`column_layout`: name, unit, the key of ``as_arrays()`` its values are
+#: read from, the index of its column there (after the pose axis), and whether it is a mask.
+Column = tuple[str, str, str, tuple[int, ...], bool]
+
+
+@functools.lru_cache(maxsize=64)
+def column_layout(joints: tuple[str, ...], units: tuple[str, ...], model_names: tuple[str, ...], m: int,
+                  full_keys: tuple[str, ...] | None, extra_keys: tuple[str, ...]) -> tuple[Column, ...]:
+    """Every column of :func:`columns` of a sweep of this layout, and where its values are.
+
+    The names and units depend on the layout only, so a stream works them out
+    once (a reduction asks for them every chunk, in a worker that holds the GIL meanwhile).
+
+    Args:
+        joints: The passive joints (``result.passive_joints``).
+        units: Their units.
+        model_names: The models (``result.models``).
+        m: Legs.
+        full_keys: The keys of ``result.full``, or None without the full matrices.
+        extra_keys: The keys of ``result.extra``.
+    """
     sigma_unit = sigma_min_unit(units)
-    models = [registry.get(name) for name in result.models]
-    keys = set(result.extra) | (set(result.full) if result.full is not None else set())
-
-    def array(key: str) -> np.ndarray:  # result.as_arrays()[key], computed alone
-        if key in result.extra:
-            return result.extra[key]
-        if result.full is not None and key in result.full:
-            return result.full[key]
-        return np.asarray(getattr(result, key))
-
-    def part(key: str, *index: int | slice) -> Callable[[], np.ndarray]:
-        return lambda: array(key)[(slice(None), *index)]
-
-    def mask(key: str) -> Callable[[], np.ndarray]:
-        return lambda: array(key).astype(np.int8)
-
-    out: list[tuple[str, str, Callable[[], np.ndarray]]] = []
-    out += [(j, u, part("q", i)) for i, (j, u) in enumerate(zip(joints, units))]
-    out += [(f"leg_length_{i + 1}", "m", part("leg_lengths", i)) for i in range(result.leg_lengths.shape[1])]
-    quantities = {model.name: model.quantities(joints, units, full=result.full is not None)
-                  for model in models}
+    models = [registry.get(name) for name in model_names]
+    keys = set(extra_keys) | set(full_keys or ())
+    out: list[Column] = []
+    out += [(j, u, "q", (i,), False) for i, (j, u) in enumerate(zip(joints, units))]
+    out += [(f"leg_length_{i + 1}", "m", "leg_lengths", (i,), False) for i in range(m)]
+    quantities = {model.name: model.quantities(joints, units, full=full_keys is not None) for model in models}
     for model in models:
         diag = quantities[model.name][0]
-        out += [(f"{diag.name}_{a}", str(u), part(diag.name, i))
+        out += [(f"{diag.name}_{a}", str(u), diag.name, (i,), False)
                 for i, (a, u) in enumerate(zip(diag.labels[0], diag.units))]
-    out += [(q.name, str(q.units), part(q.name)) for model in models for q in quantities[model.name][1:2]]
-    out += [("sigma_min", sigma_unit, part("sigma_min")), ("condition", "1", part("condition"))]
-    out += [(key, "1", mask(key)) for key in MASK_KEYS]
-    out += [(failed_key(m.name), "1", mask(failed_key(m.name))) for m in models if failed_key(m.name) in keys]
-    if result.full is not None:
+    out += [(q.name, str(q.units), q.name, (), False)
+            for model in models for q in quantities[model.name][1:2]]
+    out += [("sigma_min", sigma_unit, "sigma_min", (), False), ("condition", "1", "condition", (), False)]
+    out += [(key, "1", key, (), True) for key in MASK_KEYS]
+    out += [(failed_key(x.name), "1", failed_key(x.name), (), True)
+            for x in models if failed_key(x.name) in keys]
+    if full_keys is not None:
         matrices = {q.name: q for model in models for q in quantities[model.name][2:]}
-        for key in [k for k in dict.fromkeys([*result.full, *result.extra]) if k in matrices]:
+        for key in [k for k in dict.fromkeys([*full_keys, *extra_keys]) if k in matrices]:
             quantity = matrices[key]
             rows, cols = quantity.labels
             for i, ai in enumerate(rows):
                 for j, aj in enumerate(cols):
-                    out.append((f"{key}_{ai}_{aj}", str(quantity.units[i, j]), part(key, i, j)))
-    return out
+                    out.append((f"{key}_{ai}_{aj}", str(quantity.units[i, j]), key, (i, j), False))
+    return tuple(out)
+
+
+def _values(result: SweepResult, key: str, index: tuple[int, ...], mask: bool) -> np.ndarray:
+    """The values of one column: ``result.as_arrays()[key][:, *index]``, computed alone (int8 for a mask)."""
+    array: np.ndarray
+    if key in result.extra:
+        array = result.extra[key]
+    elif result.full is not None and key in result.full:
+        array = result.full[key]
+    else:
+        array = np.asarray(getattr(result, key))
+    where: tuple[slice | int, ...] = (slice(None), *index)
+    return array.astype(np.int8) if mask else array[where]
 
 
 def sigma_min_unit(units: tuple[str, ...]) -> str:

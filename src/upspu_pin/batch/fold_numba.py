@@ -3,7 +3,8 @@
 :func:`upspu_pin.batch.reduce.chunk_figures` folds each chunk of a streamed
 reduction into the figures of each quantity over the chunk's valid poses:
 the smallest and largest values with their first positions, and their sum.
-In numpy that is a gather, an argmin, an argmax and a sum a quantity, calls
+In numpy that is a gather, an argmin, an argmax, a sum and perhaps a
+histogram a quantity, calls
 that hold the GIL long enough that two workers reduced at 1.2x one (the
 stream alone, without the fold, at 1.6x, 2·10⁶ poses of 3ups_pu). :func:`fold`
 does it in one compiled pass with the GIL released, and gives the same bits:
@@ -14,7 +15,9 @@ does it in one compiled pass with the GIL released, and gives the same bits:
   summation (blocks of up to 128 values in eight accumulators, halved at
   multiples of 8 above that; ``0.0 +`` the pairwise sum, as numpy's add
   reduction starts from its identity), which ``tests/test_reduce.py``
-  compares bit for bit with numpy on random arrays of every size class.
+  compares bit for bit with numpy on random arrays of every size class;
+* the histogram is :func:`upspu_pin.batch.reduce.bin_counts`'s (a binary
+  search of each value among the edges: comparisons only, the same counts).
 
 Importing this module raises ImportError when numba is not installed.
 """
@@ -98,12 +101,17 @@ def pairwise_sum(a: np.ndarray, lo: int, n: int) -> float:  # pragma: no cover -
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def fold(column: np.ndarray, index: np.ndarray) -> tuple[int, int, float]:  # pragma: no cover - compiled
-    """``(argmin, argmax, sum)`` of ``values = column[index]``, as numpy computes them.
+def fold(column: np.ndarray, index: np.ndarray, edges: np.ndarray,
+         counts: np.ndarray) -> tuple[int, int, float]:  # pragma: no cover - compiled
+    """``(argmin, argmax, sum)`` of ``values = column[index]``, as numpy computes them, and its histogram.
 
     Args:
         column: (B,) float64 values of one quantity over a chunk (any stride).
         index: (V,) int64 positions of the valid poses, increasing, V >= 1.
+        edges: (E,) increasing bin edges, or none (E = 0: no histogram).
+        counts: (E - 1,) int64, zeros: the counts of :func:`~upspu_pin.batch.reduce.bin_counts`
+            are added to it (bin i holds ``edges[i] <= v < edges[i + 1]``, the last also
+            ``v == edges[-1]``; values outside and NaN are not counted).
 
     Returns:
         The positions in ``values`` of its first smallest and first largest
@@ -114,6 +122,7 @@ def fold(column: np.ndarray, index: np.ndarray) -> tuple[int, int, float]:  # pr
     low = 0
     high = 0
     nan_at = -1
+    bins = edges.shape[0] - 1
     for i in range(count):
         v = column[index[i]]
         values[i] = v
@@ -125,6 +134,15 @@ def fold(column: np.ndarray, index: np.ndarray) -> tuple[int, int, float]:  # pr
                     low = i
                 if v > values[high]:
                     high = i
+        if bins > 0 and edges[0] <= v <= edges[bins]:
+            lo, hi = 0, bins  # the last edge <= v: edges[lo] <= v < edges[hi]
+            while hi - lo > 1:
+                mid = (lo + hi) // 2
+                if edges[mid] <= v:
+                    lo = mid
+                else:
+                    hi = mid
+            counts[lo] += 1
     if nan_at >= 0:
         low = nan_at
         high = nan_at
@@ -133,6 +151,6 @@ def fold(column: np.ndarray, index: np.ndarray) -> tuple[int, int, float]:  # pr
 
 def warm_up() -> None:
     """Compile :func:`fold` (or load it from numba's cache) for both layouts of a column."""
-    index = np.zeros(1, dtype=np.int64)
-    fold(np.zeros(2), index)  # a contiguous column (a trace)
-    fold(np.zeros((2, 2))[:, 0], index)  # a strided one (a column of a diagonal)
+    index, edges, counts = np.zeros(1, dtype=np.int64), np.arange(3.0), np.zeros(2, dtype=np.int64)
+    fold(np.zeros(2), index, edges, counts)  # a contiguous column (a trace)
+    fold(np.zeros((2, 2))[:, 0], index, edges, counts)  # a strided one (a column of a diagonal)

@@ -302,8 +302,8 @@ def chunk_figures(names: tuple[str, ...], edges: Mapping[str, np.ndarray], start
 
     Runs in the worker that computed the chunk (:meth:`ChunkStream.map_chunks`);
     :func:`merge_figures` folds the figures into the running ones, in chunk order.
-    With ``compiled`` (numba installed), a quantity without a histogram is folded
-    by :func:`upspu_pin.batch.fold_numba.fold`, without the GIL: the same bits.
+    With ``compiled`` (numba installed), each quantity is folded by
+    :func:`upspu_pin.batch.fold_numba.fold`, without the GIL: the same bits and counts.
     """
     index = np.flatnonzero(chunk.valid)
     if not len(index):
@@ -313,10 +313,12 @@ def chunk_figures(names: tuple[str, ...], edges: Mapping[str, np.ndarray], start
     for name in names:
         column = np.asarray(table[name], dtype=float)
         bins = edges.get(name)
-        if compiled and bins is None:
-            low, high, total = _compiled_fold()(column, index)
+        if compiled:
+            edges_or_none = bins if bins is not None else _NO_EDGES
+            added = np.zeros(max(len(edges_or_none) - 1, 0), dtype=np.int64)
+            low, high, total = _compiled_fold()(column, index, edges_or_none, added)
             low_value, high_value = float(column[index[low]]), float(column[index[high]])
-            counts = None
+            counts = added if bins is not None else None
         else:
             values = column[index]
             low, high = int(np.argmin(values)), int(np.argmax(values))
@@ -328,7 +330,10 @@ def chunk_figures(names: tuple[str, ...], edges: Mapping[str, np.ndarray], start
     return len(index), figures
 
 
-def _compiled_fold() -> Callable[[np.ndarray, np.ndarray], tuple[int, int, float]]:
+_NO_EDGES = np.empty(0)
+
+
+def _compiled_fold() -> Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], tuple[int, int, float]]:
     from upspu_pin.batch.fold_numba import fold
 
     return fold  # type: ignore[no-any-return]

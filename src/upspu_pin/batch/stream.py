@@ -93,8 +93,14 @@ class ChunkStream:
             out = self.pipeline.allocate(stop - start)
             self.pipeline.fill(q, out)
         else:
-            q = (self._rows.rows(start, stop, out=scratch.q) if isinstance(self._rows, PoseGrid)
-                 else self._rows[start:stop])
+            if not isinstance(self._rows, PoseGrid):
+                q = self._rows[start:stop]
+            elif self.kernel == "numba":  # numba is loaded: the rows without the GIL, the same bits
+                from upspu_pin.batch.grid_numba import rows_into
+
+                q = rows_into(self._rows, start, stop, scratch.q)
+            else:
+                q = self._rows.rows(start, stop, out=scratch.q)
             out = scratch.buffers.rows(0, stop - start)
             self.pipeline.fill(q, out, scratch=scratch)
         return assemble(self.robot, self.pipeline, q, out)

@@ -54,8 +54,9 @@ def warm_up(robot: Robot) -> WarmUp:
     """Compile (or load from numba's cache) the numba kernels of ``robot``'s structure.
 
     Both: the kernel of sweeps without full matrices (the default) and that
-    of sweeps with them (``full=True``); and the streamed reductions' fold
-    (:mod:`upspu_pin.batch.fold_numba`), which every structure shares.
+    of sweeps with them (``full=True``); and what every structure shares: the
+    streamed reductions' fold (:mod:`upspu_pin.batch.fold_numba`) and a
+    stream's grid rows (:mod:`upspu_pin.batch.grid_numba`).
 
     Safe to call from several threads (one at a time compiles); a structure
     already loaded costs microseconds.
@@ -64,7 +65,7 @@ def warm_up(robot: Robot) -> WarmUp:
         MissingDependencyError: numba is not installed (the ``fast`` extra).
     """
     require_numba()
-    from upspu_pin.batch import codegen, fold_numba, kernel_numba
+    from upspu_pin.batch import codegen, fold_numba, grid_numba, kernel_numba
     geom = kernel_geometry(robot.geometry)
     start = time.perf_counter()
     with _LOCK:
@@ -75,6 +76,7 @@ def warm_up(robot: Robot) -> WarmUp:
                 sweep(robot, pose, kernel="numba", workers=1, full=full)
         after = kernel_numba.state(geom)
         fold_numba.warm_up()  # the reductions' fold
+        grid_numba.warm_up()  # a stream's grid rows
     return WarmUp(structure=codegen.structure_of(geom).key, before=before, after=after,
                   seconds=time.perf_counter() - start)
 
