@@ -149,7 +149,7 @@ def fold(column: np.ndarray, index: np.ndarray, edges: np.ndarray,
     return low, high, 0.0 + pairwise_sum(values, 0, count)
 
 
-def warm_up() -> None:
+def compile_fold() -> None:
     """Compile :func:`fold` (or load it from numba's cache) for both layouts of a column."""
     index, edges, counts = np.zeros(1, dtype=np.int64), np.arange(3.0), np.zeros(2, dtype=np.int64)
     fold(np.zeros(2), index, edges, counts)  # a contiguous column (a trace)

@@ -71,6 +71,6 @@ def _packed(grid: PoseGrid) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.concatenate([np.asarray(v, dtype=float) for v in grid.values]), offsets, lengths
 
 
-def warm_up() -> None:
+def compile_rows() -> None:
     """Compile :func:`_rows` (or load it from numba's cache)."""
     _rows(np.zeros(2), np.zeros(1, np.int64), np.full(1, 2, np.int64), 0, np.zeros((1, 1)))

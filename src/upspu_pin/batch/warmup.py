@@ -75,8 +75,8 @@ def warm_up(robot: Robot) -> WarmUp:
             if numba_state(geom, full=full) != "loaded":
                 sweep(robot, pose, kernel="numba", workers=1, full=full)
         after = kernel_numba.state(geom)
-        fold_numba.warm_up()  # the reductions' fold
-        grid_numba.warm_up()  # a stream's grid rows
+        fold_numba.compile_fold()  # the reductions' fold
+        grid_numba.compile_rows()  # a stream's grid rows
     return WarmUp(structure=codegen.structure_of(geom).key, before=before, after=after,
                   seconds=time.perf_counter() - start)
 
