@@ -210,3 +210,20 @@ def test_the_numba_kernel_equals_each_kernel_model(robot: up.Robot, name: str) -
     for i, qi in enumerate(q):
         reference = model.evaluate(robot, qi, parameters).C
         assert np.abs(result[f"{name}_C"][i] - reference).max() <= 1e-12 * np.abs(reference).max()
+
+
+def test_a_name_given_to_another_model_gets_that_model_s_columns(robot: up.Robot) -> None:
+    from upspu_pin.batch.export import columns
+
+    def joint_along(robot: up.Robot, q: np.ndarray, p: up.ModelParameters) -> up.ModelValue:
+        tsm = up.traditional_stiffness(robot, q, k=p.k)
+        return up.ModelValue(tsm.C, tsm.K, tsm)
+
+    joint = up.Model("along", "the TSM under the same name", "joint", ("k",), joint_along)
+    names = {}
+    for model in (ALONG, joint):  # the same name, the same kind of sweep, one after the other
+        with up.registered(model):
+            result = up.sweep(robot, PAPER[None, :], models=("along",), kernel="numpy")
+            names[model.space] = [name for name, _, _ in columns(result) if name.startswith("along_C_diag")]
+    assert names["cartesian"] == [f"along_C_diag_{a}" for a in registry.TWIST_AXES]
+    assert names["joint"] == [f"along_C_diag_{j}" for j in robot.passive_joints]

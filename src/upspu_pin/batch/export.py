@@ -37,7 +37,8 @@ def columns(result: SweepResult, *, only: Collection[str] | None = None) -> list
         only: Column names: only these columns' values are computed (a reduction of a few
             quantities needs neither the others nor their derived arrays). None: every column.
     """
-    layout = column_layout(result.passive_joints, result.units, result.models, result.leg_lengths.shape[1],
+    models = tuple(registry.get(name) for name in result.models)  # the models as registered now
+    layout = column_layout(result.passive_joints, result.units, models, result.leg_lengths.shape[1],
                            tuple(result.full) if result.full is not None else None, tuple(result.extra))
     return [(name, unit, _values(result, key, index, mask)) for name, unit, key, index, mask in layout
             if only is None or name in only]
@@ -49,23 +50,24 @@ Column = tuple[str, str, str, tuple[int, ...], bool]
 
 
 @functools.lru_cache(maxsize=64)
-def column_layout(joints: tuple[str, ...], units: tuple[str, ...], model_names: tuple[str, ...], m: int,
+def column_layout(joints: tuple[str, ...], units: tuple[str, ...], models: tuple[registry.Model, ...], m: int,
                   full_keys: tuple[str, ...] | None, extra_keys: tuple[str, ...]) -> tuple[Column, ...]:
     """Every column of :func:`columns` of a sweep of this layout, and where its values are.
 
     The names and units depend on the layout only, so a stream works them out
     once (a reduction asks for them every chunk, in a worker that holds the GIL meanwhile).
+    The cache is keyed by the models themselves, not their names: a name that
+    :func:`~upspu_pin.stiffness.registry.register` gives another model gets its own layout.
 
     Args:
         joints: The passive joints (``result.passive_joints``).
         units: Their units.
-        model_names: The models (``result.models``).
+        models: The models of ``result.models``, as registered.
         m: Legs.
         full_keys: The keys of ``result.full``, or None without the full matrices.
         extra_keys: The keys of ``result.extra``.
     """
     sigma_unit = sigma_min_unit(units)
-    models = [registry.get(name) for name in model_names]
     keys = set(extra_keys) | set(full_keys or ())
     out: list[Column] = []
     out += [(j, u, "q", (i,), False) for i, (j, u) in enumerate(zip(joints, units))]

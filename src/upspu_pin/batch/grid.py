@@ -59,6 +59,25 @@ class PoseGrid:
         mesh = np.meshgrid(*self.values, indexing="ij")
         return np.stack([m.reshape(-1) for m in mesh], axis=1)
 
+    def row_buffer(self, start: int, stop: int, out: np.ndarray | None = None) -> np.ndarray:
+        """The (count, n) array that the poses ``start:stop`` (within the grid) are written into.
+
+        Args:
+            start: The first pose.
+            stop: One past the last (the grid's size at most).
+            out: An array to take the first rows of, or None for a new one.
+
+        Raises:
+            ParameterError: ``out`` has too few rows, or not n columns of floats.
+        """
+        count = min(max(stop, start), self.size) - start
+        if out is None:
+            return np.empty((count, len(self.values)))
+        if out.ndim != 2 or out.shape[0] < count or out.shape[1] != len(self.values) or out.dtype != float:
+            raise ParameterError("out", f"a {out.dtype} array of shape {out.shape}",
+                                 f"a float array of at least {count} rows and {len(self.values)} columns")
+        return out[:count]
+
     def rows(self, start: int, stop: int, *, out: np.ndarray | None = None) -> np.ndarray:
         """``q[start:stop]`` without materialising the grid: (stop - start, n) poses.
 
@@ -71,15 +90,9 @@ class PoseGrid:
         Raises:
             ParameterError: ``out`` has too few rows, or not n columns of floats.
         """
+        out = self.row_buffer(start, stop, out)
         stop = min(max(stop, start), self.size)
         count = stop - start
-        if out is None:
-            out = np.empty((count, len(self.values)))
-        elif out.ndim != 2 or out.shape[0] < count or out.shape[1] != len(self.values) or out.dtype != float:
-            raise ParameterError("out", f"a {out.dtype} array of shape {out.shape}",
-                                 f"a float array of at least {count} rows and {len(self.values)} columns")
-        else:
-            out = out[:count]
         if count == 0:
             return out
         stride = 1  # poses per step of axis j: the product of the later axes' lengths

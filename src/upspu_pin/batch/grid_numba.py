@@ -53,15 +53,10 @@ def rows_into(grid: PoseGrid, start: int, stop: int, out: np.ndarray) -> np.ndar
     Raises:
         ParameterError: ``out`` is too small (as :meth:`PoseGrid.rows`).
     """
-    stop = min(max(stop, start), grid.size)
-    count = stop - start
-    if count <= 0 or not out.flags.c_contiguous:
-        return grid.rows(start, stop, out=out)  # its checks and its empty answer
-    if out.ndim != 2 or out.shape[0] < count or out.shape[1] != len(grid.values) or out.dtype != float:
-        return grid.rows(start, stop, out=out)  # raises
-    flat, offsets, lengths = _packed(grid)
-    rows = out[:count]
-    _rows(flat, offsets, lengths, start, rows)
+    rows = grid.row_buffer(start, stop, out)
+    if not (len(rows) and rows.flags.c_contiguous):
+        return grid.rows(start, stop, out=out)
+    _rows(*_packed(grid), start, rows)
     return rows
 
 
