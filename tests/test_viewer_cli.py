@@ -111,6 +111,52 @@ def test_busy_port(capsys: pytest.CaptureFixture[str]) -> None:
     assert f"port {port} is already in use" in capsys.readouterr().err
 
 
+def test_a_signal_while_serving_raises_nowhere(capsys: pytest.CaptureFixture[str]) -> None:
+    """Ctrl-C, SIGTERM and SIGHUP while serving set a flag; no exception lands inside the server's poll.
+
+    An exception raised by a handler could land inside ``Popen.poll`` (of the
+    server's ``running``) between its lock's acquire and its ``try``: the lock
+    stayed taken, and stopping the server (``Popen.wait``) hung until the test's
+    15 s timeout (seen once under load). The fake server runs the handler in
+    force from within ``running``, as a signal arriving there would.
+    """
+    from upspu_pin.cli import view
+    from upspu_pin.io.streams import TERMINATING_SIGNALS
+
+    before = {s: signal.getsignal(s) for s in (signal.SIGINT, *TERMINATING_SIGNALS)}
+    for signum in before:
+        raised: list[BaseException] = []
+
+        class Server:
+            calls = 0
+
+            @property
+            def running(self) -> bool:
+                Server.calls += 1
+                if Server.calls == 2:
+                    handler = signal.getsignal(signum)
+                    assert callable(handler), handler
+                    try:
+                        handler(signum, None)
+                    except BaseException as exc:  # what a signal would raise here
+                        raised.append(exc)
+                        raise
+                assert Server.calls <= 3, "the loop went on after the signal"
+                return True
+
+        class Viewer:
+            server = Server()
+            url = "http://127.0.0.1:1/static/"
+
+        try:
+            view._serve(Viewer())  # type: ignore[arg-type]
+        except BaseException as exc:
+            raised.append(exc)
+        assert not raised, (signal.Signals(signum).name, raised)
+        assert "serving the viewer at" in capsys.readouterr().out
+        assert {s: signal.getsignal(s) for s in before} == before  # the handlers are put back
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_serves_until_interrupted(sig: signal.Signals) -> None:

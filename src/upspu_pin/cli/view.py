@@ -1,7 +1,7 @@
 """``upspu-pin view``: the closed chain and its compliance ellipsoids in a meshcat viewer.
 
 Without ``--html`` it prints the viewer's URL and serves until Ctrl-C (or
-SIGTERM), then stops the server. With ``--html FILE`` it writes a
+SIGTERM or SIGHUP), then stops the server. With ``--html FILE`` it writes a
 self-contained page (animation included) and exits.
 
 With ``--mount`` (:mod:`upspu_pin.cli.mount_options`) it draws the hybrid machine
@@ -34,6 +34,7 @@ from upspu_pin.cli.options import (
 from upspu_pin.description.axes import home_pose, parse_pose
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ConfigurationError, ParameterError, format_bytes
+from upspu_pin.io.streams import TERMINATING_SIGNALS
 from upspu_pin.kinematics.inverse import inverse_kinematics
 from upspu_pin.viewer.ellipsoids import ellipsoid_models
 from upspu_pin.viewer.meshes import DISPLAY_TRIANGLES
@@ -175,20 +176,27 @@ def _wrote(path: Path, decimated: dict[str, tuple[int, int]]) -> None:
 
 
 def _serve(viewer: Viewer) -> None:
-    """Print the URL, then sleep until Ctrl-C or SIGTERM, or until the server dies."""
-    def stop(signum: int, frame: FrameType | None) -> None:
-        raise KeyboardInterrupt
+    """Print the URL, then sleep until Ctrl-C, SIGTERM or SIGHUP, or until the server dies.
 
-    previous = signal.signal(signal.SIGTERM, stop)
+    The signals only set a flag that the loop reads between sleeps: an exception raised
+    by a signal handler can land anywhere, inside ``Popen.poll`` (of ``server.running``)
+    too, between its lock's acquire and its ``try``; the lock then stays taken, and the
+    server's stop (``Popen.wait``) waited for it forever.
+    """
+    received: list[int] = []
+
+    def stop(signum: int, frame: FrameType | None) -> None:
+        received.append(signum)
+
+    previous = {signum: signal.signal(signum, stop) for signum in (signal.SIGINT, *TERMINATING_SIGNALS)}
     server = viewer.server
     try:
         print(f"serving the viewer at {viewer.url} (Ctrl-C to stop)", flush=True)
-        while server is None or server.running:
+        while not received and (server is None or server.running):
             time.sleep(0.2)
-    except KeyboardInterrupt:
-        pass
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
 
 
 def _pose(robot: Robot, values: list[str] | None) -> list[float]:
