@@ -318,3 +318,21 @@ def test_cross_rows_is_np_cross_bit_for_bit() -> None:
     odd = np.array([[np.nan, 1.0, 2.0], [np.inf, 0.0, 1.0], [1e308, 1e308, -1e308]])
     with np.errstate(all="ignore"):  # overflow and inf - inf, alike in both
         np.testing.assert_array_equal(cross_rows(odd, odd[::-1]), np.cross(odd, odd[::-1]))
+
+
+def test_contract_is_np_tensordot_bit_for_bit() -> None:
+    """``contract``: the numbers of ``np.tensordot(w, T, axes=1)`` on C- and F-ordered slices alike."""
+    from upspu_pin.mechanics.small_linalg import contract
+
+    rng = np.random.default_rng(12)
+    for _ in range(300):
+        k = int(rng.integers(1, 9))
+        rest = tuple(int(v) for v in rng.integers(1, 8, int(rng.integers(0, 3))))
+        w = rng.normal(size=k) * 10.0 ** rng.integers(-8, 8, k)
+        T = rng.normal(size=(k + 2, *rest)) * 10.0 ** rng.integers(-8, 8, (k + 2, *rest))
+        T = np.asfortranarray(T)[:k] if rng.integers(2) else T[1:k + 1]  # the Hessians' F-ordered slices too
+        got, want = contract(w, T), np.tensordot(w, T, axes=1)
+        assert got.shape == want.shape == rest
+        np.testing.assert_array_equal(got, want)
+    with pytest.raises(ValueError, match=r"weights \(3,\) and stack \(2, 4\)"):
+        contract(np.ones(3), np.ones((2, 4)))

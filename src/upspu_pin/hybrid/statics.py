@@ -48,6 +48,7 @@ from upspu_pin.kinematics.jacobians import TWIST_AXES
 from upspu_pin.mechanics.actuators import DEFAULT_K, per_leg
 from upspu_pin.mechanics.chain_kinematics import ChainKinematics, chain_kinematics
 from upspu_pin.mechanics.loads import applied_wrench
+from upspu_pin.mechanics.small_linalg import contract
 from upspu_pin.statics.equilibrium import capacity_error
 
 _EPS = float(np.finfo(float).eps)
@@ -101,8 +102,8 @@ def tangent_stiffness(
     K_el[:n_p, :n_p] = legs.J.T @ (k[:, None] * legs.J)
     K_el[n_p:, n_p:] = np.diag(hybrid.joint_stiffness)
     K_g = np.zeros((n, n))
-    K_g[:n_p, :n_p] = np.tensordot(tau, legs.H, axes=1)
-    K_load = -np.tensordot(wrench, tool.J_dx, axes=1)
+    K_g[:n_p, :n_p] = contract(tau, legs.H)
+    K_load = -contract(wrench, tool.J_dx)
     return K_el + K_g + K_load, K_el, K_g, K_load
 
 

@@ -33,6 +33,7 @@ import numpy as np
 import pinocchio as pin
 
 from upspu_pin.description.chains import Chain
+from upspu_pin.mechanics.small_linalg import contract
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -104,7 +105,7 @@ def _evaluate(
         if hessians:
             Hp = kinematic_hessian(model, data, fid)[:3]
             transverse = Jp - np.outer(u, J[i])
-            H[i] = (transverse.T @ transverse) / rho + np.tensordot(u, Hp, axes=1)
+            H[i] = (transverse.T @ transverse) / rho + contract(u, Hp)
     return ChainKinematics(
         x=x,
         position=data.oMf[pf].translation.copy(),
@@ -129,3 +130,4 @@ def kinematic_hessian(model: pin.Model, data: pin.Data, frame: int) -> np.ndarra
     """
     raw = np.asarray(pin.getFrameKinematicHessian(model, data, frame, _LWA))
     return raw.ravel(order="C").reshape(raw.shape, order="F")
+

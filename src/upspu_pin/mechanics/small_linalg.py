@@ -1,5 +1,8 @@
 """Small dense linear algebra shared by the stiffness models and the statics.
 
+The helpers here give the numbers of the numpy calls they replace, bit for bit, with less
+Python around them: they run tens of thousands of times in a calibration or a design run.
+
 The per-pose models take one thin SVD of a small matrix (m × n with n <= 6).
 ``numpy.linalg.svd`` spends about half of its time on such a matrix in its
 Python-level wrapper; SciPy's public LAPACK binding ``dgesdd`` (the routine
@@ -36,4 +39,26 @@ def spd_inverse_from_factor(W: np.ndarray) -> np.ndarray:
 def symmetrize(a: np.ndarray) -> np.ndarray:
     """The symmetric part (a + a^T) / 2, which removes rounding asymmetry."""
     out: np.ndarray = (a + a.T) / 2
+    return out
+
+
+def contract(weights: np.ndarray, stack: np.ndarray) -> np.ndarray:
+    """``sum_c weights[c] * stack[c]``: ``np.tensordot(weights, stack, axes=1)``, its numbers exactly.
+
+    The same reshapes and the same ``np.dot`` that ``np.tensordot`` makes for
+    a 1-D ``weights``, without its argument handling (about 10 µs a call, which
+    the Newton solves of the statics and calibration made tens of thousands of
+    times).
+
+    Args:
+        weights: (k,) the weights.
+        stack: (k, ...) the arrays to sum.
+
+    Returns:
+        (...) the weighted sum.
+    """
+    w, t = np.asarray(weights), np.asarray(stack)
+    if w.ndim != 1 or t.ndim < 1 or t.shape[0] != w.shape[0]:
+        raise ValueError(f"contract: weights {w.shape} and stack {t.shape}; expected (k,) and (k, ...)")
+    out: np.ndarray = np.dot(w.reshape(1, w.shape[0]), t.reshape(t.shape[0], -1)).reshape(t.shape[1:])
     return out

@@ -46,6 +46,7 @@ import numpy as np
 
 from upspu_pin.description.chains import Chain
 from upspu_pin.mechanics.chain_kinematics import ChainKinematics, chain_kinematics
+from upspu_pin.mechanics.small_linalg import contract
 
 
 @dataclass(frozen=True)
@@ -110,13 +111,13 @@ def residual(system: ElasticSystem, kin: ChainKinematics) -> np.ndarray:
 
 def geometric_stiffness(system: ElasticSystem, kin: ChainKinematics) -> np.ndarray:
     """sum_i tau_i Hess(rho_i): the derivative of J^T contracted with tau (N, N)."""
-    K: np.ndarray = np.tensordot(actuator_forces(system, kin), kin.H, axes=1)
+    K: np.ndarray = contract(actuator_forces(system, kin), kin.H)
     return K
 
 
 def load_stiffness(system: ElasticSystem, kin: ChainKinematics) -> np.ndarray:
     """-sum_c w_c dJs_c/dx: the load's own stiffness term (N, N); not symmetric with a moment."""
-    K: np.ndarray = -np.tensordot(system.wrench, kin.Js_dx, axes=1)
+    K: np.ndarray = -contract(system.wrench, kin.Js_dx)
     return K
 
 

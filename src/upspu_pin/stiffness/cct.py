@@ -42,7 +42,7 @@ from upspu_pin.mechanics.actuators import DEFAULT_K, per_leg
 from upspu_pin.mechanics.chain_kinematics import chain_kinematics
 from upspu_pin.mechanics.congruence import check_stable, load_distribution
 from upspu_pin.mechanics.loads import applied_wrench
-from upspu_pin.mechanics.small_linalg import symmetrize
+from upspu_pin.mechanics.small_linalg import contract, symmetrize
 
 
 @dataclass(frozen=True)
@@ -127,8 +127,8 @@ def congruence_stiffness(
         tau = np.asarray(actuator_forces, dtype=float)
         if tau.shape != (robot.m,) or not np.isfinite(tau).all():
             raise ParameterError("actuator_forces", actuator_forces, f"{robot.m} finite forces [N]")
-    K_g = np.tensordot(tau, kin.H, axes=1)
-    K_load = -np.tensordot(wrench, kin.Js_dx, axes=1)
+    K_g = contract(tau, kin.H)
+    K_load = -contract(wrench, kin.Js_dx)
     K = symmetrize(K_el + K_g)
     check_stable(K)
     C = symmetrize(np.linalg.inv(K))
