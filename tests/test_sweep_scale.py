@@ -116,6 +116,62 @@ def test_a_failed_stream_leaves_the_old_file_and_no_spool(
     assert [p.name for p in tmp_path.iterdir()] == ["out.npz"] and out.read_bytes() == b"old"
 
 
+def test_the_npz_stream_allocates_its_file_first_and_a_full_disk_fails_before_any_chunk(
+    robot: up.Robot, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``npz_layout.reserve``: the members' blocks are allocated before the first chunk is computed.
+
+    A full disk (ENOSPC) is then an ``OutputError`` before any chunk is computed, and the
+    old file stays; a file system without ``fallocate`` (EOPNOTSUPP) is written as before.
+    """
+    import errno
+    import os
+
+    from upspu_pin.batch import npz_layout
+
+    grid = grid_of(robot)
+    ref = sweep(robot, grid.q, kernel="numpy", workers=1)
+    write_npz(ref, tmp_path / "ref.npz")
+    # The space is allocated: a reserved file's blocks cover its members.
+    plan = npz_layout.NpzLayout.plan(ref.as_arrays(), len(ref))
+    with open(tmp_path / "reserved.bin", "wb") as handle:
+        npz_layout.reserve(handle.fileno(), plan)
+        assert os.fstat(handle.fileno()).st_size >= plan.end
+        assert os.fstat(handle.fileno()).st_blocks * 512 >= plan.end
+    (tmp_path / "reserved.bin").unlink()
+
+    fill = Pipeline.fill
+    calls: list[int] = []
+
+    def counted(self: Pipeline, *args: object, **kwargs: object) -> None:
+        calls.append(1)
+        fill(self, *args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(Pipeline, "fill", counted)
+    asked: list[int] = []
+
+    def full(fd: int, offset: int, length: int) -> None:
+        asked.append(length)
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(os, "posix_fallocate", full)
+    out = tmp_path / "out.npz"
+    out.write_bytes(b"old")
+    with pytest.raises(up.OutputError, match="No space left on device"):
+        write_stream(sweep_chunks(robot, grid, kernel="numpy", chunk_size=100, workers=2), out)
+    assert asked == [plan.end] and calls == []  # refused before the first chunk
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.npz", "ref.npz"] and out.read_bytes() == b"old"
+
+    def unsupported(fd: int, offset: int, length: int) -> None:
+        raise OSError(errno.EOPNOTSUPP, os.strerror(errno.EOPNOTSUPP))
+
+    monkeypatch.setattr(os, "posix_fallocate", unsupported)
+    write_stream(sweep_chunks(robot, grid, kernel="numpy", chunk_size=100, workers=2), out)
+    ours, theirs = np.load(out), np.load(tmp_path / "ref.npz")
+    for key in theirs:
+        np.testing.assert_array_equal(ours[key], theirs[key], err_msg=key)
+
+
 @pytest.mark.slow
 def test_zarr_store_is_chunked_and_equal_to_the_in_memory_sweep(
     robot: up.Robot, tmp_path: Path

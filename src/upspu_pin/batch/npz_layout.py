@@ -16,6 +16,7 @@ are written (:func:`finish`). Nothing is spooled or copied twice.
 
 from __future__ import annotations
 
+import errno
 import functools
 import io
 import os
@@ -179,6 +180,26 @@ class Crc32:
             self.value = (t[0][v & 15] ^ t[1][v >> 4 & 15] ^ t[2][v >> 8 & 15] ^ t[3][v >> 12 & 15]
                           ^ t[4][v >> 16 & 15] ^ t[5][v >> 20 & 15] ^ t[6][v >> 24 & 15]
                           ^ t[7][v >> 28 & 15] ^ crc)
+
+
+def reserve(fd: int, layout: NpzLayout) -> None:
+    """Allocate the file's blocks for the members' bytes, ``[0, layout.end)``, before any is written.
+
+    The workers' writes then fill allocated blocks: on this project's ext4 VM a
+    96 MB file written in 3 MB ``pwrite`` calls took 5.1 GB/s so (the allocation
+    included), against 3.3 GB/s into a file that grows. A full disk fails here, before
+    the first chunk is computed. A file system without ``fallocate`` is written as before.
+
+    Raises:
+        OSError: The space cannot be allocated (``ENOSPC``, for example).
+    """
+    if layout.end <= 0 or not hasattr(os, "posix_fallocate"):
+        return
+    try:
+        os.posix_fallocate(fd, 0, layout.end)
+    except OSError as exc:
+        if exc.errno not in (errno.EOPNOTSUPP, errno.ENOSYS, errno.EINVAL):
+            raise
 
 
 def pwrite_all(fd: int, data: bytes | memoryview, offset: int) -> None:

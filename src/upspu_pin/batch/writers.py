@@ -56,7 +56,7 @@ import numpy as np
 from upspu_pin.batch.export import METADATA_KEYS, csv_header, metadata, write_csv_rows
 from upspu_pin.batch.grid import GridBlocks
 from upspu_pin.batch.labels import layout
-from upspu_pin.batch.npz_layout import Crc32, NpzLayout, finish, pwrite_all
+from upspu_pin.batch.npz_layout import Crc32, NpzLayout, finish, pwrite_all, reserve
 from upspu_pin.batch.result import SweepResult
 from upspu_pin.batch.stream import ChunkStream
 from upspu_pin.errors import MissingDependencyError, OutputError
@@ -159,6 +159,7 @@ def write_npz_stream(stream: ChunkStream, path: str | os.PathLike[str]) -> Write
     def writer(handle: IO[bytes]) -> None:
         handle.flush()
         fd = handle.fileno()
+        reserve(fd, plan)
         crcs = {}
         for key, member in plan.members.items():
             pwrite_all(fd, member.npy_header, member.data_offset)
