@@ -177,6 +177,30 @@ def test_a_non_physical_inertia_is_refused_by_with_model() -> None:
         robot.with_model(model)
 
 
+@pytest.mark.parametrize("entry", [6, 4])
+def test_a_non_finite_inertia_is_refused_by_with_model_not_a_lapack_error(entry: int) -> None:
+    """A NaN inertia entry: LAPACK does not converge on one (entry 6, Iyy: numpy raised its
+    LinAlgError out of ``with_model``) and gives finite moments of the other (entry 4, Ixx:
+    it was accepted). Both are a ModelFileError naming the body; a body before it that breaks
+    a rule is still the one reported.
+    """
+    robot = up.load("3ups_pu")
+    model = robot.model
+    jid = model.getJointId("leg2_u2")
+    params = np.array(model.inertias[jid].toDynamicParameters())
+    params[entry] = np.nan
+    model.inertias[jid] = pin.Inertia.FromDynamicParameters(params)
+    with pytest.raises(up.ModelFileError,
+                       match=r"leg2_housing.*expected a finite mass >= 0 and a finite inertia"):
+        robot.with_model(model)
+    first = model.getJointId("leg1_u2")
+    mass = model.inertias[first].mass
+    model.inertias[first] = pin.Inertia.FromDynamicParameters(
+        np.array([mass, 0, 0, 0, -1e-4, 0, 1e-3, 0, 0, 1e-3]))
+    with pytest.raises(up.ModelFileError, match=r"leg1_housing.*expected every principal moment >= 0"):
+        robot.with_model(model)
+
+
 def test_every_variant_has_physical_inertias() -> None:
     for name in up.VARIANTS:
         up.load(name)  # check_inertias runs in assemble: no error

@@ -25,9 +25,8 @@ import pytest
 import upspu_pin as up
 from conftest import VARIANT_NAMES
 from test_validity import leg_vectors_at, tilted, u_robot
-from upspu_pin.description.geometry import RobotGeometry, readonly
+from upspu_pin.description.geometry import RobotGeometry, cross_rows, readonly
 from upspu_pin.description.scratch import ScratchPool
-from upspu_pin.kinematics.jacobians import cross_rows
 from upspu_pin.kinematics.validity import (
     SINGULAR_RTOL,
     _any_near_a_bound,

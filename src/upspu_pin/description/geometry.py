@@ -158,6 +158,22 @@ def quadratic_forms(sockets: np.ndarray, bases: np.ndarray) -> np.ndarray:
     return forms
 
 
+def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross products of (k, 3) arrays: ``np.cross(a, b)``, the same numbers, in fewer numpy calls.
+
+    Each component is ``a_j b_k - a_k b_j`` with both products rounded, as
+    ``np.cross`` computes it; ``np.cross`` itself costs about 12 µs on a few
+    rows, most of it argument handling.
+    """
+    out: np.ndarray = a[:, _NEXT] * b[:, _AFTER] - a[:, _AFTER] * b[:, _NEXT]
+    return out
+
+
+#: Column j of a cross product uses components (j + 1) % 3 and (j + 2) % 3.
+_NEXT = np.array([1, 2, 0])
+_AFTER = np.array([2, 0, 1])
+
+
 def u_safe_cone(u_axes: np.ndarray, u_lower: np.ndarray, u_upper: np.ndarray) -> np.ndarray:
     r"""Per leg, the cosine of a cone of directions that the U reaches within its limits.
 
@@ -177,11 +193,15 @@ def u_safe_cone(u_axes: np.ndarray, u_lower: np.ndarray, u_upper: np.ndarray) ->
         u_upper: (m, 2) upper U limits [rad].
     """
     out = np.full(len(u_axes), 2.0)
-    for i, (w1, w2, p) in enumerate(u_axes):
+    axes = np.asarray(u_axes, dtype=float).reshape(-1, 3, 3)
+    with np.errstate(all="ignore"):  # every leg's products at once; a non-finite one is no cone
+        normals = cross_rows(axes[:, 0], axes[:, 1])
+        off_axis = cross_rows(normals, axes[:, 2])
+    for i, (w1, w2, _) in enumerate(axes):
         orthonormal = (
             abs(float(w1 @ w2)) < 1e-12
-            and abs(float(np.linalg.norm(np.cross(w1, w2)) - 1.0)) < 1e-12
-            and float(np.linalg.norm(np.cross(np.cross(w1, w2), p))) < 1e-12
+            and abs(float(np.linalg.norm(normals[i]) - 1.0)) < 1e-12
+            and float(np.linalg.norm(off_axis[i])) < 1e-12
         )
         half_angle = min(-float(u_lower[i, 0]), -float(u_lower[i, 1]),
                          float(u_upper[i, 0]), float(u_upper[i, 1]))

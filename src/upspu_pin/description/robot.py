@@ -379,7 +379,7 @@ INERTIA_RTOL = 1e-9
 
 
 def check_inertias(model: pin.Model, *, source: str) -> None:
-    """Every body's inertia is physical: mass >= 0, principal moments >= 0, triangle inequality.
+    """Every body's inertia is physical: finite, mass >= 0, principal moments >= 0, triangle inequality.
 
     The rotational inertia about the centre of mass has principal moments
     I1 <= I2 <= I3 that a real mass distribution satisfies with I1 >= 0 and
@@ -390,25 +390,48 @@ def check_inertias(model: pin.Model, *, source: str) -> None:
         ModelFileError: The first body that breaks a rule, with its links, the
             moments [kg·m²] and the rule.
     """
-    for jid in range(1, model.njoints):
-        inertia = model.inertias[jid]
-        mass = float(inertia.mass)
-        rotational = np.array(inertia.inertia)
-        moments = np.linalg.eigvalsh((rotational + rotational.T) / 2)
-        slack = INERTIA_RTOL * max(float(np.abs(moments).max()), 0.0)
-        if not (math.isfinite(mass) and mass >= 0 and np.isfinite(moments).all()):
-            problem = f"mass {mass:.6g} kg; expected a finite mass >= 0"
-        elif moments[0] < -slack:
-            problem = (f"principal moment {moments[0]:.6g} kg·m² (moments {_moments(moments)}); "
-                       "expected every principal moment >= 0")
-        elif moments[0] + moments[1] < moments[2] - slack:
-            problem = (f"principal moments {_moments(moments)} kg·m² break the triangle inequality; "
-                       "expected I1 + I2 >= I3")
-        else:
-            continue
+    if model.njoints <= 1:
+        return
+    inertias = [model.inertias[jid] for jid in range(1, model.njoints)]
+    masses = np.array([float(inertia.mass) for inertia in inertias])
+    rotational = np.array([np.array(inertia.inertia) for inertia in inertias])
+    # Every body at once (a batched eigvalsh runs LAPACK's routine on each matrix: the same
+    # numbers as a call each), then the first body that breaks a rule, if any, in joint order.
+    symmetric = (rotational + rotational.transpose(0, 2, 1)) / 2
+    try:
+        all_moments = np.linalg.eigvalsh(symmetric)
+    except np.linalg.LinAlgError:  # LAPACK did not converge on a non-finite matrix: no moments
+        all_moments = np.array([_principal_moments(a) for a in symmetric])
+    with np.errstate(invalid="ignore"):  # NaN or inf breaks the first rule (LAPACK's moments of
+        # a matrix with NaN may even be finite)
+        slacks = INERTIA_RTOL * np.maximum(np.abs(all_moments).max(axis=1), 0.0)
+        rules = (  # per body, in the order they are reported
+            ~(np.isfinite(masses) & (masses >= 0) & np.isfinite(rotational).all(axis=(1, 2))
+              & np.isfinite(all_moments).all(axis=1)),
+            all_moments[:, 0] < -slacks,
+            all_moments[:, 0] + all_moments[:, 1] < all_moments[:, 2] - slacks,
+        )
+    for index in np.flatnonzero(rules[0] | rules[1] | rules[2])[:1]:
+        jid, mass, moments = int(index) + 1, float(masses[index]), all_moments[index]
+        problem = [
+            f"mass {mass:.6g} kg, inertia {_moments(rotational[index].ravel())} kg·m²; "
+            "expected a finite mass >= 0 and a finite inertia",
+            f"principal moment {moments[0]:.6g} kg·m² (moments {_moments(moments)}); "
+            "expected every principal moment >= 0",
+            f"principal moments {_moments(moments)} kg·m² break the triangle inequality; "
+            "expected I1 + I2 >= I3",
+        ][next(rule for rule, flags in enumerate(rules) if flags[index])]
         links = [f.name for f in model.frames if f.parentJoint == jid and f.type == pin.FrameType.BODY]
         raise ModelFileError(source, f"link {' + '.join(links) or model.names[jid]} (body of joint "
                                      f"{model.names[jid]}): non-physical inertia: {problem}")
+
+
+def _principal_moments(inertia: np.ndarray) -> np.ndarray:
+    """The eigenvalues of one symmetric 3 x 3 inertia, or NaN where LAPACK does not converge."""
+    try:
+        return np.linalg.eigvalsh(inertia)
+    except np.linalg.LinAlgError:
+        return np.full(3, np.nan)
 
 
 def _moments(moments: np.ndarray) -> str:

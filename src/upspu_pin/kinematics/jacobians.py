@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from upspu_pin.description.geometry import cross_rows
 from upspu_pin.description.robot import Robot
 from upspu_pin.kinematics.coordinates import check_passive
 from upspu_pin.kinematics.inverse import inverse_kinematics, passive_configuration
@@ -78,22 +79,6 @@ class ParallelJacobians:
     axes: tuple[str, ...]
     joints: tuple[str, ...]
     legs: tuple[str, ...]
-
-
-def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross products of (k, 3) arrays: ``np.cross(a, b)``, the same numbers, in fewer numpy calls.
-
-    Each component is ``a_j b_k - a_k b_j`` with both products rounded, as
-    ``np.cross`` computes it; ``np.cross`` itself costs about 12 µs on a few
-    rows, most of it argument handling.
-    """
-    out: np.ndarray = a[:, _NEXT] * b[:, _AFTER] - a[:, _AFTER] * b[:, _NEXT]
-    return out
-
-
-#: Column j of a cross product uses components (j + 1) % 3 and (j + 2) % 3.
-_NEXT = np.array([1, 2, 0])
-_AFTER = np.array([2, 0, 1])
 
 
 def platform_jacobian(robot: Robot, q_passive: Sequence[float] | np.ndarray) -> PlatformJacobian:
