@@ -289,6 +289,7 @@ def test_the_compiled_fold_is_numpys_argmin_argmax_and_sum_bit_for_bit() -> None
         assert fold(column, index, np.empty(0), empty)[:2] == (low, high)
 
 
+@pytest.mark.slow  # compiles the fold (seconds, cold)
 def test_a_reduction_folded_in_compiled_code_is_the_numpy_fold_bit_for_bit(
     robot: up.Robot, monkeypatch: pytest.MonkeyPatch
 ) -> None:

@@ -435,6 +435,7 @@ def test_compiled_grid_rows_are_the_grid_rows_bit_for_bit() -> None:
         grid_numba.rows_into(grid, 0, grid.size, np.empty((0, axes)))
 
 
+@pytest.mark.slow  # compiles the grid rows and loads the kernel
 @pytest.mark.parametrize("workers", [1, 2])
 def test_a_numba_stream_of_a_grid_is_the_in_memory_sweep_bit_for_bit(robot: up.Robot, workers: int) -> None:
     pytest.importorskip("numba")
