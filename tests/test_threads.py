@@ -148,3 +148,36 @@ def test_threads_get_their_own_scratch(robot: up.Robot) -> None:
     for t in threads:
         t.join()
     assert len(set(seen)) == THREADS
+
+
+def test_a_robots_chains_are_built_once_on_first_use_whichever_threads_ask(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """``Robot.chain``: built by the first call (not at load), once, while 8 threads ask at once."""
+    import time
+
+    from upspu_pin.description import robot as robot_module
+
+    built: list[bool] = []
+    real = robot_module.build_chain
+
+    def slow(*args: object, compliant: bool, **kwargs: object) -> object:
+        built.append(compliant)
+        time.sleep(0.05)  # a wide window for a second build
+        return real(*args, compliant=compliant, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(robot_module, "build_chain", slow)
+    robot = up.load("3ups_pu").with_model(up.load("3ups_pu").model)  # a new robot, whatever load caches
+    assert built == []  # nothing built when the robot is
+    start = threading.Barrier(8)
+
+    def ask(i: int) -> object:
+        start.wait()
+        return robot.chain(compliant=bool(i % 2))
+
+    with ThreadPoolExecutor(8) as pool:
+        got = list(pool.map(ask, range(8)))
+    assert sorted(built) == [False, True]
+    assert all(c is got[0] for c in got[0::2]) and all(c is got[1] for c in got[1::2])
+    assert got[0] is not got[1] and robot.chain() is got[0] and robot.chain(compliant=True) is got[1]
+    assert got[1].virtual.size > 0 and got[0].virtual.size == 0

@@ -15,8 +15,11 @@ threads on one robot. Another geometry is another robot:
 from __future__ import annotations
 
 import math
+import threading
+from collections.abc import Callable
 from contextlib import AbstractContextManager
 from dataclasses import dataclass, field
+from typing import Generic, TypeVar
 
 import numpy as np
 import pinocchio as pin
@@ -38,6 +41,7 @@ from upspu_pin.errors import ConventionError, ModelFileError, UnderactuatedError
 _REVOLUTE = ("JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned")
 _PRISMATIC = ("JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned")
 _TOL = 1e-9
+_T = TypeVar("_T")
 
 
 @dataclass(frozen=True)
@@ -129,6 +133,26 @@ class Scratch:
     q: np.ndarray
 
 
+class _Once(Generic[_T]):
+    """A value built by its first ``get``, once, whichever thread asks first (the others wait)."""
+
+    def __init__(self, build: Callable[[], _T]) -> None:
+        self._build: Callable[[], _T] | None = build
+        self._value: _T | None = None
+        self._lock = threading.Lock()
+
+    def get(self) -> _T:
+        value = self._value
+        if value is None:
+            with self._lock:
+                if self._value is None:
+                    assert self._build is not None
+                    self._value = self._build()
+                    self._build = None  # the closure's model and legs are not kept twice
+                value = self._value
+        return value
+
+
 @dataclass(frozen=True, eq=False)
 class Robot:
     """A loaded member of the family (or a user's URDF that follows the convention).
@@ -159,7 +183,7 @@ class Robot:
     params: DesignParameters | None
     _model: pin.Model = field(repr=False)
     _constraints: tuple[pin.PointAnchorConstraintModel, ...] = field(repr=False)
-    _chains: tuple[Chain, Chain] = field(repr=False)
+    _chains: tuple[_Once[Chain], _Once[Chain]] = field(repr=False)
     _neutral: np.ndarray = field(repr=False)
     _pool: ScratchPool[Scratch] = field(repr=False)
 
@@ -225,7 +249,7 @@ class Robot:
 
     def chain(self, *, compliant: bool = False) -> Chain:
         """The passive leg as a small chain (rigid, or with the virtual compliant joints)."""
-        return self._chains[1 if compliant else 0]
+        return self._chains[1 if compliant else 0].get()
 
     def with_model(self, model: pin.Model, *, name: str | None = None) -> Robot:
         """A new robot from an edited copy of this robot's Pinocchio model.
@@ -343,9 +367,9 @@ def assemble(
     check_inertias(model, source=source)
     constraints = tuple(_point_anchor(model, leg, leg.name) for leg in legs)
     geometry = _geometry(model, data, passive, legs, source=source)
-    chains = (
-        build_chain(model, passive, legs, compliant=False),
-        build_chain(model, passive, legs, compliant=True),
+    chains = (  # built on first use: sweeps and designs never ask for them (about 0.4 ms a robot)
+        _Once(lambda: build_chain(model, passive, legs, compliant=False)),
+        _Once(lambda: build_chain(model, passive, legs, compliant=True)),
     )
 
     def new_scratch() -> Scratch:
