@@ -435,19 +435,22 @@ def check_inertias(model: pin.Model, *, source: str) -> None:
             all_moments[:, 0] < -slacks,
             all_moments[:, 0] + all_moments[:, 1] < all_moments[:, 2] - slacks,
         )
-    for index in np.flatnonzero(rules[0] | rules[1] | rules[2])[:1]:
-        jid, mass, moments = int(index) + 1, float(masses[index]), all_moments[index]
-        problem = [
-            f"mass {mass:.6g} kg, inertia {_moments(rotational[index].ravel())} kg·m²; "
-            "expected a finite mass >= 0 and a finite inertia",
-            f"principal moment {moments[0]:.6g} kg·m² (moments {_moments(moments)}); "
-            "expected every principal moment >= 0",
-            f"principal moments {_moments(moments)} kg·m² break the triangle inequality; "
-            "expected I1 + I2 >= I3",
-        ][next(rule for rule, flags in enumerate(rules) if flags[index])]
-        links = [f.name for f in model.frames if f.parentJoint == jid and f.type == pin.FrameType.BODY]
-        raise ModelFileError(source, f"link {' + '.join(links) or model.names[jid]} (body of joint "
-                                     f"{model.names[jid]}): non-physical inertia: {problem}")
+    broken = np.flatnonzero(rules[0] | rules[1] | rules[2])
+    if not broken.size:
+        return
+    index = int(broken[0])
+    jid, mass, moments = index + 1, float(masses[index]), all_moments[index]
+    problem = [
+        f"mass {mass:.6g} kg, inertia {_moments(rotational[index].ravel())} kg·m²; "
+        "expected a finite mass >= 0 and a finite inertia",
+        f"principal moment {moments[0]:.6g} kg·m² (moments {_moments(moments)}); "
+        "expected every principal moment >= 0",
+        f"principal moments {_moments(moments)} kg·m² break the triangle inequality; "
+        "expected I1 + I2 >= I3",
+    ][next(rule for rule, flags in enumerate(rules) if flags[index])]
+    links = [f.name for f in model.frames if f.parentJoint == jid and f.type == pin.FrameType.BODY]
+    raise ModelFileError(source, f"link {' + '.join(links) or model.names[jid]} (body of joint "
+                                 f"{model.names[jid]}): non-physical inertia: {problem}")
 
 
 def _principal_moments(inertia: np.ndarray) -> np.ndarray:

@@ -130,4 +130,3 @@ def kinematic_hessian(model: pin.Model, data: pin.Data, frame: int) -> np.ndarra
     """
     raw = np.asarray(pin.getFrameKinematicHessian(model, data, frame, _LWA))
     return raw.ravel(order="C").reshape(raw.shape, order="F")
-
