@@ -254,7 +254,9 @@ def test_both_rotations_leave_an_orthogonal_pair_exactly_as_it_is() -> None:
 @pytest.mark.slow
 @needs_numba
 @pytest.mark.parametrize(("kinds", "m", "general", "placed"), [
-    ([REVOLUTE, PRISMATIC, REVOLUTE], 4, True, True),
+    # Redundant legs at four joints: the numba tests of test_sweep take the registered variants'
+    # leg counts only (m = n, and 4 legs on 3 joints), so m > n at n >= 4 is compiled here.
+    ([REVOLUTE, PRISMATIC, REVOLUTE, REVOLUTE], 5, True, True),
     ([REVOLUTE], 2, True, False),
 ])
 def test_generated_kernel_equals_the_numpy_kernel_on_structures_the_family_lacks(

@@ -132,14 +132,32 @@ def test_a_design_that_cannot_be_built_is_infeasible() -> None:
     assert "at least one reachable" in got.error
 
 
-def test_pareto_front_against_brute_force() -> None:
-    rng = np.random.default_rng(71)
+def _front_by_definition(F: np.ndarray) -> set[int]:
+    """The rows no other row dominates, each kept once (the first of equal rows)."""
+    return {i for i in range(len(F))
+            if not any((F[j] <= F[i]).all() and (F[j] < F[i]).any() for j in range(len(F)))
+            and not any((F[j] == F[i]).all() for j in range(i))}
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_pareto_front_against_brute_force(seed: int) -> None:
+    rng = np.random.default_rng(71 + seed)
     F = rng.integers(0, 6, size=(300, 3)).astype(float)  # coarse: ties and duplicates on the front
-    kept = set(pareto_front(F).tolist())
-    for i in range(len(F)):
-        dominated = any((F[j] <= F[i]).all() and (F[j] < F[i]).any() for j in range(len(F)))
-        duplicate = any((F[j] == F[i]).all() for j in range(i))
-        assert (i in kept) == (not dominated and not duplicate), i
+    if seed:  # NaN (kept: it neither dominates nor is dominated), infinities and signed zeros
+        F[rng.integers(0, 300, 6), rng.integers(0, 3, 6)] = np.nan
+        F[rng.integers(0, 300, 6), 0] = np.inf
+        F[rng.integers(0, 300, 3), 1] = -np.inf if seed > 1 else 0.0
+        F[F == 0] = np.where(rng.uniform(size=int((F == 0).sum())) < 0.5, -0.0, 0.0)
+    got = pareto_front(F)
+    assert got.dtype == np.int64 and (np.diff(got) > 0).all()
+    assert set(got.tolist()) == _front_by_definition(F)
+
+
+def test_pareto_front_of_nothing_and_of_a_bad_shape() -> None:
+    assert pareto_front(np.zeros((0, 2))).tolist() == pareto_front(np.array([])).tolist() == []
+    for bad in (np.zeros(3), np.zeros((3, 0)), np.zeros((2, 2, 2))):
+        with pytest.raises(up.ParameterError, match="rows of objective values"):
+            pareto_front(bad)
 
 
 def test_a_seeded_run_repeats_and_resumes_after_an_interruption(tmp_path: Path) -> None:

@@ -49,20 +49,6 @@ def _later_sweep(env: dict[str, str], *, sweep: bool = True) -> dict[str, object
     return result
 
 
-@pytest.mark.slow
-@needs_numba
-def test_a_sweep_after_warmup_starts_without_compiling(tmp_path: Path) -> None:
-    env = _env(tmp_path)
-    # The control: with an empty cache a sweep would compile (test_sweep.py checks that it says
-    # so); not run here, a cold compile costs seconds.
-    assert _later_sweep(env, sweep=False) == {"state": "compile"}
-    run = subprocess.run([sys.executable, "-m", "upspu_pin", "warmup", "3ups_pu"], env=env,
-                         capture_output=True, text=True, check=True, timeout=600)
-    assert run.stdout.startswith("3ups_pu: compiled in "), run.stdout
-    after = _later_sweep(env)
-    assert after == {"state": "cached", "said": [], "kernel": "numba"}
-
-
 def test_every_name_is_checked_before_anything_compiles(
     monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -106,16 +92,28 @@ _STATES = (
 
 @pytest.mark.slow
 @needs_numba
-def test_warmup_compiles_structures_side_by_side_and_both_kernels_of_each(tmp_path: Path) -> None:
+def test_warmup_compiles_structures_side_by_side_and_a_later_sweep_starts_without_compiling(
+    tmp_path: Path,
+) -> None:
+    """Both kernels of each structure, one compile a structure, two at once; then a sweep loads them.
+
+    One test (one empty cache, two cold compiles): each claim was a test with a cache of its own,
+    and their three cold compiles were a quarter of a minute on two busy cores.
+    """
     env = _env(tmp_path)
+    # The control: with an empty cache a sweep would compile (test_sweep.py checks that it says
+    # so); not run here, a cold compile costs seconds.
+    assert _later_sweep(env, sweep=False) == {"state": "compile"}
     run = subprocess.run([sys.executable, "-m", "upspu_pin", "warmup", "3ups_pu", "4ups_pu", "3ups_pu",
                           "--jobs", "2"], env=env, capture_output=True, text=True, check=True,
                          timeout=900)
     lines = run.stdout.splitlines()
     assert [line.split(":")[0] for line in lines[:3]] == ["3ups_pu", "4ups_pu", "3ups_pu"]
-    assert "compiled in" in lines[0] and "compiled in" in lines[1], lines
+    assert lines[0].startswith("3ups_pu: compiled in ") and "compiled in" in lines[1], lines
     assert "loaded from numba's cache" in lines[2], lines  # one compile per structure
     states = subprocess.run([sys.executable, "-c", _STATES], env=env, capture_output=True,
                             text=True, check=True, timeout=600)
     assert json.loads(states.stdout) == {"3ups_pu": ["cached", "cached"],
                                          "4ups_pu": ["cached", "cached"]}
+    after = _later_sweep(env)
+    assert after == {"state": "cached", "said": [], "kernel": "numba"}

@@ -161,21 +161,35 @@ class OptimizationResult:
 
 
 def pareto_front(F: np.ndarray) -> np.ndarray:
-    """Indices of the non-dominated rows of ``F`` (all objectives minimised).
+    """Indices of the non-dominated rows of ``F`` (all objectives minimised), in row order.
 
     A row is dominated when another is no worse in every objective and better
-    in one. Duplicated rows are kept once (the first).
+    in one. Duplicated rows are kept once (the first). A row holding a NaN
+    neither dominates nor is dominated (its comparisons are false), so it is kept.
+
+    The rows are taken in lexicographic order (a stable sort: equal rows in row
+    order), where a row's dominators all come before it, and each is compared
+    with the front found so far only: one that any of those is no worse than in
+    every objective is dominated by it or repeats it. That is the definition's
+    answer (a dominated row's dominators include a front row, dominance being
+    transitive) at a cost of rows x front size, not rows squared.
     """
     F = np.asarray(F, dtype=float)
-    keep = []
-    for i in range(len(F)):
-        no_worse = (F[i] >= F).all(axis=1)
-        better = (F[i] > F).any(axis=1)
-        dominated = (no_worse & better).any()
-        duplicate = bool(((F[:i] == F[i]).all(axis=1)).any())
-        if not dominated and not duplicate:
-            keep.append(i)
-    return np.array(keep, dtype=int)
+    if F.ndim == 1 and not len(F):  # no rows at all
+        return np.array([], dtype=int)
+    if F.ndim != 2 or not F.shape[1]:
+        raise ParameterError("F", f"an array of shape {F.shape}",
+                             "rows of objective values, (rows, objectives) with one objective or more")
+    finite = ~np.isnan(F).any(axis=1)
+    kept = np.empty_like(F)
+    size = 0
+    keep = ~finite
+    for i in np.flatnonzero(finite)[np.lexsort(F[finite].T[::-1])]:
+        if not (kept[:size] <= F[i]).all(axis=1).any():
+            kept[size] = F[i]
+            size += 1
+            keep[i] = True
+    return np.flatnonzero(keep).astype(int)
 
 
 def _pymoo(name: str, population: int, offspring: int | None) -> tuple[Any, Any]:
