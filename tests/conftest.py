@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import atexit
 import os
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -28,7 +30,9 @@ def pytest_configure(config: pytest.Config) -> None:
     then loads them: without it, the tests and the README's ``upspu-pin warmup`` block compiled
     the same kernels two or three times, on both workers at once. Tests of a cold compile use
     caches of their own (``NUMBA_CACHE_DIR``/``UPSPU_KERNEL_DIR`` in ``tmp_path``).
-    ``UPSPU_TEST_WARMUP=0`` turns it off.
+    ``UPSPU_TEST_WARMUP=0`` turns it off. What the warmup printed is kept in a file named by
+    ``UPSPU_TEST_WARMUP_LOG`` (the workers inherit it): ``tests/test_warmup.py`` checks a cold
+    warmup on it, not on a second cold compile of its own.
     """
     from upspu_pin.batch.kernels import numba_available
 
@@ -43,6 +47,12 @@ def pytest_configure(config: pytest.Config) -> None:
     said = f"numba kernels warmed up in {time.perf_counter() - start:.1f} s"
     if done.returncode:  # the tests then compile them themselves (and fail where it is broken)
         said = f"upspu-pin warmup failed ({done.returncode}): {done.stderr.strip()[-300:]}"
+    else:
+        handle, log = tempfile.mkstemp(prefix="upspu-warmup-", suffix=".txt")
+        with os.fdopen(handle, "w", encoding="utf-8") as file:
+            file.write(done.stdout)
+        atexit.register(os.unlink, log)
+        os.environ["UPSPU_TEST_WARMUP_LOG"] = log
     print(said, file=sys.stderr)
 
 

@@ -90,30 +90,83 @@ _STATES = (
 )
 
 
+def _cold_warmup(tmp_path: Path) -> tuple[dict[str, str], list[str], list[str]]:
+    """A warmup that compiled: the suite's own (conftest), else one here with an empty cache.
+
+    Returns: the environment whose cache it filled, the variants it was asked for, its lines.
+    """
+    log = os.environ.get("UPSPU_TEST_WARMUP_LOG")
+    lines = Path(log).read_text(encoding="utf-8").splitlines() if log and Path(log).is_file() else []
+    names = list(up.VARIANTS)
+    if len(lines) > len(names) and all(" compiled in " in line for line in lines[:len(names)]):
+        return dict(os.environ), names, lines  # the suite's warmup of every variant, from cold
+    env, names = _env(tmp_path), ["3ups_pu", "4ups_pu", "3ups_pu"]
+    run = subprocess.run([sys.executable, "-m", "upspu_pin", "warmup", *names, "--jobs", "2"], env=env,
+                         capture_output=True, text=True, check=True, timeout=900)
+    return env, names, run.stdout.splitlines()
+
+
 @pytest.mark.slow
 @needs_numba
 def test_warmup_compiles_structures_side_by_side_and_a_later_sweep_starts_without_compiling(
     tmp_path: Path,
 ) -> None:
-    """Both kernels of each structure, one compile a structure, two at once; then a sweep loads them.
+    """A cold warmup compiles both kernels of each structure, once; a later sweep loads them.
 
-    One test (one empty cache, two cold compiles): each claim was a test with a cache of its own,
-    and their three cold compiles were a quarter of a minute on two busy cores.
+    The warmup checked is the suite's own (conftest compiles every variant into the run's cache
+    before the tests, from an empty cache in CI): a second cold compile here cost half a minute of
+    two busy cores. Run without it (this file alone, or a warm cache), the test compiles 3ups_pu
+    and 4ups_pu (and 3ups_pu again: one compile per structure) in a cache of its own.
     """
-    env = _env(tmp_path)
     # The control: with an empty cache a sweep would compile (test_sweep.py checks that it says
     # so); not run here, a cold compile costs seconds.
-    assert _later_sweep(env, sweep=False) == {"state": "compile"}
-    run = subprocess.run([sys.executable, "-m", "upspu_pin", "warmup", "3ups_pu", "4ups_pu", "3ups_pu",
-                          "--jobs", "2"], env=env, capture_output=True, text=True, check=True,
-                         timeout=900)
-    lines = run.stdout.splitlines()
-    assert [line.split(":")[0] for line in lines[:3]] == ["3ups_pu", "4ups_pu", "3ups_pu"]
-    assert lines[0].startswith("3ups_pu: compiled in ") and "compiled in" in lines[1], lines
-    assert "loaded from numba's cache" in lines[2], lines  # one compile per structure
+    assert _later_sweep(_env(tmp_path / "empty"), sweep=False) == {"state": "compile"}
+    env, names, lines = _cold_warmup(tmp_path)
+    assert [line.split(":")[0] for line in lines[:len(names)]] == names, lines
+    firsts = {name: names.index(name) for name in names}
+    for index, name in enumerate(names):  # one compile per structure: its first robot's
+        assert lines[index].startswith(f"{name}: compiled in " if firsts[name] == index
+                                       else f"{name}: loaded from numba's cache"), lines
     states = subprocess.run([sys.executable, "-c", _STATES], env=env, capture_output=True,
                             text=True, check=True, timeout=600)
     assert json.loads(states.stdout) == {"3ups_pu": ["cached", "cached"],
                                          "4ups_pu": ["cached", "cached"]}
     after = _later_sweep(env)
     assert after == {"state": "cached", "said": [], "kernel": "numba"}
+
+
+def test_one_process_compiles_each_structure_and_the_lines_keep_the_order_given(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``--jobs 2``: the pool gets each structure's first robot only; every robot gets its line."""
+    from upspu_pin.cli import warmup as cli_warmup
+
+    pooled: list[object] = []
+
+    class InProcessPool:  # ProcessPoolExecutor's part that run() uses, here in this process
+        def __init__(self, max_workers: int, mp_context: object) -> None:
+            pooled.append(max_workers)
+
+        def __enter__(self) -> InProcessPool:
+            return self
+
+        def __exit__(self, *exc: object) -> None:
+            return None
+
+        def map(self, fn: object, names: list[str]) -> list[warmup.WarmUp]:
+            pooled.append(list(names))
+            return [warmup.WarmUp(structure=name, before="compile", after="loaded", seconds=1.0)
+                    for name in names]
+
+    def in_main(robot: up.Robot) -> warmup.WarmUp:
+        return warmup.WarmUp(structure=robot.name, before="cached", after="loaded", seconds=0.5)
+
+    monkeypatch.setattr(cli_warmup, "ProcessPoolExecutor", InProcessPool)
+    monkeypatch.setattr(warmup, "warm_up", in_main)
+    monkeypatch.setattr(warmup, "require_numba", lambda: None)
+    assert main(["warmup", "3ups_pu", "4ups_pu", "3ups_pu", "4ups_pu", "--jobs", "2"]) == 0
+    assert pooled == [2, ["3ups_pu", "4ups_pu"]]
+    lines = capsys.readouterr().out.splitlines()
+    assert [line.split(" (")[0] for line in lines[:4]] == [
+        "3ups_pu: compiled in 1.00 s", "4ups_pu: compiled in 1.00 s",
+        "3ups_pu: loaded from numba's cache in 0.50 s", "4ups_pu: loaded from numba's cache in 0.50 s"]
