@@ -139,14 +139,16 @@ def _front_by_definition(F: np.ndarray) -> set[int]:
             and not any((F[j] == F[i]).all() for j in range(i))}
 
 
+@pytest.mark.parametrize("columns", [1, 2, 3])
 @pytest.mark.parametrize("seed", range(4))
-def test_pareto_front_against_brute_force(seed: int) -> None:
+def test_pareto_front_against_brute_force(seed: int, columns: int) -> None:
     rng = np.random.default_rng(71 + seed)
-    F = rng.integers(0, 6, size=(300, 3)).astype(float)  # coarse: ties and duplicates on the front
+    F = rng.integers(0, 6, size=(300, columns)).astype(float)  # coarse: ties and duplicates on the front
     if seed:  # NaN (kept: it neither dominates nor is dominated), infinities and signed zeros
-        F[rng.integers(0, 300, 6), rng.integers(0, 3, 6)] = np.nan
+        F[rng.integers(0, 300, 6), rng.integers(0, columns, 6)] = np.nan
         F[rng.integers(0, 300, 6), 0] = np.inf
-        F[rng.integers(0, 300, 3), 1] = -np.inf if seed > 1 else 0.0
+        F[rng.integers(0, 300, 3), -1] = -np.inf if seed > 1 else 0.0
+        F[rng.integers(0, 300, 2)] = np.inf  # rows of infinities: kept only as the first of the front
         F[F == 0] = np.where(rng.uniform(size=int((F == 0).sum())) < 0.5, -0.0, 0.0)
     got = pareto_front(F)
     assert got.dtype == np.int64 and (np.diff(got) > 0).all()

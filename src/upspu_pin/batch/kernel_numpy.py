@@ -42,6 +42,7 @@ import numpy as np
 from upspu_pin.batch.geometry import REVOLUTE, KernelGeometry
 from upspu_pin.batch.kernels import Actuators
 from upspu_pin.batch.outputs import Outputs
+from upspu_pin.description.geometry import cross_first
 from upspu_pin.kinematics.validity import screen
 
 #: Off-diagonal tolerance of the Jacobi sweeps, relative to the column norms.
@@ -166,7 +167,7 @@ def platform_jacobian(
     Ja = np.zeros((3, n, count))
     for j in range(n):
         if geom.kinds[j] == REVOLUTE:
-            Jl[:, j] = np.cross(waxes[j], P - origins[j], axis=0)
+            Jl[:, j] = cross_first(waxes[j], P - origins[j])
             Ja[:, j] = waxes[j]
         else:
             Jl[:, j] = waxes[j]
@@ -184,7 +185,7 @@ def rigid_jacobian(
     d = P[:, None, :] + r - geom.base_points.T[:, :, None]
     lengths = np.sqrt((d * d).sum(axis=0))  # (m, B)
     u = d / lengths
-    rxu = np.cross(r, u, axis=0)
+    rxu = cross_first(r, u)
     J = (u[:, None] * Jl[:, :, None]).sum(axis=0) + (rxu[:, None] * Ja[:, :, None]).sum(axis=0)
     return d, lengths, J
 

@@ -169,6 +169,18 @@ def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
+def cross_first(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross products along the first axis of (3, ...) arrays, broadcast: ``np.cross(a, b, axis=0)``.
+
+    The same numbers: each component ``a_j b_k - a_k b_j`` with both products
+    rounded, as ``np.cross`` computes it, without its axis moves (about 20 µs a
+    call on a few vectors, most of a small sweep's or a robot's cross products).
+    """
+    out: np.ndarray = np.stack([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                                a[0] * b[1] - a[1] * b[0]])
+    return out
+
+
 #: Column j of a cross product uses components (j + 1) % 3 and (j + 2) % 3.
 _NEXT = np.array([1, 2, 0])
 _AFTER = np.array([2, 0, 1])

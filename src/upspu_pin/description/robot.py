@@ -30,6 +30,7 @@ from upspu_pin.description.geometry import (
     PRISMATIC,
     REVOLUTE,
     RobotGeometry,
+    cross_first,
     quadratic_forms,
     readonly,
     u_safe_cone,
@@ -653,7 +654,7 @@ def _leg(
     R23 = model.jointPlacements[prism].rotation
     w2 = R12 @ a2
     p = R12 @ R23 @ a3
-    if np.linalg.norm(np.cross(a1, w2)) < 1e-6:
+    if np.linalg.norm(cross_first(a1, w2)) < 1e-6:
         raise ConventionError(f"{source}: leg {closure}: the U's two axes are parallel", described)
     tip_offset = tip.placement.translation
     offset = float(tip_offset @ a3)

@@ -172,7 +172,9 @@ def pareto_front(F: np.ndarray) -> np.ndarray:
     with the front found so far only: one that any of those is no worse than in
     every objective is dominated by it or repeats it. That is the definition's
     answer (a dominated row's dominators include a front row, dominance being
-    transitive) at a cost of rows x front size, not rows squared.
+    transitive) at a cost of rows x front size, not rows squared. With one or
+    two objectives, that comparison is with the running minimum of the last
+    objective: one pass of numpy.
     """
     F = np.asarray(F, dtype=float)
     if F.ndim == 1 and not len(F):  # no rows at all
@@ -181,10 +183,17 @@ def pareto_front(F: np.ndarray) -> np.ndarray:
         raise ParameterError("F", f"an array of shape {F.shape}",
                              "rows of objective values, (rows, objectives) with one objective or more")
     finite = ~np.isnan(F).any(axis=1)
+    keep = ~finite
+    order = np.flatnonzero(finite)[np.lexsort(F[finite].T[::-1])]
+    if F.shape[1] <= 2 and len(order):
+        # Every earlier row is no worse in the first objective: a row is kept when it is
+        # better in the last than every row before it (the first row always).
+        last = F[order, -1]
+        keep[order[np.concatenate([[True], last[1:] < np.minimum.accumulate(last)[:-1]])]] = True
+        return np.flatnonzero(keep).astype(int)
     kept = np.empty_like(F)
     size = 0
-    keep = ~finite
-    for i in np.flatnonzero(finite)[np.lexsort(F[finite].T[::-1])]:
+    for i in order:
         if not (kept[:size] <= F[i]).all(axis=1).any():
             kept[size] = F[i]
             size += 1
