@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import upspu_pin as up
-from upspu_pin.design import clearances, workspace_indices
+from upspu_pin.design import builder, clearances, workspace_indices
 from upspu_pin.design.builder import design_robot
 from upspu_pin.design.evaluate import evaluate_design
 from upspu_pin.design.problem import DesignProblem, Objective, Parameter
@@ -42,6 +45,67 @@ def test_the_fast_build_is_the_xacro_build(variant: str, seed: int) -> None:
     cb = clearances(slow, Q[b.valid])
     np.testing.assert_allclose([ca.min_leg_leg, ca.min_leg_column, ca.max_installation_radius],
                                [cb.min_leg_leg, cb.min_leg_column, cb.max_installation_radius], rtol=1e-12)
+
+
+def _same(a: object, b: object, what: str) -> None:
+    """Equal, bit for bit, arrays and tuples of them included."""
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        assert isinstance(a, np.ndarray) and isinstance(b, np.ndarray) and a.dtype == b.dtype, what
+        assert a.shape == b.shape and a.tobytes() == b.tobytes(), what
+    elif isinstance(a, tuple):
+        assert isinstance(b, tuple) and len(a) == len(b), what
+        for i, (x, y) in enumerate(zip(a, b)):
+            _same(x, y, f"{what}[{i}]")
+    elif isinstance(a, slice):
+        assert a == b, what
+    else:
+        assert type(a) is type(b) and a == b, what
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("variant", list(up.VARIANTS))
+def test_the_fast_robot_is_with_models_robot_bit_for_bit(
+    variant: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``with_moved_attachments`` gives the robot ``with_model`` reads from the same edited model.
+
+    Every field of the geometry and of each leg, the loop closures, and the
+    per-pose models and a sweep, compared bit for bit.
+    """
+    pairs: list[tuple[up.Robot, up.Robot]] = []
+    moved = builder.with_moved_attachments
+
+    def both(robot: up.Robot, model: pin.Model, *, name: str) -> up.Robot:
+        pairs.append((moved(robot, model, name=name), robot.with_model(model, name=name)))
+        return pairs[-1][0]
+
+    monkeypatch.setattr(builder, "with_moved_attachments", both)
+    rng = np.random.default_rng(sum(map(ord, variant)))
+    for _ in range(3):
+        params = {"rb": rng.uniform(0.1, 0.3), "rp": rng.uniform(0.04, 0.15),
+                  "base_angle": rng.uniform(0, 60), "platform_angle": rng.uniform(0, 120),
+                  "base_stagger": rng.uniform(-30, 30), "platform_stagger": rng.uniform(-30, 30)}
+        design_robot(variant, params, fast=True)
+    assert len(pairs) == 3
+    home = np.array(up.VARIANTS[variant].home)
+    for fast, slow in pairs:
+        for f in dataclasses.fields(slow.geometry):
+            _same(getattr(fast.geometry, f.name), getattr(slow.geometry, f.name), f"geometry.{f.name}")
+        for fast_leg, slow_leg in zip(fast.legs, slow.legs, strict=True):
+            for f in dataclasses.fields(slow_leg):
+                _same(getattr(fast_leg, f.name), getattr(slow_leg, f.name), f"{slow_leg.name}.{f.name}")
+        for f in dataclasses.fields(slow.passive):
+            _same(getattr(fast.passive, f.name), getattr(slow.passive, f.name), f"passive.{f.name}")
+        assert (fast.name, fast.source, fast.params) == (slow.name, slow.source, slow.params)
+        for a, b in zip(fast.constraint_models, slow.constraint_models, strict=True):
+            assert (a.name, a.joint1_id, a.joint2_id) == (b.name, b.joint1_id, b.joint2_id)
+            _same(a.joint1_placement.homogeneous, b.joint1_placement.homogeneous, f"{a.name} placement 1")
+            _same(a.joint2_placement.homogeneous, b.joint2_placement.homogeneous, f"{a.name} placement 2")
+        q = home + rng.uniform(-0.05, 0.05, (4, len(home)))
+        _same(up.stiffness_models(fast, q[0]).kcm.C, up.stiffness_models(slow, q[0]).kcm.C, "kcm C")
+        sa, sb = up.sweep(fast, q, kernel="numpy", full=True), up.sweep(slow, q, kernel="numpy", full=True)
+        for key, value in sb.as_arrays().items():
+            _same(np.asarray(sa.as_arrays()[key]), np.asarray(value), f"sweep {key}")
 
 
 def test_a_problem_uses_the_fast_build_only_without_inertia() -> None:

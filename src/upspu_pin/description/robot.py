@@ -18,7 +18,7 @@ import math
 import threading
 from collections.abc import Callable
 from contextlib import AbstractContextManager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Generic, TypeVar
 
 import numpy as np
@@ -366,8 +366,48 @@ def assemble(
         )
     _check_limits(model, passive, legs, source=source)
     check_inertias(model, source=source)
-    constraints = tuple(_point_anchor(model, leg, leg.name) for leg in legs)
     geometry = _geometry(model, data, passive, legs, source=source)
+    return _robot(model, convention, passive, legs, geometry, source=source, urdf=urdf, name=name,
+                  params=params)
+
+
+def with_moved_attachments(robot: Robot, model: pin.Model, *, name: str) -> Robot:
+    """``robot.with_model(model, name=name)`` for a model whose edit moved the legs' attachments only.
+
+    ``model`` must be a copy of ``robot.model`` in which nothing but the
+    placements of each leg's first U joint and of its platform frames
+    (``closing_<leg>_2`` and the frames beside it) changed, as a design's
+    attachment parameters move them (:func:`upspu_pin.design.builder.design_robot`).
+    What such an edit changes -- each leg's base point, socket point and U
+    frame, the constraints and the arrays built from them -- is read from
+    ``model`` by the functions :func:`assemble` reads it with, so the robot is
+    ``with_model``'s, bit for bit (``tests/test_design_builder.py``); what it
+    cannot change (the passive chain, the limits, the joints' kinds and axes,
+    the inertias and their checks) is ``robot``'s. About half of
+    :func:`assemble`'s time.
+    """
+    moved = [_leg_placements(model, leg.joint_ids[0], leg.socket_frame, robot.passive) for leg in robot.legs]
+    legs = tuple(replace(leg, base_point=at["base_point"], socket_point=at["socket_point"],
+                         u_frame=at["u_frame"]) for leg, at in zip(robot.legs, moved))
+    geometry = replace(robot.geometry, **_leg_arrays(robot.passive, legs))
+    return _robot(model, robot.convention, robot.passive, legs, geometry,
+                  source=f"{robot.source} (edited model)", urdf=robot.urdf, name=name, params=None)
+
+
+def _robot(
+    model: pin.Model,
+    convention: UrdfConvention,
+    passive: PassiveChain,
+    legs: tuple[Leg, ...],
+    geometry: RobotGeometry,
+    *,
+    source: str,
+    urdf: str,
+    name: str,
+    params: DesignParameters | None,
+) -> Robot:
+    """The :class:`Robot` of ``model`` with what was read from it: its loop closures, chains and scratch."""
+    constraints = tuple(_point_anchor(model, leg, leg.name) for leg in legs)
     chains = (  # built on first use: sweeps and designs never ask for them (about 0.4 ms a robot)
         _Once(lambda: build_chain(model, passive, legs, compliant=False)),
         _Once(lambda: build_chain(model, passive, legs, compliant=True)),
@@ -517,13 +557,6 @@ def _geometry(
             [model.names[j] for j in chain],
         )
     placements = [model.jointPlacements[jid] for jid in chain]
-    u_axes = np.array([leg.u_axes for leg in legs])
-    u_lower = np.array([[lim[0] for lim in leg.u_limits] for leg in legs])
-    u_upper = np.array([[lim[1] for lim in leg.u_limits] for leg in legs])
-    sockets = np.array([leg.socket_point for leg in legs])
-    bases = np.array([leg.base_point for leg in legs])
-    cone = u_safe_cone(u_axes, u_lower, u_upper)
-    zero = np.array([leg.u_frame @ leg.u_axes[2] for leg in legs])
     return RobotGeometry(
         kinds=readonly([REVOLUTE if k == "revolute" else PRISMATIC for k in passive.kinds], np.int8),
         axes=readonly([_joint_axis(model, data, jid) for jid in chain]),
@@ -533,23 +566,37 @@ def _geometry(
         platform_translation=readonly(frame.placement.translation),
         lower=readonly(passive.lower),
         upper=readonly(passive.upper),
-        base_points=readonly(bases),
-        socket_points=readonly(sockets),
-        length_lower=readonly([leg.length_limits[0] for leg in legs]),
-        length_upper=readonly([leg.length_limits[1] for leg in legs]),
-        length_offsets=readonly([leg.length_offset for leg in legs]),
-        u_frames=readonly([leg.u_frame for leg in legs]),
-        u_axes=readonly(u_axes),
-        u_lower=readonly(u_lower),
-        u_upper=readonly(u_upper),
-        u_zero_directions=readonly(zero),
-        u_cone_cos=readonly(cone),
-        u_common_axis=readonly(_common_axis(zero), int),
-        pose_lower=readonly(np.concatenate([passive.lower, [leg.length_limits[0] for leg in legs], cone])),
-        pose_upper=readonly(np.concatenate([passive.upper, [leg.length_limits[1] for leg in legs],
-                                            np.full(len(legs), np.inf)])),
-        forms=readonly(quadratic_forms(sockets, bases)),
+        **_leg_arrays(passive, legs),
     )
+
+
+def _leg_arrays(passive: PassiveChain, legs: tuple[Leg, ...]) -> dict[str, np.ndarray]:
+    """The fields of :class:`RobotGeometry` that the legs give (all but the passive chain's)."""
+    u_axes = np.array([leg.u_axes for leg in legs])
+    u_lower = np.array([[lim[0] for lim in leg.u_limits] for leg in legs])
+    u_upper = np.array([[lim[1] for lim in leg.u_limits] for leg in legs])
+    sockets = np.array([leg.socket_point for leg in legs])
+    bases = np.array([leg.base_point for leg in legs])
+    cone = u_safe_cone(u_axes, u_lower, u_upper)
+    zero = np.array([leg.u_frame @ leg.u_axes[2] for leg in legs])
+    return {
+        "base_points": readonly(bases),
+        "socket_points": readonly(sockets),
+        "length_lower": readonly([leg.length_limits[0] for leg in legs]),
+        "length_upper": readonly([leg.length_limits[1] for leg in legs]),
+        "length_offsets": readonly([leg.length_offset for leg in legs]),
+        "u_frames": readonly([leg.u_frame for leg in legs]),
+        "u_axes": readonly(u_axes),
+        "u_lower": readonly(u_lower),
+        "u_upper": readonly(u_upper),
+        "u_zero_directions": readonly(zero),
+        "u_cone_cos": readonly(cone),
+        "u_common_axis": readonly(_common_axis(zero), int),
+        "pose_lower": readonly(np.concatenate([passive.lower, [leg.length_limits[0] for leg in legs], cone])),
+        "pose_upper": readonly(np.concatenate([passive.upper, [leg.length_limits[1] for leg in legs],
+                                               np.full(len(legs), np.inf)])),
+        "forms": readonly(quadratic_forms(sockets, bases)),
+    }
 
 
 def _joint_kind(model: pin.Model, jid: int) -> str:
@@ -663,9 +710,6 @@ def _leg(
             f"{source}: leg {closure}: closing_{closure}_1 must lie on the prismatic axis",
             described,
         )
-    platform = model.frames[passive.platform_frame]
-    socket = model.frames[socket_id]
-    r = (platform.placement.actInv(socket.placement)).translation
     iq = [model.idx_qs[j] for j in chain]
     lo, hi = model.lowerPositionLimit, model.upperPositionLimit
     return Leg(
@@ -676,11 +720,22 @@ def _leg(
         idx_v=(model.idx_vs[u1], model.idx_vs[u2], model.idx_vs[prism]),
         tip_frame=tip_id,
         socket_frame=socket_id,
-        base_point=readonly(model.jointPlacements[u1].translation),
-        socket_point=readonly(r),
         length_offset=offset,
         length_limits=(float(lo[iq[2]]) + offset, float(hi[iq[2]]) + offset),
         u_limits=((float(lo[iq[0]]), float(hi[iq[0]])), (float(lo[iq[1]]), float(hi[iq[1]]))),
-        u_frame=readonly(model.jointPlacements[u1].rotation),
         u_axes=(readonly(a1), readonly(w2), readonly(p)),
+        **_leg_placements(model, u1, socket_id, passive),
     )
+
+
+def _leg_placements(
+    model: pin.Model, u1: int, socket_id: int, passive: PassiveChain
+) -> dict[str, np.ndarray]:
+    """The fields of a :class:`Leg` that its attachment placements give: base point, socket point, U frame."""
+    platform = model.frames[passive.platform_frame]
+    socket = model.frames[socket_id]
+    return {
+        "base_point": readonly(model.jointPlacements[u1].translation),
+        "socket_point": readonly((platform.placement.actInv(socket.placement)).translation),
+        "u_frame": readonly(model.jointPlacements[u1].rotation),
+    }

@@ -15,8 +15,10 @@ S centres on the platform, as the family xacro places them
 For those a design is built (:func:`design_robot`) from one *template* robot
 per process (``up.load`` of the design's other parameters, cached) by editing
 a copy of its Pinocchio model (joint ``leg<i>_u1``, frames ``leg<i>_socket``
-and ``closing_leg<i>_2``) and :meth:`~upspu_pin.Robot.with_model`: about
-7 ms. The discs' inertias (rb, rp) are not edited, so the fast route serves
+and ``closing_leg<i>_2``) and reading what that moved
+(:func:`~upspu_pin.description.robot.with_moved_attachments`: the robot that
+:meth:`~upspu_pin.Robot.with_model` would build, bit for bit, in about half
+its time). The discs' inertias (rb, rp) are not edited, so the fast route serves
 kinematic and stiffness figures only, never the natural frequencies
 (:func:`fast_route` decides). ``tests/test_design_builder.py`` checks it
 against ``up.load`` design by design.
@@ -32,7 +34,7 @@ import numpy as np
 import pinocchio as pin
 
 from upspu_pin.description.load import load
-from upspu_pin.description.robot import Robot
+from upspu_pin.description.robot import Robot, with_moved_attachments
 
 #: Generator parameters that only move the legs' attachment points.
 PLACEMENT_PARAMETERS = ("rb", "rp", "base_angle", "platform_angle", "base_stagger", "platform_stagger")
@@ -76,7 +78,7 @@ def design_robot(variant: str, params: Mapping[str, object], *, fast: bool) -> R
         for frame in (f"leg{i}_socket", f"closing_leg{i}_2"):
             fid = model.getFrameId(frame)
             model.frames[fid].placement = model.frames[fid].placement * move
-    return template.with_model(model, name=f"{template.name}-design")
+    return with_moved_attachments(template, model, name=f"{template.name}-design")
 
 
 @functools.lru_cache(maxsize=_TEMPLATES)
