@@ -27,6 +27,7 @@ undoes that, so that ``T[c, a, b]`` = d J[c, a] / d q_b.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -96,7 +97,7 @@ def _evaluate(
     H = np.zeros((m, N, N))
     for i, fid in enumerate(chain.socket_frames):
         d = data.oMf[fid].translation - chain.base_points[i]
-        rho = float(np.linalg.norm(d))
+        rho = math.sqrt(d.dot(d))  # np.linalg.norm's numbers (the square root of d . d)
         u = d / rho
         Jp = pin.getFrameJacobian(model, data, fid, _LWA)[:3]
         lengths[i] = rho
@@ -104,7 +105,7 @@ def _evaluate(
         J[i] = u @ Jp
         if hessians:
             Hp = kinematic_hessian(model, data, fid)[:3]
-            transverse = Jp - np.outer(u, J[i])
+            transverse = Jp - u[:, None] * J[i]  # np.outer's products
             H[i] = (transverse.T @ transverse) / rho + contract(u, Hp)
     return ChainKinematics(
         x=x,
