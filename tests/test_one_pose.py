@@ -25,7 +25,7 @@ import pytest
 import upspu_pin as up
 from conftest import VARIANT_NAMES
 from test_validity import leg_vectors_at, tilted, u_robot
-from upspu_pin.description.geometry import RobotGeometry, cross_rows, readonly
+from upspu_pin.description.geometry import RobotGeometry, cross_first, cross_rows, readonly
 from upspu_pin.description.scratch import ScratchPool
 from upspu_pin.kinematics.validity import (
     SINGULAR_RTOL,
@@ -317,6 +317,18 @@ def test_cross_rows_is_np_cross_bit_for_bit() -> None:
     odd = np.array([[np.nan, 1.0, 2.0], [np.inf, 0.0, 1.0], [1e308, 1e308, -1e308]])
     with np.errstate(all="ignore"):  # overflow and inf - inf, alike in both
         np.testing.assert_array_equal(cross_rows(odd, odd[::-1]), np.cross(odd, odd[::-1]))
+
+
+def test_cross_first_is_np_cross_along_the_first_axis_bit_for_bit() -> None:
+    """``cross_first``: ``np.cross(a, b, axis=0)`` on the numpy kernel's shapes, broadcasts included."""
+    rng = np.random.default_rng(5)
+    for shape_a, shape_b in (((3,), (3,)), ((3, 7), (3, 7)), ((3, 1), (3, 7)), ((3, 4, 7), (3, 4, 7))):
+        for _ in range(50):
+            a = rng.normal(size=shape_a) * 10.0 ** rng.integers(-12, 12, shape_a)
+            b = rng.normal(size=shape_b) * 10.0 ** rng.integers(-12, 12, shape_b)
+            got, want = cross_first(a, b), np.cross(a, b, axis=0)
+            assert got.shape == want.shape
+            np.testing.assert_array_equal(got, want)
 
 
 def test_contract_is_np_tensordot_bit_for_bit() -> None:

@@ -158,32 +158,23 @@ def quadratic_forms(sockets: np.ndarray, bases: np.ndarray) -> np.ndarray:
     return forms
 
 
-def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross products of (k, 3) arrays: ``np.cross(a, b)``, the same numbers, in fewer numpy calls.
-
-    Each component is ``a_j b_k - a_k b_j`` with both products rounded, as
-    ``np.cross`` computes it; ``np.cross`` itself costs about 12 µs on a few
-    rows, most of it argument handling.
-    """
-    out: np.ndarray = a[:, _NEXT] * b[:, _AFTER] - a[:, _AFTER] * b[:, _NEXT]
-    return out
-
-
 def cross_first(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Cross products along the first axis of (3, ...) arrays, broadcast: ``np.cross(a, b, axis=0)``.
 
     The same numbers: each component ``a_j b_k - a_k b_j`` with both products
-    rounded, as ``np.cross`` computes it, without its axis moves (about 20 µs a
-    call on a few vectors, most of a small sweep's or a robot's cross products).
+    rounded, as ``np.cross`` computes it, without its argument handling and axis
+    moves (about 20 µs a call on a few vectors, most of a small sweep's or a
+    robot's cross products).
     """
     out: np.ndarray = np.stack([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
                                 a[0] * b[1] - a[1] * b[0]])
     return out
 
 
-#: Column j of a cross product uses components (j + 1) % 3 and (j + 2) % 3.
-_NEXT = np.array([1, 2, 0])
-_AFTER = np.array([2, 0, 1])
+def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross products of (k, 3) arrays: ``np.cross(a, b)``, the numbers of :func:`cross_first`."""
+    out: np.ndarray = cross_first(a.T, b.T).T
+    return out
 
 
 def u_safe_cone(u_axes: np.ndarray, u_lower: np.ndarray, u_upper: np.ndarray) -> np.ndarray:
