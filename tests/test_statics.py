@@ -39,6 +39,45 @@ def test_kinematic_hessians_match_finite_differences(name: str, compliant: bool)
     np.testing.assert_allclose(kin.H, kin.H.transpose(0, 2, 1), atol=1e-14)
 
 
+@pytest.mark.parametrize("compliant", [False, True])
+@pytest.mark.parametrize("name", VARIANT_NAMES)
+def test_the_legs_at_once_are_each_legs_own_products_bit_for_bit(name: str, compliant: bool) -> None:
+    """chain_kinematics batches the legs; each leg's numbers are the single-leg calls' exactly.
+
+    The reference is one leg at a time with the calls the statics was checked with: the norm as
+    the square root of d . d, ``u @ Jp``, ``np.outer`` and ``np.tensordot(u, Hp, axes=1)``.
+    """
+    import pinocchio as pin
+
+    from upspu_pin.mechanics.chain_kinematics import kinematic_hessian
+
+    robot, q = regular_pose(name, 3, max_condition=1e4)
+    chain = robot.chain(compliant=compliant)
+    rng = np.random.default_rng(4)
+    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    for _ in range(5):
+        x = chain.coordinates_from(q + 0.02 * rng.standard_normal(len(q)),
+                                   0.01 * rng.standard_normal(len(chain.virtual)))
+        kin = chain_kinematics(chain, x)
+        model, data = chain.model, chain.model.createData()
+        pin.computeJointJacobians(model, data, x)
+        pin.updateFramePlacements(model, data)
+        pin.computeJointKinematicHessians(model, data, x)
+        for i, fid in enumerate(chain.socket_frames):
+            d = data.oMf[fid].translation - chain.base_points[i]
+            rho = np.sqrt(d.dot(d))
+            u = d / rho
+            Jp = pin.getFrameJacobian(model, data, fid, lwa)[:3]
+            Ji = u @ Jp
+            transverse = Jp - np.outer(u, Ji)
+            Hp = kinematic_hessian(model, data, fid)[:3]
+            Hi = (transverse.T @ transverse) / rho + np.tensordot(u, Hp, axes=1)
+            np.testing.assert_array_equal(kin.vectors[i], d)
+            np.testing.assert_array_equal(kin.lengths[i], rho)
+            np.testing.assert_array_equal(kin.J[i], Ji)
+            np.testing.assert_array_equal(kin.H[i], Hi)
+
+
 def test_rigid_chain_matches_the_closed_chain_jacobian(robots: dict[str, up.Robot]) -> None:
     for name, robot in robots.items():
         q = np.asarray(up.VARIANTS[name].home)

@@ -165,8 +165,16 @@ def test_one_process_compiles_each_structure_and_the_lines_keep_the_order_given(
     monkeypatch.setattr(warmup, "warm_up", in_main)
     monkeypatch.setattr(warmup, "require_numba", lambda: None)
     assert main(["warmup", "3ups_pu", "4ups_pu", "3ups_pu", "4ups_pu", "--jobs", "2"]) == 0
-    assert pooled == [2, ["3ups_pu", "4ups_pu"]]
+    assert pooled == [2, ["4ups_pu", "3ups_pu"]]  # the larger structure first (it compiles longer)
     lines = capsys.readouterr().out.splitlines()
     assert [line.split(" (")[0] for line in lines[:4]] == [
         "3ups_pu: compiled in 1.00 s", "4ups_pu: compiled in 1.00 s",
         "3ups_pu: loaded from numba's cache in 0.50 s", "4ups_pu: loaded from numba's cache in 0.50 s"]
+    pooled.clear()
+    assert main(["warmup", "3ups_pu", "6ups_ppps", "4ups_ps", "5ups_pppu", "4ups_pu", "--jobs", "2"]) == 0
+    # Largest first (legs x passive joints: 36, 25, 16, 12, 9), so no core compiles a large one alone
+    # at the end; the lines still come in the order given.
+    assert pooled == [2, ["6ups_ppps", "5ups_pppu", "4ups_ps", "4ups_pu", "3ups_pu"]]
+    lines = capsys.readouterr().out.splitlines()
+    assert [line.split(":")[0] for line in lines[:5]] == [
+        "3ups_pu", "6ups_ppps", "4ups_ps", "5ups_pppu", "4ups_pu"]

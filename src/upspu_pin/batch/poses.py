@@ -142,7 +142,8 @@ def sweep(
     pipe, step = prepare(robot, count, req)
     # Chunks of the size asked for; by default as many, of even sizes (a better split over threads).
     bounds = chunk_bounds(count, step) if req.chunk_size is not None else even_bounds(count, step)
-    threads = min(resolve_workers(req.workers), max(1, len(bounds)))
+    # One chunk runs in the caller's thread whatever ``workers`` says (the request checked it).
+    threads = 1 if len(bounds) <= 1 else min(resolve_workers(req.workers), len(bounds))
     out = pipe.allocate(count)
     qa = empty((count, robot.n))  # the result's own copy, written chunk by chunk
 

@@ -53,7 +53,9 @@ def run(args: argparse.Namespace) -> int:
     if jobs > 1:  # numba compiles under one lock a process: processes compile side by side
         context = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
-            first = list(firsts.values())
+            # The largest structures first (legs x passive joints; their compiles take longest,
+            # 26 s against 12 s here): no core is left compiling a large one alone at the end.
+            first = sorted(firsts.values(), key=lambda i: -robots[i][1].m * robots[i][1].n)
             done = dict(zip(first, pool.map(_warm, [robots[i][0] for i in first])))
     from upspu_pin.batch.kernel_numba import kernel_dir
 

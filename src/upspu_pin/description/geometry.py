@@ -135,27 +135,31 @@ class RobotGeometry:
 
 
 def quadratic_forms(sockets: np.ndarray, bases: np.ndarray) -> np.ndarray:
-    """The (7m, 256) forms: rows d_i (3), (Q r'_i) x d_i (3), rho_i^2 (1) per leg."""
+    """The (7m, 256) forms: rows d_i (3), (Q r'_i) x d_i (3), rho_i^2 (1) per leg.
+
+    Every leg at once: each entry is the one product (or difference of two
+    products) that ``np.outer`` of the rows would give, and each leg's last
+    form the same ``placed.T @ placed``.
+    """
+    sockets, bases = np.asarray(sockets, dtype=float), np.asarray(bases, dtype=float)
     m = len(sockets)
     one = np.zeros(16)
     one[15] = 1.0  # g[15] = H[3, 3] = 1
-    forms = np.zeros((7 * m, 256))
+    a = np.arange(3)
+    rotated = np.zeros((m, 3, 16))  # Q r'_i = rotated[i] @ g
+    for k in range(3):
+        rotated[:, a, 4 * a + k] = sockets[:, k, None]
+    placed = rotated.copy()  # d_i = placed[i] @ g
+    placed[:, a, 4 * a + 3] = 1.0  # + P_a
+    placed[:, a, 15] = -bases  # - B_ia
+    b, c = (a + 1) % 3, (a + 2) % 3
+    forms = np.empty((m, 7, 16, 16))
+    forms[:, :3] = placed[:, :, :, None] * one
+    forms[:, 3:6] = (rotated[:, b, :, None] * placed[:, c, None, :]
+                     - rotated[:, c, :, None] * placed[:, b, None, :])
     for i in range(m):
-        rotated = np.zeros((3, 16))  # Q r'_i = rotated @ g
-        placed = np.zeros((3, 16))  # d_i = placed @ g
-        for a in range(3):
-            for k in range(3):
-                rotated[a, 4 * a + k] = sockets[i, k]
-            placed[a] = rotated[a]
-            placed[a, 4 * a + 3] = 1.0  # + P_a
-            placed[a, 15] = -bases[i, a]  # - B_ia
-        rows = [np.outer(placed[a], one) for a in range(3)]
-        for a in range(3):
-            b, c = (a + 1) % 3, (a + 2) % 3
-            rows.append(np.outer(rotated[b], placed[c]) - np.outer(rotated[c], placed[b]))
-        rows.append(placed.T @ placed)
-        forms[7 * i : 7 * i + 7] = np.array([f.ravel() for f in rows])
-    return forms
+        forms[i, 6] = placed[i].T @ placed[i]
+    return forms.reshape(7 * m, 256)
 
 
 def cross_first(a: np.ndarray, b: np.ndarray) -> np.ndarray:

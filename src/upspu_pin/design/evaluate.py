@@ -25,7 +25,7 @@ import numpy as np
 from upspu_pin.batch import sweep
 from upspu_pin.design.builder import design_robot
 from upspu_pin.design.clearance import clearances
-from upspu_pin.design.indices import indices_from_sweep
+from upspu_pin.design.indices import indices_from_sweep, require_valid_poses
 from upspu_pin.design.problem import COMPLIANCE_OBJECTIVES, CONSTRAINTS, DesignProblem
 from upspu_pin.dynamics.maps import frequency_map
 from upspu_pin.errors import UnknownNameError, UpspuError
@@ -137,7 +137,10 @@ class _Figures:
         design = problem.design(x)
         self.problem = problem
         self.robot = design_robot(problem.variant, design, fast=problem.fast_build)
-        self.leg_radius = problem.base.replace(**design).leg_radius
+        # design_robot has parsed and checked the design's parameters: parse them again only to read
+        # a leg radius that the design varies.
+        self.leg_radius = (problem.base.replace(**design).leg_radius if "leg_radius" in design
+                           else problem.base.leg_radius)
         models = tuple(o.model for o in problem.objectives if o.name in COMPLIANCE_OBJECTIVES)
         self.result = sweep(self.robot, problem.workspace_of(design), k=problem.k, c=problem.c, limits=True,
                             models=models)
@@ -147,8 +150,7 @@ class _Figures:
     def valid_poses(self) -> np.ndarray:
         """The valid poses (an error if there is none)."""
         if self._valid is None:
-            indices_from_sweep(self.result)  # raises if no pose is valid
-            self._valid = np.asarray(self.result.q)[np.asarray(self.result.valid)]
+            self._valid = np.asarray(self.result.q)[require_valid_poses(self.result)]  # or raises
         return self._valid
 
     def geometry(self) -> Any:

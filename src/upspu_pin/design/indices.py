@@ -172,6 +172,21 @@ def _level(percentile: float) -> float:
     return float(percentile)
 
 
+def require_valid_poses(result: SweepResult) -> np.ndarray:
+    """The sweep's ``valid`` mask, if any pose is valid (the indices are undefined otherwise).
+
+    Raises:
+        ParameterError: No pose of the workspace is valid.
+    """
+    valid = np.asarray(result.valid, dtype=bool)
+    if not valid.any():
+        raise ParameterError(
+            "q", f"{int(valid.shape[0])} poses", "a task workspace with at least one reachable, regular pose "
+            "(none of these is valid for this design)",
+        )
+    return valid
+
+
 def indices_from_sweep(
     result: SweepResult,
     *,
@@ -196,14 +211,9 @@ def indices_from_sweep(
     """
     level = _level(percentile)
     values, unit = _column(result, model, measure)
-    valid = np.asarray(result.valid, dtype=bool)
+    valid = require_valid_poses(result)
     count = int(valid.shape[0])
     good = values[valid]
-    if good.size == 0:
-        raise ParameterError(
-            "q", f"{count} poses", "a task workspace with at least one reachable, regular pose "
-            "(none of these is valid for this design)",
-        )
     worst = int(np.argmax(good))
     inverse = 1.0 / np.asarray(result.condition)[valid]
     return WorkspaceIndices(

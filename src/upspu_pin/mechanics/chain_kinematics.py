@@ -34,7 +34,6 @@ import numpy as np
 import pinocchio as pin
 
 from upspu_pin.description.chains import Chain
-from upspu_pin.mechanics.small_linalg import contract
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -90,23 +89,21 @@ def _evaluate(
     pf = chain.platform_frame
     Js = pin.getFrameJacobian(model, data, pf, _LWA)
     Js_dx = kinematic_hessian(model, data, pf) if hessians else np.zeros((6, N, N))
-    m = len(chain.socket_frames)
-    lengths = np.empty(m)
-    vectors = np.empty((m, 3))
-    J = np.empty((m, N))
-    H = np.zeros((m, N, N))
-    for i, fid in enumerate(chain.socket_frames):
-        d = data.oMf[fid].translation - chain.base_points[i]
-        rho = math.sqrt(d.dot(d))  # np.linalg.norm's numbers (the square root of d . d)
-        u = d / rho
-        Jp = pin.getFrameJacobian(model, data, fid, _LWA)[:3]
-        lengths[i] = rho
-        vectors[i] = d
-        J[i] = u @ Jp
-        if hessians:
-            Hp = kinematic_hessian(model, data, fid)[:3]
-            transverse = Jp - u[:, None] * J[i]  # np.outer's products
-            H[i] = (transverse.T @ transverse) / rho + contract(u, Hp)
+    sockets = chain.socket_frames
+    m = len(sockets)
+    vectors = np.array([data.oMf[fid].translation for fid in sockets]) - chain.base_points
+    # np.linalg.norm's numbers (the square root of d . d), leg by leg
+    lengths = np.array([math.sqrt(d.dot(d)) for d in vectors]).reshape(m)
+    u = vectors / lengths[:, None]
+    Jp = np.array([pin.getFrameJacobian(model, data, fid, _LWA)[:3] for fid in sockets]).reshape(m, 3, N)
+    J = np.matmul(u[:, None, :], Jp)[:, 0]  # u_i @ Jp_i, each leg's vector-matrix product
+    if hessians:
+        Hp = np.array([kinematic_hessian(model, data, fid)[:3] for fid in sockets]).reshape(m, 3, N * N)
+        transverse = Jp - u[:, :, None] * J[:, None, :]  # np.outer's products
+        H = (np.matmul(transverse.transpose(0, 2, 1), transverse) / lengths[:, None, None]
+             + np.matmul(u[:, None, :], Hp).reshape(m, N, N))
+    else:
+        H = np.zeros((m, N, N))
     return ChainKinematics(
         x=x,
         position=data.oMf[pf].translation.copy(),

@@ -12,15 +12,25 @@ with ``numpy.linalg.svd``, which raises ``LinAlgError``.
 
 from __future__ import annotations
 
-import numpy as np
-from scipy.linalg import lapack
+import functools
+from collections.abc import Callable
+from typing import Any
 
-_gesdd = lapack.dgesdd
+import numpy as np
+
+
+@functools.cache
+def _gesdd() -> Callable[..., Any]:
+    """SciPy's ``dgesdd``, imported at the first SVD (``scipy.linalg`` costs some 0.27 s at import)."""
+    from scipy.linalg import lapack
+
+    gesdd: Callable[..., Any] = lapack.dgesdd
+    return gesdd
 
 
 def thin_svd(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(U, sigma, Vt)`` of a real 2-D float64 array, thin, sigma descending."""
-    u, s, vt, info = _gesdd(a, 1, 0)  # compute_uv=1, full_matrices=0 (positional: cheaper)
+    u, s, vt, info = _gesdd()(a, 1, 0)  # compute_uv=1, full_matrices=0 (positional: cheaper)
     if info != 0:
         u, s, vt = np.linalg.svd(a, full_matrices=False)
     return u, s, vt
