@@ -7,7 +7,7 @@ import pinocchio as pin
 import pytest
 
 import upspu_pin as up
-from upspu_pin.design.clearance import clearances, segment_distance
+from upspu_pin.design.clearance import clearances, installation_radius, segment_distance
 
 _SAMPLES = 1001
 #: Points per segment on the robot: 2 mm apart on a 1.2 m leg.
@@ -93,6 +93,8 @@ def test_clearances_match_sampling(name: str) -> None:
         assert radius - 1e-12 <= result.installation_radius[i] <= radius + 1e-4
     assert result.min_leg_leg == result.leg_leg.min()
     assert result.max_installation_radius == result.installation_radius.max()
+    # the radius alone (a design's installation_radius figure) is the same computation
+    np.testing.assert_array_equal(installation_radius(robot, poses), result.installation_radius)
 
 
 def test_fat_legs_collide() -> None:
@@ -109,8 +111,43 @@ def test_fat_legs_collide() -> None:
 @pytest.mark.parametrize("bad", [-0.1, float("nan"), True, 20.0])
 def test_bad_radius_is_an_error(bad: float) -> None:
     robot = up.load("3ups_pu")
-    with pytest.raises(up.ParameterError, match="leg_radius"):
-        clearances(robot, up.VARIANTS["3ups_pu"].home, leg_radius=bad)
+    for check in (clearances, installation_radius):
+        with pytest.raises(up.ParameterError, match="leg_radius"):
+            check(robot, up.VARIANTS["3ups_pu"].home, leg_radius=bad)
+        with pytest.raises(up.ParameterError, match="column_radius"):
+            check(robot, up.VARIANTS["3ups_pu"].home, column_radius=bad)
+
+
+@pytest.mark.slow
+def test_the_radius_alone_is_the_clearances_radius_bit_for_bit() -> None:
+    """installation_radius and clearances share one rule; a design's radius figure is either one."""
+    from upspu_pin.design.evaluate import evaluate_design
+    from upspu_pin.design.problem import Constraint, DesignProblem, Objective, Parameter
+
+    rng = np.random.default_rng(8)
+    for name in up.VARIANTS:
+        robot = up.load(name, rb=float(rng.uniform(0.12, 0.25)), rp=float(rng.uniform(0.05, 0.1)))
+        poses = np.asarray(up.VARIANTS[name].home) + rng.uniform(-0.1, 0.1, (7, robot.n))
+        for leg_radius, column_radius in ((None, None), (0.03, None), (0.02, 0.05), (0.02, 0.5)):
+            both = clearances(robot, poses, leg_radius=leg_radius, column_radius=column_radius)
+            alone = installation_radius(robot, poses, leg_radius=leg_radius, column_radius=column_radius)
+            np.testing.assert_array_equal(alone, both.installation_radius)
+    # A platform wider than the base, tilted: the radius differs from pose to pose.
+    workspace = [[0.6, 0.3, 0.0], [0.8, 0.0, -0.2], [1.0, 0.1, 0.1]]
+    parameters = (Parameter("rb", 0.05, 0.3), Parameter("rp", 0.04, 0.15))
+    radius = DesignProblem("3ups_pu", parameters=parameters, objectives=(Objective("installation_radius"),),
+                           workspace=workspace)
+    with_clearance = DesignProblem("3ups_pu", parameters=parameters,
+                                   objectives=(Objective("installation_radius"),), workspace=workspace,
+                                   constraints=(Constraint("leg_clearance", 0.0),))
+    for x in ([0.05, 0.15], [0.08, 0.12], [0.3, 0.04]):
+        robot = up.load("3ups_pu", rb=x[0], rp=x[1])
+        valid = np.asarray(workspace)[up.sweep(robot, workspace, limits=True).valid]
+        assert len(valid) >= 2
+        per_pose = clearances(robot, valid).installation_radius
+        assert x[0] > 0.2 or np.ptp(per_pose) > 1e-3  # the poses' radii differ (a mean is not the max)
+        assert evaluate_design(radius, x).objectives[0] == per_pose.max()
+        assert evaluate_design(with_clearance, x).objectives[0] == per_pose.max()
 
 
 def test_bad_poses_are_an_error() -> None:

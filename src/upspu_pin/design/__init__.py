@@ -3,7 +3,7 @@
 * :mod:`~upspu_pin.design.indices`: global stiffness and condition indices
   from one batch sweep (:func:`workspace_indices`);
 * :mod:`~upspu_pin.design.clearance`: leg–leg and leg–column clearance and
-  the installation-space radius (:func:`clearances`);
+  the installation-space radius (:func:`clearances`, or the radius alone: :func:`installation_radius`);
 * :mod:`~upspu_pin.design.problem`: a design problem as data
   (:class:`DesignProblem`: parameters with bounds, objectives, constraints,
   task workspace), checked when built;
@@ -25,7 +25,7 @@ See ``docs/design.md`` for what each index means and its source.
 """
 
 from upspu_pin.design.builder import PLACEMENT_PARAMETERS, design_robot
-from upspu_pin.design.clearance import Clearance, clearances, segment_distance
+from upspu_pin.design.clearance import Clearance, clearances, installation_radius, segment_distance
 from upspu_pin.design.evaluate import DesignEvaluation, evaluate_design, evaluate_designs
 from upspu_pin.design.indices import (
     WorkspaceIndices,
@@ -61,6 +61,7 @@ __all__ = [
     "evaluate_design",
     "evaluate_designs",
     "indices_from_sweep",
+    "installation_radius",
     "optimize",
     "pareto_front",
     "read_problem",

@@ -164,16 +164,8 @@ def clearances(
         ConfigurationError: ``q`` is not (N, n) finite coordinates.
         ParameterError: A radius is bad, or missing for a robot without design parameters.
     """
-    r_leg = _radius("leg_radius", leg_radius, robot.params.leg_radius if robot.params else None)
-    r_col = _radius("column_radius", column_radius, COLUMN_RADIUS_FACTOR * r_leg)
-    try:
-        arr = np.asarray(q, dtype=float)
-    except (TypeError, ValueError):
-        raise ConfigurationError(q, f"(N, {robot.n}) passive coordinates") from None
-    poses = arr[None, :] if arr.ndim == 1 else arr
-    if poses.ndim != 2 or poses.shape[0] == 0:
-        raise ConfigurationError(q, f"(N, {robot.n}) passive coordinates")
-    poses = np.array([check_passive(robot, pose, limits=False) for pose in poses])
+    r_leg, r_col = _radii(robot, leg_radius, column_radius)
+    poses = _poses(robot, q)
     B, S, P = leg_segments(robot, poses)
     base_z = float(robot.geometry.base_points[:, 2].mean())
     foot = P.copy()
@@ -188,11 +180,52 @@ def clearances(
     else:
         leg_leg, closest = np.full(len(poses), np.inf), np.zeros((len(poses), 2), dtype=int)
     column = segment_distance(B, S, foot[:, None], P[:, None]) - r_leg - r_col
-    ends = np.concatenate([B, S], axis=1)
-    horizontal = np.hypot(ends[..., 0], ends[..., 1])
-    radius = np.maximum(horizontal.max(axis=1) + r_leg, np.hypot(P[:, 0], P[:, 1]) + r_col)
     return Clearance(
         q=poses, leg_leg=leg_leg, closest_legs=closest, leg_column=column.min(axis=1),
-        closest_leg=np.argmin(column, axis=1), installation_radius=radius,
+        closest_leg=np.argmin(column, axis=1),
+        installation_radius=_installation_radius(B, S, P, r_leg, r_col),
         leg_radius=r_leg, column_radius=r_col,
     )
+
+
+def installation_radius(
+    robot: Robot,
+    q: Sequence[Sequence[float]] | Sequence[float] | np.ndarray,
+    *,
+    leg_radius: float | None = None,
+    column_radius: float | None = None,
+) -> np.ndarray:
+    """(N,) the installation-space radius at poses ``q`` [m]: :func:`clearances`' own, without the clearances.
+
+    Args and raises: those of :func:`clearances`.
+    """
+    r_leg, r_col = _radii(robot, leg_radius, column_radius)
+    B, S, P = leg_segments(robot, _poses(robot, q))
+    return _installation_radius(B, S, P, r_leg, r_col)
+
+
+def _radii(robot: Robot, leg_radius: float | None, column_radius: float | None) -> tuple[float, float]:
+    """The legs' and the column's radius [m], checked (a column of 1.4 leg radii by default)."""
+    r_leg = _radius("leg_radius", leg_radius, robot.params.leg_radius if robot.params else None)
+    return r_leg, _radius("column_radius", column_radius, COLUMN_RADIUS_FACTOR * r_leg)
+
+
+def _poses(robot: Robot, q: Sequence[Sequence[float]] | Sequence[float] | np.ndarray) -> np.ndarray:
+    """(N, n) checked passive coordinates of one pose or many (limits not checked)."""
+    try:
+        arr = np.asarray(q, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigurationError(q, f"(N, {robot.n}) passive coordinates") from None
+    poses = arr[None, :] if arr.ndim == 1 else arr
+    if poses.ndim != 2 or poses.shape[0] == 0:
+        raise ConfigurationError(q, f"(N, {robot.n}) passive coordinates")
+    return np.array([check_passive(robot, pose, limits=False) for pose in poses])
+
+
+def _installation_radius(B: np.ndarray, S: np.ndarray, P: np.ndarray, r_leg: float,
+                         r_col: float) -> np.ndarray:
+    """(N,) the radius of the vertical cylinder about z holding every leg's and the column's capsule."""
+    ends = np.concatenate([B, S], axis=1)
+    horizontal = np.hypot(ends[..., 0], ends[..., 1])
+    radius: np.ndarray = np.maximum(horizontal.max(axis=1) + r_leg, np.hypot(P[:, 0], P[:, 1]) + r_col)
+    return radius

@@ -24,7 +24,7 @@ import numpy as np
 
 from upspu_pin.batch import sweep
 from upspu_pin.design.builder import design_robot
-from upspu_pin.design.clearance import clearances
+from upspu_pin.design.clearance import clearances, installation_radius
 from upspu_pin.design.indices import indices_from_sweep, require_valid_poses
 from upspu_pin.design.problem import COMPLIANCE_OBJECTIVES, CONSTRAINTS, DesignProblem
 from upspu_pin.dynamics.maps import frequency_map
@@ -146,6 +146,7 @@ class _Figures:
                             models=models)
         self._valid: np.ndarray | None = None
         self._clearance: Any = None
+        self._radius: float | None = None
 
     def valid_poses(self) -> np.ndarray:
         """The valid poses (an error if there is none)."""
@@ -158,6 +159,15 @@ class _Figures:
         if self._clearance is None:
             self._clearance = clearances(self.robot, self.valid_poses(), leg_radius=self.leg_radius)
         return self._clearance
+
+    def radius(self) -> float:
+        """The installation-space radius over the valid poses [m] (without the clearances, unless known)."""
+        if self._clearance is not None:
+            return float(self._clearance.max_installation_radius)
+        if self._radius is None:
+            self._radius = float(installation_radius(self.robot, self.valid_poses(),
+                                                     leg_radius=self.leg_radius).max())
+        return self._radius
 
 
 def _index(key: str) -> Callable[[_Figures, Any], float]:
@@ -175,7 +185,7 @@ _OBJECTIVE_FIGURES: dict[str, Callable[[_Figures, Any], float]] = {
     "percentile_compliance": _index("percentile"),
     "gci": _index("gci"),
     "valid_fraction": _index("valid_fraction"),
-    "installation_radius": lambda f, o: float(f.geometry().max_installation_radius),
+    "installation_radius": lambda f, o: f.radius(),
     "lowest_frequency": lambda f, o: float(
         frequency_map(f.robot, f.valid_poses(), k=f.problem.k).lowest_over_workspace),
 }
@@ -184,7 +194,7 @@ _CONSTRAINT_FIGURES: dict[str, Callable[[_Figures], float]] = {
     "valid_fraction": lambda f: float(np.mean(f.result.valid)),
     "leg_clearance": lambda f: float(f.geometry().min_leg_leg),
     "column_clearance": lambda f: float(f.geometry().min_leg_column),
-    "installation_radius": lambda f: float(f.geometry().max_installation_radius),
+    "installation_radius": lambda f: f.radius(),
 }
 
 
