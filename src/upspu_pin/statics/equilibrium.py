@@ -171,14 +171,32 @@ def elastic_system(
         UnreachablePoseError: A leg is outside its stroke at ``q``.
         ParameterError: ``force`` or ``moment`` is not 3 finite numbers.
     """
+    return _elastic_system(robot, q, force=force, moment=moment, k=k, passive=passive, hessians=False)[0]
+
+
+def _elastic_system(
+    robot: Robot,
+    q: Sequence[float] | np.ndarray,
+    *,
+    force: Sequence[float] | np.ndarray,
+    moment: Sequence[float] | np.ndarray,
+    k: float | Sequence[float],
+    passive: PassiveLegStiffness | None,
+    hessians: bool,
+) -> tuple[ElasticSystem, ChainKinematics]:
+    """:func:`elastic_system`, and the chain's kinematics at the unloaded pose.
+
+    With ``hessians`` they carry the second derivatives too (the first Newton step's); the rest
+    of them is the same either way, bit for bit.
+    """
     qp = check_passive(robot, q, limits=False)  # the limits: check_pose below
     wrench = applied_wrench(force, moment)
     chain = robot.chain(compliant=passive is not None)
     x0 = chain.coordinates_from(qp)
-    kin = chain_kinematics(chain, x0, hessians=False)
+    kin = chain_kinematics(chain, x0, hessians=hessians)
     check_pose(robot, qp, lengths=kin.lengths, leg_vectors=kin.vectors)
     return ElasticSystem(chain, x0, kin.lengths, per_leg("k", k, robot.m),
-                         spring_stiffness(chain, passive), wrench)
+                         spring_stiffness(chain, passive), wrench), kin
 
 
 def loaded_equilibrium(
@@ -210,8 +228,10 @@ def loaded_equilibrium(
             the reason, the load fraction carried and the joint at fault.
         SingularConfigurationError: The unloaded pose is singular.
     """
-    system = elastic_system(robot, q, force=force, moment=moment, k=k, passive=passive)
-    start = chain_kinematics(system.chain, system.x0)
+    # The unloaded pose's kinematics, computed once: the rest lengths, the rank check, the first
+    # Newton step and the deflection's origin all read them.
+    system, start = _elastic_system(robot, q, force=force, moment=moment, k=k, passive=passive,
+                                    hessians=True)
     if passive is None:
         check_regular(np.linalg.svd(start.J, compute_uv=False))
     x = system.x0.copy()
@@ -221,7 +241,7 @@ def loaded_equilibrium(
     while done < 1.0:
         target = min(1.0, done + step)
         trial = system.scaled(target)
-        result = _newton(trial, x, tol, min(_STEP_ITERATIONS, max_iterations - iterations))
+        result = _newton(trial, x, kin, tol, min(_STEP_ITERATIONS, max_iterations - iterations))
         iterations += result[2]
         jumped = result[0] is not None and float(np.abs(result[0] - x).max()) > _MAX_STEP
         if result[0] is None or jumped:
@@ -238,18 +258,20 @@ def loaded_equilibrium(
         _check_capacity(robot, trial, kin, done, result[1], iterations)
         done, steps = target, steps + 1
         step = min(1.0, 2 * step)
-    return _equilibrium(robot, system, kin, passive, iterations, steps)
+    return _equilibrium(robot, system, start, kin, passive, iterations, steps)
 
 
 def _newton(
-    system: ElasticSystem, x: np.ndarray, tol: float, budget: int
+    system: ElasticSystem, x: np.ndarray, kin: ChainKinematics, tol: float, budget: int
 ) -> tuple[np.ndarray | None, float, int, ChainKinematics]:
-    """Newton with Deuflhard's natural monotonicity test as line search.
+    """Newton with Deuflhard's natural monotonicity test as line search, from ``x``.
+
+    ``kin`` is ``chain_kinematics(system.chain, x)`` (with its second derivatives): the caller's,
+    which it has already (the last load step's end, or the unloaded pose).
 
     Returns:
         (x, or None when it fails; ||r||_inf; iterations; kinematics at x).
     """
-    kin = chain_kinematics(system.chain, x)
     r = residual(system, kin)
     norm = float(np.abs(r).max())
     for it in range(1, max(budget, 0) + 1):
@@ -362,11 +384,11 @@ def _lowest_eigenvalue(system: ElasticSystem, kin: ChainKinematics) -> float:
 
 
 def _equilibrium(
-    robot: Robot, system: ElasticSystem, kin: ChainKinematics,
+    robot: Robot, system: ElasticSystem, start: ChainKinematics, kin: ChainKinematics,
     passive: PassiveLegStiffness | None, iterations: int, steps: int,
 ) -> Equilibrium:
+    """The result at ``kin`` (the loaded pose's kinematics), ``start`` those of the unloaded pose."""
     chain = system.chain
-    start = chain_kinematics(chain, system.x0, hessians=False)
     K = tangent(system, kin)
     deflection = np.concatenate([kin.position - start.position,
                                  pin.log3(kin.rotation @ start.rotation.T)])
