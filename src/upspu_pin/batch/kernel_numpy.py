@@ -253,19 +253,25 @@ def jacobi_svd(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         ``(sigma, V)``: sigma (n, B), unsorted; V (n, n, B) with ``V[l]`` the
         right singular vector of ``sigma[l]``.
     """
-    n, _, count = A.shape
-    A = A.copy()
-    V = np.zeros((n, n, count))
+    n, m, count = A.shape
+    # Each column of A and the matching row of V in one array, W[j] = [A[j]; V[j]], rotated
+    # together (one product a pair and term instead of two); a column's squared norm is kept
+    # until a rotation changes the column (the same sum over the same numbers as recomputing it).
+    W = np.zeros((n, m + n, count))
+    W[:, :m] = A
     for j in range(n):
-        V[j, j] = 1.0
+        W[j, m + j] = 1.0
+    norms: list[np.ndarray | None] = [None] * n
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         for _ in range(JACOBI_MAX_SWEEPS):
             rotated = False
             for a in range(n - 1):
                 for b in range(a + 1, n):
-                    xa, xb = A[a], A[b]
-                    alpha = (xa * xa).sum(axis=0)
-                    beta = (xb * xb).sum(axis=0)
+                    xa, xb = W[a, :m], W[b, :m]
+                    known_a, known_b = norms[a], norms[b]
+                    alpha = known_a if known_a is not None else (xa * xa).sum(axis=0)
+                    beta = known_b if known_b is not None else (xb * xb).sum(axis=0)
+                    norms[a], norms[b] = alpha, beta
                     gamma = (xa * xb).sum(axis=0)
                     off = np.abs(gamma) > JACOBI_TOL * np.sqrt(alpha * beta)
                     if not off.any():
@@ -276,9 +282,10 @@ def jacobi_svd(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
                     t = np.where(off, t, 0.0)
                     cs = 1.0 / np.sqrt(1.0 + t * t)
                     sn = cs * t
-                    A[a], A[b] = cs * xa - sn * xb, sn * xa + cs * xb
-                    va, vb = V[a], V[b]
-                    V[a], V[b] = cs * va - sn * vb, sn * va + cs * vb
+                    wa, wb = W[a], W[b]
+                    W[a], W[b] = cs * wa - sn * wb, sn * wa + cs * wb
+                    norms[a] = norms[b] = None
             if not rotated:
                 break
-    return np.sqrt((A * A).sum(axis=1)), V
+    A = W[:, :m].copy()
+    return np.sqrt((A * A).sum(axis=1)), W[:, m:].copy()
