@@ -850,3 +850,26 @@ def test_a_small_sweep_with_an_empty_cache_does_not_compile(tmp_path: object) ->
                          check=False, timeout=120)
     assert run.returncode == 0, run.stderr
     assert run.stdout.split() == ["numpy", "0"]
+
+
+@pytest.mark.parametrize(("n", "m"), [(3, 3), (6, 6), (4, 6)])
+def test_the_numpy_jacobi_svd_of_a_pose_does_not_depend_on_its_stack(n: int, m: int) -> None:
+    """Small stacks rotate J's columns and V's rows in one array, large ones apart: the same bits.
+
+    A pose's singular values and vectors are those of the stack it was computed in, whatever
+    its size (a chunk of a sweep, one pose, or more than ``JACOBI_FUSED_POSES``), and they are
+    the singular values to rounding.
+    """
+    from upspu_pin.batch.kernel_numpy import JACOBI_FUSED_POSES, jacobi_svd
+
+    rng = np.random.default_rng(n * 10 + m)
+    count = JACOBI_FUSED_POSES + 700
+    A = rng.normal(size=(n, m, count))
+    A[-1, :, ::5] = A[0, :, ::5] * (1 + 1e-9)  # nearly dependent columns: many sweeps
+    sigma, V = jacobi_svd(A)  # the stack apart; each part below in one array
+    for start, stop in ((0, 1), (3, 4), (0, 500), (500, JACOBI_FUSED_POSES + 500), (count - 7, count)):
+        part_sigma, part_V = jacobi_svd(A[:, :, start:stop])
+        np.testing.assert_array_equal(part_sigma, sigma[:, start:stop])
+        np.testing.assert_array_equal(part_V, V[:, :, start:stop])
+    reference = np.linalg.svd(A.transpose(2, 1, 0), compute_uv=False)  # (count, n), descending
+    np.testing.assert_allclose(np.sort(sigma, axis=0)[::-1].T, reference, rtol=1e-10, atol=1e-14)

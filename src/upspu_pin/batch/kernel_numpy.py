@@ -49,6 +49,8 @@ from upspu_pin.kinematics.validity import screen
 JACOBI_TOL = 1e-14
 #: Sweeps after which the Jacobi iteration stops in any case.
 JACOBI_MAX_SWEEPS = 30
+#: Stacks of up to this many matrices rotate J's columns and V's rows in one array (see jacobi_svd).
+JACOBI_FUSED_POSES = 1024
 
 
 class Kinematics(NamedTuple):
@@ -254,20 +256,29 @@ def jacobi_svd(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         right singular vector of ``sigma[l]``.
     """
     n, m, count = A.shape
-    # Each column of A and the matching row of V in one array, W[j] = [A[j]; V[j]], rotated
-    # together (one product a pair and term instead of two); a column's squared norm is kept
-    # until a rotation changes the column (the same sum over the same numbers as recomputing it).
-    W = np.zeros((n, m + n, count))
-    W[:, :m] = A
+    # Up to JACOBI_FUSED_POSES poses, each column of A and the matching row of V live in one array,
+    # W[j] = [A[j]; V[j]], and are rotated together (one product a pair and term instead of two:
+    # most of the time of a small stack is numpy's per-call overhead); larger stacks rotate them
+    # apart (smaller temporaries, measured faster there). The products are the same either way,
+    # so are the bits (tests/test_sweep.py). A column's squared norm is kept until a rotation
+    # changes the column: the same sum over the same numbers as recomputing it.
+    rotated_together: tuple[np.ndarray, ...]
+    if count <= JACOBI_FUSED_POSES:
+        W = np.zeros((n, m + n, count))
+        W[:, :m] = A
+        X, V, rotated_together = W[:, :m], W[:, m:], (W,)
+    else:
+        X, V = A.copy(), np.zeros((n, n, count))
+        rotated_together = (X, V)
     for j in range(n):
-        W[j, m + j] = 1.0
+        V[j, j] = 1.0
     norms: list[np.ndarray | None] = [None] * n
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         for _ in range(JACOBI_MAX_SWEEPS):
             rotated = False
             for a in range(n - 1):
                 for b in range(a + 1, n):
-                    xa, xb = W[a, :m], W[b, :m]
+                    xa, xb = X[a], X[b]
                     known_a, known_b = norms[a], norms[b]
                     alpha = known_a if known_a is not None else (xa * xa).sum(axis=0)
                     beta = known_b if known_b is not None else (xb * xb).sum(axis=0)
@@ -282,10 +293,11 @@ def jacobi_svd(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
                     t = np.where(off, t, 0.0)
                     cs = 1.0 / np.sqrt(1.0 + t * t)
                     sn = cs * t
-                    wa, wb = W[a], W[b]
-                    W[a], W[b] = cs * wa - sn * wb, sn * wa + cs * wb
+                    for Z in rotated_together:
+                        za, zb = Z[a], Z[b]
+                        Z[a], Z[b] = cs * za - sn * zb, sn * za + cs * zb
                     norms[a] = norms[b] = None
             if not rotated:
                 break
-    A = W[:, :m].copy()
-    return np.sqrt((A * A).sum(axis=1)), W[:, m:].copy()
+    X = np.ascontiguousarray(X)
+    return np.sqrt((X * X).sum(axis=1)), np.ascontiguousarray(V)
