@@ -234,16 +234,15 @@ def loaded_equilibrium(
                                     hessians=True)
     if passive is None:
         check_regular(np.linalg.svd(start.J, compute_uv=False))
-    x = system.x0.copy()
     done, step = 0.0, 1.0
     iterations, steps = 0, 0
-    kin = start
+    kin = start  # the last equilibrium's kinematics (kin.x its coordinates)
     while done < 1.0:
         target = min(1.0, done + step)
         trial = system.scaled(target)
-        result = _newton(trial, x, kin, tol, min(_STEP_ITERATIONS, max_iterations - iterations))
+        result = _newton(trial, kin, tol, min(_STEP_ITERATIONS, max_iterations - iterations))
         iterations += result[2]
-        jumped = result[0] is not None and float(np.abs(result[0] - x).max()) > _MAX_STEP
+        jumped = result[0] is not None and float(np.abs(result[0] - kin.x).max()) > _MAX_STEP
         if result[0] is None or jumped:
             if step < 1e-4 or iterations >= max_iterations:
                 raise LoadCapacityError(
@@ -254,7 +253,7 @@ def loaded_equilibrium(
                 )
             step /= 4
             continue
-        x, kin = result[0], result[3]
+        kin = result[3]
         _check_capacity(robot, trial, kin, done, result[1], iterations)
         done, steps = target, steps + 1
         step = min(1.0, 2 * step)
@@ -262,16 +261,17 @@ def loaded_equilibrium(
 
 
 def _newton(
-    system: ElasticSystem, x: np.ndarray, kin: ChainKinematics, tol: float, budget: int
+    system: ElasticSystem, kin: ChainKinematics, tol: float, budget: int
 ) -> tuple[np.ndarray | None, float, int, ChainKinematics]:
-    """Newton with Deuflhard's natural monotonicity test as line search, from ``x``.
+    """Newton with Deuflhard's natural monotonicity test as line search, from ``kin.x``.
 
-    ``kin`` is ``chain_kinematics(system.chain, x)`` (with its second derivatives): the caller's,
-    which it has already (the last load step's end, or the unloaded pose).
+    ``kin`` is the chain's kinematics at the start, with their second derivatives: the caller
+    has them already (the last load step's end, or the unloaded pose).
 
     Returns:
         (x, or None when it fails; ||r||_inf; iterations; kinematics at x).
     """
+    x = kin.x
     r = residual(system, kin)
     norm = float(np.abs(r).max())
     for it in range(1, max(budget, 0) + 1):
