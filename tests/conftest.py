@@ -3,12 +3,17 @@
 from __future__ import annotations
 
 import atexit
+import contextlib
 import os
+import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -21,18 +26,37 @@ VARIANT_NAMES = tuple(up.VARIANTS)
 TESTS = Path(__file__).resolve().parent
 
 
-def pytest_configure(config: pytest.Config) -> None:
-    """Compile the variants' numba kernels once per run of the whole suite, before the tests.
+#: Test files that never run a numba kernel, here or in a subprocess (checked by wrapping the
+#: kernels' entry points, and by reading what their subprocesses run: the wheel's venv has no numba,
+#: the notebooks and the browsers' pages sweep a few hundred poses at most, which the numpy kernel
+#: takes). In a run of the whole suite they start while the warmup compiles; the others wait for it.
+WARMUP_FREE = frozenset({
+    "test_calibration.py", "test_cluster.py", "test_compensation.py", "test_compensation_viewer.py",
+    "test_design_front.py", "test_design_front_accuracy.py", "test_dynamics_hardening.py",
+    "test_hardening_hybrid.py", "test_notebooks.py", "test_properties.py", "test_viewer_browser.py",
+    "test_viewer_hybrid.py", "test_viewer_hybrid_browser.py", "test_viewer_viewer.py", "test_wheel.py",
+    "test_xarray.py",
+})
+#: How long a test waits for the warmup before it goes on without it (and compiles what it needs) [s].
+WARMUP_WAIT = 1800.0
 
-    In a run of the whole suite (no paths or just ``tests``, the slow tier included) on the
-    controlling process -- not on each pytest-xdist worker -- ``upspu-pin warmup`` compiles
-    both kernels of every variant into numba's cache, one structure a core, where every test
-    then loads them: without it, the tests and the README's ``upspu-pin warmup`` block compiled
-    the same kernels two or three times, on both workers at once. Tests of a cold compile use
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Compile the variants' numba kernels once per run of the whole suite, beside the first tests.
+
+    In a run of the whole suite (no paths or just ``tests``, the slow tier included) the
+    controlling process -- not each pytest-xdist worker -- starts ``upspu-pin warmup``, which
+    compiles both kernels of every variant into numba's cache, one structure a core, where every
+    test then loads them: without it, the tests and the README's ``upspu-pin warmup`` block
+    compiled the same kernels two or three times, on both workers at once. While it compiles, the
+    workers collect and run the tests of :data:`WARMUP_FREE` (they come first); any other test
+    waits until it has finished (:func:`_after_the_warmup`), so no kernel is compiled twice and
+    no core idles while the warmup's last structure compiles alone. Tests of a cold compile use
     caches of their own (``NUMBA_CACHE_DIR``/``UPSPU_KERNEL_DIR`` in ``tmp_path``).
     ``UPSPU_TEST_WARMUP=0`` turns it off. What the warmup printed is kept in a file named by
-    ``UPSPU_TEST_WARMUP_LOG`` (the workers inherit it): ``tests/test_warmup.py`` checks a cold
-    warmup on it, not on a second cold compile of its own.
+    ``UPSPU_TEST_WARMUP_LOG``, and ``UPSPU_TEST_WARMUP_DONE`` names the file written when it has
+    ended (the workers inherit both): ``tests/test_warmup.py`` checks a cold warmup on the log,
+    not on a second cold compile of its own.
     """
     from upspu_pin.batch.kernels import numba_available
 
@@ -41,29 +65,101 @@ def pytest_configure(config: pytest.Config) -> None:
     if (hasattr(config, "workerinput") or not whole or not slow or config.option.collectonly
             or os.environ.get("UPSPU_TEST_WARMUP") == "0" or not numba_available()):
         return
-    start = time.perf_counter()
-    done = subprocess.run([sys.executable, "-m", "upspu_pin", "warmup"], capture_output=True,
-                          text=True, check=False)
-    said = f"numba kernels warmed up in {time.perf_counter() - start:.1f} s"
-    if done.returncode:  # the tests then compile them themselves (and fail where it is broken)
-        said = f"upspu-pin warmup failed ({done.returncode}): {done.stderr.strip()[-300:]}"
-    else:
-        handle, log = tempfile.mkstemp(prefix="upspu-warmup-", suffix=".txt")
-        with os.fdopen(handle, "w", encoding="utf-8") as file:
-            file.write(done.stdout)
-        atexit.register(os.unlink, log)
-        os.environ["UPSPU_TEST_WARMUP_LOG"] = log
-    print(said, file=sys.stderr)
+    handle, log = tempfile.mkstemp(prefix="upspu-warmup-", suffix=".txt")
+    done = f"{log}.done"
+    with os.fdopen(handle, "w", encoding="utf-8") as out:
+        proc = subprocess.Popen([sys.executable, "-m", "upspu_pin", "warmup"], stdout=out,
+                                stderr=subprocess.PIPE, stdin=subprocess.DEVNULL, text=True,
+                                start_new_session=True)
+    os.environ["UPSPU_TEST_WARMUP_LOG"] = log
+    os.environ["UPSPU_TEST_WARMUP_DONE"] = done
+    threading.Thread(target=_await_warmup, args=(proc, done, time.perf_counter()), daemon=True).start()
+
+    def clean_up() -> None:  # a run that ends first (an error, ^C) takes its warmup with it
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        for path in (log, done):
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(path)
+    atexit.register(clean_up)
+
+
+def _await_warmup(proc: subprocess.Popen[str], done: str, start: float) -> None:
+    """Wait for the warmup, keep what to say of it (the run's summary says it), then write ``done``."""
+    _, err = proc.communicate()
+    said = f"numba kernels warmed up in {time.perf_counter() - start:.1f} s, beside the first tests"
+    if proc.returncode:  # the tests then compile them themselves (and fail where it is broken)
+        said = f"upspu-pin warmup failed ({proc.returncode}): {err.strip()[-300:]}"
+    _SAID.append(said)
+    with open(f"{done}.tmp", "w", encoding="utf-8") as file:
+        file.write(f"{proc.returncode}\n")
+    os.replace(f"{done}.tmp", done)
+
+
+#: Where code runs a numba kernel (compiles it or loads it from the cache): module -> functions.
+NUMBA_ENTRIES = {
+    "upspu_pin.batch.kernel_numba": ("module_for",),
+    "upspu_pin.batch.fold_numba": ("fold", "compile_fold"),
+    "upspu_pin.batch.grid_numba": ("rows_into", "compile_rows"),
+}
+
+
+@pytest.fixture(autouse=True)
+def _after_the_warmup(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
+    """Hold a test that may run a numba kernel until the suite's warmup has ended (see above).
+
+    A test of :data:`WARMUP_FREE` does not wait, and fails if it runs a numba kernel in this
+    process after all (one of :data:`NUMBA_ENTRIES` called, or its module imported).
+    """
+    if request.node.path.name not in WARMUP_FREE:
+        done = os.environ.get("UPSPU_TEST_WARMUP_DONE")
+        if done is not None and not _WARMED_UP:
+            deadline = time.monotonic() + WARMUP_WAIT
+            while not os.path.exists(done) and time.monotonic() < deadline:
+                time.sleep(0.05)
+            _WARMED_UP.append(True)
+        yield
+        return
+    before = {name for name in NUMBA_ENTRIES if name in sys.modules}
+    ran: list[str] = []
+    for name in before:
+        for entry in NUMBA_ENTRIES[name]:
+            monkeypatch.setattr(sys.modules[name], entry, _recorded(getattr(sys.modules[name], entry),
+                                                                   f"{name}.{entry}", ran))
+    yield
+    ran += [f"import {name}" for name in NUMBA_ENTRIES if name in sys.modules and name not in before]
+    assert not ran, (f"{request.node.path.name} is in WARMUP_FREE (tests/conftest.py) but ran a numba "
+                     f"kernel ({', '.join(sorted(set(ran)))}): take it out of WARMUP_FREE")
+
+
+def _recorded(function: Callable[..., Any], name: str, calls: list[str]) -> Callable[..., Any]:
+    def call(*args: Any, **kwargs: Any) -> Any:
+        calls.append(name)
+        return function(*args, **kwargs)
+    return call
+
+
+#: Whether this process has seen the warmup end (a list, so that the fixture can set it).
+_WARMED_UP: list[bool] = []
+#: What the controlling process says of its warmup at the end of the run.
+_SAID: list[str] = []
+
+
+def pytest_terminal_summary(terminalreporter: pytest.TerminalReporter) -> None:
+    """Say how the warmup went (its time, or why it failed)."""
+    for said in _SAID:
+        terminalreporter.write_line(said)
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """Run the slow tests first (a stable sort: the order within each tier is the files').
+    """Run the slow tests first, those of :data:`WARMUP_FREE` before the others (a stable sort).
 
     pytest-xdist hands tests out in this order, so the long ones (seconds to a minute each)
-    start early on every worker and the many short ones fill in the end: the whole suite
-    ends sooner than when a minute-long test starts last.
+    start early and the many short ones fill in the end: the whole suite ends sooner than when a
+    minute-long test starts last. The warmup-free ones run while the warmup compiles.
     """
-    items.sort(key=lambda item: item.get_closest_marker("slow") is None)
+    items.sort(key=lambda item: (item.get_closest_marker("slow") is None,
+                                 item.path.name not in WARMUP_FREE))
 
 
 @pytest.fixture(scope="session")
