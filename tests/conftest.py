@@ -76,8 +76,9 @@ def pytest_configure(config: pytest.Config) -> None:
     threading.Thread(target=_await_warmup, args=(proc, done, time.perf_counter()), daemon=True).start()
 
     def clean_up() -> None:  # a run that ends first (an error, ^C) takes its warmup with it
-        with contextlib.suppress(ProcessLookupError):
-            os.killpg(proc.pid, signal.SIGKILL)
+        if proc.poll() is None:  # still running: its process group is its own (never a reused pid's)
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGKILL)
         for path in (log, done):
             with contextlib.suppress(FileNotFoundError):
                 os.unlink(path)
