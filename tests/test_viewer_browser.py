@@ -271,6 +271,7 @@ def test_a_planted_gap_fails_the_check(robots: dict[str, up.Robot], tmp_path: Pa
         viewer.display(q)
         img = page(viewer, tmp_path, "gap")
         assert viewer.camera is not None
+        check_robot(img, robot, tuple(q), viewer.camera)  # the robot is drawn: not a blank page's gap
         with pytest.raises(AssertionError, match="has a gap"):
             check_no_gap(img, robot, q, viewer.camera)
 
