@@ -48,15 +48,18 @@ def pytest_configure(config: pytest.Config) -> None:
     controlling process -- not each pytest-xdist worker -- starts ``upspu-pin warmup``, which
     compiles both kernels of every variant into numba's cache, one structure a core, where every
     test then loads them: without it, the tests and the README's ``upspu-pin warmup`` block
-    compiled the same kernels two or three times, on both workers at once. While it compiles, the
-    workers collect and run the tests of :data:`WARMUP_FREE` (they come first); any other test
-    waits until it has finished (:func:`_after_the_warmup`), so no kernel is compiled twice and
-    no core idles while the warmup's last structure compiles alone. Tests of a cold compile use
-    caches of their own (``NUMBA_CACHE_DIR``/``UPSPU_KERNEL_DIR`` in ``tmp_path``).
-    ``UPSPU_TEST_WARMUP=0`` turns it off. What the warmup printed is kept in a file named by
-    ``UPSPU_TEST_WARMUP_LOG``, and ``UPSPU_TEST_WARMUP_DONE`` names the file written when it has
-    ended (the workers inherit both): ``tests/test_warmup.py`` checks a cold warmup on the log,
-    not on a second cold compile of its own.
+    compiled the same kernels two or three times, on both workers at once. The warmup runs beside
+    the tests of :data:`WARMUP_FREE`; any other test waits until it has ended
+    (:func:`pytest_runtest_setup`), so no kernel is compiled twice. With two workers on two
+    cores, the first worker starts with the slow warmup-free tests (see
+    :func:`pytest_collection_modifyitems`) and the second waits: the warmup's two processes and
+    the first worker share the cores, and none idles while the warmup's last structure compiles
+    alone. Tests of a cold compile use caches of their own (``NUMBA_CACHE_DIR``/
+    ``UPSPU_KERNEL_DIR`` in ``tmp_path``). ``UPSPU_TEST_WARMUP=0`` turns it off. What the warmup
+    printed is kept in a file named by ``UPSPU_TEST_WARMUP_LOG``, and ``UPSPU_TEST_WARMUP_DONE``
+    names the file written when it has ended (the workers inherit both):
+    ``tests/test_warmup.py`` checks a cold warmup on the log, not on a second cold compile of its
+    own. A run that ends first (an error, ^C, SIGTERM) kills the warmup's process group.
     """
     from upspu_pin.batch.kernels import numba_available
 
@@ -70,31 +73,40 @@ def pytest_configure(config: pytest.Config) -> None:
     with os.fdopen(handle, "w", encoding="utf-8") as out:
         proc = subprocess.Popen([sys.executable, "-m", "upspu_pin", "warmup"], stdout=out,
                                 stderr=subprocess.PIPE, stdin=subprocess.DEVNULL, text=True,
-                                start_new_session=True)
+                                errors="replace", start_new_session=True)
     os.environ["UPSPU_TEST_WARMUP_LOG"] = log
     os.environ["UPSPU_TEST_WARMUP_DONE"] = done
-    threading.Thread(target=_await_warmup, args=(proc, done, time.perf_counter()), daemon=True).start()
+    waiter = threading.Thread(target=_await_warmup, args=(proc, done, time.perf_counter()), daemon=True)
+    waiter.start()
 
-    def clean_up() -> None:  # a run that ends first (an error, ^C) takes its warmup with it
+    def clean_up() -> None:
         if proc.poll() is None:  # still running: its process group is its own (never a reused pid's)
             with contextlib.suppress(ProcessLookupError):
                 os.killpg(proc.pid, signal.SIGKILL)
-        for path in (log, done):
+        waiter.join(timeout=10)  # it writes the done file: then remove it
+        for path in (log, done, f"{done}.tmp"):
             with contextlib.suppress(FileNotFoundError):
                 os.unlink(path)
     atexit.register(clean_up)
+    if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:  # a terminated run runs its atexit too
+        signal.signal(signal.SIGTERM, lambda signum, frame: sys.exit(128 + signum))
 
 
 def _await_warmup(proc: subprocess.Popen[str], done: str, start: float) -> None:
-    """Wait for the warmup, keep what to say of it (the run's summary says it), then write ``done``."""
-    _, err = proc.communicate()
-    said = f"numba kernels warmed up in {time.perf_counter() - start:.1f} s, beside the first tests"
-    if proc.returncode:  # the tests then compile them themselves (and fail where it is broken)
-        said = f"upspu-pin warmup failed ({proc.returncode}): {err.strip()[-300:]}"
-    _SAID.append(said)
-    with open(f"{done}.tmp", "w", encoding="utf-8") as file:
-        file.write(f"{proc.returncode}\n")
-    os.replace(f"{done}.tmp", done)
+    """Wait for the warmup, keep what to say of it (the run's summary says it), then write ``done``.
+
+    ``done`` is written whatever happens here, so that no test waits for a warmup that ended.
+    """
+    try:
+        _, err = proc.communicate()
+        said = f"numba kernels warmed up in {time.perf_counter() - start:.1f} s, beside the first tests"
+        if proc.returncode:  # the tests then compile them themselves (and fail where it is broken)
+            said = f"upspu-pin warmup failed ({proc.returncode}): {err.strip()[-300:]}"
+        _SAID.append(said)
+    finally:
+        with open(f"{done}.tmp", "w", encoding="utf-8") as file:
+            file.write(f"{proc.returncode}\n")
+        os.replace(f"{done}.tmp", done)
 
 
 #: Where code runs a numba kernel (compiles it or loads it from the cache): module -> functions.
@@ -103,33 +115,51 @@ NUMBA_ENTRIES = {
     "upspu_pin.batch.fold_numba": ("fold", "compile_fold"),
     "upspu_pin.batch.grid_numba": ("rows_into", "compile_rows"),
 }
+#: The guard of the test being run here (see pytest_runtest_setup): its patches and what it saw.
+_GUARD: dict[str, Any] = {}
 
 
-@pytest.fixture(autouse=True)
-def _after_the_warmup(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
-    """Hold a test that may run a numba kernel until the suite's warmup has ended (see above).
+@pytest.hookimpl(tryfirst=True)
+def pytest_runtest_setup(item: pytest.Item) -> None:
+    """Before a test's fixtures (of any scope) are set up: wait for the warmup, or guard the test.
 
-    A test of :data:`WARMUP_FREE` does not wait, and fails if it runs a numba kernel in this
-    process after all (one of :data:`NUMBA_ENTRIES` called, or its module imported).
+    A test outside :data:`WARMUP_FREE` waits until the suite's warmup has ended (once per
+    process). A test of :data:`WARMUP_FREE` does not wait, and fails (at its teardown) if it, or
+    a fixture set up for it, runs a numba kernel in this process after all: one of
+    :data:`NUMBA_ENTRIES` called, or its module imported.
     """
-    if request.node.path.name not in WARMUP_FREE:
+    if item.path.name not in WARMUP_FREE:
         done = os.environ.get("UPSPU_TEST_WARMUP_DONE")
         if done is not None and not _WARMED_UP:
             deadline = time.monotonic() + WARMUP_WAIT
             while not os.path.exists(done) and time.monotonic() < deadline:
                 time.sleep(0.05)
             _WARMED_UP.append(True)
-        yield
         return
     before = {name for name in NUMBA_ENTRIES if name in sys.modules}
     ran: list[str] = []
+    patched = []
     for name in before:
         for entry in NUMBA_ENTRIES[name]:
-            monkeypatch.setattr(sys.modules[name], entry, _recorded(getattr(sys.modules[name], entry),
-                                                                   f"{name}.{entry}", ran))
+            function = getattr(sys.modules[name], entry)
+            patched.append((sys.modules[name], entry, function))
+            setattr(sys.modules[name], entry, _recorded(function, f"{name}.{entry}", ran))
+    _GUARD.update(before=before, ran=ran, patched=patched)
+
+
+@pytest.hookimpl(hookwrapper=True, trylast=True)
+def pytest_runtest_teardown(item: pytest.Item) -> Iterator[None]:
+    """After a guarded test's teardown: undo the guard's patches, and fail if it saw a kernel run."""
     yield
-    ran += [f"import {name}" for name in NUMBA_ENTRIES if name in sys.modules and name not in before]
-    assert not ran, (f"{request.node.path.name} is in WARMUP_FREE (tests/conftest.py) but ran a numba "
+    if not _GUARD:
+        return
+    guard = dict(_GUARD)
+    _GUARD.clear()
+    for module, entry, function in guard["patched"]:
+        setattr(module, entry, function)
+    ran = guard["ran"] + [f"import {name}" for name in NUMBA_ENTRIES
+                          if name in sys.modules and name not in guard["before"]]
+    assert not ran, (f"{item.path.name} is in WARMUP_FREE (tests/conftest.py) but ran a numba "
                      f"kernel ({', '.join(sorted(set(ran)))}): take it out of WARMUP_FREE")
 
 
@@ -140,14 +170,14 @@ def _recorded(function: Callable[..., Any], name: str, calls: list[str]) -> Call
     return call
 
 
-#: Whether this process has seen the warmup end (a list, so that the fixture can set it).
+#: Whether this process has seen the warmup end (a list, so that the hook can set it).
 _WARMED_UP: list[bool] = []
 #: What the controlling process says of its warmup at the end of the run.
 _SAID: list[str] = []
 
 
 def pytest_terminal_summary(terminalreporter: pytest.TerminalReporter) -> None:
-    """Say how the warmup went (its time, or why it failed)."""
+    """Say how the warmup went (its time, or why it failed), if it ended before the run did."""
     for said in _SAID:
         terminalreporter.write_line(said)
 
@@ -157,7 +187,9 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
 
     pytest-xdist hands tests out in this order, so the long ones (seconds to a minute each)
     start early and the many short ones fill in the end: the whole suite ends sooner than when a
-    minute-long test starts last. The warmup-free ones run while the warmup compiles.
+    minute-long test starts last. ``--dist worksteal`` first hands each worker a contiguous half
+    of this order: the first worker starts with the slow warmup-free tests, which run while the
+    warmup compiles (some 450 s of them, longer than the warmup), and the second waits for it.
     """
     items.sort(key=lambda item: (item.get_closest_marker("slow") is None,
                                  item.path.name not in WARMUP_FREE))

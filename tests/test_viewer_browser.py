@@ -11,7 +11,12 @@ leg with a planted gap are checked to fail.
 
 from __future__ import annotations
 
+import contextlib
+import os
 import shutil
+import signal
+import subprocess
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +25,6 @@ import pytest
 from PIL import Image
 
 import upspu_pin as up
-from browser import Browser
 from upspu_pin.cli import main
 from upspu_pin.viewer import Viewer, parse_sweep
 from upspu_pin.viewer.scene import CameraView
@@ -42,28 +46,19 @@ HUES = {"dsm": (95, 145, 0.25), "kcm": (-12, 8, 0.35), "tsm": (260, 300, 0.2), "
         "blue": (205, 230, 0.4)}
 
 
-BROWSER = Browser([str(CHROMIUM), *FLAGS])  # started on the first screenshot, killed at exit
-
-
 def screenshot(url: str, out: Path, *, budget_ms: int = 3000) -> np.ndarray:
-    """Screenshot of ``url`` in this test process's headless Chromium, isolated like a fresh browser.
-
-    A new browser context (an in-memory profile) and page of W x H CSS pixels at scale 1: load
-    ``url``, spend ``budget_ms`` of virtual time, capture (as ``--screenshot --virtual-time-budget``).
-
-    Args:
-        url: The page.
-        out: Where the PNG is written.
-        budget_ms: Virtual time the page gets after its load event.
-
-    Returns:
-        The (H, W, 3) uint8 RGB image.
-
-    Raises:
-        AssertionError: Chromium failed or took more than 60 s (the tail of its stderr is in the
-            message); its process group is killed, and the next screenshot starts a new browser.
-    """
-    BROWSER.screenshot(url, out, budget_ms=budget_ms, width=W, height=H)
+    """(H, W, 3) uint8 screenshot of ``url``; the browser's process group is always killed."""
+    with tempfile.TemporaryDirectory() as profile:
+        args = [str(CHROMIUM), *FLAGS, f"--user-data-dir={profile}", f"--screenshot={out}",
+                f"--virtual-time-budget={budget_ms}", url]
+        proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                start_new_session=True)
+        try:
+            _, err = proc.communicate(timeout=60)
+        finally:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGKILL)
+    assert out.is_file(), f"chromium wrote no screenshot: {err.decode(errors='replace')[-1500:]}"
     return np.asarray(Image.open(out).convert("RGB"))
 
 

@@ -114,7 +114,7 @@ def test_warmup_compiles_structures_side_by_side_and_a_later_sweep_starts_withou
     """A cold warmup compiles both kernels of each structure, once; a later sweep loads them.
 
     The warmup checked is the suite's own (conftest compiles every variant into the run's cache
-    before the tests, from an empty cache in CI): a second cold compile here cost half a minute of
+    while this test waits for it, from an empty cache in CI): a second cold compile here cost half a minute of
     two busy cores. Run without it (this file alone, or a warm cache), the test compiles 3ups_pu
     and 4ups_pu (and 3ups_pu again: one compile per structure) in a cache of its own.
     """
