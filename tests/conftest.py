@@ -189,7 +189,7 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     start early and the many short ones fill in the end: the whole suite ends sooner than when a
     minute-long test starts last. ``--dist worksteal`` first hands each worker a contiguous half
     of this order: the first worker starts with the slow warmup-free tests, which run while the
-    warmup compiles (some 450 s of them, longer than the warmup), and the second waits for it.
+    warmup compiles (minutes of them, longer than the warmup), and the second waits for it.
     """
     items.sort(key=lambda item: (item.get_closest_marker("slow") is None,
                                  item.path.name not in WARMUP_FREE))
