@@ -115,8 +115,8 @@ NUMBA_ENTRIES = {
     "upspu_pin.batch.fold_numba": ("fold", "compile_fold"),
     "upspu_pin.batch.grid_numba": ("rows_into", "compile_rows"),
 }
-#: The guard of the test being run here (see pytest_runtest_setup): its patches and what it saw.
-_GUARD: dict[str, Any] = {}
+#: A guarded test's patches and what they saw (see pytest_runtest_setup).
+_GUARD = pytest.StashKey[tuple[pytest.MonkeyPatch, set[str], list[str]]]()
 
 
 @pytest.hookimpl(tryfirst=True)
@@ -136,29 +136,24 @@ def pytest_runtest_setup(item: pytest.Item) -> None:
                 time.sleep(0.05)
             _WARMED_UP.append(True)
         return
-    before = {name for name in NUMBA_ENTRIES if name in sys.modules}
-    ran: list[str] = []
-    patched = []
+    patches, before, ran = pytest.MonkeyPatch(), {n for n in NUMBA_ENTRIES if n in sys.modules}, []
     for name in before:
         for entry in NUMBA_ENTRIES[name]:
-            function = getattr(sys.modules[name], entry)
-            patched.append((sys.modules[name], entry, function))
-            setattr(sys.modules[name], entry, _recorded(function, f"{name}.{entry}", ran))
-    _GUARD.update(before=before, ran=ran, patched=patched)
+            patches.setattr(sys.modules[name], entry,
+                            _recorded(getattr(sys.modules[name], entry), f"{name}.{entry}", ran))
+    item.stash[_GUARD] = (patches, before, ran)
 
 
 @pytest.hookimpl(hookwrapper=True, trylast=True)
 def pytest_runtest_teardown(item: pytest.Item) -> Iterator[None]:
     """After a guarded test's teardown: undo the guard's patches, and fail if it saw a kernel run."""
     yield
-    if not _GUARD:
+    if _GUARD not in item.stash:
         return
-    guard = dict(_GUARD)
-    _GUARD.clear()
-    for module, entry, function in guard["patched"]:
-        setattr(module, entry, function)
-    ran = guard["ran"] + [f"import {name}" for name in NUMBA_ENTRIES
-                          if name in sys.modules and name not in guard["before"]]
+    patches, before, ran = item.stash[_GUARD]
+    del item.stash[_GUARD]
+    patches.undo()
+    ran = ran + [f"import {name}" for name in NUMBA_ENTRIES if name in sys.modules and name not in before]
     assert not ran, (f"{item.path.name} is in WARMUP_FREE (tests/conftest.py) but ran a numba "
                      f"kernel ({', '.join(sorted(set(ran)))}): take it out of WARMUP_FREE")
 
