@@ -383,13 +383,13 @@ def with_moved_attachments(robot: Robot, model: pin.Model, *, name: str) -> Robo
     ``model`` by the functions :func:`assemble` reads it with, so the robot is
     ``with_model``'s, bit for bit (``tests/test_design_builder.py``); what it
     cannot change (the passive chain, the limits, the joints' kinds and axes,
-    the inertias and their checks) is ``robot``'s. About half of
-    :func:`assemble`'s time.
+    the U axes in their frames and the safe cones, the inertias and their
+    checks) is ``robot``'s. About half of :func:`assemble`'s time.
     """
     moved = [_leg_placements(model, leg.joint_ids[0], leg.socket_frame, robot.passive) for leg in robot.legs]
     legs = tuple(replace(leg, base_point=at["base_point"], socket_point=at["socket_point"],
                          u_frame=at["u_frame"]) for leg, at in zip(robot.legs, moved))
-    geometry = replace(robot.geometry, **_leg_arrays(robot.passive, legs))
+    geometry = replace(robot.geometry, **_attachment_arrays(legs))  # the rest is robot's
     return _robot(model, robot.convention, robot.passive, legs, geometry,
                   source=f"{robot.source} (edited model)", urdf=robot.urdf, name=name, params=None)
 
@@ -575,26 +575,38 @@ def _leg_arrays(passive: PassiveChain, legs: tuple[Leg, ...]) -> dict[str, np.nd
     u_axes = np.array([leg.u_axes for leg in legs])
     u_lower = np.array([[lim[0] for lim in leg.u_limits] for leg in legs])
     u_upper = np.array([[lim[1] for lim in leg.u_limits] for leg in legs])
+    cone = u_safe_cone(u_axes, u_lower, u_upper)
+    return {
+        "length_lower": readonly([leg.length_limits[0] for leg in legs]),
+        "length_upper": readonly([leg.length_limits[1] for leg in legs]),
+        "length_offsets": readonly([leg.length_offset for leg in legs]),
+        "u_axes": readonly(u_axes),
+        "u_lower": readonly(u_lower),
+        "u_upper": readonly(u_upper),
+        "u_cone_cos": readonly(cone),
+        "pose_lower": readonly(np.concatenate([passive.lower, [leg.length_limits[0] for leg in legs], cone])),
+        "pose_upper": readonly(np.concatenate([passive.upper, [leg.length_limits[1] for leg in legs],
+                                               np.full(len(legs), np.inf)])),
+        **_attachment_arrays(legs),
+    }
+
+
+def _attachment_arrays(legs: tuple[Leg, ...]) -> dict[str, np.ndarray]:
+    """The fields of :class:`RobotGeometry` that the legs' attachments give: all that moving them changes.
+
+    Each leg's base point, socket point and U frame, and what is computed from
+    them; the rest of :func:`_leg_arrays` (U axes in the U frame, limits, safe
+    cones) moving the attachments leaves as it was (:func:`with_moved_attachments`).
+    """
     sockets = np.array([leg.socket_point for leg in legs])
     bases = np.array([leg.base_point for leg in legs])
-    cone = u_safe_cone(u_axes, u_lower, u_upper)
     zero = np.array([leg.u_frame @ leg.u_axes[2] for leg in legs])
     return {
         "base_points": readonly(bases),
         "socket_points": readonly(sockets),
-        "length_lower": readonly([leg.length_limits[0] for leg in legs]),
-        "length_upper": readonly([leg.length_limits[1] for leg in legs]),
-        "length_offsets": readonly([leg.length_offset for leg in legs]),
         "u_frames": readonly([leg.u_frame for leg in legs]),
-        "u_axes": readonly(u_axes),
-        "u_lower": readonly(u_lower),
-        "u_upper": readonly(u_upper),
         "u_zero_directions": readonly(zero),
-        "u_cone_cos": readonly(cone),
         "u_common_axis": readonly(_common_axis(zero), int),
-        "pose_lower": readonly(np.concatenate([passive.lower, [leg.length_limits[0] for leg in legs], cone])),
-        "pose_upper": readonly(np.concatenate([passive.upper, [leg.length_limits[1] for leg in legs],
-                                               np.full(len(legs), np.inf)])),
         "forms": readonly(quadratic_forms(sockets, bases)),
     }
 

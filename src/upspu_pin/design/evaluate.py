@@ -16,13 +16,14 @@ pose, is *failed*: it carries the error's text and counts as infeasible.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from upspu_pin.batch import sweep
+from upspu_pin.batch import SweepRequest, SweepResult, sweep
 from upspu_pin.design.builder import design_robot
 from upspu_pin.design.clearance import clearances, installation_radius
 from upspu_pin.design.indices import indices_from_sweep, require_valid_poses
@@ -142,8 +143,8 @@ class _Figures:
         self.leg_radius = (problem.base.replace(**design).leg_radius if "leg_radius" in design
                            else problem.base.leg_radius)
         models = tuple(o.model for o in problem.objectives if o.name in COMPLIANCE_OBJECTIVES)
-        self.result = sweep(self.robot, problem.workspace_of(design), k=problem.k, c=problem.c, limits=True,
-                            models=models)
+        request = _request(float(problem.k), float(problem.c), models)
+        self.result: SweepResult = sweep(self.robot, problem.workspace_of(design), request)
         self._valid: np.ndarray | None = None
         self._clearance: Any = None
         self._radius: float | None = None
@@ -168,6 +169,12 @@ class _Figures:
             self._radius = float(installation_radius(self.robot, self.valid_poses(),
                                                      leg_radius=self.leg_radius).max())
         return self._radius
+
+
+@functools.lru_cache(maxsize=64)
+def _request(k: float, c: float, models: tuple[str, ...]) -> SweepRequest:
+    """The sweep request of a problem's designs (frozen: built once, shared by every design and thread)."""
+    return SweepRequest(k=k, c=c, limits=True, models=models)
 
 
 def _index(key: str) -> Callable[[_Figures, Any], float]:
