@@ -477,10 +477,28 @@ SIGNAL_PROBLEM = OPT_PROBLEM.replace("evaluations = 16", "evaluations = 64").rep
     'name = "rp"\nlower = 0.04\nupper = 0.15', 'name = "leg_radius"\nlower = 0.01\nupper = 0.03')
 
 
+@pytest.fixture(scope="module")
+def signal_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    """The signal tests' problem file and its run without a signal (one for the three signals)."""
+    import contextlib
+    import io
+
+    from upspu_pin.cli import main
+
+    pytest.importorskip("pymoo")
+    folder = tmp_path_factory.mktemp("signal")
+    path = _problem_file(folder, SIGNAL_PROBLEM)  # leg_radius: xacro builds, some 2 s in all
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        code = main(["optimize", str(path), "--out", str(folder / "whole"), "--no-plots", "--no-progress"])
+    assert code == 0, err.getvalue()
+    return path, folder / "whole"
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("signame", ["SIGTERM", "SIGINT", "SIGKILL"])
 def test_a_run_stopped_by_a_signal_resumes_to_the_same_bits(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str], signame: str
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], signame: str, signal_run: tuple[Path, Path]
 ) -> None:
     import os
     import signal
@@ -488,11 +506,8 @@ def test_a_run_stopped_by_a_signal_resumes_to_the_same_bits(
     import sys
     import time
 
-    pytest.importorskip("pymoo")
-    path = _problem_file(tmp_path, SIGNAL_PROBLEM)  # leg_radius: xacro builds, some 2 s in all
-    whole, part = tmp_path / "whole", tmp_path / "part"
-    code, err = _optimize([str(path), "--out", str(whole), "--no-plots"], capsys)
-    assert code == 0, err
+    path, whole = signal_run  # the same problem file: nothing of a run may depend on where it is
+    part = tmp_path / "part"
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1] / "src")}
     # A child inherits an ignored SIGINT (pytest-xdist's workers ignore it), and Python then keeps
     # ignoring it: give the child the default, as a terminal's foreground process has.
