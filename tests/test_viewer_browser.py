@@ -25,6 +25,7 @@ import pytest
 from PIL import Image
 
 import upspu_pin as up
+from browser import Browser
 from upspu_pin.cli import main
 from upspu_pin.viewer import Viewer, parse_sweep
 from upspu_pin.viewer.scene import CameraView
@@ -46,8 +47,38 @@ HUES = {"dsm": (95, 145, 0.25), "kcm": (-12, 8, 0.35), "tsm": (260, 300, 0.2), "
         "blue": (205, 230, 0.4)}
 
 
+BROWSER = Browser([str(CHROMIUM), *FLAGS])  # started on the first file:// screenshot, closed at exit
+
+
 def screenshot(url: str, out: Path, *, budget_ms: int = 3000) -> np.ndarray:
-    """(H, W, 3) uint8 screenshot of ``url``; the browser's process group is always killed."""
+    """(H, W, 3) uint8 RGB screenshot of ``url``, isolated like a fresh browser.
+
+    A ``file://`` page is shot by this test process's persistent headless Chromium
+    (tests/browser.py: a new browser context and page of W x H CSS pixels at scale 1; load ``url``,
+    spend ``budget_ms`` of virtual time, capture). Any other page (the live server's) by a
+    Chromium of its own, :func:`one_shot_screenshot`: on the live page the persistent browser's
+    virtual time once never ran out in CI.
+
+    Args:
+        url: The page.
+        out: Where the PNG is written.
+        budget_ms: Virtual time the page gets after its load event.
+
+    Raises:
+        AssertionError: Chromium failed or took more than 60 s (the tail of its stderr is in the
+            message); a persistent browser is then closed, and the next screenshot starts a new one.
+    """
+    if url.startswith("file://"):
+        BROWSER.screenshot(url, out, budget_ms=budget_ms, width=W, height=H)
+        return np.asarray(Image.open(out).convert("RGB"))
+    return one_shot_screenshot(url, out, budget_ms=budget_ms)
+
+
+def one_shot_screenshot(url: str, out: Path, *, budget_ms: int = 3000) -> np.ndarray:
+    """(H, W, 3) uint8 screenshot of ``url`` by ``chromium --screenshot`` in a process of its own.
+
+    The browser's process group is always killed.
+    """
     with tempfile.TemporaryDirectory() as profile:
         args = [str(CHROMIUM), *FLAGS, f"--user-data-dir={profile}", f"--screenshot={out}",
                 f"--virtual-time-budget={budget_ms}", url]
