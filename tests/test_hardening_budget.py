@@ -85,6 +85,26 @@ def test_more_memory_than_available_is_refused_unless_raised(monkeypatch: pytest
     check_poses(100_000, n=3, m=3, max_poses=100_000)  # raised on purpose: the user decides
 
 
+@pytest.mark.parametrize(("text", "expected"), [
+    ("MemTotal:       32000000 kB\nMemFree:         1000000 kB\nMemAvailable:   24147632 kB\n"
+     "Buffers:          100 kB\n", 24147632 * 1024),
+    ("MemAvailable: 7 kB\n", 7 * 1024),
+    ("MemAvailable:   12 kB", 12 * 1024),  # no newline after the last line
+    ("MemTotal:       32000000 kB\nMemFree:         1000000 kB\n", None),  # an old kernel
+    ("MemAvailable:   lots kB\n", None),
+    ("MemAvailable:\n", None),
+    ("", None),
+])
+def test_available_memory_reads_memavailable(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                             text: str, expected: int | None) -> None:
+    info = tmp_path / "meminfo"
+    info.write_text(text)
+    monkeypatch.setattr(budget, "MEMINFO", str(info))
+    assert budget.available_memory() == expected
+    monkeypatch.setattr(budget, "MEMINFO", str(tmp_path / "none"))
+    assert budget.available_memory() is None
+
+
 def test_the_estimate_grows_with_full_matrices() -> None:
     lean = budget.sweep_estimate(1000, n=6, m=6)
     full = budget.sweep_estimate(1000, n=6, m=6, full=True)

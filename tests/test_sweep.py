@@ -568,10 +568,24 @@ def test_chunking_does_not_change_results(kernel: str) -> None:
     rng = np.random.default_rng(4)
     q = full_range_poses(robot, rng, 1000)
     one = sweep(robot, q, kernel=kernel, chunk_size=1000).as_arrays()
-    many = sweep(robot, q, kernel=kernel, chunk_size=97).as_arrays()
     assert one["outside_u_limits"].any() and one["valid"].any()
-    for key in one:
-        np.testing.assert_array_equal(one[key], many[key], err_msg=key)
+    for chunk in (97, 999):  # 999: a last chunk of one pose
+        many = sweep(robot, q, kernel=kernel, chunk_size=chunk).as_arrays()
+        for key in one:
+            np.testing.assert_array_equal(one[key], many[key], err_msg=f"{key}, chunks of {chunk}")
+
+
+@pytest.mark.parametrize("name", VARIANT_NAMES)
+def test_a_lone_pose_gets_the_bits_it_gets_among_others(name: str) -> None:
+    """A sweep of one pose (numpy drops a chunk's pose axis) equals that pose in a sweep of four."""
+    robot = up.load(name)
+    q = random_poses(robot, up.VARIANTS[name].home, np.random.default_rng(11), 4)
+    for full in (False, True):
+        both = sweep(robot, q, kernel="numpy", full=full).as_arrays()
+        for i in range(4):
+            alone = sweep(robot, q[i:i + 1], kernel="numpy", full=full).as_arrays()
+            for key, value in both.items():
+                np.testing.assert_array_equal(alone[key][0], value[i], err_msg=f"{key}, pose {i}, {full=}")
 
 
 def test_even_chunks_cover_the_poses_in_as_many_chunks_of_nearly_one_size() -> None:

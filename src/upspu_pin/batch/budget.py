@@ -209,13 +209,25 @@ def check_count(
     return estimate
 
 
+#: Where :func:`available_memory` reads ``MemAvailable`` (Linux).
+MEMINFO = "/proc/meminfo"
+
+
 def available_memory() -> int | None:
-    """``MemAvailable`` from ``/proc/meminfo`` [bytes], or None where unknown."""
+    """``MemAvailable`` from ``/proc/meminfo`` [bytes], or None where unknown.
+
+    One ``read`` of the file (procfs gives its 1-2 kB at once), without a text
+    file object: every sweep asks, and the small ones of a design's evaluation
+    felt the 0.1 ms that ``open`` and a line loop took.
+    """
     try:
-        with open("/proc/meminfo", encoding="ascii") as info:
-            for line in info:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
+        fd = os.open(MEMINFO, os.O_RDONLY)
+        try:
+            data = os.read(fd, 1 << 16)
+        finally:
+            os.close(fd)
+        start = data.index(b"MemAvailable:") + len(b"MemAvailable:")
+        end = data.find(b"\n", start)
+        return int(data[start:end if end >= 0 else len(data)].split()[0]) * 1024
     except (OSError, ValueError, IndexError):
         return None
-    return None

@@ -90,6 +90,9 @@ def evaluate(
     """
     if q.shape[0] == 0:
         return
+    if q.shape[0] == 1:
+        _evaluate_alone(geom, q, act, out, leg_vectors, u_near)
+        return
     P, Q, origins, waxes = forward_kinematics(geom, np.ascontiguousarray(q.T))
     Jl, Ja = platform_jacobian(geom, P, origins, waxes)
     d, lengths, J = rigid_jacobian(geom, P, Q, Jl, Ja)
@@ -118,6 +121,29 @@ def evaluate(
     out.outside_strokes[:] = parts.outside_strokes
     out.singular[:] = parts.singular
     u_near[:] = parts.u_near
+
+
+def _evaluate_alone(
+    geom: KernelGeometry, q: np.ndarray, act: Actuators, out: Outputs, leg_vectors: np.ndarray,
+    u_near: np.ndarray,
+) -> None:
+    """:func:`evaluate` of one pose, computed as the first of two copies of it.
+
+    With one pose, numpy drops the pose axis and reduces what is left as one
+    contiguous block, summing it pairwise rather than term after term: the
+    pose's ``sigma_sq_sum`` (the DSM's scale; with 8 legs or more, other sums
+    too) would differ in the last bit from the same pose's in any larger
+    chunk. So a lone pose -- a sweep of one pose, a last chunk of one -- gets
+    the numbers it gets among others.
+    """
+    two = Outputs.allocate(2, geom.n, geom.m, full=out.full)
+    vectors, near = np.empty((2, geom.m, 3)), np.empty(2, dtype=bool)
+    evaluate(geom, np.repeat(q, 2, axis=0), act, two, vectors, near)
+    for key, value in zip(Outputs._fields, two):
+        if key != "outside_u_limits":  # the sweep's, not the kernel's
+            getattr(out, key)[:] = value[:1]
+    leg_vectors[:] = vectors[:1]
+    u_near[:] = near[:1]
 
 
 def jacobians(geom: KernelGeometry, q: np.ndarray) -> Kinematics:
