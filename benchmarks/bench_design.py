@@ -2,11 +2,14 @@
 
 Run: ``python benchmarks/bench_design.py [--evaluations 2000] [--workers 2] [--population 40]``.
 
-1. Time per design evaluation (:func:`upspu_pin.design.evaluate.evaluate_design`)
-   on the 3UPS-PU, for a 27-pose and a 75-pose task workspace:
+1. CPU time per design evaluation on the 3UPS-PU, one by one
+   (:func:`upspu_pin.design.evaluate.evaluate_design`) and many at once
+   (:func:`~upspu_pin.design.evaluate.evaluate_designs`, which sweeps a
+   fast-route problem's designs together), for a 2-, 27- and 75-pose task workspace:
 
    * the fast build (attachment parameters only, compliance and installation
-     radius: a template's points moved, :mod:`upspu_pin.design.builder`);
+     radius, with and without the leg clearance: a template's points moved,
+     :mod:`upspu_pin.design.builder`);
    * the xacro build (a stroke parameter, so every design runs xacro);
    * the lowest natural frequency as well (xacro build, frequencies pose by pose).
 
@@ -27,7 +30,7 @@ import time
 import numpy as np
 
 import upspu_pin as up
-from upspu_pin.design.evaluate import evaluate_design
+from upspu_pin.design.evaluate import evaluate_design, evaluate_designs
 
 
 def _workspace(tilts: int) -> np.ndarray:
@@ -36,13 +39,23 @@ def _workspace(tilts: int) -> np.ndarray:
     return np.array(np.meshgrid(z, a, a, indexing="ij")).reshape(3, -1).T
 
 
-def _per_design(problem: up.DesignProblem, rng: np.random.Generator, count: int) -> float:
+def _per_design(problem: up.DesignProblem, rng: np.random.Generator, count: int) -> tuple[float, float]:
+    """Seconds per design, one by one (:func:`evaluate_design`) and together (:func:`evaluate_designs`).
+
+    CPU time of this process, the best of three runs of each, alternating.
+    """
     X = problem.lower + rng.uniform(size=(count, len(problem.parameters))) * (problem.upper - problem.lower)
     evaluate_design(problem, X[0])  # the template, the kernels' compilation
-    start = time.perf_counter()
-    for x in X:
-        evaluate_design(problem, x)
-    return (time.perf_counter() - start) / count
+    alone, together = [], []
+    for _ in range(3):
+        start = time.process_time()
+        for x in X:
+            evaluate_design(problem, x)
+        alone.append((time.process_time() - start) / count)
+        start = time.process_time()
+        evaluate_designs(problem, X)
+        together.append((time.process_time() - start) / count)
+    return min(alone), min(together)
 
 
 def per_design_times(count: int) -> None:
@@ -52,15 +65,21 @@ def per_design_times(count: int) -> None:
     stroke = (up.Parameter("rb", 0.1, 0.3), up.Parameter("leg_max", 1.3, 1.5))
     cheap = (up.Objective("worst_compliance"), up.Objective("installation_radius"))
     dynamic = (up.Objective("worst_compliance"), up.Objective("lowest_frequency"))
-    print("time per design evaluation (3ups_pu):")
-    for tilts in (3, 5):
-        Q = _workspace(tilts)
-        for label, params, objectives in (("fast build, compliance + radius", attach, cheap),
-                                          ("xacro build, compliance + radius", stroke, cheap),
-                                          ("xacro build, compliance + lowest frequency", attach, dynamic)):
-            problem = up.DesignProblem("3ups_pu", parameters=params, objectives=objectives, workspace=Q)
-            seconds = _per_design(problem, rng, 40 if problem.fast_build else 15)
-            print(f"  {len(Q):3d} poses, {label:44s} {seconds * 1e3:7.1f} ms")
+    clearance = (up.Constraint("leg_clearance", 0.01),)
+    print("CPU time per design evaluation (3ups_pu), one by one / evaluate_designs (best of 3):")
+    for tilts in (0, 3, 5):
+        Q = _workspace(tilts) if tilts else np.array([[0.6, 0.35, 0.0], [1.0, 0.0, -0.35]])
+        for label, params, objectives, constraints in (
+                ("fast build, compliance + radius", attach, cheap, ()),
+                ("fast build, compliance + radius, leg clearance", attach, cheap, clearance),
+                ("xacro build, compliance + radius", stroke, cheap, ()),
+                ("xacro build, compliance + lowest frequency", attach, dynamic, ())):
+            if not tilts and not label.startswith("fast"):
+                continue
+            problem = up.DesignProblem("3ups_pu", parameters=params, objectives=objectives,
+                                       constraints=constraints, workspace=Q)
+            alone, together = _per_design(problem, rng, 400 if problem.fast_build else 15)
+            print(f"  {len(Q):3d} poses, {label:48s} {alone * 1e3:7.2f} / {together * 1e3:7.2f} ms")
 
 
 def optimisation(evaluations: int, workers: int, population: int, in_process: bool) -> None:

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from upspu_pin.design.evaluate import evaluate_design
+from upspu_pin.design.evaluate import evaluate_designs
 from upspu_pin.design.optimize import optimize, pareto_front
 from upspu_pin.design.problem import DesignProblem, Objective, Parameter
 
@@ -32,12 +32,12 @@ def _problem(*objectives: Objective) -> DesignProblem:
 
 @pytest.fixture(scope="module")
 def grid() -> tuple[DesignProblem, np.ndarray, np.ndarray]:
-    """The brute force: every design of a GRID x GRID grid over (rb, rp), evaluated one by one."""
+    """The brute force: every design of a GRID x GRID grid over (rb, rp) (swept together, as one by one)."""
     problem = _problem(Objective("worst_compliance"), Objective("installation_radius"))
     rb = np.linspace(0.1, 0.3, GRID)
     rp = np.linspace(0.04, 0.15, GRID)
     X = np.array(np.meshgrid(rb, rp, indexing="ij")).reshape(2, -1).T
-    evaluations = [evaluate_design(problem, x) for x in X]
+    evaluations = evaluate_designs(problem, X)
     assert all(e.feasible for e in evaluations)
     return problem, X, np.array([e.objectives for e in evaluations])
 
@@ -84,7 +84,7 @@ def test_the_single_objective_route_finds_the_grid_optimum() -> None:
                             objectives=(Objective("worst_compliance"),), workspace=_problem().workspace)
     rp, angle = np.linspace(0.04, 0.15, 50), np.linspace(0.0, 120.0, 50)
     X = np.array(np.meshgrid(rp, angle, indexing="ij")).reshape(2, -1).T
-    values = np.array([evaluate_design(problem, x).objectives[0] for x in X])
+    values = np.array([e.objectives[0] for e in evaluate_designs(problem, X)])
     run = optimize(problem, evaluations=250, population=20, seed=3)
     assert run.algorithm == "de" and len(run.X) <= len(X) // 10
     best = run.objectives[run.best, 0]

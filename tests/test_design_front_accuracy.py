@@ -27,7 +27,7 @@ import numpy as np
 import pytest
 
 from design_problems import assert_a_client_gives_the_same_run, assert_resumes_to
-from upspu_pin.design.evaluate import evaluate_design
+from upspu_pin.design.evaluate import evaluate_design, evaluate_designs
 from upspu_pin.design.optimize import optimize, pareto_front
 from upspu_pin.design.polish import SNAP, polish_budget, polish_front
 from upspu_pin.design.problem import DesignProblem, Objective, Parameter
@@ -66,7 +66,7 @@ def test_the_front_matches_the_grid_on_every_seed(name: str) -> None:
     problem = _problem(rb)
     X = np.array(np.meshgrid(np.linspace(*rb, GRID), np.linspace(0.04, 0.15, GRID),
                              indexing="ij")).reshape(2, -1).T
-    evaluations = [evaluate_design(problem, x) for x in X]
+    evaluations = evaluate_designs(problem, X)
     assert all(e.feasible for e in evaluations)
     objectives = np.array([e.objectives for e in evaluations])
     front = pareto_front(objectives)

@@ -16,7 +16,7 @@ import pytest
 
 import upspu_pin as up
 from upspu_pin.cli import main
-from upspu_pin.design.evaluate import evaluate_design
+from upspu_pin.design.evaluate import evaluate_design, evaluate_designs
 from upspu_pin.design.problem import DesignProblem, Objective, Parameter
 from upspu_pin.stiffness import registry
 from upspu_pin.viewer.ellipsoids import compliance_ellipsoids
@@ -97,6 +97,9 @@ def test_a_new_model_is_a_design_objective(robot: up.Robot, along: up.Model) -> 
     evaluation = evaluate_design(problem, [0.16])
     expected = max(_reference(robot, qi) for qi in q)
     assert evaluation.objectives[0] == pytest.approx(expected, rel=1e-14)
+    # Many designs: a model computed per pose is swept by each design's own robot, the same bits.
+    together = evaluate_designs(problem, np.array([[0.16], [0.13]]))
+    assert together[0].objectives.tobytes() == evaluation.objectives.tobytes()
 
 
 def test_a_new_model_is_an_ellipsoid(robot: up.Robot, along: up.Model) -> None:

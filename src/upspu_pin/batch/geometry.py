@@ -20,7 +20,25 @@ import numpy as np
 
 from upspu_pin.description.geometry import PRISMATIC, REVOLUTE, RobotGeometry
 
-__all__ = ["PRISMATIC", "REVOLUTE", "KernelGeometry", "kernel_geometry"]
+__all__ = ["PRISMATIC", "REVOLUTE", "Attachments", "KernelGeometry", "kernel_geometry"]
+
+
+class Attachments(NamedTuple):
+    """Where the legs attach: of one robot (m, 3), or per pose (B, m, 3), for many designs in one sweep.
+
+    What moving the legs' attachment points changes of what a sweep reads
+    (:func:`upspu_pin.batch.attached.sweep_attached`); the rest of the
+    geometry stays the robot's.
+
+    Attributes:
+        base_points: (..., m, 3) U centres B_i, world frame [m].
+        socket_points: (..., m, 3) S centres r'_i, platform frame [m].
+        u_frames: (..., m, 3, 3) the rotations of the legs' first U joint frames.
+    """
+
+    base_points: np.ndarray
+    socket_points: np.ndarray
+    u_frames: np.ndarray
 
 
 class KernelGeometry(NamedTuple):
@@ -35,8 +53,9 @@ class KernelGeometry(NamedTuple):
         translations: (n, 3) their translations [m].
         platform_rotation: (3, 3) the platform frame in the last joint's frame.
         platform_translation: (3,) [m].
-        base_points: (m, 3) U centres B_i, world frame [m].
-        socket_points: (m, 3) S centres r'_i, platform frame [m].
+        base_points: (m, 3) U centres B_i, world frame [m]; (B, m, 3) per pose
+            in a sweep of many designs (:class:`Attachments`; the numpy kernel only).
+        socket_points: (m, 3) S centres r'_i, platform frame [m]; likewise.
         lower: (n,) passive joint lower limits [m or rad].
         upper: (n,) upper limits.
         length_lower: (m,) shortest leg lengths [m].
@@ -73,7 +92,7 @@ class KernelGeometry(NamedTuple):
     @property
     def m(self) -> int:
         """Number of legs."""
-        return int(self.base_points.shape[0])
+        return int(self.base_points.shape[-2])
 
 
 def kernel_geometry(geom: RobotGeometry) -> KernelGeometry:

@@ -138,6 +138,9 @@ def _evaluate_alone(
     """
     two = Outputs.allocate(2, geom.n, geom.m, full=out.full)
     vectors, near = np.empty((2, geom.m, 3)), np.empty(2, dtype=bool)
+    if geom.base_points.ndim == 3:  # attachment points per pose: the copy's too
+        geom = geom._replace(base_points=np.repeat(geom.base_points, 2, axis=0),
+                             socket_points=np.repeat(geom.socket_points, 2, axis=0))
     evaluate(geom, np.repeat(q, 2, axis=0), act, two, vectors, near)
     for key, value in zip(Outputs._fields, two):
         if key != "outside_u_limits":  # the sweep's, not the kernel's
@@ -207,10 +210,17 @@ def rigid_jacobian(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Step 3: leg vectors d (3, m, B), leg lengths (m, B), J_rigid (n, m, B).
 
-    ``J[j]`` is column j of J_rigid, for all poses: (m, B).
+    ``J[j]`` is column j of J_rigid, for all poses: (m, B). The attachment
+    points are the robot's (m, 3), or per pose (B, m, 3): each pose's products
+    and sums are the same either way, in the same order.
     """
-    r = (Q[:, :, None, :] * geom.socket_points.T[None, :, :, None]).sum(axis=1)  # (3, m, B)
-    d = P[:, None, :] + r - geom.base_points.T[:, :, None]
+    if geom.socket_points.ndim == 2:
+        sockets, bases = geom.socket_points.T[:, :, None], geom.base_points.T[:, :, None]  # (3, m, 1)
+    else:  # per pose, (3, m, B) laid out as the rest, poses last: numpy's sums then run in the same order
+        sockets = np.ascontiguousarray(geom.socket_points.transpose(2, 1, 0))
+        bases = np.ascontiguousarray(geom.base_points.transpose(2, 1, 0))
+    r = (Q[:, :, None, :] * sockets[None]).sum(axis=1)  # (3, m, B)
+    d = P[:, None, :] + r - bases
     lengths = np.sqrt((d * d).sum(axis=0))  # (m, B)
     u = d / lengths
     rxu = cross_first(r, u)

@@ -31,7 +31,7 @@ from typing import NamedTuple, TypeVar
 import numpy as np
 
 from upspu_pin.batch.fallback import PerPoseModels
-from upspu_pin.batch.geometry import KernelGeometry, kernel_geometry
+from upspu_pin.batch.geometry import Attachments, KernelGeometry, kernel_geometry
 from upspu_pin.batch.kernels import Actuators, Kernel
 from upspu_pin.batch.outputs import Outputs
 from upspu_pin.batch.result import COMPUTED_FULL_KEYS
@@ -243,7 +243,8 @@ class Pipeline:
         return ChunkScratch(np.empty((count, self.n)), self.allocate(count), np.empty((count, self.m, 3)),
                             np.empty(count, dtype=bool))
 
-    def fill(self, q: np.ndarray, buffers: Buffers, *, scratch: ChunkScratch | None = None) -> None:
+    def fill(self, q: np.ndarray, buffers: Buffers, *, scratch: ChunkScratch | None = None,
+             attachments: Attachments | None = None) -> None:
         """Compute one chunk of poses ``q`` (B, n) into ``buffers`` (B rows).
 
         The kernel (values, and the validity rule's screen), then part 3 of
@@ -252,7 +253,19 @@ class Pipeline:
         value of ``buffers`` is written, whatever it held before. The leg
         vectors and flags live in buffers of this call, or in ``scratch``,
         one thread's own (:meth:`scratch`): no scratch is shared between threads.
+
+        ``attachments`` (B poses, :class:`~upspu_pin.batch.geometry.Attachments`)
+        moves the legs' attachments pose by pose, for many designs of this
+        robot in one chunk (:mod:`upspu_pin.batch.attached`); the numpy kernel only.
         """
+        packed, frames = self.packed, None
+        if attachments is not None:
+            if self.kernel != "numpy" or self.per_pose is not None:
+                raise ParameterError("attachments", f"per pose, with the {self.kernel} kernel",
+                                     "the numpy kernel and no model computed per pose")
+            packed = packed._replace(base_points=attachments.base_points,
+                                     socket_points=attachments.socket_points)
+            frames = attachments.u_frames
         out = buffers.out
         count = q.shape[0]
         if scratch is None:
@@ -260,8 +273,8 @@ class Pipeline:
             near = np.empty(count, dtype=bool)
         else:
             vectors, near = scratch.vectors[:count], scratch.near[:count]
-        self.evaluate(self.packed, q, self.actuators, out, vectors, near)
-        out.outside_u_limits[:] = u_limits_at(self.geometry, vectors, out.leg_lengths, near)
+        self.evaluate(packed, q, self.actuators, out, vectors, near)
+        out.outside_u_limits[:] = u_limits_at(self.geometry, vectors, out.leg_lengths, near, u_frames=frames)
         invalid = out.singular.copy()
         if self.limits:
             invalid |= out.outside_joint_limits

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from contextlib import AbstractContextManager
 from dataclasses import dataclass, field, replace
 from typing import Generic, TypeVar
@@ -600,7 +600,7 @@ def _attachment_arrays(legs: tuple[Leg, ...]) -> dict[str, np.ndarray]:
     """
     sockets = np.array([leg.socket_point for leg in legs])
     bases = np.array([leg.base_point for leg in legs])
-    zero = np.array([leg.u_frame @ leg.u_axes[2] for leg in legs])
+    zero = u_zero_directions([leg.u_frame for leg in legs], [leg.u_axes[2] for leg in legs])
     return {
         "base_points": readonly(bases),
         "socket_points": readonly(sockets),
@@ -609,6 +609,17 @@ def _attachment_arrays(legs: tuple[Leg, ...]) -> dict[str, np.ndarray]:
         "u_common_axis": readonly(_common_axis(zero), int),
         "forms": readonly(quadratic_forms(sockets, bases)),
     }
+
+
+def u_zero_directions(u_frames: Sequence[np.ndarray] | np.ndarray,
+                      zero_axes: Sequence[np.ndarray] | np.ndarray) -> np.ndarray:
+    """(m, 3) each leg's direction at zero U angles, world frame: its U frame times its U's zero axis ``p``.
+
+    Args:
+        u_frames: Per leg, the (3, 3) rotation of its first U joint's frame.
+        zero_axes: Per leg, the leg's direction at zero U angles in that frame (``u_axes[2]``).
+    """
+    return np.array([frame @ p for frame, p in zip(u_frames, zero_axes)])
 
 
 def _joint_kind(model: pin.Model, jid: int) -> str:
@@ -744,10 +755,24 @@ def _leg_placements(
     model: pin.Model, u1: int, socket_id: int, passive: PassiveChain
 ) -> dict[str, np.ndarray]:
     """The fields of a :class:`Leg` that its attachment placements give: base point, socket point, U frame."""
-    platform = model.frames[passive.platform_frame]
-    socket = model.frames[socket_id]
+    return attachment_of(model.jointPlacements[u1], model.frames[passive.platform_frame].placement,
+                         model.frames[socket_id].placement)
+
+
+def attachment_of(u1_placement: pin.SE3, platform_placement: pin.SE3, socket_placement: pin.SE3
+                  ) -> dict[str, np.ndarray]:
+    """A leg's base point, socket point and U frame, from the placements of its attachments.
+
+    Args:
+        u1_placement: The placement of the leg's first U joint in its parent (the base).
+        platform_placement: The platform frame's placement in its parent joint.
+        socket_placement: The leg's socket frame's placement in the same joint.
+
+    Returns:
+        ``base_point`` (3,) [m], ``socket_point`` (3,), platform frame [m], ``u_frame`` (3, 3).
+    """
     return {
-        "base_point": readonly(model.jointPlacements[u1].translation),
-        "socket_point": readonly((platform.placement.actInv(socket.placement)).translation),
-        "u_frame": readonly(model.jointPlacements[u1].rotation),
+        "base_point": readonly(u1_placement.translation),
+        "socket_point": readonly((platform_placement.actInv(socket_placement)).translation),
+        "u_frame": readonly(u1_placement.rotation),
     }

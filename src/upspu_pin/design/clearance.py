@@ -136,12 +136,30 @@ def leg_segments(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, n
     Returns:
         ``(B, S, P)``: (N, m, 3) U centres, (N, m, 3) S centres and (N, 3) platform centres [m].
     """
-    S = np.empty((len(q), robot.m, 3))
+    P, Q = platform_poses(robot, q)
+    S = socket_centres(robot.geometry.socket_points, P, Q)
+    return np.broadcast_to(robot.geometry.base_points, S.shape), S, P
+
+
+def platform_poses(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(P, Q)``: (N, 3) platform centres [m] and (N, 3, 3) rotations at poses ``q`` (N, n).
+
+    They depend on the passive chain only, not on where the legs attach:
+    a fast-route design's are its template's (:mod:`upspu_pin.design.builder`).
+    """
     P = np.empty((len(q), 3))
+    Q = np.empty((len(q), 3, 3))
     for i, pose in enumerate(q):
-        P[i], _, S[i] = socket_points(robot, pose)
-    B = np.broadcast_to(robot.geometry.base_points, S.shape)
-    return B, S, P
+        P[i], Q[i], _ = socket_points(robot, pose)
+    return P, Q
+
+
+def socket_centres(socket_points: np.ndarray, P: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """(N, m, 3) the S centres in the world frame [m], of (m, 3) socket points at platform poses P, Q."""
+    S = np.empty((len(P), len(socket_points), 3))
+    for i in range(len(P)):
+        S[i] = P[i] + socket_points @ Q[i].T  # as kinematics.inverse.socket_points computes them
+    return S
 
 
 def clearances(
@@ -166,25 +184,37 @@ def clearances(
     """
     r_leg, r_col = _radii(robot, leg_radius, column_radius)
     poses = _poses(robot, q)
-    B, S, P = leg_segments(robot, poses)
-    base_z = float(robot.geometry.base_points[:, 2].mean())
+    _, S, P = leg_segments(robot, poses)
+    return clearance_of(poses, robot.geometry.base_points, S, P, leg_radius=r_leg, column_radius=r_col)
+
+
+def clearance_of(q: np.ndarray, base_points: np.ndarray, S: np.ndarray, P: np.ndarray, *,
+                 leg_radius: float, column_radius: float) -> Clearance:
+    """The :class:`Clearance` at poses ``q`` (N, n) of legs from ``base_points`` (m, 3) to S (N, m, 3).
+
+    The arithmetic of :func:`clearances`, on the legs' segments (:func:`leg_segments`)
+    and the checked radii [m].
+    """
+    B = np.broadcast_to(base_points, S.shape)
+    base_z = float(base_points[:, 2].mean())
     foot = P.copy()
     foot[:, 2] = base_z
-    pairs = list(itertools.combinations(range(robot.m), 2))
+    m = base_points.shape[0]
+    pairs = list(itertools.combinations(range(m), 2))
     if pairs:
         i, j = np.array(pairs).T
-        between = segment_distance(B[:, i], S[:, i], B[:, j], S[:, j]) - 2 * r_leg
+        between = segment_distance(B[:, i], S[:, i], B[:, j], S[:, j]) - 2 * leg_radius
         which = np.argmin(between, axis=1)
-        leg_leg = between[np.arange(len(poses)), which]
+        leg_leg = between[np.arange(len(q)), which]
         closest = np.array(pairs)[which]
     else:
-        leg_leg, closest = np.full(len(poses), np.inf), np.zeros((len(poses), 2), dtype=int)
-    column = segment_distance(B, S, foot[:, None], P[:, None]) - r_leg - r_col
+        leg_leg, closest = np.full(len(q), np.inf), np.zeros((len(q), 2), dtype=int)
+    column = segment_distance(B, S, foot[:, None], P[:, None]) - leg_radius - column_radius
     return Clearance(
-        q=poses, leg_leg=leg_leg, closest_legs=closest, leg_column=column.min(axis=1),
+        q=q, leg_leg=leg_leg, closest_legs=closest, leg_column=column.min(axis=1),
         closest_leg=np.argmin(column, axis=1),
-        installation_radius=_installation_radius(B, S, P, r_leg, r_col),
-        leg_radius=r_leg, column_radius=r_col,
+        installation_radius=radius_of(base_points, S, P, leg_radius=leg_radius, column_radius=column_radius),
+        leg_radius=leg_radius, column_radius=column_radius,
     )
 
 
@@ -200,13 +230,27 @@ def installation_radius(
     Args and raises: those of :func:`clearances`.
     """
     r_leg, r_col = _radii(robot, leg_radius, column_radius)
-    B, S, P = leg_segments(robot, _poses(robot, q))
-    return _installation_radius(B, S, P, r_leg, r_col)
+    _, S, P = leg_segments(robot, _poses(robot, q))
+    return radius_of(robot.geometry.base_points, S, P, leg_radius=r_leg, column_radius=r_col)
 
 
 def _radii(robot: Robot, leg_radius: float | None, column_radius: float | None) -> tuple[float, float]:
-    """The legs' and the column's radius [m], checked (a column of 1.4 leg radii by default)."""
-    r_leg = _radius("leg_radius", leg_radius, robot.params.leg_radius if robot.params else None)
+    return radii(leg_radius, column_radius, default=robot.params.leg_radius if robot.params else None)
+
+
+def radii(leg_radius: float | None, column_radius: float | None, *,
+          default: float | None) -> tuple[float, float]:
+    """The legs' and the column's radius [m], checked (a column of 1.4 leg radii by default).
+
+    Args:
+        leg_radius: The legs' radius [m], or None for ``default`` (a robot's ``params.leg_radius``).
+        column_radius: The column's [m], or None for 1.4 leg radii.
+        default: The legs' radius when ``leg_radius`` is None (None: the robot has none).
+
+    Raises:
+        ParameterError: A radius is bad, or missing.
+    """
+    r_leg = _radius("leg_radius", leg_radius, default)
     return r_leg, _radius("column_radius", column_radius, COLUMN_RADIUS_FACTOR * r_leg)
 
 
@@ -222,10 +266,15 @@ def _poses(robot: Robot, q: Sequence[Sequence[float]] | Sequence[float] | np.nda
     return np.array([check_passive(robot, pose, limits=False) for pose in poses])
 
 
-def _installation_radius(B: np.ndarray, S: np.ndarray, P: np.ndarray, r_leg: float,
-                         r_col: float) -> np.ndarray:
-    """(N,) the radius of the vertical cylinder about z holding every leg's and the column's capsule."""
-    ends = np.concatenate([B, S], axis=1)
+def radius_of(base_points: np.ndarray, S: np.ndarray, P: np.ndarray, *, leg_radius: float,
+              column_radius: float) -> np.ndarray:
+    """(N,) the radius of the vertical cylinder about z holding every leg's and the column's capsule [m].
+
+    The arithmetic of :func:`installation_radius`, on legs from ``base_points``
+    (m, 3) to S (N, m, 3), the platform at P (N, 3), and the checked radii [m].
+    """
+    ends = np.concatenate([np.broadcast_to(base_points, S.shape), S], axis=1)
     horizontal = np.hypot(ends[..., 0], ends[..., 1])
-    radius: np.ndarray = np.maximum(horizontal.max(axis=1) + r_leg, np.hypot(P[:, 0], P[:, 1]) + r_col)
+    radius: np.ndarray = np.maximum(horizontal.max(axis=1) + leg_radius,
+                                    np.hypot(P[:, 0], P[:, 1]) + column_radius)
     return radius

@@ -17,6 +17,7 @@ pose, is *failed*: it carries the error's text and counts as infeasible.
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -24,8 +25,11 @@ from typing import Any
 import numpy as np
 
 from upspu_pin.batch import SweepRequest, SweepResult, sweep
-from upspu_pin.design.builder import design_robot
-from upspu_pin.design.clearance import clearances, installation_radius
+from upspu_pin.batch.attached import sweep_attached
+from upspu_pin.batch.geometry import Attachments
+from upspu_pin.description.robot import Robot
+from upspu_pin.design.builder import design_attachments, design_robot
+from upspu_pin.design.clearance import clearance_of, platform_poses, radii, radius_of, socket_centres
 from upspu_pin.design.indices import indices_from_sweep, require_valid_poses
 from upspu_pin.design.problem import COMPLIANCE_OBJECTIVES, CONSTRAINTS, DesignProblem
 from upspu_pin.dynamics.maps import frequency_map
@@ -75,18 +79,31 @@ def evaluate_design(problem: DesignProblem, x: Sequence[float] | np.ndarray) -> 
             (a problem built around its checks); a design that fails is not an error.
     """
     x = problem.canonical(np.array(x, dtype=float))
+    _check_figures(problem)
+    return _evaluated(problem, x, lambda: _Figures.of(problem, x))
+
+
+def _check_figures(problem: DesignProblem) -> None:
     for o in problem.objectives:
         if o.name not in _OBJECTIVE_FIGURES:
             raise UnknownNameError("objective", str(o.name), tuple(_OBJECTIVE_FIGURES))
     for con in problem.constraints:
         if con.name not in _CONSTRAINT_FIGURES:
             raise UnknownNameError("constraint", str(con.name), tuple(_CONSTRAINT_FIGURES))
+
+
+def _evaluated(problem: DesignProblem, x: np.ndarray, figures: Callable[[], _Figures]) -> DesignEvaluation:
+    """The evaluation of design ``x`` from what ``figures`` builds; failed if an UpspuError stops it."""
     try:
-        values, limits = _figures(problem, x)
+        values, limits = _figures(problem, figures())
     except UpspuError as exc:
-        k, c = len(problem.objectives), len(problem.constraints)
-        return evaluation_of(problem, x, np.full(k, np.nan), np.full(c, np.nan), error=str(exc))
+        return _failed(problem, x, exc)
     return evaluation_of(problem, x, np.array(values), np.array(limits))
+
+
+def _failed(problem: DesignProblem, x: np.ndarray, exc: UpspuError) -> DesignEvaluation:
+    k, c = len(problem.objectives), len(problem.constraints)
+    return evaluation_of(problem, x, np.full(k, np.nan), np.full(c, np.nan), error=str(exc))
 
 
 def evaluation_of(problem: DesignProblem, x: np.ndarray, objectives: np.ndarray, constraints: np.ndarray,
@@ -118,47 +135,184 @@ def evaluation_of(problem: DesignProblem, x: np.ndarray, objectives: np.ndarray,
 def evaluate_designs(problem: DesignProblem, X: np.ndarray, *, client: Any = None) -> list[DesignEvaluation]:
     """Evaluate many designs: in-process, or on a Dask ``distributed.Client``.
 
+    In-process, the designs of a fast-route problem
+    (:attr:`~upspu_pin.design.problem.DesignProblem.fast_build`) are swept
+    together, a few kernel calls for the lot
+    (:func:`upspu_pin.batch.attached.sweep_attached`): each evaluation is
+    :func:`evaluate_design`'s, bit for bit, error text included, in some
+    tenth of the time (``tests/test_design_batch.py``, ``benchmarks/bench_design.py``).
+
     Args:
         problem: The problem.
         X: (P, d) designs.
-        client: A Dask client, or None to evaluate here, one after another.
+        client: A Dask client, or None to evaluate here. On a client a fast-route
+            problem's designs go in chunks (:data:`TASKS_PER_WORKER` a worker), each
+            swept together; other designs one a task.
+
+    Raises:
+        UnknownNameError: As :func:`evaluate_design`.
     """
     rows = [np.array(row, dtype=float) for row in np.asarray(X, dtype=float)]
     if client is None:
-        return [evaluate_design(problem, row) for row in rows]
+        return _evaluate_here(problem, rows)
     scattered = client.scatter(problem, broadcast=True, hash=False)  # a fresh key per batch
-    futures = client.map(evaluate_design, [scattered] * len(rows), rows, pure=False)
-    return list(client.gather(futures))
+    if not problem.fast_build:  # a design at a time: seconds each, spread over the workers
+        futures = client.map(evaluate_design, [scattered] * len(rows), rows, pure=False)
+        return list(client.gather(futures))
+    # Fast-route designs (about 0.3 ms each) go in chunks, swept together on the workers: a
+    # few tasks a worker, each design's evaluation the same bits as here.
+    step = max(1, math.ceil(len(rows) / (TASKS_PER_WORKER * _workers(client))))
+    chunks = [rows[i:i + step] for i in range(0, len(rows), step)]
+    futures = client.map(_evaluate_here, [scattered] * len(chunks), chunks, pure=False)
+    return [e for part in client.gather(futures) for e in part]
+
+
+#: Tasks per worker of a Dask client when fast-route designs go in chunks.
+TASKS_PER_WORKER = 4
+
+
+def _workers(client: Any) -> int:
+    """The client's workers (``Client.scheduler_info``), at least 1."""
+    return max(1, len(client.scheduler_info().get("workers", {})))
+
+
+def _evaluate_here(problem: DesignProblem, rows: list[np.ndarray]) -> list[DesignEvaluation]:
+    """:func:`evaluate_designs` in this process."""
+    if not rows or not problem.fast_build:
+        return [evaluate_design(problem, row) for row in rows]
+    problem.canonical(rows[0])  # what evaluate_design raises first, in its order
+    _check_figures(problem)
+    return _evaluate_together(problem, rows)
+
+
+def _evaluate_together(problem: DesignProblem, rows: list[np.ndarray]) -> list[DesignEvaluation]:
+    """:func:`evaluate_design` of each fast-route design, the designs of a template swept at once."""
+    xs = [problem.canonical(row) for row in rows]
+    done: dict[int, DesignEvaluation] = {}
+    groups: dict[tuple[int, int], list[tuple[int, Robot, Attachments, float, dict[str, object]]]] = {}
+    for i, x in enumerate(xs):
+        try:  # what _Figures.of does before its sweep, in its order
+            design = problem.design(x)
+            template, attachments = design_attachments(problem.variant, design)
+            leg_radius = _leg_radius(problem, design)
+        except UpspuError as exc:
+            done[i] = _failed(problem, x, exc)
+            continue
+        q = problem.workspace_of(design)  # the problem's own array, one per passive code
+        groups.setdefault((id(template), id(q)), []).append((i, template, attachments, leg_radius, design))
+    for members in groups.values():
+        template, q = members[0][1], problem.workspace_of(problem.design(xs[members[0][0]]))
+        try:
+            results = sweep_attached(template, q, [m[2] for m in members], _design_request(problem))
+        except UpspuError as exc:  # what each design's own sweep would raise
+            done.update((i, _failed(problem, xs[i], exc)) for i, *_ in members)
+            continue
+        platform = _Platform(template, q)
+        for (i, _, attachments, leg_radius, design), result in zip(members, results):
+            if result is None:  # this route could differ from the design's own sweep: take that
+                done[i] = evaluate_design(problem, rows[i])
+                continue
+            robot = functools.partial(design_robot, problem.variant, design, fast=True)  # if a figure asks
+            done[i] = _evaluated(problem, xs[i], functools.partial(
+                _Figures, problem, result, robot=robot, leg_radius=leg_radius, default_radius=None,
+                attachments=attachments, platform=functools.partial(platform.at, result)))
+    return [done[i] for i in range(len(xs))]
+
+
+class _Platform:
+    """The platform poses at a group's task poses, computed once when first asked for.
+
+    A fast-route design's platform pose is its template's: it depends on the
+    passive chain only (:func:`~upspu_pin.design.clearance.platform_poses`).
+    """
+
+    def __init__(self, template: Robot, q: np.ndarray) -> None:
+        self._template, self._q = template, q
+        self._poses: tuple[np.ndarray, np.ndarray] | None = None
+
+    def at(self, result: SweepResult, valid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(P, Q)`` at the poses ``valid`` (a mask or indices) of ``result``, a sweep of these poses."""
+        if self._poses is None:
+            self._poses = platform_poses(self._template, np.asarray(self._q, dtype=float))
+        P, Q = self._poses
+        return P[valid], Q[valid]
 
 
 class _Figures:
-    """What one design's figures are computed from, each computed once when first asked for."""
+    """What one design's figures are computed from, each computed once when first asked for.
 
-    def __init__(self, problem: DesignProblem, x: np.ndarray) -> None:
-        design = problem.design(x)
+    Args:
+        problem: The problem.
+        result: The design's sweep over its task workspace.
+        robot: Builds the design's robot, when a figure first asks for it
+            (:attr:`robot`; designs swept together are not built otherwise).
+        leg_radius: The legs' radius the problem gives the design [m].
+        default_radius: The design robot's own leg radius, the default of
+            :func:`~upspu_pin.design.clearance.radii` (None: it has none).
+        attachments: The design's legs' base and socket points.
+        platform: ``(P, Q)`` at the given valid poses of ``result``.
+    """
+
+    def __init__(self, problem: DesignProblem, result: SweepResult, *, robot: Callable[[], Robot],
+                 leg_radius: float, default_radius: float | None, attachments: Attachments,
+                 platform: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]) -> None:
         self.problem = problem
-        self.robot = design_robot(problem.variant, design, fast=problem.fast_build)
-        # design_robot has parsed and checked the design's parameters: parse them again only to read
-        # a leg radius that the design varies.
-        self.leg_radius = (problem.base.replace(**design).leg_radius if "leg_radius" in design
-                           else problem.base.leg_radius)
-        models = tuple(o.model for o in problem.objectives if o.name in COMPLIANCE_OBJECTIVES)
-        request = _request(float(problem.k), float(problem.c), models)
-        self.result: SweepResult = sweep(self.robot, problem.workspace_of(design), request)
-        self._valid: np.ndarray | None = None
+        self.result = result
+        self._build = robot
+        self._robot: Robot | None = None
+        self.leg_radius = leg_radius
+        self._default_radius = default_radius
+        self._attachments = attachments
+        self._platform = platform
+        self._mask: np.ndarray | None = None
         self._clearance: Any = None
         self._radius: float | None = None
 
+    @property
+    def robot(self) -> Robot:
+        """The design's robot (built on first use)."""
+        if self._robot is None:
+            self._robot = self._build()
+        return self._robot
+
+    @classmethod
+    def of(cls, problem: DesignProblem, x: np.ndarray) -> _Figures:
+        """Build design ``x``'s robot and sweep it (raises what makes the design fail)."""
+        design = problem.design(x)
+        robot = design_robot(problem.variant, design, fast=problem.fast_build)
+        leg_radius = _leg_radius(problem, design)
+        result = sweep(robot, problem.workspace_of(design), _design_request(problem))
+        geometry = robot.geometry
+        return cls(problem, result, robot=lambda: robot, leg_radius=leg_radius,
+                   default_radius=robot.params.leg_radius if robot.params else None,
+                   attachments=Attachments(geometry.base_points, geometry.socket_points, geometry.u_frames),
+                   platform=lambda valid: platform_poses(robot, np.asarray(result.q)[valid]))
+
+    def valid_mask(self) -> np.ndarray:
+        """Which poses are valid (an error if none is)."""
+        if self._mask is None:
+            self._mask = require_valid_poses(self.result)  # or raises
+        return self._mask
+
     def valid_poses(self) -> np.ndarray:
         """The valid poses (an error if there is none)."""
-        if self._valid is None:
-            self._valid = np.asarray(self.result.q)[require_valid_poses(self.result)]  # or raises
-        return self._valid
+        poses: np.ndarray = np.asarray(self.result.q)[self.valid_mask()]
+        return poses
+
+    def _segments(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float]:
+        """The valid poses, the legs' S centres and the platform centres there, and the radii [m]."""
+        valid = self.valid_mask()
+        r_leg, r_col = radii(self.leg_radius, None, default=self._default_radius)
+        P, Q = self._platform(valid)
+        return np.asarray(self.result.q)[valid], socket_centres(self._attachments.socket_points, P, Q), P, \
+            r_leg, r_col
 
     def geometry(self) -> Any:
         """The clearances at the valid poses."""
         if self._clearance is None:
-            self._clearance = clearances(self.robot, self.valid_poses(), leg_radius=self.leg_radius)
+            q, S, P, r_leg, r_col = self._segments()
+            self._clearance = clearance_of(q, self._attachments.base_points, S, P, leg_radius=r_leg,
+                                           column_radius=r_col)
         return self._clearance
 
     def radius(self) -> float:
@@ -166,9 +320,21 @@ class _Figures:
         if self._clearance is not None:
             return float(self._clearance.max_installation_radius)
         if self._radius is None:
-            self._radius = float(installation_radius(self.robot, self.valid_poses(),
-                                                     leg_radius=self.leg_radius).max())
+            _, S, P, r_leg, r_col = self._segments()
+            self._radius = float(radius_of(self._attachments.base_points, S, P, leg_radius=r_leg,
+                                           column_radius=r_col).max())
         return self._radius
+
+
+def _leg_radius(problem: DesignProblem, design: dict[str, object]) -> float:
+    """The legs' radius of a design [m]: parsed again only when the design varies it."""
+    radius = problem.base.replace(**design).leg_radius if "leg_radius" in design else problem.base.leg_radius
+    return float(radius)
+
+
+def _design_request(problem: DesignProblem) -> SweepRequest:
+    models = tuple(o.model for o in problem.objectives if o.name in COMPLIANCE_OBJECTIVES)
+    return _request(float(problem.k), float(problem.c), models)
 
 
 @functools.lru_cache(maxsize=64)
@@ -205,8 +371,7 @@ _CONSTRAINT_FIGURES: dict[str, Callable[[_Figures], float]] = {
 }
 
 
-def _figures(problem: DesignProblem, x: np.ndarray) -> tuple[list[float], list[float]]:
-    figures = _Figures(problem, x)
+def _figures(problem: DesignProblem, figures: _Figures) -> tuple[list[float], list[float]]:
     values = [_OBJECTIVE_FIGURES[o.name](figures, o) for o in problem.objectives]
     limits = [_CONSTRAINT_FIGURES[c.name](figures) for c in problem.constraints]
     return values, limits

@@ -117,7 +117,8 @@ def _rotate_onto(w: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.ndarray:
     return out
 
 
-def u_joint_angles(geom: RobotGeometry, leg_vectors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def u_joint_angles(geom: RobotGeometry, leg_vectors: np.ndarray, *,
+                   u_frames: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     r"""Both solutions of every leg's U angles, from the leg vectors :math:`d_i = P_i - B_i`.
 
     Solves :math:`e^{\hat w_1 \theta_1} e^{\hat w_2 \theta_2} p = \hat d`
@@ -126,6 +127,9 @@ def u_joint_angles(geom: RobotGeometry, leg_vectors: np.ndarray) -> tuple[np.nda
     Args:
         geom: The robot's geometry.
         leg_vectors: (..., m, 3) leg vectors, U centre to S centre, world frame [m].
+        u_frames: (..., m, 3, 3) the U frames of each leg vector's own robot
+            (designs swept at once, :class:`~upspu_pin.batch.geometry.Attachments`);
+            default ``geom.u_frames``, the same for all.
 
     Returns:
         ``(angles, gamma_sq)``: angles (..., m, 2, 2) [rad], indexed
@@ -134,7 +138,10 @@ def u_joint_angles(geom: RobotGeometry, leg_vectors: np.ndarray) -> tuple[np.nda
     """
     d = np.asarray(leg_vectors, dtype=float)
     unit = d / np.linalg.norm(d, axis=-1, keepdims=True)
-    target = np.einsum("mji,...mj->...mi", geom.u_frames, unit)  # U frame^T d_hat
+    if u_frames is None:
+        target = np.einsum("mji,...mj->...mi", geom.u_frames, unit)  # U frame^T d_hat
+    else:  # the same products and sums, with each vector's own frames
+        target = np.einsum("...mji,...mj->...mi", u_frames, unit)
     w1, w2, p = geom.u_axes[:, 0], geom.u_axes[:, 1], geom.u_axes[:, 2]
     c = np.sum(w1 * w2, axis=-1)
     w2p = np.sum(w2 * p, axis=-1)
@@ -181,7 +188,7 @@ def u_cosines(geom: Bounds, leg_vectors: np.ndarray, lengths: np.ndarray) -> np.
 
 def u_limit_violations(
     geom: RobotGeometry, leg_vectors: np.ndarray, lengths: np.ndarray, *,
-    near: np.ndarray | None = None,
+    near: np.ndarray | None = None, u_frames: np.ndarray | None = None,
 ) -> np.ndarray:
     """(..., m): no solution of the leg's U angles lies within the U limits.
 
@@ -198,6 +205,8 @@ def u_limit_violations(
         near: (N,) for (N, m, 3) leg vectors: the poses with a leg outside
             its cone, when already known (a batch kernel's screen); else
             computed here.
+        u_frames: (..., m, 3, 3) each leg vector's own U frames (see
+            :func:`u_joint_angles`); default ``geom``'s.
     """
     d = np.asarray(leg_vectors, dtype=float)
     m = geom.m
@@ -207,7 +216,8 @@ def u_limit_violations(
         rows = near
     out = np.zeros(d.shape[:-1], dtype=bool)
     if rows.any():
-        angles, gamma_sq = u_joint_angles(geom, d.reshape(-1, m, 3)[rows])
+        frames = None if u_frames is None else np.asarray(u_frames).reshape(-1, m, 3, 3)[rows]
+        angles, gamma_sq = u_joint_angles(geom, d.reshape(-1, m, 3)[rows], u_frames=frames)
         ok = _inside_u_limits(geom, angles).any(axis=-1) & (gamma_sq >= _GAMMA_SQ_TOL)
         flat = out.reshape(-1, m)  # a view: out is new and contiguous
         flat[rows] = np.logical_not(ok)
@@ -359,12 +369,17 @@ def pose_masks(
 
 
 def u_limits_at(
-    geom: RobotGeometry, leg_vectors: np.ndarray, lengths: np.ndarray, near: np.ndarray
+    geom: RobotGeometry, leg_vectors: np.ndarray, lengths: np.ndarray, near: np.ndarray, *,
+    u_frames: np.ndarray | None = None,
 ) -> np.ndarray:
-    """(N,): part 3 per pose, solving the U angles of the ``near`` poses only (the others pass)."""
+    """(N,): part 3 per pose, solving the U angles of the ``near`` poses only (the others pass).
+
+    ``u_frames``: (N, m, 3, 3) each pose's own U frames, or None for ``geom``'s
+    (see :func:`u_joint_angles`).
+    """
     if not near.any():
         return np.zeros(near.shape, dtype=bool)
-    return rows_any(u_limit_violations(geom, leg_vectors, lengths, near=near))
+    return rows_any(u_limit_violations(geom, leg_vectors, lengths, near=near, u_frames=u_frames))
 
 
 def check_passive_limits(robot: Robot, q: np.ndarray) -> None:
