@@ -34,7 +34,8 @@ Measured in ``tests/test_design_front_accuracy.py``.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import itertools
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 import numpy as np
@@ -71,9 +72,14 @@ def polish_budget(evaluations: int, *, population: int, objectives: int) -> int:
 
 def front_indices(archive: Sequence[DesignEvaluation]) -> np.ndarray:
     """Indices into ``archive`` of its feasible non-dominated designs (minimisation form ``F``)."""
+    return _front_of(archive, [e.feasible for e in archive])
+
+
+def _front_of(archive: Sequence[DesignEvaluation], flags: Sequence[bool]) -> np.ndarray:
+    """:func:`front_indices` with each design's feasibility known (``flags``)."""
     from upspu_pin.design.optimize import pareto_front
 
-    feasible = np.flatnonzero([e.feasible for e in archive])
+    feasible = np.flatnonzero(flags)
     if not len(feasible):
         return feasible
     F = np.array([archive[int(i)].F for i in feasible])
@@ -101,30 +107,43 @@ def polish_front(
         The new evaluations, in evaluation order.
     """
     everything = list(archive)
+    flags = [e.feasible for e in everything]  # kept beside it, each design's computed once
     seen = {e.x.tobytes() for e in everything}
     continuous = np.array([not p.categorical for p in problem.parameters])
     lower, upper = problem.lower, problem.upper
     while len(everything) - len(archive) < evaluations:
-        front = front_indices(everything)
+        front = _front_of(everything, flags)
         if not len(front):
             break
         X = np.array([everything[i].x for i in front])
         F = np.array([everything[i].F for i in front])
-        candidates = _around_ends(X, F, lower, upper, continuous, seen)
-        for x in _in_gaps(X, F, continuous):
-            candidates += [_on_bounds(x, lower, upper, continuous), x]
         room = min(BATCH, evaluations - (len(everything) - len(archive)))
         batch: list[np.ndarray] = []
-        for x in candidates:
+        # The candidates in order, made only until the batch is full: the ends' moves, then
+        # each gap's midpoint, snapped to the bounds within reach, and as it is.
+        for x in itertools.chain(_around_ends(X, F, lower, upper, continuous, seen),
+                                 _gap_candidates(X, F, lower, upper, continuous)):
+            if len(batch) >= room:
+                break
             x = problem.canonical(x)
             key = x.tobytes()
-            if key not in seen and len(batch) < room:
+            if key not in seen:
                 seen.add(key)
                 batch.append(x)
         if not batch:
             break
-        everything.extend(evaluate_designs(problem, np.array(batch), client=client))
+        new = evaluate_designs(problem, np.array(batch), client=client)
+        everything.extend(new)
+        flags.extend(e.feasible for e in new)
     return everything[len(archive):]
+
+
+def _gap_candidates(X: np.ndarray, F: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                    continuous: np.ndarray) -> Iterator[np.ndarray]:
+    """Each gap's midpoint (widest gap first), snapped to the bounds within reach, then as it is."""
+    for x in _in_gaps(X, F, continuous):
+        yield _on_bounds(x, lower, upper, continuous)
+        yield x
 
 
 def _on_bounds(x: np.ndarray, lower: np.ndarray, upper: np.ndarray, continuous: np.ndarray) -> np.ndarray:
@@ -156,9 +175,9 @@ def _around_ends(X: np.ndarray, F: np.ndarray, lower: np.ndarray, upper: np.ndar
     return out
 
 
-def _in_gaps(X: np.ndarray, F: np.ndarray, continuous: np.ndarray) -> list[np.ndarray]:
+def _in_gaps(X: np.ndarray, F: np.ndarray, continuous: np.ndarray) -> Iterator[np.ndarray]:
     if len(X) < 2:
-        return []
+        return
     scale = F.max(axis=0) - F.min(axis=0)
     Fn = F / np.where(scale > 0, scale, 1.0)
     if F.shape[1] == 2:
@@ -169,9 +188,7 @@ def _in_gaps(X: np.ndarray, F: np.ndarray, continuous: np.ndarray) -> list[np.nd
         np.fill_diagonal(d, np.inf)
         pairs = np.stack([np.arange(len(X)), np.argmin(d, axis=1)], axis=1)
     gaps = np.sqrt(((Fn[pairs[:, 0]] - Fn[pairs[:, 1]]) ** 2).sum(axis=1))
-    out = []
     for k in np.argsort(-gaps, kind="stable"):
         a, b = X[pairs[k, 0]], X[pairs[k, 1]]
         if (a[~continuous] == b[~continuous]).all():
-            out.append(np.where(continuous, 0.5 * (a + b), a))
-    return out
+            yield np.where(continuous, 0.5 * (a + b), a)
