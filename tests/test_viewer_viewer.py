@@ -47,6 +47,17 @@ def objects(html: str) -> dict[str, dict[str, Any]]:
     return {c["path"]: c["object"] for c in commands(html) if c["type"] == "set_object"}
 
 
+Scene = tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]
+
+
+def scene(html: str) -> Scene:
+    """``(transforms(html), objects(html))``, the page's commands decoded once."""
+    decoded = commands(html)
+    placements = {c["path"]: np.array(c["matrix"]).reshape(4, 4).T  # column-major
+                  for c in decoded if c["type"] == "set_transform"}
+    return placements, {c["path"]: c["object"] for c in decoded if c["type"] == "set_object"}
+
+
 @pytest.mark.slow
 def test_import_does_not_import_meshcat() -> None:
     code = "import sys, upspu_pin, upspu_pin.viewer; print('meshcat' in sys.modules, 'zmq' in sys.modules)"
@@ -250,9 +261,10 @@ def link_ends(robot: up.Robot, q: Any) -> list[tuple[np.ndarray, np.ndarray]]:
     return out
 
 
-def stage_segments(html: str, node: str) -> list[tuple[np.ndarray, np.ndarray, float]]:
-    """(start, end, radius) in the world of every telescope stage under ``node``, from the page."""
-    T, objs = transforms(html), objects(html)
+def stage_segments(page: str | Scene, node: str) -> list[tuple[np.ndarray, np.ndarray, float]]:
+    """(start, end, radius) in the world of every telescope stage under ``node``, from the page
+    (its HTML, or its :func:`scene`)."""
+    T, objs = scene(page) if isinstance(page, str) else page
     out = []
     for path, obj in objs.items():
         if not path.startswith(node + "/") or path.count("/") != node.count("/") + 2:
@@ -324,13 +336,13 @@ def test_telescopes_hold_together_over_the_stroke(robots: dict[str, up.Robot], n
         for q in poses:
             pose = v.display(q)
             lengths += list(pose.leg_lengths)
-            html = v.html(legend=False)
+            page = scene(v.html(legend=False))  # decoded once, read for every leg
             ends = link_ends(robot, q)
             for leg, (base, tip) in zip(robot.legs, ends):
-                check_link(stage_segments(html, f"/meshcat/robot/legs/{leg.name}"), base, tip,
+                check_link(stage_segments(page, f"/meshcat/robot/legs/{leg.name}"), base, tip,
                            clearance=0.019)  # outside the socket sphere (1.2 leg radii)
             if len(ends) > len(robot.legs):
-                check_link(stage_segments(html, "/meshcat/robot/passive/column"), *ends[-1], clearance=0.01)
+                check_link(stage_segments(page, "/meshcat/robot/passive/column"), *ends[-1], clearance=0.01)
             if len(lengths) > 2 * robot.m:  # random tilts may put a leg itself through the disc
                 continue
             # at z = 0.2 and 1.2 no housing goes through the platform: all but the rod end below it
@@ -339,7 +351,7 @@ def test_telescopes_hold_together_over_the_stroke(robots: dict[str, up.Robot], n
             pin.forwardKinematics(model, data, pose.q)
             platform = pin.updateFramePlacement(model, data, robot.passive.platform_frame)
             for leg in robot.legs:
-                segments = stage_segments(html, f"/meshcat/robot/legs/{leg.name}")
+                segments = stage_segments(page, f"/meshcat/robot/legs/{leg.name}")
                 thinnest = min(r for _, _, r in segments)
                 for _, end, r in segments:
                     height = (platform.rotation.T @ (end - platform.translation))[2]
