@@ -34,7 +34,7 @@ import numpy as np
 from upspu_pin.description.robot import Robot
 from upspu_pin.errors import ConfigurationError, ParameterError
 from upspu_pin.kinematics.coordinates import check_passive
-from upspu_pin.kinematics.inverse import socket_points
+from upspu_pin.kinematics.inverse import platform_pose
 
 #: The family's column radius, in leg radii (``passive_leg.xacro``).
 COLUMN_RADIUS_FACTOR = 1.4
@@ -150,7 +150,7 @@ def platform_poses(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     P = np.empty((len(q), 3))
     Q = np.empty((len(q), 3, 3))
     for i, pose in enumerate(q):
-        P[i], Q[i], _ = socket_points(robot, pose)
+        P[i], Q[i] = platform_pose(robot, pose)
     return P, Q
 
 

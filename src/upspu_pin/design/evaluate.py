@@ -189,7 +189,10 @@ def _evaluate_together(problem: DesignProblem, rows: list[np.ndarray]) -> list[D
     """:func:`evaluate_design` of each fast-route design, the designs of a template swept at once."""
     xs = [problem.canonical(row) for row in rows]
     done: dict[int, DesignEvaluation] = {}
-    groups: dict[tuple[int, int], list[tuple[int, Robot, Attachments, float, dict[str, object]]]] = {}
+    # Per template and workspace: the template, the poses, and its designs (index, attachments,
+    # leg radius, generator parameters).
+    groups: dict[tuple[int, int], tuple[Robot, np.ndarray, list[tuple[int, Attachments, float,
+                                                                     dict[str, object]]]]] = {}
     for i, x in enumerate(xs):
         try:  # what _Figures.of does before its sweep, in its order
             design = problem.design(x)
@@ -199,23 +202,23 @@ def _evaluate_together(problem: DesignProblem, rows: list[np.ndarray]) -> list[D
             done[i] = _failed(problem, x, exc)
             continue
         q = problem.workspace_of(design)  # the problem's own array, one per passive code
-        groups.setdefault((id(template), id(q)), []).append((i, template, attachments, leg_radius, design))
-    for members in groups.values():
-        template, q = members[0][1], problem.workspace_of(problem.design(xs[members[0][0]]))
+        members = groups.setdefault((id(template), id(q)), (template, q, []))[2]
+        members.append((i, attachments, leg_radius, design))
+    for template, q, members in groups.values():
         try:
-            results = sweep_attached(template, q, [m[2] for m in members], _design_request(problem))
+            results = sweep_attached(template, q, [m[1] for m in members], _design_request(problem))
         except UpspuError as exc:  # what each design's own sweep would raise
             done.update((i, _failed(problem, xs[i], exc)) for i, *_ in members)
             continue
         platform = _Platform(template, q)
-        for (i, _, attachments, leg_radius, design), result in zip(members, results):
+        for (i, attachments, leg_radius, design), result in zip(members, results):
             if result is None:  # this route could differ from the design's own sweep: take that
                 done[i] = evaluate_design(problem, rows[i])
                 continue
             robot = functools.partial(design_robot, problem.variant, design, fast=True)  # if a figure asks
             done[i] = _evaluated(problem, xs[i], functools.partial(
                 _Figures, problem, result, robot=robot, leg_radius=leg_radius, default_radius=None,
-                attachments=attachments, platform=functools.partial(platform.at, result)))
+                attachments=attachments, platform=platform.at))
     return [done[i] for i in range(len(xs))]
 
 
@@ -230,8 +233,8 @@ class _Platform:
         self._template, self._q = template, q
         self._poses: tuple[np.ndarray, np.ndarray] | None = None
 
-    def at(self, result: SweepResult, valid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(P, Q)`` at the poses ``valid`` (a mask or indices) of ``result``, a sweep of these poses."""
+    def at(self, valid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(P, Q)`` at the poses ``valid`` (a mask or indices) of the group's task poses."""
         if self._poses is None:
             self._poses = platform_poses(self._template, np.asarray(self._q, dtype=float))
         P, Q = self._poses

@@ -50,13 +50,18 @@ def socket_points(robot: Robot, q_passive: np.ndarray) -> tuple[np.ndarray, np.n
     Returns:
         ``(P, Q, P_i)``: P [m] (3,), Q (3, 3), and P_i [m] (m, 3).
     """
+    P, Q = platform_pose(robot, q_passive)
+    return P, Q, P + robot.geometry.socket_points @ Q.T
+
+
+def platform_pose(robot: Robot, q_passive: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(P, Q)``: the platform centre [m] (3,) and its rotation (3, 3), world frame."""
     with robot.scratch() as ws:
         q = ws.q
         q[robot.passive.q_index] = q_passive
         pin.forwardKinematics(ws.model, ws.data, q)
         oMp = pin.updateFramePlacement(ws.model, ws.data, robot.passive.platform_frame)
-        P, Q = oMp.translation.copy(), oMp.rotation.copy()
-    return P, Q, P + robot.geometry.socket_points @ Q.T
+        return oMp.translation.copy(), oMp.rotation.copy()
 
 
 def inverse_kinematics(robot: Robot, q_passive: Sequence[float] | np.ndarray) -> ClosedChainPose:
